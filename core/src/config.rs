@@ -1,0 +1,618 @@
+//! The run's configuration: TOML with unknown keys rejected, parsed into raw serde structs,
+//! then validated into a [`Config`] whose errors name the offending key.
+//!
+//! ```toml
+//! name = "example"
+//! [swarm]
+//! law = "fixed"            # "fixed" | "rotating" | "rotating-sampled"
+//! gain = 1.0               # K_c, 1/s
+//! dalpha = 0.0             # rad, for the rotating laws
+//! pattern = [[0.0, 0.0], [1.0, 0.0], [0.5, 1.0]]
+//! initial = [[0.1, 0.2], [1.3, -0.1], [0.4, 1.5]]
+//! [target]
+//! motion = "static"
+//! start = [0.5, 0.3]
+//! ```
+//! Every other key has a default; see the README's configuration reference.
+
+use std::time::Duration;
+
+use serde::{Deserialize, Serialize};
+
+use crate::control::{Controller, Law};
+use crate::pattern::Pattern;
+use crate::sensing::{FrameSpec, ScaleSpec};
+use crate::target::TargetMotion;
+use crate::Vec2;
+
+/// A configuration that cannot be used, with the key to fix.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    /// Not valid TOML, an unknown key, or a value of the wrong type. The message from the
+    /// TOML parser names the line, the column and the key.
+    #[error("{0}")]
+    Parse(String),
+    /// Parsed, but a value is out of range or inconsistent with another.
+    #[error("`{key}`: {message}")]
+    Invalid {
+        /// Dotted key, e.g. `swarm.initial`.
+        key: String,
+        /// What is wrong and how to fix it.
+        message: String,
+    },
+}
+
+fn invalid(key: &str, message: impl Into<String>) -> ConfigError {
+    ConfigError::Invalid {
+        key: key.to_string(),
+        message: message.into(),
+    }
+}
+
+/// How time advances.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ClockMode {
+    /// The world waits for every command of tick k before stepping: deterministic.
+    Lockstep,
+    /// The world steps on the wall clock at 1/dt with the newest command of each agent.
+    Realtime,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawConfig {
+    name: String,
+    swarm: RawSwarm,
+    target: TargetMotion,
+    #[serde(default)]
+    sensing: RawSensing,
+    #[serde(default)]
+    clock: RawClock,
+    #[serde(default)]
+    safety: Safety,
+    #[serde(default)]
+    monitor: MonitorSettings,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSwarm {
+    law: Law,
+    gain: f64,
+    #[serde(default)]
+    dalpha: f64,
+    pattern: Vec<[f64; 2]>,
+    initial: Vec<[f64; 2]>,
+    #[serde(default)]
+    normalise: Option<[usize; 2]>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+enum ListOrName {
+    Name(String),
+    List(Vec<f64>),
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSensing {
+    #[serde(default = "aligned")]
+    frames: ListOrName,
+    #[serde(default = "unit")]
+    scales: ListOrName,
+    #[serde(default)]
+    noise_std: f64,
+    #[serde(default)]
+    seed: u64,
+    #[serde(default = "default_scale_range")]
+    scale_range: [f64; 2],
+    #[serde(default = "default_scale_wobble")]
+    scale_wobble: f64,
+    #[serde(default = "default_scale_omega")]
+    scale_omega: f64,
+}
+
+fn aligned() -> ListOrName {
+    ListOrName::Name("aligned".into())
+}
+fn unit() -> ListOrName {
+    ListOrName::Name("unit".into())
+}
+fn default_scale_range() -> [f64; 2] {
+    [0.5, 2.0]
+}
+fn default_scale_wobble() -> f64 {
+    0.3
+}
+fn default_scale_omega() -> f64 {
+    0.5
+}
+
+impl Default for RawSensing {
+    fn default() -> Self {
+        Self {
+            frames: aligned(),
+            scales: unit(),
+            noise_std: 0.0,
+            seed: 0,
+            scale_range: default_scale_range(),
+            scale_wobble: default_scale_wobble(),
+            scale_omega: default_scale_omega(),
+        }
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawClock {
+    #[serde(default = "lockstep")]
+    mode: ClockMode,
+    #[serde(default = "default_dt")]
+    dt: f64,
+    #[serde(default = "default_steps")]
+    steps: u64,
+    #[serde(default = "default_command_timeout_ms")]
+    command_timeout_ms: u64,
+    #[serde(default)]
+    agent_timeout_ms: Option<u64>,
+    #[serde(default = "default_startup_timeout_s")]
+    startup_timeout_s: f64,
+    #[serde(default = "yes")]
+    wait_for_monitor: bool,
+}
+
+fn lockstep() -> ClockMode {
+    ClockMode::Lockstep
+}
+fn default_dt() -> f64 {
+    0.01
+}
+fn default_steps() -> u64 {
+    1000
+}
+fn default_command_timeout_ms() -> u64 {
+    2000
+}
+fn default_startup_timeout_s() -> f64 {
+    30.0
+}
+fn yes() -> bool {
+    true
+}
+
+impl Default for RawClock {
+    fn default() -> Self {
+        Self {
+            mode: lockstep(),
+            dt: default_dt(),
+            steps: default_steps(),
+            command_timeout_ms: default_command_timeout_ms(),
+            agent_timeout_ms: None,
+            startup_timeout_s: default_startup_timeout_s(),
+            wait_for_monitor: true,
+        }
+    }
+}
+
+/// Physical sizes for the collision checks (Theorem 5.5), `[safety]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Safety {
+    /// Agent disk radius `r`.
+    #[serde(default = "default_radius")]
+    pub agent_radius: f64,
+    /// Target disk radius `r_t`.
+    #[serde(default = "default_radius")]
+    pub target_radius: f64,
+}
+
+fn default_radius() -> f64 {
+    0.05
+}
+
+impl Default for Safety {
+    fn default() -> Self {
+        Self {
+            agent_radius: default_radius(),
+            target_radius: default_radius(),
+        }
+    }
+}
+
+/// Optional tolerance overrides for the monitor's checks, `[monitor]`. Unset values are
+/// derived from the mode and the noise (see the monitor's documentation).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MonitorSettings {
+    /// Relative tolerance on `s_o` against its prediction.
+    pub scale_tolerance: Option<f64>,
+    /// Tolerance on `alpha_o` against its prediction, rad.
+    pub angle_tolerance: Option<f64>,
+    /// Tolerance on the centroid-tracking residual, length units.
+    pub centroid_tolerance: Option<f64>,
+    /// Required ratio `gamma_minus(end) / gamma_minus(0)` for the formation to count as
+    /// converged (the rotating laws; `fixed` is checked against its exact law).
+    pub formation_ratio: Option<f64>,
+}
+
+/// Sensing model settings, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sensing {
+    /// Frame rotations.
+    pub frames: FrameSpec,
+    /// Measurement scales.
+    pub scales: ScaleSpec,
+    /// Standard deviation of the Gaussian noise on each coordinate of each measurement.
+    pub noise_std: f64,
+    /// Seed of every random choice of the run (frames, scales, noise, random-walk target).
+    pub seed: u64,
+}
+
+/// Clock settings, validated.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Clock {
+    /// Lockstep or realtime.
+    pub mode: ClockMode,
+    /// Tick, s.
+    pub dt_secs: f64,
+    /// Integration steps; the run has `steps + 1` ticks.
+    pub steps: u64,
+    /// Lockstep: how long the world waits for a live agent's command before counting it missed.
+    pub command_timeout: Duration,
+    /// Realtime: an agent silent for longer than this is stopped (velocity 0).
+    pub agent_timeout: Duration,
+    /// How long the world waits at start for every agent (and the monitor).
+    pub startup_timeout: Duration,
+    /// Whether the world waits for a monitor before tick 0.
+    pub wait_for_monitor: bool,
+}
+
+/// A validated run configuration.
+#[derive(Debug, Clone)]
+pub struct Config {
+    /// Run name (also the default swarm name).
+    pub name: String,
+    /// The controller every agent runs.
+    pub controller: Controller,
+    /// The prescribed pattern, as given.
+    pub pattern_points: Vec<Vec2>,
+    /// The prescribed pattern, centred.
+    pub pattern: Pattern,
+    /// World-frame start positions.
+    pub initial: Vec<Vec2>,
+    /// The agreed pair every agent rescales to unit length (section 6.1), if any.
+    pub normalise: Option<[usize; 2]>,
+    /// The target's motion.
+    pub target: TargetMotion,
+    /// Sensing model.
+    pub sensing: Sensing,
+    /// Clock.
+    pub clock: Clock,
+    /// Radii.
+    pub safety: Safety,
+    /// Monitor tolerance overrides.
+    pub monitor: MonitorSettings,
+}
+
+/// Whether `name` may be used as a run or swarm name (it goes into key expressions and
+/// folder names): ASCII letters, digits, `-` and `_`.
+pub fn valid_name(name: &str) -> bool {
+    !name.is_empty()
+        && name.len() <= 64
+        && name
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_')
+}
+
+impl Config {
+    /// Parse and validate a TOML document.
+    pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
+        let raw: RawConfig = toml::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        Self::validate(raw)
+    }
+
+    /// Number of agents.
+    pub fn n_agents(&self) -> usize {
+        self.initial.len()
+    }
+
+    fn validate(raw: RawConfig) -> Result<Self, ConfigError> {
+        if !valid_name(&raw.name) {
+            return Err(invalid(
+                "name",
+                format!(
+                    "`{}` must be 1-64 ASCII letters, digits, `-` or `_`",
+                    raw.name
+                ),
+            ));
+        }
+        let s = raw.swarm;
+        let controller = Controller::new(s.law, s.gain, s.dalpha, raw.clock.dt).map_err(|e| {
+            use crate::control::ControlError as E;
+            let key = match e {
+                E::Gain(_) => "swarm.gain",
+                E::Dt(_) => "clock.dt",
+                E::GainDt(_) => "swarm.gain",
+                E::Dalpha(_) => "swarm.dalpha",
+            };
+            invalid(key, e.to_string())
+        })?;
+        let to_vecs = |v: &[[f64; 2]]| v.iter().map(|p| Vec2::new(p[0], p[1])).collect::<Vec<_>>();
+        let pattern_points = to_vecs(&s.pattern);
+        let pattern =
+            Pattern::new(&pattern_points).map_err(|e| invalid("swarm.pattern", e.to_string()))?;
+        let n = pattern.n_agents();
+        if s.initial.len() != n {
+            return Err(invalid(
+                "swarm.initial",
+                format!(
+                    "has {} entries but swarm.pattern has {n}: give one start position per agent",
+                    s.initial.len()
+                ),
+            ));
+        }
+        let initial = to_vecs(&s.initial);
+        if initial
+            .iter()
+            .any(|p| !(p.x.is_finite() && p.y.is_finite()))
+        {
+            return Err(invalid("swarm.initial", "must be finite numbers"));
+        }
+        if let Some([i, j]) = s.normalise {
+            if i >= n || j >= n || i == j {
+                return Err(invalid(
+                    "swarm.normalise",
+                    format!("[{i}, {j}] must be two different agent ids below {n}"),
+                ));
+            }
+        }
+        raw.target
+            .validate()
+            .map_err(|e| invalid(&format!("target.{}", e.key), e.message))?;
+
+        let sensing = validate_sensing(raw.sensing, n)?;
+        let c = raw.clock;
+        if c.steps == 0 {
+            return Err(invalid("clock.steps", "must be at least 1"));
+        }
+        if !(c.startup_timeout_s.is_finite() && c.startup_timeout_s > 0.0) {
+            return Err(invalid("clock.startup_timeout_s", "must be > 0"));
+        }
+        if c.command_timeout_ms == 0 {
+            return Err(invalid("clock.command_timeout_ms", "must be at least 1"));
+        }
+        let dt_ms = (c.dt * 1000.0).ceil() as u64;
+        let clock = Clock {
+            mode: c.mode,
+            dt_secs: c.dt,
+            steps: c.steps,
+            command_timeout: Duration::from_millis(c.command_timeout_ms),
+            agent_timeout: Duration::from_millis(
+                c.agent_timeout_ms.unwrap_or((20 * dt_ms).max(100)),
+            ),
+            startup_timeout: Duration::from_secs_f64(c.startup_timeout_s),
+            wait_for_monitor: c.wait_for_monitor,
+        };
+        let safety = raw.safety;
+        for (key, r) in [
+            ("safety.agent_radius", safety.agent_radius),
+            ("safety.target_radius", safety.target_radius),
+        ] {
+            if !(r.is_finite() && r >= 0.0) {
+                return Err(invalid(key, format!("must be >= 0, got {r}")));
+            }
+        }
+        let m = raw.monitor;
+        for (key, v) in [
+            ("monitor.scale_tolerance", m.scale_tolerance),
+            ("monitor.angle_tolerance", m.angle_tolerance),
+            ("monitor.centroid_tolerance", m.centroid_tolerance),
+            ("monitor.formation_ratio", m.formation_ratio),
+        ] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(invalid(key, format!("must be > 0, got {v}")));
+                }
+            }
+        }
+        Ok(Config {
+            name: raw.name,
+            controller,
+            pattern_points,
+            pattern,
+            initial,
+            normalise: s.normalise,
+            target: raw.target,
+            sensing,
+            clock,
+            safety,
+            monitor: m,
+        })
+    }
+}
+
+fn validate_sensing(s: RawSensing, n: usize) -> Result<Sensing, ConfigError> {
+    let frames = match s.frames {
+        ListOrName::Name(name) => match name.as_str() {
+            "aligned" => FrameSpec::Aligned,
+            "random" => FrameSpec::Random,
+            other => return Err(invalid("sensing.frames", format!("`{other}` is not a frame spec: use \"aligned\", \"random\" or a list of {n} angles in rad"))),
+        },
+        ListOrName::List(v) => {
+            if v.len() != n {
+                return Err(invalid("sensing.frames", format!("has {} angles but there are {n} agents", v.len())));
+            }
+            if v.iter().any(|a| !a.is_finite()) {
+                return Err(invalid("sensing.frames", "must be finite angles in rad"));
+            }
+            FrameSpec::Given(v)
+        }
+    };
+    let scales = match s.scales {
+        ListOrName::Name(name) => match name.as_str() {
+            "unit" => ScaleSpec::Unit,
+            "unknown" => {
+                let [lo, hi] = s.scale_range;
+                if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && hi >= lo) {
+                    return Err(invalid("sensing.scale_range", format!("[{lo}, {hi}] must satisfy 0 < low <= high")));
+                }
+                if !(s.scale_wobble.is_finite() && (0.0..1.0).contains(&s.scale_wobble)) {
+                    return Err(invalid("sensing.scale_wobble", format!("must be in [0, 1), got {}", s.scale_wobble)));
+                }
+                if !(s.scale_omega.is_finite() && s.scale_omega >= 0.0) {
+                    return Err(invalid("sensing.scale_omega", format!("must be >= 0, got {}", s.scale_omega)));
+                }
+                ScaleSpec::Unknown { range: s.scale_range, wobble: s.scale_wobble, omega: s.scale_omega }
+            }
+            other => return Err(invalid("sensing.scales", format!("`{other}` is not a scale spec: use \"unit\", \"unknown\" or a list of {n} positive scales"))),
+        },
+        ListOrName::List(v) => {
+            if v.len() != n {
+                return Err(invalid("sensing.scales", format!("has {} scales but there are {n} agents", v.len())));
+            }
+            if v.iter().any(|r| !(r.is_finite() && *r > 0.0)) {
+                return Err(invalid("sensing.scales", "must be finite numbers > 0"));
+            }
+            ScaleSpec::Given(v)
+        }
+    };
+    if !(s.noise_std.is_finite() && s.noise_std >= 0.0) {
+        return Err(invalid(
+            "sensing.noise_std",
+            format!("must be >= 0, got {}", s.noise_std),
+        ));
+    }
+    Ok(Sensing {
+        frames,
+        scales,
+        noise_std: s.noise_std,
+        seed: s.seed,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+name = "example"
+[swarm]
+law = "fixed"
+gain = 1.0
+dalpha = 0.0
+pattern = [[0.0, 0.0], [1.0, 0.0], [0.5, 1.0]]
+initial = [[0.1, 0.2], [1.3, -0.1], [0.4, 1.5]]
+[target]
+motion = "sinusoid"
+start = [0.5, 0.3]
+velocity = [0.0, 0.0]
+amplitude = [0.5, 0.5]
+omega = [0.5, 1.0]
+phase = [0.0, 0.0]
+[sensing]
+frames = [0.3, -1.2, 2.0]
+scales = [1.0, 1.0, 1.0]
+noise_std = 0.0
+seed = 1
+[clock]
+mode = "lockstep"
+dt = 0.01
+steps = 2000
+"#;
+
+    fn key_of(text: &str) -> String {
+        match Config::from_toml_str(text) {
+            Err(ConfigError::Invalid { key, .. }) => key,
+            other => panic!("expected an invalid key, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn the_contract_example_parses() {
+        let c = Config::from_toml_str(GOOD).unwrap();
+        assert_eq!(c.n_agents(), 3);
+        assert_eq!(c.clock.steps, 2000);
+        assert_eq!(c.controller.law(), Law::Fixed);
+        assert_eq!(c.sensing.frames, FrameSpec::Given(vec![0.3, -1.2, 2.0]));
+    }
+
+    #[test]
+    fn unknown_keys_are_rejected_with_their_name() {
+        let err =
+            Config::from_toml_str(&GOOD.replace("seed = 1", "seed = 1\nsead = 2")).unwrap_err();
+        let msg = err.to_string();
+        assert!(matches!(err, ConfigError::Parse(_)));
+        assert!(msg.contains("sead"), "{msg}");
+        let err = Config::from_toml_str(&GOOD.replace("law = \"fixed\"", "law = \"spinning\""))
+            .unwrap_err();
+        assert!(err.to_string().contains("spinning"), "{err}");
+    }
+
+    #[test]
+    fn bad_values_name_their_key() {
+        assert_eq!(
+            key_of(&GOOD.replace("gain = 1.0", "gain = 0.0")),
+            "swarm.gain"
+        );
+        assert_eq!(
+            key_of(&GOOD.replace("gain = 1.0", "gain = -2.0")),
+            "swarm.gain"
+        );
+        assert_eq!(
+            key_of(&GOOD.replace("law = \"fixed\"", "law = \"rotating\"")),
+            "swarm.dalpha"
+        );
+        assert_eq!(
+            key_of(
+                &GOOD
+                    .replace("law = \"fixed\"", "law = \"rotating-sampled\"")
+                    .replace("dalpha = 0.0", "dalpha = 1.6")
+            ),
+            "swarm.dalpha"
+        );
+        assert_eq!(
+            key_of(
+                &GOOD
+                    .replace("[0.4, 1.5]]", "]")
+                    .replace("[1.3, -0.1], ", "[1.3, -0.1]")
+            ),
+            "swarm.initial"
+        );
+        assert_eq!(
+            key_of(&GOOD.replace("frames = [0.3, -1.2, 2.0]", "frames = [0.3]")),
+            "sensing.frames"
+        );
+        assert_eq!(
+            key_of(&GOOD.replace("frames = [0.3, -1.2, 2.0]", "frames = \"tilted\"")),
+            "sensing.frames"
+        );
+        assert_eq!(
+            key_of(&GOOD.replace("noise_std = 0.0", "noise_std = -1.0")),
+            "sensing.noise_std"
+        );
+        assert_eq!(
+            key_of(&GOOD.replace("steps = 2000", "steps = 0")),
+            "clock.steps"
+        );
+        assert_eq!(
+            key_of(&GOOD.replace("name = \"example\"", "name = \"a b\"")),
+            "name"
+        );
+        assert_eq!(key_of(&GOOD.replace("dt = 0.01", "dt = 2.0")), "swarm.gain");
+    }
+
+    #[test]
+    fn wrong_initial_length_says_what_to_do() {
+        let text = GOOD.replace(
+            "initial = [[0.1, 0.2], [1.3, -0.1], [0.4, 1.5]]",
+            "initial = [[0.1, 0.2], [1.3, -0.1]]",
+        );
+        let msg = Config::from_toml_str(&text).unwrap_err().to_string();
+        assert!(
+            msg.contains("swarm.initial") && msg.contains("has 2 entries") && msg.contains("3"),
+            "{msg}"
+        );
+    }
+}

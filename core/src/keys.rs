@@ -1,0 +1,140 @@
+//! Every key expression of a run, under one prefix `enclose/<swarm>`. No other module
+//! formats a key.
+//!
+//! | key | from | to | payload |
+//! |---|---|---|---|
+//! | `enclose/<swarm>/obs/<k>` | world | agent k | [`Observation`](crate::wire::Observation) |
+//! | `enclose/<swarm>/cmd/<k>` | agent k | world | [`Command`](crate::wire::Command) |
+//! | `enclose/<swarm>/telemetry/<k>` | agent k | monitor | [`Telemetry`](crate::wire::Telemetry) |
+//! | `enclose/<swarm>/state` | world | monitor | [`State`](crate::wire::State) |
+//! | `enclose/<swarm>/manifest` | world (queryable) | anyone | [`Manifest`](crate::wire::Manifest) |
+//! | `enclose/<swarm>/alive/<role>/<k>` | each process | liveliness | token, no payload |
+//! | `enclose/<swarm>/monitor/status` | monitor | anyone | JSON |
+
+use crate::config::valid_name;
+
+/// Roles that hold a liveliness token.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    /// The world (one per run, id 0).
+    World,
+    /// Agent k.
+    Agent,
+    /// A monitor.
+    Monitor,
+}
+
+impl Role {
+    fn segment(self) -> &'static str {
+        match self {
+            Role::World => "world",
+            Role::Agent => "agent",
+            Role::Monitor => "monitor",
+        }
+    }
+}
+
+/// An invalid swarm name.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("swarm name `{0}` must be 1-64 ASCII letters, digits, `-` or `_`")]
+pub struct SwarmNameError(pub String);
+
+/// The key expressions of one swarm.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Keys {
+    prefix: String,
+}
+
+impl Keys {
+    /// Keys for swarm `swarm`.
+    pub fn new(swarm: &str) -> Result<Self, SwarmNameError> {
+        if !valid_name(swarm) {
+            return Err(SwarmNameError(swarm.to_string()));
+        }
+        Ok(Self {
+            prefix: format!("enclose/{swarm}"),
+        })
+    }
+
+    /// `enclose/<swarm>`.
+    pub fn prefix(&self) -> &str {
+        &self.prefix
+    }
+
+    /// Agent k's observations, world to agent.
+    pub fn obs(&self, agent_id: usize) -> String {
+        format!("{}/obs/{agent_id}", self.prefix)
+    }
+
+    /// All observation keys.
+    pub fn obs_all(&self) -> String {
+        format!("{}/obs/*", self.prefix)
+    }
+
+    /// Agent k's commands, agent to world.
+    pub fn cmd(&self, agent_id: usize) -> String {
+        format!("{}/cmd/{agent_id}", self.prefix)
+    }
+
+    /// All command keys.
+    pub fn cmd_all(&self) -> String {
+        format!("{}/cmd/*", self.prefix)
+    }
+
+    /// Agent k's telemetry (its own alpha_o and s_o), agent to monitor.
+    pub fn telemetry(&self, agent_id: usize) -> String {
+        format!("{}/telemetry/{agent_id}", self.prefix)
+    }
+
+    /// All telemetry keys.
+    pub fn telemetry_all(&self) -> String {
+        format!("{}/telemetry/*", self.prefix)
+    }
+
+    /// Ground truth, world to monitor, every tick.
+    pub fn state(&self) -> String {
+        format!("{}/state", self.prefix)
+    }
+
+    /// The run's manifest (a queryable served by the world).
+    pub fn manifest(&self) -> String {
+        format!("{}/manifest", self.prefix)
+    }
+
+    /// The liveliness token of one process.
+    pub fn alive(&self, role: Role, id: usize) -> String {
+        format!("{}/alive/{}/{id}", self.prefix, role.segment())
+    }
+
+    /// Every liveliness token of one role.
+    pub fn alive_role(&self, role: Role) -> String {
+        format!("{}/alive/{}/*", self.prefix, role.segment())
+    }
+
+    /// The monitor's JSON status stream.
+    pub fn monitor_status(&self) -> String {
+        format!("{}/monitor/status", self.prefix)
+    }
+
+    /// The numeric id at the end of a key of this swarm (`.../cmd/3` gives 3), if any.
+    pub fn trailing_id(key: &str) -> Option<usize> {
+        key.rsplit('/').next()?.parse().ok()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keys_are_under_the_prefix() {
+        let k = Keys::new("run-1").unwrap();
+        assert_eq!(k.obs(3), "enclose/run-1/obs/3");
+        assert_eq!(k.cmd_all(), "enclose/run-1/cmd/*");
+        assert_eq!(k.alive(Role::Agent, 2), "enclose/run-1/alive/agent/2");
+        assert_eq!(Keys::trailing_id(&k.cmd(17)), Some(17));
+        assert_eq!(Keys::trailing_id(&k.state()), None);
+        assert!(Keys::new("bad/name").is_err());
+        assert!(Keys::new("**").is_err());
+    }
+}

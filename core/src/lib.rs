@@ -1,0 +1,81 @@
+//! enclose-core: the math, the wire and the configuration of enclose, with no I/O.
+//!
+//! The method is Aranda, Mezouar, López-Nicolás and Sagüés (2019), "Enclosing a moving target
+//! with an optimally rotated and scaled multiagent pattern". Equation numbers in the doc
+//! comments refer to that paper.
+//!
+//! - [`pattern`]: the prescribed pattern, centred so that the target's place is the origin.
+//! - [`pattern_fit`]: the optimal rotation `alpha_o` (eq. 9) and scale `s_o` (eq. 11/12) in O(N),
+//!   with the paper's O(N^2) pair sums kept in [`pattern_fit::reference`].
+//! - [`control`]: Controller 1 (`fixed`), Controller 2 as printed (`rotating`) and the
+//!   sampled-exact Controller 2 (`rotating-sampled`), plus the per-tick prediction of how
+//!   `s_o` and `alpha_o` move under each law in discrete time.
+//! - [`cost`]: the cost functions gamma (eq. 14) and gamma_minus (eq. 15).
+//! - [`collision`]: the collision-avoidance conditions of Theorem 5.5.
+//! - [`target`]: target motions evaluated at each tick.
+//! - [`sensing`]: what an agent senses: frame rotation, unknown scale, noise.
+//! - [`config`]: the run's TOML configuration, parsed and validated.
+//! - [`wire`]: message types and the one codec (postcard); [`keys`]: every key expression.
+//! - `session` (feature `session`): Zenoh session setup shared by every binary.
+//!
+//! Nothing here starts a process, opens a socket or touches a file, except the `session`
+//! module, which only builds a Zenoh configuration and opens a session when asked to.
+
+pub mod collision;
+pub mod config;
+pub mod control;
+pub mod cost;
+pub mod keys;
+pub mod pattern;
+pub mod pattern_fit;
+pub mod sensing;
+#[cfg(feature = "session")]
+pub mod session;
+pub mod target;
+pub mod wire;
+
+/// A 2-D vector (a relative position, a velocity) in some frame.
+pub type Vec2 = nalgebra::Vector2<f64>;
+
+/// Rotate a vector by `angle_rad` (counter-clockwise), `R(angle) v`.
+pub fn rotate(v: Vec2, angle_rad: f64) -> Vec2 {
+    let (s, c) = angle_rad.sin_cos();
+    Vec2::new(c * v.x - s * v.y, s * v.x + c * v.y)
+}
+
+/// The perpendicular `A v` with `A = [(0, 1)^T, (-1, 0)^T]`, i.e. `v` turned by +pi/2
+/// (the `c_perp = A c` of eq. 6-8).
+pub fn perp(v: Vec2) -> Vec2 {
+    Vec2::new(-v.y, v.x)
+}
+
+/// Wrap an angle to `(-pi, pi]`.
+pub fn wrap_angle(angle_rad: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let mut a = angle_rad.rem_euclid(TAU);
+    if a > PI {
+        a -= TAU;
+    }
+    a
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wrap_angle_lands_in_half_open_interval() {
+        use std::f64::consts::PI;
+        assert!((wrap_angle(3.0 * PI) - PI).abs() < 1e-12);
+        assert!((wrap_angle(-PI) - PI).abs() < 1e-12);
+        assert!((wrap_angle(0.5) - 0.5).abs() < 1e-15);
+        assert!((wrap_angle(-0.5 - 4.0 * PI) + 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn rotate_and_perp_agree_at_quarter_turn() {
+        let v = Vec2::new(0.3, -1.7);
+        let r = rotate(v, std::f64::consts::FRAC_PI_2);
+        assert!((r - perp(v)).norm() < 1e-15);
+    }
+}

@@ -1,0 +1,228 @@
+//! Zenoh session setup shared by every binary (feature `session`).
+//!
+//! Every process takes the same flags ([`ZenohArgs`], flattened into its clap parser). The
+//! defaults suit one machine: the world is a peer that listens on loopback, agents and the
+//! monitor are clients that connect to it; multicast and gossip scouting are off, so nothing
+//! is found that was not named.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use zenoh::bytes::Encoding;
+use zenoh::config::WhatAmI;
+use zenoh::Config;
+
+/// The default endpoint: the world listens here and everyone else connects here.
+pub const DEFAULT_ENDPOINT: &str = "tcp/127.0.0.1:7447";
+
+/// Zenoh flags common to every enclose binary.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct ZenohArgs {
+    /// Zenoh mode: `peer`, `client` or `router` [default: peer for the world, client otherwise].
+    #[arg(long, value_parser = ["peer", "client", "router"])]
+    pub mode: Option<String>,
+    /// Endpoint to connect to, e.g. `tcp/192.168.1.10:7447` (repeatable).
+    #[arg(
+        long,
+        value_name = "ENDPOINT",
+        env = "ENCLOSE_CONNECT",
+        value_delimiter = ','
+    )]
+    pub connect: Vec<String>,
+    /// Endpoint to listen on, e.g. `tcp/0.0.0.0:7447` (repeatable).
+    #[arg(long, value_name = "ENDPOINT")]
+    pub listen: Vec<String>,
+    /// A stock Zenoh JSON5 configuration file; the flags above are applied on top of it.
+    #[arg(long, value_name = "FILE")]
+    pub zenoh_config: Option<PathBuf>,
+    /// Turn multicast scouting on (off by default: endpoints are named, not discovered).
+    #[arg(long)]
+    pub multicast_scouting: bool,
+}
+
+/// Why a session could not be configured or opened.
+#[derive(Debug, thiserror::Error)]
+pub enum SessionError {
+    /// The JSON5 file could not be read or parsed.
+    #[error("cannot use Zenoh config {path}: {detail}")]
+    ConfigFile {
+        /// File.
+        path: PathBuf,
+        /// Zenoh's complaint.
+        detail: String,
+    },
+    /// A flag value Zenoh does not accept (a malformed endpoint, say).
+    #[error("bad Zenoh setting `{key}` = {value}: {detail}")]
+    Setting {
+        /// Zenoh config key.
+        key: String,
+        /// Value tried.
+        value: String,
+        /// Zenoh's complaint.
+        detail: String,
+    },
+    /// Opening the session failed (nothing listening at the endpoint, port taken...).
+    #[error("cannot open the Zenoh session: {0}")]
+    Open(String),
+}
+
+/// Which side of the default topology a process is on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DefaultRole {
+    /// The world: peer mode, listens on [`DEFAULT_ENDPOINT`] unless told otherwise.
+    Listener,
+    /// Agents and monitors: client mode, connect to [`DEFAULT_ENDPOINT`] unless told otherwise.
+    Connector,
+}
+
+fn set(config: &mut Config, key: &str, value: String) -> Result<(), SessionError> {
+    config
+        .insert_json5(key, &value)
+        .map_err(|e| SessionError::Setting {
+            key: key.to_string(),
+            value,
+            detail: e.to_string(),
+        })
+}
+
+fn json_list(items: &[String]) -> String {
+    let quoted: Vec<String> = items.iter().map(|s| format!("{s:?}")).collect();
+    format!("[{}]", quoted.join(","))
+}
+
+impl ZenohArgs {
+    /// Build the Zenoh configuration. `connect_wait` is how long a client keeps retrying to
+    /// reach its endpoint at start (so agents may start before the world).
+    pub fn to_config(
+        &self,
+        role: DefaultRole,
+        connect_wait: Duration,
+    ) -> Result<Config, SessionError> {
+        let mut config = match &self.zenoh_config {
+            Some(path) => Config::from_file(path).map_err(|e| SessionError::ConfigFile {
+                path: path.clone(),
+                detail: e.to_string(),
+            })?,
+            None => Config::default(),
+        };
+        let from_file = self.zenoh_config.is_some();
+        let mode = match (&self.mode, role) {
+            (Some(m), _) => Some(m.clone()),
+            (None, _) if from_file => None,
+            (None, DefaultRole::Listener) => Some("peer".to_string()),
+            (None, DefaultRole::Connector) => Some("client".to_string()),
+        };
+        if let Some(mode) = &mode {
+            set(&mut config, "mode", format!("{mode:?}"))?;
+        }
+        let mut connect = self.connect.clone();
+        let mut listen = self.listen.clone();
+        if !from_file && connect.is_empty() && listen.is_empty() {
+            match role {
+                DefaultRole::Listener => listen.push(DEFAULT_ENDPOINT.to_string()),
+                DefaultRole::Connector => connect.push(DEFAULT_ENDPOINT.to_string()),
+            }
+        }
+        if !connect.is_empty() {
+            set(&mut config, "connect/endpoints", json_list(&connect))?;
+        }
+        if !listen.is_empty() {
+            set(&mut config, "listen/endpoints", json_list(&listen))?;
+        }
+        if !from_file || self.multicast_scouting {
+            set(
+                &mut config,
+                "scouting/multicast/enabled",
+                self.multicast_scouting.to_string(),
+            )?;
+        }
+        if !from_file {
+            set(&mut config, "scouting/gossip/enabled", "false".into())?;
+            // Keep retrying to reach the endpoint for `connect_wait`, quickly at first.
+            let is_client = mode.as_deref() == Some("client");
+            if is_client {
+                set(
+                    &mut config,
+                    "connect/timeout_ms",
+                    connect_wait.as_millis().to_string(),
+                )?;
+                set(
+                    &mut config,
+                    "connect/retry",
+                    r#"{"period_init_ms": 50, "period_max_ms": 1000, "period_increase_factor": 2}"#
+                        .into(),
+                )?;
+            }
+        }
+        Ok(config)
+    }
+
+    /// Build the configuration and open the session.
+    pub fn open(
+        &self,
+        role: DefaultRole,
+        connect_wait: Duration,
+    ) -> Result<zenoh::Session, SessionError> {
+        use zenoh::Wait;
+        let config = self.to_config(role, connect_wait)?;
+        zenoh::open(config)
+            .wait()
+            .map_err(|e| SessionError::Open(e.to_string()))
+    }
+}
+
+/// The Zenoh encoding of every postcard message of ours.
+pub fn wire_encoding() -> Encoding {
+    Encoding::APPLICATION_OCTET_STREAM.with_schema(crate::wire::SCHEMA_NAME)
+}
+
+/// The mode name Zenoh reports for a `WhatAmI`, for logs.
+pub fn mode_name(w: WhatAmI) -> &'static str {
+    match w {
+        WhatAmI::Router => "router",
+        WhatAmI::Peer => "peer",
+        WhatAmI::Client => "client",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_give_a_listening_peer_and_a_connecting_client() {
+        let args = ZenohArgs::default();
+        let world = args
+            .to_config(DefaultRole::Listener, Duration::from_secs(1))
+            .unwrap();
+        assert_eq!(world.get_json("mode").unwrap(), "\"peer\"");
+        assert!(world
+            .get_json("listen/endpoints")
+            .unwrap()
+            .contains("127.0.0.1:7447"));
+        assert_eq!(
+            world.get_json("scouting/multicast/enabled").unwrap(),
+            "false"
+        );
+        let agent = args
+            .to_config(DefaultRole::Connector, Duration::from_secs(3))
+            .unwrap();
+        assert_eq!(agent.get_json("mode").unwrap(), "\"client\"");
+        assert!(agent
+            .get_json("connect/endpoints")
+            .unwrap()
+            .contains("127.0.0.1:7447"));
+    }
+
+    #[test]
+    fn a_bad_endpoint_names_the_setting() {
+        let args = ZenohArgs {
+            connect: vec!["not an endpoint".into()],
+            ..Default::default()
+        };
+        let err = args
+            .to_config(DefaultRole::Connector, Duration::from_secs(1))
+            .unwrap_err();
+        assert!(err.to_string().contains("connect/endpoints"), "{err}");
+    }
+}

@@ -1,0 +1,30 @@
+//! The run's manifest, served by the world on a queryable: enough for a process that joins
+//! (an agent, a monitor, a late or restarted one) to know the run.
+
+use serde::{Deserialize, Serialize};
+
+use super::{check_world_sender, Header, Limits, Message, WireError};
+
+/// The run as the world runs it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// Sender is the world; `tick` is the tick the world is at.
+    pub header: Header,
+    /// The swarm name (the key prefix is `enclose/<swarm>`).
+    pub swarm: String,
+    /// Number of agents.
+    pub n_agents: u32,
+    /// The run's configuration file, verbatim: every process parses and validates it with
+    /// the same code, so that pattern, law, gain, dalpha and dt cannot disagree.
+    pub config_toml: String,
+}
+
+impl Message for Manifest {
+    const KIND: &'static str = "manifest";
+    fn header(&self) -> &Header {
+        &self.header
+    }
+    fn check(&self, _limits: &Limits) -> Result<(), WireError> {
+        check_world_sender(&self.header)
+    }
+}
