@@ -1,1 +1,62 @@
-fn main() {}
+//! `enclose`: run a whole swarm from one config, or check a config.
+//!
+//! `enclose run CONFIG` starts one `enclose-world`, N `enclose-agent` and one
+//! `enclose-monitor` as separate processes talking over Zenoh on loopback, shows the
+//! monitor's progress, and exits with the monitor's verdict: 0 pass, 1 fail, 2 bad config
+//! or usage, 3 when the run could not be carried out.
+
+mod check;
+mod children;
+mod launch;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Exit code for a bad config or bad usage.
+const EXIT_USAGE: u8 = 2;
+/// Exit code for a run that could not be carried out (a process failed to start, ...).
+const EXIT_RUN_ERROR: u8 = 3;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "enclose",
+    version,
+    about = "Enclose a moving target with an optimally rotated and scaled multiagent pattern (Aranda et al. 2019), as a real swarm of processes over Zenoh."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run a swarm from a config: world, one process per agent, and a monitor.
+    Run(launch::RunArgs),
+    /// Validate a config and print the collision-avoidance condition of Theorem 5.5 for it.
+    Check {
+        /// The config (TOML).
+        config: PathBuf,
+    },
+}
+
+fn main() -> ExitCode {
+    enclose_core::logging::init("info");
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Run(args) => launch::run(&args),
+        Command::Check { config } => check::check(&config),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn cli_is_well_formed() {
+        Cli::command().debug_assert();
+    }
+}

@@ -1,1 +1,44 @@
-//! placeholder
+//! enclose-agent: one agent of the swarm. It hears only its own observation key, computes
+//! its command with enclose-core in its own frame and scale, and publishes the command and
+//! its own estimate of the optimal rotation and scale. It never talks to another agent.
+
+pub mod respond;
+
+mod run;
+
+use clap::Parser;
+use enclose_core::control::Law;
+use enclose_core::session::ZenohArgs;
+
+pub use run::{run_agent, AgentSummary};
+
+/// Command-line arguments of `enclose-agent`.
+#[derive(Debug, Clone, Parser)]
+#[command(
+    name = "enclose-agent",
+    version,
+    about = "One agent of an enclose swarm: fetches the run's manifest, then turns each observation into a command."
+)]
+pub struct AgentArgs {
+    /// This agent's id, 0-based (its place in the pattern).
+    #[arg(long)]
+    pub id: usize,
+    /// Swarm name: every key is under `enclose/<swarm>/`.
+    #[arg(long, env = "ENCLOSE_SWARM", default_value = "default")]
+    pub swarm: String,
+    /// Use this law instead of the manifest's (to run a deliberately different agent).
+    #[arg(long)]
+    pub law: Option<Law>,
+    /// Use this gain K_c (1/s) instead of the manifest's.
+    #[arg(long)]
+    pub gain: Option<f64>,
+    /// Use this dalpha (rad) instead of the manifest's.
+    #[arg(long, allow_hyphen_values = true)]
+    pub dalpha: Option<f64>,
+    /// How long to wait for the world at start, s.
+    #[arg(long, default_value_t = 60.0)]
+    pub wait_world: f64,
+    /// Zenoh session settings.
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
+}

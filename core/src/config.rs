@@ -306,6 +306,16 @@ pub fn valid_name(name: &str) -> bool {
             .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_')
 }
 
+/// The default folder of a run, `runs/<name>-<YYYYMMDD-HHMMSS>` (UTC).
+pub fn default_run_dir(name: &str, now: std::time::SystemTime) -> std::path::PathBuf {
+    let stamp = humantime::format_rfc3339_seconds(now).to_string();
+    let stamp = stamp
+        .trim_end_matches('Z')
+        .replace(['-', ':'], "")
+        .replace('T', "-");
+    std::path::Path::new("runs").join(format!("{name}-{stamp}"))
+}
+
 impl Config {
     /// Parse and validate a TOML document.
     pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
@@ -527,6 +537,15 @@ steps = 2000
             Err(ConfigError::Invalid { key, .. }) => key,
             other => panic!("expected an invalid key, got {other:?}"),
         }
+    }
+
+    #[test]
+    fn run_dirs_are_named_by_utc_time() {
+        let t = std::time::UNIX_EPOCH + std::time::Duration::from_secs(1_796_000_000);
+        assert_eq!(
+            default_run_dir("ex", t),
+            std::path::Path::new("runs/ex-20261130-005320")
+        );
     }
 
     #[test]

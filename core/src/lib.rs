@@ -16,20 +16,23 @@
 //! - [`sensing`]: what an agent senses: frame rotation, unknown scale, noise.
 //! - [`config`]: the run's TOML configuration, parsed and validated.
 //! - [`wire`]: message types and the one codec (postcard); [`keys`]: every key expression.
-//! - `session` (feature `session`): Zenoh session setup shared by every binary.
+//! - `session` and `logging` (feature `process`): Zenoh session setup and tracing, shared by
+//!   every binary.
 //!
-//! Nothing here starts a process, opens a socket or touches a file, except the `session`
-//! module, which only builds a Zenoh configuration and opens a session when asked to.
+//! Nothing here starts a process, opens a socket or touches a file, except the `process`
+//! modules, which build a Zenoh configuration, open a session and set up logging when asked to.
 
 pub mod collision;
 pub mod config;
 pub mod control;
 pub mod cost;
 pub mod keys;
+#[cfg(feature = "process")]
+pub mod logging;
 pub mod pattern;
 pub mod pattern_fit;
 pub mod sensing;
-#[cfg(feature = "session")]
+#[cfg(feature = "process")]
 pub mod session;
 pub mod target;
 pub mod wire;

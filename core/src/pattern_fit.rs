@@ -89,7 +89,7 @@ pub fn fit(pattern: &Pattern, agents: &[Vec2]) -> Result<PatternFit, FitError> {
     let k = p.hypot(p_perp);
     let s_o = k / pattern.c_s();
     let bound = two_n * q_sq.sqrt() * (pattern.c_s() / two_n).sqrt();
-    if !(k > DEGENERATE_RELATIVE * bound) || !s_o.is_finite() {
+    if k.is_nan() || k <= DEGENERATE_RELATIVE * bound || !s_o.is_finite() {
         return Err(FitError::Degenerate { s_o });
     }
     Ok(PatternFit {

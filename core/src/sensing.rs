@@ -53,7 +53,7 @@ enum Scales {
 /// Stream ids mixed into the seed, one per use, so that each use is reproducible on its own.
 const FRAME_STREAM: u64 = 0x6672_616d_6573; // "frames"
 const SCALE_STREAM: u64 = 0x7363_616c_6573; // "scales"
-const NOISE_STREAM: u64 = 0x6e6f_6973_65; // "noise"
+const NOISE_STREAM: u64 = 0x006e_6f69_7365; // "noise"
 
 /// The world's sensing model for a run: frames, scales and the noise stream.
 #[derive(Debug, Clone)]

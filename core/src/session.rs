@@ -1,4 +1,4 @@
-//! Zenoh session setup shared by every binary (feature `session`).
+//! Zenoh session setup shared by every binary (feature `process`).
 //!
 //! Every process takes the same flags ([`ZenohArgs`], flattened into its clap parser). The
 //! defaults suit one machine: the world is a peer that listens on loopback, agents and the
@@ -225,4 +225,67 @@ mod tests {
             .unwrap_err();
         assert!(err.to_string().contains("connect/endpoints"), "{err}");
     }
+}
+
+/// Fetch the run's manifest from the world's queryable, retrying until `deadline` (the
+/// world may not be up yet). Each attempt waits at most one second for a reply.
+pub fn fetch_manifest(
+    session: &zenoh::Session,
+    keys: &crate::keys::Keys,
+    deadline: std::time::Instant,
+) -> Result<crate::wire::Manifest, ManifestError> {
+    use crate::wire::{decode, Limits, Manifest};
+    use zenoh::Wait;
+    let mut last_problem = String::from("no reply");
+    loop {
+        let remaining = deadline.saturating_duration_since(std::time::Instant::now());
+        if remaining.is_zero() {
+            return Err(ManifestError::Timeout {
+                key: keys.manifest(),
+                last_problem,
+            });
+        }
+        let replies = session
+            .get(keys.manifest())
+            .timeout(remaining.min(Duration::from_secs(1)))
+            .wait()
+            .map_err(|e| ManifestError::Query(e.to_string()))?;
+        let started = std::time::Instant::now();
+        while let Ok(reply) = replies.recv() {
+            match reply.result() {
+                // The agent count is not known yet: check the header only, then the count.
+                Ok(sample) => {
+                    match decode::<Manifest>(&sample.payload().to_bytes(), &Limits { n_agents: 0 })
+                    {
+                        Ok(m) => return Ok(m),
+                        Err(e) => last_problem = format!("bad manifest: {e}"),
+                    }
+                }
+                Err(e) => last_problem = format!("error reply: {:?}", e.payload().to_bytes()),
+            }
+        }
+        // No queryable yet: the query returned at once. Do not spin.
+        if started.elapsed() < Duration::from_millis(100) {
+            std::thread::sleep(
+                Duration::from_millis(100)
+                    .min(deadline.saturating_duration_since(std::time::Instant::now())),
+            );
+        }
+    }
+}
+
+/// Why the manifest could not be had.
+#[derive(Debug, thiserror::Error)]
+pub enum ManifestError {
+    /// Nobody answered in time.
+    #[error("no manifest on {key} before the deadline ({last_problem}): is the world running, with the same --swarm, reachable at the endpoint given?")]
+    Timeout {
+        /// Key queried.
+        key: String,
+        /// The last thing that went wrong.
+        last_problem: String,
+    },
+    /// The query itself failed.
+    #[error("querying the manifest: {0}")]
+    Query(String),
 }

@@ -1,1 +1,43 @@
-//! placeholder
+//! enclose-monitor: subscribes to a run's truth and telemetry, checks the theory's
+//! invariants tick by tick, and writes `trajectory.csv`, `report.json` and `config.toml`.
+//!
+//! It is never waited for per tick: it subscribes, and the world only waits for it to be
+//! there at start (and to finish its report at the end).
+
+pub mod analysis;
+pub mod tolerance;
+pub mod trajectory;
+
+mod run;
+
+use std::path::PathBuf;
+
+use clap::Parser;
+use enclose_core::session::ZenohArgs;
+
+pub use run::{run_monitor, Outcome};
+
+/// Command-line arguments of `enclose-monitor`.
+#[derive(Debug, Clone, Parser)]
+#[command(
+    name = "enclose-monitor",
+    version,
+    about = "Watches an enclose swarm: checks the invariants live and writes trajectory.csv and report.json."
+)]
+pub struct MonitorArgs {
+    /// Swarm name: every key is under `enclose/<swarm>/`.
+    #[arg(long, env = "ENCLOSE_SWARM", default_value = "default")]
+    pub swarm: String,
+    /// Folder for trajectory.csv, report.json and config.toml [default: runs/<swarm>-<UTC time>].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// How long to wait for the world at start, s.
+    #[arg(long, default_value_t = 60.0)]
+    pub wait_world: f64,
+    /// Seconds between progress lines on stdout.
+    #[arg(long, default_value_t = 1.0)]
+    pub progress_secs: f64,
+    /// Zenoh session settings.
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
+}

@@ -1,1 +1,32 @@
-fn main() {}
+//! `enclose-world CONFIG`: see the library docs.
+
+use std::process::ExitCode;
+
+use clap::Parser;
+use enclose_world::{load_config, run_world, WorldArgs};
+
+fn main() -> ExitCode {
+    enclose_core::logging::init("info");
+    let args = WorldArgs::parse();
+    let (config, text) = match load_config(&args.config) {
+        Ok(c) => c,
+        Err(e) => {
+            tracing::error!("{e:#}");
+            return ExitCode::from(2);
+        }
+    };
+    match run_world(&args, &config, &text) {
+        Ok(summary) => {
+            tracing::info!(
+                ticks = summary.ticks,
+                wall_secs = summary.wall_secs,
+                "run complete"
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            tracing::error!("{e:#}");
+            ExitCode::from(1)
+        }
+    }
+}

@@ -1,0 +1,224 @@
+//! The agent's process loop: join, then observation in, command out, until the world goes.
+
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+use enclose_core::config::{ClockMode, Config};
+use enclose_core::control::Controller;
+use enclose_core::keys::{Keys, Role};
+use enclose_core::session::{fetch_manifest, wire_encoding, DefaultRole};
+use enclose_core::wire::{self, Command, Header, Limits, NodeId, Observation, Telemetry};
+use zenoh::qos::{CongestionControl, Priority};
+use zenoh::sample::SampleKind;
+use zenoh::Wait;
+
+use crate::respond::Brain;
+use crate::AgentArgs;
+
+/// What the agent did over its life.
+#[derive(Debug, Clone, Default)]
+pub struct AgentSummary {
+    /// Commands published.
+    pub commands: u64,
+    /// Observations rejected (undecodable, invalid, stale).
+    pub rejected: u64,
+    /// Observations with no command (degenerate configuration).
+    pub degenerate: u64,
+    /// Realtime: observations skipped because a newer one was already waiting.
+    pub skipped: u64,
+}
+
+enum Event {
+    Obs(Vec<u8>),
+    World(bool),
+}
+
+fn z(e: zenoh::Error) -> anyhow::Error {
+    anyhow::anyhow!("{e}")
+}
+
+/// Run one agent until the world leaves.
+pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
+    let keys = Keys::new(&args.swarm)?;
+    let k = args.id;
+    let wait = Duration::from_secs_f64(args.wait_world.max(0.1));
+    let deadline = Instant::now() + wait;
+    let session = args
+        .zenoh
+        .open(DefaultRole::Connector, wait)
+        .context("opening the agent's Zenoh session")?;
+
+    let (tx, rx) = mpsc::channel();
+    let world_tx = tx.clone();
+    let _world_watch = session
+        .liveliness()
+        .declare_subscriber(keys.alive(Role::World, 0))
+        .history(true)
+        .callback(move |s| {
+            let _ = world_tx.send(Event::World(s.kind() == SampleKind::Put));
+        })
+        .wait()
+        .map_err(z)?;
+    // Wait for the world's token (an event), then ask it for the manifest.
+    loop {
+        match rx.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
+            Ok(Event::World(true)) => break,
+            Ok(_) => continue,
+            Err(_) => bail!("no world on swarm `{}` within {wait:?}: start enclose-world first, with the same --swarm, reachable at the --connect endpoint", args.swarm),
+        }
+    }
+    let manifest = fetch_manifest(&session, &keys, deadline)?;
+    let config = Config::from_toml_str(&manifest.config_toml)
+        .context("the world's manifest holds an invalid config")?;
+    let n = config.n_agents();
+    if k >= n {
+        bail!(
+            "--id {k} is out of range: this run has {n} agents (ids 0..{})",
+            n - 1
+        );
+    }
+    let base = config.controller;
+    let controller = Controller::new(
+        args.law.unwrap_or(base.law()),
+        args.gain.unwrap_or(base.gain_per_sec()),
+        args.dalpha.unwrap_or(base.dalpha_rad()),
+        base.dt_secs(),
+    )
+    .context("the law, gain or dalpha given on the command line")?;
+    if controller != base {
+        tracing::warn!(agent_id = k, law = %controller.law(), gain = controller.gain_per_sec(), dalpha = controller.dalpha_rad(), "running with overrides, unlike the manifest");
+    }
+    let brain = Brain {
+        agent_id: k,
+        pattern: config.pattern.clone(),
+        controller,
+        normalise: config.normalise,
+    };
+    let realtime = config.clock.mode == ClockMode::Realtime;
+    let (congestion, priority) = if realtime {
+        (CongestionControl::Drop, Priority::RealTime)
+    } else {
+        (CongestionControl::Block, Priority::DataHigh)
+    };
+    let cmd_pub = session
+        .declare_publisher(keys.cmd(k))
+        .encoding(wire_encoding())
+        .congestion_control(congestion)
+        .priority(priority)
+        .express(true)
+        .wait()
+        .map_err(z)?;
+    let telemetry_pub = session
+        .declare_publisher(keys.telemetry(k))
+        .encoding(wire_encoding())
+        .congestion_control(CongestionControl::Drop)
+        .wait()
+        .map_err(z)?;
+    let obs_tx = tx;
+    let _obs_sub = session
+        .declare_subscriber(keys.obs(k))
+        .callback(move |s| {
+            let _ = obs_tx.send(Event::Obs(s.payload().to_bytes().into_owned()));
+        })
+        .wait()
+        .map_err(z)?;
+    let _token = session
+        .liveliness()
+        .declare_token(keys.alive(Role::Agent, k))
+        .wait()
+        .map_err(z)?;
+    tracing::info!(agent_id = k, swarm = %args.swarm, law = %controller.law(), "agent joined");
+
+    let limits = Limits { n_agents: n };
+    let mut summary = AgentSummary::default();
+    let mut last_tick: Option<u64> = None;
+    let mut seq = 0u64;
+    let mut scratch = Vec::with_capacity(n);
+    let mut buf = Vec::with_capacity(64);
+    while let Ok(mut event) = rx.recv() {
+        if realtime {
+            // Only the newest observation matters: skip to it.
+            while let Ok(newer) = rx.try_recv() {
+                match newer {
+                    Event::Obs(_) if matches!(event, Event::Obs(_)) => {
+                        summary.skipped += 1;
+                        event = newer;
+                    }
+                    other => {
+                        event = other;
+                        break;
+                    }
+                }
+            }
+        }
+        let bytes = match event {
+            Event::World(false) => break,
+            Event::World(true) => continue,
+            Event::Obs(bytes) => bytes,
+        };
+        let obs: Observation = match wire::decode(&bytes, &limits) {
+            Ok(o) => o,
+            Err(e) => {
+                summary.rejected += 1;
+                tracing::warn!(
+                    agent_id = k,
+                    rejected = summary.rejected,
+                    "dropped an observation: {e}"
+                );
+                continue;
+            }
+        };
+        if last_tick.is_some_and(|t| obs.header.tick <= t) {
+            summary.rejected += 1;
+            tracing::warn!(
+                agent_id = k,
+                tick = obs.header.tick,
+                "dropped an observation older than one already answered"
+            );
+            continue;
+        }
+        last_tick = Some(obs.header.tick);
+        let response = match brain.respond(&obs, &mut scratch) {
+            Ok(r) => r,
+            Err(e) => {
+                summary.degenerate += 1;
+                tracing::warn!(
+                    agent_id = k,
+                    tick = obs.header.tick,
+                    "no command this tick: {e}"
+                );
+                continue;
+            }
+        };
+        let command = Command {
+            header: Header::new(NodeId::Agent(k as u32), obs.header.tick, seq),
+            velocity: [response.velocity.x, response.velocity.y],
+        };
+        wire::encode_into(&command, &mut buf)?;
+        cmd_pub
+            .put(buf.as_slice())
+            .wait()
+            .map_err(z)
+            .context("publishing a command")?;
+        let telemetry = Telemetry {
+            header: Header::new(NodeId::Agent(k as u32), obs.header.tick, seq),
+            alpha_o: response.alpha_o,
+            s_o: response.s_o,
+            rejected: summary.rejected,
+            degenerate: summary.degenerate,
+        };
+        wire::encode_into(&telemetry, &mut buf)?;
+        telemetry_pub
+            .put(buf.as_slice())
+            .wait()
+            .map_err(z)
+            .context("publishing telemetry")?;
+        seq += 1;
+        summary.commands += 1;
+    }
+    if let Err(e) = session.close().wait() {
+        tracing::debug!("closing the session: {e}");
+    }
+    Ok(summary)
+}

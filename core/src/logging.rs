@@ -1,0 +1,22 @@
+//! Logging for every binary (feature `process`): `tracing` to stderr, filtered by
+//! `RUST_LOG`, with Zenoh's own chatter kept at `warn` unless asked for.
+
+/// Install the subscriber. `default` is the filter used when `RUST_LOG` is unset, e.g.
+/// `"info"`. Safe to call once per process; a second call is ignored.
+pub fn init(default: &str) {
+    use tracing_subscriber::EnvFilter;
+    let filter = EnvFilter::try_from_default_env()
+        // Zenoh warns once per peer session that gossip is off; with scouting off on
+        // purpose and no region gateways, that warning says nothing about our setup.
+        .unwrap_or_else(|_| {
+            EnvFilter::new(format!(
+                "{default},zenoh=warn,zenoh::net::routing::hat::peer=error"
+            ))
+        });
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .with_target(false)
+        .try_init();
+}

@@ -1,0 +1,90 @@
+//! Default tolerances of the monitor's checks, by mode and noise, overridable under
+//! `[monitor]`.
+//!
+//! Noise-free lockstep: the discrete-time predictions are exact up to rounding, so the
+//! tolerances are tight (1e-9). With measurement noise of standard deviation `sigma` (in
+//! sensed units; `sigma / r_min` in world units), each agent's position takes a random
+//! kick of about `u = a r sigma_w` per tick (`a = K_c dt`, `r` the gain ratio). `s_o` is
+//! `|P + i P_perp| / c_s` with `P` linear in the positions, so one tick moves it by about
+//! `u sqrt(2N / c_s)`, and over `steps` ticks it wanders by `sqrt(steps)` times that. The
+//! defaults allow 20 times this random walk (and 20 times the kick for the one-tick centroid
+//! residual); the report prints measured against tolerance, so the margin is visible.
+//! Realtime: commands answer observations one or two ticks old, mixed across agents, which
+//! perturbs the invariants by about `a |u| dt` per tick; the defaults are loose (1e-3).
+
+use enclose_core::config::{ClockMode, Config};
+use enclose_core::sensing::ScaleSpec;
+use serde::Serialize;
+
+/// The tolerance of each check.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Tolerances {
+    /// Relative error of `s_o` against its prediction.
+    pub scale_rel: f64,
+    /// Error of `alpha_o` against its prediction, rad.
+    pub angle_rad: f64,
+    /// One-tick centroid residual, length.
+    pub centroid: f64,
+    /// Relative error of `gamma_minus` against `(1 - a r)^(2k)` (exact mode only).
+    pub formation_rel: f64,
+    /// Allowed `gamma_minus(end) / gamma_minus(0)` (decay mode).
+    pub formation_ratio: f64,
+    /// Absolute floor of `gamma_minus` that counts as converged (noise floor).
+    pub formation_floor: f64,
+    /// Whether gamma_minus is checked against its exact law (`fixed`, lockstep, no noise).
+    pub formation_exact: bool,
+}
+
+/// Smallest measurement scale the run can have, for converting sensed noise to world units.
+fn min_scale(config: &Config) -> f64 {
+    match &config.sensing.scales {
+        ScaleSpec::Unit => 1.0,
+        ScaleSpec::Given(v) => v.iter().copied().fold(f64::INFINITY, f64::min),
+        ScaleSpec::Unknown { range, wobble, .. } => range[0] * (1.0 - wobble),
+    }
+}
+
+impl Tolerances {
+    /// Defaults for a run, given its initial `s_o` and gain ratio, then the overrides.
+    pub fn for_run(config: &Config, s_o: f64, gain_ratio: f64) -> Self {
+        let a = config.controller.gain_per_sec() * config.clock.dt_secs;
+        let n = config.n_agents() as f64;
+        let c_s = config.pattern.c_s();
+        let sigma_w = config.sensing.noise_std / min_scale(config);
+        let kick = a * gain_ratio * sigma_w;
+        let steps = config.clock.steps as f64;
+        let size = s_o * (c_s / (2.0 * (n + 1.0))).sqrt();
+        let realtime = config.clock.mode == ClockMode::Realtime;
+        let base = if realtime { 1e-3 } else { 1e-9 };
+        let walk = 20.0 * steps.sqrt() * kick * (2.0 * (n + 1.0) / c_s).sqrt()
+            / s_o.max(f64::MIN_POSITIVE);
+        let mut t = Tolerances {
+            scale_rel: base + walk,
+            angle_rad: base + walk,
+            centroid: base * (1.0 + size) + 20.0 * kick,
+            formation_rel: 1e-6,
+            formation_ratio: (-config.controller.gain_per_sec() * steps * config.clock.dt_secs)
+                .exp()
+                .max(1e-12),
+            formation_floor: 1e-18 * s_o * s_o * c_s
+                + 50.0 * n * n * a * gain_ratio * sigma_w * sigma_w,
+            formation_exact: !realtime
+                && sigma_w == 0.0
+                && config.controller.law() == enclose_core::control::Law::Fixed,
+        };
+        let m = &config.monitor;
+        if let Some(v) = m.scale_tolerance {
+            t.scale_rel = v;
+        }
+        if let Some(v) = m.angle_tolerance {
+            t.angle_rad = v;
+        }
+        if let Some(v) = m.centroid_tolerance {
+            t.centroid = v;
+        }
+        if let Some(v) = m.formation_ratio {
+            t.formation_ratio = v;
+        }
+        t
+    }
+}

@@ -1,0 +1,104 @@
+//! `enclose check CONFIG`: validate, then print Theorem 5.5 for the initial configuration.
+
+use std::path::Path;
+use std::process::ExitCode;
+
+use enclose_core::collision::safety_condition;
+use enclose_core::config::Config;
+use enclose_core::Vec2;
+
+use crate::EXIT_USAGE;
+
+/// Read and validate a config; on failure print why (naming the key) to stderr.
+pub fn load(path: &Path) -> Result<(Config, String), String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let config = Config::from_toml_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok((config, text))
+}
+
+#[allow(clippy::print_stdout)]
+pub fn check(path: &Path) -> ExitCode {
+    let (config, _) = match load(path) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_USAGE);
+        }
+    };
+    let c = &config;
+    println!("{}: valid", path.display());
+    println!(
+        "  {} agents, law {}, gain {} 1/s, dalpha {} rad, dt {} s, {} steps ({} s), {:?}",
+        c.n_agents(),
+        c.controller.law(),
+        c.controller.gain_per_sec(),
+        c.controller.dalpha_rad(),
+        c.clock.dt_secs,
+        c.clock.steps,
+        c.clock.steps as f64 * c.clock.dt_secs,
+        c.clock.mode
+    );
+    let mut path_at = c.target.path(c.clock.dt_secs, c.sensing.seed);
+    let target0: Vec2 = path_at.position(0);
+    let max_speed = c
+        .target
+        .path(c.clock.dt_secs, c.sensing.seed)
+        .max_speed(c.clock.steps);
+    match safety_condition(
+        &c.pattern,
+        &c.initial,
+        target0,
+        c.controller.gain_per_sec(),
+        c.safety.agent_radius,
+        c.safety.target_radius,
+    ) {
+        Ok(s) => {
+            println!(
+                "Theorem 5.5 (agent radius {}, target radius {}):",
+                c.safety.agent_radius, c.safety.target_radius
+            );
+            println!(
+                "  at t = 0: s_o = {:.6}, alpha_o = {:.6} rad",
+                s.s_o, s.alpha_o
+            );
+            if s.initial_holds() {
+                println!(
+                    "  initial condition HOLDS for all {} pairs (smallest margin {:.4})",
+                    s.pairs.len(),
+                    s.min_margin()
+                );
+            } else {
+                println!(
+                    "  initial condition FAILS for {} of {} pairs:",
+                    s.failing_pairs().count(),
+                    s.pairs.len()
+                );
+                for p in s.failing_pairs() {
+                    let j = if p.j == c.n_agents() {
+                        "target".to_string()
+                    } else {
+                        format!("agent {}", p.j)
+                    };
+                    println!("    agent {} - {}: short by {:.4}", p.i, j, -p.margin);
+                }
+                println!("  (the theorem then does not rule collisions out; the monitor still checks them)");
+            }
+            let verdict = if s.speed_holds(max_speed) {
+                "HOLDS"
+            } else {
+                "FAILS"
+            };
+            println!(
+                "  target speed bound K_c (s_o min|c_iN| - (r + r_t)) = {:.4}; the target's top speed over the run is {:.4}: {verdict}{}",
+                s.target_speed_bound,
+                max_speed,
+                if c.controller.law() == enclose_core::control::Law::Fixed { "" } else { " (the bound is proven for Controller 1 only)" }
+            );
+        }
+        Err(e) => println!(
+            "Theorem 5.5 cannot be evaluated: the initial configuration is degenerate ({e})"
+        ),
+    }
+    ExitCode::SUCCESS
+}

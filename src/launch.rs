@@ -1,0 +1,269 @@
+//! `enclose run CONFIG`: one world, N agents and a monitor as separate processes.
+
+use std::net::TcpListener;
+use std::path::PathBuf;
+use std::process::{Command, ExitCode};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+use enclose_core::config::{default_run_dir, valid_name};
+
+use crate::children::{Children, Event};
+use crate::{check, EXIT_RUN_ERROR, EXIT_USAGE};
+
+/// Arguments of `enclose run`.
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// The run's config (TOML); see configs/ for examples.
+    pub config: PathBuf,
+    /// Folder for everything the run writes [default: runs/<name>-<UTC time>].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Swarm name for the keys [default: <name>-<launcher pid>, unique on this machine].
+    #[arg(long)]
+    pub swarm: Option<String>,
+    /// Loopback port the world listens on [default: a free one].
+    #[arg(long)]
+    pub port: Option<u16>,
+    /// Give up (and stop every process) after this many seconds.
+    #[arg(long, value_name = "SECS")]
+    pub timeout: Option<f64>,
+    /// Do not forward the monitor's progress lines.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// A free TCP port on loopback: bind port 0, read it, release it.
+fn free_port() -> Result<u16> {
+    let l = TcpListener::bind("127.0.0.1:0").context("finding a free loopback port")?;
+    Ok(l.local_addr()?.port())
+}
+
+/// The sibling binary `name` next to our own executable.
+fn sibling(name: &str) -> Result<PathBuf> {
+    let me = std::env::current_exe().context("locating the enclose executable")?;
+    let path = me.with_file_name(name);
+    if !path.exists() {
+        bail!(
+            "{} not found next to {}: build the whole workspace (`cargo build --release`)",
+            name,
+            me.display()
+        );
+    }
+    Ok(path)
+}
+
+#[allow(clippy::print_stdout)]
+fn say(line: &str) {
+    println!("{line}");
+}
+
+/// Run and map the outcome to the exit code.
+pub fn run(args: &RunArgs) -> ExitCode {
+    let (config, _) = match check::load(&args.config) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_USAGE);
+        }
+    };
+    if let Some(s) = &args.swarm {
+        if !valid_name(s) {
+            eprintln!("error: --swarm `{s}` must be 1-64 ASCII letters, digits, `-` or `_`");
+            return ExitCode::from(EXIT_USAGE);
+        }
+    }
+    match launch(args, &config) {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(EXIT_RUN_ERROR)
+        }
+    }
+}
+
+fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
+    let n = config.n_agents();
+    let swarm = args
+        .swarm
+        .clone()
+        .unwrap_or_else(|| format!("{}-{}", config.name, std::process::id()));
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| default_run_dir(&config.name, std::time::SystemTime::now()));
+    let logs = out.join("logs");
+    std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
+    let port = match args.port {
+        Some(p) => p,
+        None => free_port()?,
+    };
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let (world_bin, agent_bin, monitor_bin) = (
+        sibling("enclose-world")?,
+        sibling("enclose-agent")?,
+        sibling("enclose-monitor")?,
+    );
+
+    say(&format!(
+        "enclose: run `{}`: {n} agents, law {}, {:?}, {} steps of {} s; swarm {swarm} on {endpoint}; writing {}",
+        config.name,
+        config.controller.law(),
+        config.clock.mode,
+        config.clock.steps,
+        config.clock.dt_secs,
+        out.display()
+    ));
+    let started = Instant::now();
+    let mut children = Children::new()?;
+    let mut world = Command::new(&world_bin);
+    world
+        .arg(&args.config)
+        .args(["--swarm", &swarm, "--listen", &endpoint])
+        .arg("--out")
+        .arg(&out);
+    children.spawn("world", world, &logs.join("world.log"), false)?;
+    let mut monitor = Command::new(&monitor_bin);
+    monitor
+        .args(["--swarm", &swarm, "--connect", &endpoint])
+        .arg("--out")
+        .arg(&out);
+    children.spawn("monitor", monitor, &logs.join("monitor.log"), true)?;
+    for k in 0..n {
+        let mut agent = Command::new(&agent_bin);
+        agent.args([
+            "--id",
+            &k.to_string(),
+            "--swarm",
+            &swarm,
+            "--connect",
+            &endpoint,
+        ]);
+        children.spawn(
+            &format!("agent-{k}"),
+            agent,
+            &logs.join(format!("agent-{k}.log")),
+            false,
+        )?;
+    }
+
+    let quiet = args.quiet;
+    let mut on_line = |line: String| {
+        if !quiet {
+            say(&format!("  {line}"));
+        }
+    };
+    let deadline = args
+        .timeout
+        .map(|s| started + Duration::from_secs_f64(s.max(0.0)));
+    let mut monitor_code: Option<Option<i32>> = None;
+    let mut world_code: Option<Option<i32>> = None;
+    let mut interrupted = false;
+    let mut timed_out = false;
+    // Wait for the monitor's verdict; the world and the agents end on their own after it.
+    while monitor_code.is_none() {
+        match children.next(deadline) {
+            Some(Event::Line(line)) => on_line(line),
+            Some(Event::Exited { name, code, signal }) => {
+                if name == "monitor" {
+                    monitor_code = Some(code);
+                } else if name == "world" {
+                    world_code = Some(code);
+                    if code != Some(0) {
+                        tracing::error!(
+                            "the world exited early ({}): see {}",
+                            describe(code, signal),
+                            logs.join("world.log").display()
+                        );
+                    }
+                } else if code != Some(0) {
+                    tracing::warn!(
+                        "{name} exited ({}): see {}",
+                        describe(code, signal),
+                        logs.join(format!("{name}.log")).display()
+                    );
+                }
+            }
+            Some(Event::Interrupt) => {
+                interrupted = true;
+                break;
+            }
+            None => {
+                timed_out = true;
+                break;
+            }
+        }
+    }
+    // Let the world and the agents finish by themselves for a moment, then stop them.
+    if !interrupted && !timed_out {
+        let grace = Instant::now() + Duration::from_secs(15);
+        while !children.alive().is_empty() {
+            match children.next(Some(grace)) {
+                Some(Event::Line(l)) => on_line(l),
+                Some(Event::Exited { name, code, .. }) if name == "world" => {
+                    world_code = Some(code)
+                }
+                Some(Event::Interrupt) => {
+                    interrupted = true;
+                    break;
+                }
+                Some(_) => {}
+                None => break,
+            }
+        }
+    }
+    let lingering = children.alive();
+    let killed = children.stop_all(Duration::from_secs(3), &mut on_line);
+    if !lingering.is_empty() && !interrupted && !timed_out {
+        tracing::warn!(
+            "stopped processes that did not exit by themselves: {}",
+            lingering.join(", ")
+        );
+    }
+    if !killed.is_empty() {
+        tracing::warn!("needed SIGKILL: {}", killed.join(", "));
+    }
+    let wall = started.elapsed().as_secs_f64();
+    if interrupted {
+        say(&format!(
+            "enclose: interrupted after {wall:.1} s; every process stopped; partial output in {}",
+            out.display()
+        ));
+        return Ok(130);
+    }
+    if timed_out {
+        say(&format!(
+            "enclose: gave up after --timeout {wall:.1} s; every process stopped; see {}",
+            logs.display()
+        ));
+        return Ok(EXIT_RUN_ERROR);
+    }
+    let verdict = match monitor_code.flatten() {
+        Some(0) => 0,
+        Some(1) => 1,
+        _ => EXIT_RUN_ERROR,
+    };
+    say(&format!(
+        "enclose: {} in {wall:.1} s; world {}; files: {}/{{report.json,trajectory.csv,world.json,config.toml,logs/}}",
+        match verdict {
+            0 => "verdict PASS",
+            1 => "verdict FAIL",
+            _ => "the monitor could not finish",
+        },
+        match world_code {
+            Some(Some(0)) => "ok".to_string(),
+            Some(c) => describe(c, None),
+            None => "stopped".to_string(),
+        },
+        out.display()
+    ));
+    Ok(verdict)
+}
+
+fn describe(code: Option<i32>, signal: Option<i32>) -> String {
+    match (code, signal) {
+        (Some(c), _) => format!("exit code {c}"),
+        (None, Some(s)) => format!("signal {s}"),
+        _ => "unknown status".to_string(),
+    }
+}

@@ -1,0 +1,397 @@
+//! The world's loops: start-up, lockstep, realtime, shutdown.
+
+use std::collections::BTreeSet;
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+use enclose_core::config::{ClockMode, Config};
+use enclose_core::keys::{Keys, Role};
+use enclose_core::session::DefaultRole;
+use enclose_core::wire::{Header, Manifest, NodeId};
+use enclose_core::Vec2;
+use serde::Serialize;
+use zenoh::qos::{CongestionControl, Priority};
+
+use crate::link::{Event, Qos, WorldLink};
+use crate::sim::Simulation;
+use crate::WorldArgs;
+
+/// What the world saw over a run; written to `world.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct WorldSummary {
+    /// Swarm name.
+    pub swarm: String,
+    /// Clock mode.
+    pub mode: String,
+    /// Ticks run (steps + 1 when complete).
+    pub ticks: u64,
+    /// Wall time from tick 0 to the last tick, s.
+    pub wall_secs: f64,
+    /// Ticks per wall-clock second.
+    pub ticks_per_sec: f64,
+    /// Missed commands per agent.
+    pub missed: Vec<u64>,
+    /// Commands rejected (undecodable, invalid, wrong sender).
+    pub rejected: u64,
+    /// Commands that arrived for a tick other than the current one (lockstep) or older than
+    /// the newest one held (realtime).
+    pub stale: u64,
+    /// Second commands for a tick already answered.
+    pub duplicates: u64,
+    /// Realtime: ticks the world itself started late by more than one period.
+    pub overruns: u64,
+    /// Liveliness changes of agents during the run: (tick, agent id, present).
+    pub liveliness: Vec<(u64, usize, bool)>,
+}
+
+/// Who is there.
+#[derive(Debug)]
+struct Presence {
+    agents: Vec<bool>,
+    monitors: BTreeSet<usize>,
+}
+
+impl Presence {
+    fn apply(&mut self, role: Role, id: usize, present: bool) -> bool {
+        match role {
+            Role::Agent if id < self.agents.len() => {
+                let changed = self.agents[id] != present;
+                self.agents[id] = present;
+                changed
+            }
+            Role::Monitor => {
+                if present {
+                    self.monitors.insert(id)
+                } else {
+                    self.monitors.remove(&id)
+                }
+            }
+            _ => false,
+        }
+    }
+
+    fn missing_agents(&self) -> Vec<usize> {
+        (0..self.agents.len())
+            .filter(|&k| !self.agents[k])
+            .collect()
+    }
+}
+
+/// How often a stream of rejections is logged: the first few, then every hundredth.
+fn worth_logging(count: u64) -> bool {
+    count <= 5 || count % 100 == 0
+}
+
+/// Run the world for `config` until the last tick, then wait for the monitor to finish.
+pub fn run_world(args: &WorldArgs, config: &Config, config_text: &str) -> Result<WorldSummary> {
+    let keys = Keys::new(&args.swarm)?;
+    let n = config.n_agents();
+    let session = args
+        .zenoh
+        .open(DefaultRole::Listener, config.clock.startup_timeout)
+        .context("opening the world's Zenoh session")?;
+    let qos = match config.clock.mode {
+        ClockMode::Lockstep => Qos {
+            congestion: CongestionControl::Block,
+            priority: Priority::DataHigh,
+        },
+        ClockMode::Realtime => Qos {
+            congestion: CongestionControl::Drop,
+            priority: Priority::RealTime,
+        },
+    };
+    let manifest = Manifest {
+        header: Header::new(NodeId::World, 0, 0),
+        swarm: args.swarm.clone(),
+        n_agents: n as u32,
+        config_toml: config_text.to_string(),
+    };
+    let mut link = WorldLink::open(&session, &keys, manifest, qos)?;
+    let wait_monitor = config.clock.wait_for_monitor && !args.no_monitor;
+    tracing::info!(swarm = %args.swarm, agents = n, mode = ?config.clock.mode, "world up, waiting for {n} agents{}", if wait_monitor { " and a monitor" } else { "" });
+
+    let mut presence = Presence {
+        agents: vec![false; n],
+        monitors: BTreeSet::new(),
+    };
+    let deadline = Instant::now() + config.clock.startup_timeout;
+    while !presence.missing_agents().is_empty() || (wait_monitor && presence.monitors.is_empty()) {
+        match link.next_event(deadline) {
+            Some(Event::Liveliness { role, id, present }) => {
+                if presence.apply(role, id, present) {
+                    tracing::debug!(?role, id, present, "liveliness");
+                }
+            }
+            Some(_) => {}
+            None => {
+                let missing = presence.missing_agents();
+                let mut what = Vec::new();
+                if !missing.is_empty() {
+                    what.push(format!(
+                        "agents {missing:?} (start them with `enclose-agent --id K --swarm {}`)",
+                        args.swarm
+                    ));
+                }
+                if wait_monitor && presence.monitors.is_empty() {
+                    what.push("a monitor (or pass --no-monitor)".to_string());
+                }
+                bail!(
+                    "start-up timed out after {:?} waiting for {}",
+                    config.clock.startup_timeout,
+                    what.join(" and ")
+                );
+            }
+        }
+    }
+    let unmatched = link.wait_matching(wait_monitor, deadline)?;
+    if !unmatched.is_empty() {
+        bail!("agents {unmatched:?} hold a liveliness token but have no subscriber on their observation key");
+    }
+    tracing::info!("everyone is here: starting tick 0");
+
+    let mut summary = WorldSummary {
+        swarm: args.swarm.clone(),
+        mode: format!("{:?}", config.clock.mode).to_lowercase(),
+        ticks: 0,
+        wall_secs: 0.0,
+        ticks_per_sec: 0.0,
+        missed: vec![0; n],
+        rejected: 0,
+        stale: 0,
+        duplicates: 0,
+        overruns: 0,
+        liveliness: Vec::new(),
+    };
+    let mut sim = Simulation::new(config);
+    let started = Instant::now();
+    match config.clock.mode {
+        ClockMode::Lockstep => lockstep(config, &mut link, &mut sim, &mut presence, &mut summary)?,
+        ClockMode::Realtime => realtime(config, &mut link, &mut sim, &mut presence, &mut summary)?,
+    }
+    summary.wall_secs = started.elapsed().as_secs_f64();
+    summary.ticks_per_sec = summary.ticks as f64 / summary.wall_secs.max(1e-9);
+    tracing::info!(
+        ticks = summary.ticks,
+        ticks_per_sec = format!("{:.0}", summary.ticks_per_sec),
+        missed = summary.missed.iter().sum::<u64>(),
+        rejected = summary.rejected,
+        "last tick done"
+    );
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let path = dir.join("world.json");
+        std::fs::write(&path, serde_json::to_string_pretty(&summary)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+
+    // Let the monitor read the last state and write its report before we go: it leaves
+    // when it is done, and agents leave when we do.
+    if !presence.monitors.is_empty() {
+        let deadline = Instant::now() + Duration::from_secs(60);
+        while !presence.monitors.is_empty() {
+            match link.next_event(deadline) {
+                Some(Event::Liveliness { role, id, present }) => {
+                    presence.apply(role, id, present);
+                }
+                Some(_) => {}
+                None => {
+                    tracing::warn!(
+                        "the monitor did not finish within 60 s of the last tick; leaving anyway"
+                    );
+                    break;
+                }
+            }
+        }
+    }
+    drop(link);
+    if let Err(e) = zenoh::Wait::wait(session.close()) {
+        tracing::warn!("closing the session: {e}");
+    }
+    Ok(summary)
+}
+
+fn note_rejected(summary: &mut WorldSummary, key: &str, reason: &str) {
+    summary.rejected += 1;
+    if worth_logging(summary.rejected) {
+        tracing::warn!(
+            key,
+            rejected = summary.rejected,
+            "rejected a command: {reason}"
+        );
+    }
+}
+
+fn note_liveliness(
+    summary: &mut WorldSummary,
+    presence: &mut Presence,
+    tick: u64,
+    role: Role,
+    id: usize,
+    present: bool,
+) {
+    if presence.apply(role, id, present) && role == Role::Agent {
+        summary.liveliness.push((tick, id, present));
+        if present {
+            tracing::info!(agent_id = id, tick, "agent is back");
+        } else {
+            tracing::warn!(
+                agent_id = id,
+                tick,
+                "agent is gone: its commands count as missed until it returns"
+            );
+        }
+    }
+}
+
+fn lockstep(
+    config: &Config,
+    link: &mut WorldLink,
+    sim: &mut Simulation,
+    presence: &mut Presence,
+    summary: &mut WorldSummary,
+) -> Result<()> {
+    let n = config.n_agents();
+    let steps = config.clock.steps;
+    let mut commands: Vec<Option<Vec2>> = vec![None; n];
+    for tick in 0..=steps {
+        let last = tick == steps;
+        link.set_tick(tick);
+        for (k, obs) in sim.observe_all(tick, tick, last).iter().enumerate() {
+            link.publish_obs(k, obs)?;
+        }
+        commands.iter_mut().for_each(|c| *c = None);
+        let deadline = Instant::now() + config.clock.command_timeout;
+        while (0..n).any(|k| presence.agents[k] && commands[k].is_none()) {
+            match link.next_event(deadline) {
+                Some(Event::Command {
+                    agent_id, command, ..
+                }) => {
+                    if command.header.tick != tick {
+                        summary.stale += 1;
+                    } else if commands[agent_id].is_some() {
+                        summary.duplicates += 1;
+                    } else {
+                        commands[agent_id] =
+                            Some(Vec2::new(command.velocity[0], command.velocity[1]));
+                    }
+                }
+                Some(Event::Rejected { key, reason }) => note_rejected(summary, &key, &reason),
+                Some(Event::Liveliness { role, id, present }) => {
+                    note_liveliness(summary, presence, tick, role, id, present)
+                }
+                None => break,
+            }
+        }
+        let mut missed = Vec::new();
+        for (k, c) in commands.iter().enumerate() {
+            if c.is_none() {
+                summary.missed[k] += 1;
+                missed.push(k as u32);
+                if presence.agents[k] && worth_logging(summary.missed[k]) {
+                    tracing::warn!(
+                        agent_id = k,
+                        tick,
+                        "no command within {:?}: the agent does not move this tick",
+                        config.clock.command_timeout
+                    );
+                }
+            }
+        }
+        let velocities = sim.world_velocities(&commands);
+        let state = sim.state(
+            tick,
+            tick,
+            &velocities,
+            missed,
+            vec![0; n],
+            summary.rejected,
+            last,
+        );
+        link.publish_state(&state)?;
+        sim.step(&velocities);
+        summary.ticks = tick + 1;
+    }
+    Ok(())
+}
+
+fn realtime(
+    config: &Config,
+    link: &mut WorldLink,
+    sim: &mut Simulation,
+    presence: &mut Presence,
+    summary: &mut WorldSummary,
+) -> Result<()> {
+    let n = config.n_agents();
+    let steps = config.clock.steps;
+    let period = Duration::from_secs_f64(config.clock.dt_secs);
+    // The newest command of each agent: (tick it answers, velocity, when it arrived).
+    let mut newest: Vec<Option<(u64, Vec2, Instant)>> = vec![None; n];
+    let start = Instant::now();
+    for tick in 0..=steps {
+        let last = tick == steps;
+        let due = start + period * tick as u32;
+        let now = Instant::now();
+        if now < due {
+            std::thread::sleep(due - now);
+        } else if now > due + period {
+            summary.overruns += 1;
+        }
+        while let Some(event) = link.try_event() {
+            match event {
+                Event::Command {
+                    agent_id,
+                    command,
+                    received,
+                } => match newest[agent_id] {
+                    Some((t, ..)) if t > command.header.tick => summary.stale += 1,
+                    Some((t, ..)) if t == command.header.tick => summary.duplicates += 1,
+                    _ => {
+                        newest[agent_id] = Some((
+                            command.header.tick,
+                            Vec2::new(command.velocity[0], command.velocity[1]),
+                            received,
+                        ))
+                    }
+                },
+                Event::Rejected { key, reason } => note_rejected(summary, &key, &reason),
+                Event::Liveliness { role, id, present } => {
+                    note_liveliness(summary, presence, tick, role, id, present)
+                }
+            }
+        }
+        let now = Instant::now();
+        let mut missed = Vec::new();
+        let mut ages = vec![0u64; n];
+        let commands: Vec<Option<Vec2>> = (0..n)
+            .map(|k| match newest[k] {
+                Some((t, u, at)) if now.duration_since(at) <= config.clock.agent_timeout => {
+                    ages[k] = tick.saturating_sub(t);
+                    Some(u)
+                }
+                _ => {
+                    summary.missed[k] += 1;
+                    missed.push(k as u32);
+                    None
+                }
+            })
+            .collect();
+        let velocities = sim.world_velocities(&commands);
+        let state = sim.state(
+            tick,
+            tick,
+            &velocities,
+            missed,
+            ages,
+            summary.rejected,
+            last,
+        );
+        link.set_tick(tick);
+        link.publish_state(&state)?;
+        for (k, obs) in sim.observe_all(tick, tick, last).iter().enumerate() {
+            link.publish_obs(k, obs)?;
+        }
+        sim.step(&velocities);
+        summary.ticks = tick + 1;
+    }
+    Ok(())
+}

@@ -1,0 +1,180 @@
+//! The simulation itself, with no I/O: positions, the target's path, the sensing model, and
+//! the zero-order-hold integrator `q_i(t_k+1) = q_i(t_k) + dt u_i`.
+
+use enclose_core::config::Config;
+use enclose_core::sensing::SensingModel;
+use enclose_core::target::TargetPath;
+use enclose_core::wire::{Header, NodeId, Observation, Point, State};
+use enclose_core::Vec2;
+
+/// The world's state between ticks.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    dt_secs: f64,
+    agents: Vec<Vec2>,
+    target: TargetPath,
+    sensing: SensingModel,
+    scratch: Vec<Vec2>,
+}
+
+fn point(v: Vec2) -> Point {
+    [v.x, v.y]
+}
+
+impl Simulation {
+    /// The simulation at t = 0 for a validated config.
+    pub fn new(config: &Config) -> Self {
+        let s = &config.sensing;
+        Self {
+            dt_secs: config.clock.dt_secs,
+            agents: config.initial.clone(),
+            target: config.target.path(config.clock.dt_secs, s.seed),
+            sensing: SensingModel::new(
+                config.n_agents(),
+                &s.frames,
+                &s.scales,
+                s.noise_std,
+                s.seed,
+            ),
+            scratch: Vec::with_capacity(config.n_agents()),
+        }
+    }
+
+    /// Number of agents.
+    pub fn n_agents(&self) -> usize {
+        self.agents.len()
+    }
+
+    /// World-frame agent positions now.
+    pub fn agents(&self) -> &[Vec2] {
+        &self.agents
+    }
+
+    /// The target's position at `tick`.
+    pub fn target_at(&mut self, tick: u64) -> Vec2 {
+        self.target.position(tick)
+    }
+
+    /// What every agent senses at `tick`, agent by agent (this draws the tick's noise, so
+    /// call it once per tick). `seq` is the observation's sequence number.
+    pub fn observe_all(&mut self, tick: u64, seq: u64, last: bool) -> Vec<Observation> {
+        let t = tick as f64 * self.dt_secs;
+        let target = self.target.position(tick);
+        (0..self.agents.len())
+            .map(|k| {
+                let target_rel =
+                    self.sensing
+                        .observe(k, t, &self.agents, target, &mut self.scratch);
+                Observation {
+                    header: Header::new(NodeId::World, tick, seq),
+                    agents: self.scratch.iter().map(|v| point(*v)).collect(),
+                    target: point(target_rel),
+                    last,
+                }
+            })
+            .collect()
+    }
+
+    /// Turn each agent's command (in its own frame; `None` if missed) into the world-frame
+    /// velocity it gets: `R(theta_k)^T u`, or zero.
+    pub fn world_velocities(&self, commands: &[Option<Vec2>]) -> Vec<Vec2> {
+        commands
+            .iter()
+            .enumerate()
+            .map(|(k, u)| {
+                u.map(|u| self.sensing.to_world(k, u))
+                    .unwrap_or_else(Vec2::zeros)
+            })
+            .collect()
+    }
+
+    /// The truth at `tick` with the velocities about to be applied.
+    #[allow(clippy::too_many_arguments)]
+    pub fn state(
+        &mut self,
+        tick: u64,
+        seq: u64,
+        velocities: &[Vec2],
+        missed: Vec<u32>,
+        command_age: Vec<u64>,
+        rejected: u64,
+        last: bool,
+    ) -> State {
+        let t = tick as f64 * self.dt_secs;
+        State {
+            header: Header::new(NodeId::World, tick, seq),
+            t,
+            target: point(self.target.position(tick)),
+            agents: self.agents.iter().map(|v| point(*v)).collect(),
+            velocities: velocities.iter().map(|v| point(*v)).collect(),
+            scales: (0..self.agents.len())
+                .map(|k| self.sensing.scale(k, t))
+                .collect(),
+            frames: self.sensing.frames_rad().to_vec(),
+            missed,
+            command_age,
+            rejected,
+            last,
+        }
+    }
+
+    /// One zero-order-hold step: `q += dt u`.
+    pub fn step(&mut self, velocities: &[Vec2]) {
+        for (q, u) in self.agents.iter_mut().zip(velocities) {
+            *q += u * self.dt_secs;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use enclose_core::pattern_fit::fit;
+
+    const CONFIG: &str = r#"
+name = "sim"
+[swarm]
+law = "fixed"
+gain = 2.0
+pattern = [[0.0, 0.0], [2.0, 0.0], [1.0, 1.5]]
+initial = [[0.2, 0.1], [2.5, -0.3], [0.8, 2.0]]
+[target]
+motion = "linear"
+start = [1.0, 0.5]
+velocity = [0.3, 0.1]
+[sensing]
+frames = "random"
+seed = 9
+"#;
+
+    /// Agents computing in their own random frames move the team exactly as in the global
+    /// frame (eq. 38): s_o and alpha_o stay constant in discrete time under Controller 1.
+    #[test]
+    fn controller_1_in_random_frames_keeps_s_o_and_alpha_o() {
+        let config = Config::from_toml_str(CONFIG).unwrap();
+        let mut sim = Simulation::new(&config);
+        let f0 = fit(&config.pattern, sim.agents()).unwrap();
+        for tick in 0..500 {
+            let obs = sim.observe_all(tick, tick, false);
+            let commands: Vec<Option<Vec2>> = obs
+                .iter()
+                .enumerate()
+                .map(|(k, o)| {
+                    let m: Vec<Vec2> = o.agents.iter().map(|p| Vec2::new(p[0], p[1])).collect();
+                    let f = fit(&config.pattern, &m).unwrap();
+                    Some(config.controller.command(
+                        &config.pattern,
+                        k,
+                        &f,
+                        Vec2::new(o.target[0], o.target[1]),
+                    ))
+                })
+                .collect();
+            let v = sim.world_velocities(&commands);
+            sim.step(&v);
+        }
+        let f = fit(&config.pattern, sim.agents()).unwrap();
+        assert!((f.s_o - f0.s_o).abs() <= 1e-12 * f0.s_o);
+        assert!(enclose_core::wrap_angle(f.alpha_o - f0.alpha_o).abs() <= 1e-12);
+    }
+}
