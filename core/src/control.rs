@@ -159,6 +159,11 @@ impl Controller {
         self.dt_secs
     }
 
+    /// The law's reference factor: `(s / s_o, alpha - alpha_o)`.
+    pub fn reference_factor(&self) -> (f64, f64) {
+        (self.scale_factor, self.angle_offset_rad)
+    }
+
     /// The `(s, alpha)` this law feeds into eq. (17), given the agent's fit.
     pub fn reference(&self, fit: &PatternFit) -> (f64, f64) {
         (

@@ -10,6 +10,8 @@
 //! - [`control`]: Controller 1 (`fixed`), Controller 2 as printed (`rotating`) and the
 //!   sampled-exact Controller 2 (`rotating-sampled`), plus the per-tick prediction of how
 //!   `s_o` and `alpha_o` move under each law in discrete time.
+//! - [`closed_loop`]: the sampled closed loop in complex form, for predicting the team from
+//!   the truth when agents act on observations of different ages.
 //! - [`cost`]: the cost functions gamma (eq. 14) and gamma_minus (eq. 15).
 //! - [`collision`]: the collision-avoidance conditions of Theorem 5.5.
 //! - [`target`]: target motions evaluated at each tick.
@@ -22,6 +24,7 @@
 //! Nothing here starts a process, opens a socket or touches a file, except the `process`
 //! modules, which build a Zenoh configuration, open a session and set up logging when asked to.
 
+pub mod closed_loop;
 pub mod collision;
 pub mod config;
 pub mod control;

@@ -3,18 +3,27 @@
 //! `gamma_minus` with what the law predicts in discrete time, and keeps the worst error of
 //! each check with the tick it happened at.
 //!
-//! Predictions (see [`enclose_core::control::Controller::step_prediction`]): with
-//! `a = K_c dt` and the common gain ratio `r_k` at tick k (1 for metric sensing, the true
-//! `1/|q_i - q_j|` of the agreed pair when agents normalise, the agents' `r_k(t)` otherwise),
-//! tick k to k+1 multiplies `s_o` by the law's factor and turns `alpha_o` by the law's
-//! angle; the centroid obeys `p_k+1 = p_k + a r_k (q_target(t_k) - p_k)` (Theorem 5.4); under
-//! `fixed`, `gamma_minus` shrinks by `(1 - a r_k)^2`.
+//! Predictions come from [`enclose_core::closed_loop::law_step`]: from the truth of the
+//! tick each agent acted on (its command's age, 0 in lockstep), with the common gain ratio
+//! `r` of that tick (1 for metric sensing, the true `1/|q_i - q_j|` of the agreed pair when
+//! agents normalise, the mean of the agents' `r_k(t)` otherwise), the law gives the change of
+//! `z = P + i P_perp` and of the centroid over the tick. The error between measured and
+//! predicted `z` is accumulated over the run; its part along `z` is the relative error of
+//! `s_o`, its part across `z` the error of `alpha_o`. In lockstep this reproduces the closed
+//! forms of DESIGN.md: `s_o` constant (or growing by `sqrt(1 + (a tan(da))^2)` per tick for
+//! the printed Controller 2), `alpha_o` constant or turning by the law's angle per tick, the
+//! centroid obeying `p_k+1 = p_k + a r (q_target(t_k) - p_k)` (Theorem 5.4). A missed
+//! command is predicted as if the agent had acted: the theory does not know faults, so a
+//! fault shows as a violation. Under `fixed`, `gamma_minus` shrinks by `(1 - a r)^2`.
 
+use std::collections::VecDeque;
+
+use enclose_core::closed_loop::{law_step, z_of, TickView};
 use enclose_core::collision::safety_condition;
 use enclose_core::config::Config;
 use enclose_core::cost::costs;
 use enclose_core::wire::{State, Telemetry};
-use enclose_core::{wrap_angle, Vec2};
+use enclose_core::Vec2;
 use serde::Serialize;
 
 use crate::tolerance::Tolerances;
@@ -129,17 +138,23 @@ pub struct TickRecord {
     pub centroid_distance: f64,
 }
 
-/// The previous tick, to predict the current one from.
+/// A recent tick, to predict later ones from.
 #[derive(Debug, Clone)]
-struct Previous {
+struct Past {
     tick: u64,
-    s_pred: f64,
-    alpha_pred: f64,
-    gm_pred: f64,
-    centroid: Vec2,
+    agents: Vec<Vec2>,
     target: Vec2,
+    centroid: Vec2,
+    z: nalgebra::Complex<f64>,
     gain_ratio: f64,
+    /// Age of each agent's command applied over this tick (0 for a missed one: the theory
+    /// assumes every agent acted on this tick).
+    ages: Vec<u64>,
+    gm_pred: f64,
 }
+
+/// How many past ticks are kept for commands that answer old observations.
+const HISTORY: usize = 64;
 
 /// Theorem 5.5 evaluated on the first tick seen.
 #[derive(Debug, Clone, Serialize)]
@@ -161,7 +176,8 @@ pub struct Preconditions {
 pub struct Analyzer {
     config: Config,
     tol: Option<Tolerances>,
-    prev: Option<Previous>,
+    history: VecDeque<Past>,
+    z_error: nalgebra::Complex<f64>,
     first: Option<TickRecord>,
     last: Option<TickRecord>,
     scale: Option<Check>,
@@ -178,6 +194,8 @@ pub struct Analyzer {
     pub ticks: u64,
     /// Ticks the monitor expected but did not see (gaps in the tick sequence).
     pub ticks_missing: u64,
+    /// Ticks whose prediction needed a tick older than the history kept (not checked).
+    pub ticks_unchecked: u64,
     /// Missed commands per agent, as the world reported them.
     pub missed: Vec<u64>,
     /// Ticks at which at least one command was missed.
@@ -218,7 +236,8 @@ impl Analyzer {
         Self {
             config,
             tol: None,
-            prev: None,
+            history: VecDeque::with_capacity(HISTORY),
+            z_error: nalgebra::Complex::new(0.0, 0.0),
             first: None,
             last: None,
             scale: None,
@@ -233,6 +252,7 @@ impl Analyzer {
             preconditions: None,
             ticks: 0,
             ticks_missing: 0,
+            ticks_unchecked: 0,
             missed: vec![0; n],
             ticks_with_missed: 0,
             world_rejected: 0,
@@ -329,31 +349,49 @@ impl Analyzer {
         }
         self.world_rejected = state.rejected;
 
-        let contiguous = self.prev.as_ref().is_some_and(|p| p.tick + 1 == tick);
-        if let Some(p) = &self.prev {
+        let z = z_of(&cfg.pattern, &agents);
+        let mut ages: Vec<u64> = state.command_age.clone();
+        for &k in &state.missed {
+            ages[k as usize] = 0;
+        }
+        let prev = self.history.back().filter(|p| p.tick + 1 == tick).cloned();
+        if let Some(p) = self.history.back() {
             if tick > p.tick + 1 {
                 self.ticks_missing += tick - p.tick - 1;
             }
         }
-        let next = match (&self.prev, contiguous) {
-            (Some(p), true) => {
-                let step = cfg.controller.step_prediction(p.gain_ratio);
-                let s_pred = p.s_pred * step.scale_factor;
-                let alpha_pred = p.alpha_pred + step.turn_rad;
+        let sources: Option<Vec<TickView>> = prev.as_ref().and_then(|p| {
+            (0..n)
+                .map(|i| {
+                    let j = p.tick.checked_sub(p.ages[i])?;
+                    let src = self.history.iter().find(|h| h.tick == j)?;
+                    Some(TickView {
+                        agents: &src.agents,
+                        target: src.target,
+                        z: src.z,
+                        gain_ratio: src.gain_ratio,
+                    })
+                })
+                .collect()
+        });
+        let gm_pred = match (&prev, sources) {
+            (Some(p), Some(sources)) => {
+                let step = law_step(&cfg.controller, &cfg.pattern, &sources);
                 let gm_pred = p.gm_pred * (1.0 - a * p.gain_ratio).powi(2);
                 self.max_target_speed = self
                     .max_target_speed
                     .max((target - p.target).norm() / cfg.clock.dt_secs);
                 let tol = self.tol.expect("tolerances are set on the first tick");
+                self.z_error += z - (p.z + step.dz);
+                let along = self.z_error * z.conj() / z.norm_sqr();
                 if let Some(ch) = self.scale.as_mut() {
-                    ch.observe(tick, (s_o - s_pred).abs() / s_pred);
+                    ch.observe(tick, along.re.abs());
                 }
                 if let Some(ch) = self.angle.as_mut() {
-                    ch.observe(tick, wrap_angle(alpha_o - alpha_pred).abs());
+                    ch.observe(tick, along.im.abs());
                 }
                 if let Some(ch) = self.centroid.as_mut() {
-                    let predicted = p.centroid + (p.target - p.centroid) * (a * p.gain_ratio);
-                    ch.observe(tick, (centroid - predicted).norm());
+                    ch.observe(tick, (centroid - p.centroid - step.dcentroid).norm());
                 }
                 if let Some(ch) = self.formation_exact.as_mut() {
                     ch.observe(
@@ -361,31 +399,33 @@ impl Analyzer {
                         (gamma_minus - gm_pred).abs() / (gm_pred + tol.formation_floor),
                     );
                 }
-                Previous {
-                    tick,
-                    s_pred,
-                    alpha_pred,
-                    gm_pred,
-                    centroid,
-                    target,
-                    gain_ratio: ratio,
-                }
+                gm_pred
             }
-            _ => {
+            (Some(p), None) => {
+                self.ticks_unchecked += 1;
+                p.gm_pred * (1.0 - a * p.gain_ratio).powi(2)
+            }
+            (None, _) => {
                 // First tick, or after a gap: (re)anchor the predictions on what we see.
                 self.start_checks(&record, state, ratio);
-                Previous {
-                    tick,
-                    s_pred: s_o,
-                    alpha_pred: alpha_o,
-                    gm_pred: gamma_minus,
-                    centroid,
-                    target,
-                    gain_ratio: ratio,
-                }
+                self.history.clear();
+                self.z_error = nalgebra::Complex::new(0.0, 0.0);
+                gamma_minus
             }
         };
-        self.prev = Some(next);
+        if self.history.len() == HISTORY {
+            self.history.pop_front();
+        }
+        self.history.push_back(Past {
+            tick,
+            agents,
+            target,
+            centroid,
+            z,
+            gain_ratio: ratio,
+            ages,
+            gm_pred,
+        });
         self.ticks += 1;
         if state.last {
             self.complete = true;

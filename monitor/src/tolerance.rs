@@ -7,10 +7,12 @@
 //! kick of about `u = a r sigma_w` per tick (`a = K_c dt`, `r` the gain ratio). `s_o` is
 //! `|P + i P_perp| / c_s` with `P` linear in the positions, so one tick moves it by about
 //! `u sqrt(2N / c_s)`, and over `steps` ticks it wanders by `sqrt(steps)` times that. The
-//! defaults allow 20 times this random walk (and 20 times the kick for the one-tick centroid
+//! defaults allow 8 times this random walk (and 8 times the kick for the one-tick centroid
 //! residual); the report prints measured against tolerance, so the margin is visible.
-//! Realtime: commands answer observations one or two ticks old, mixed across agents, which
-//! perturbs the invariants by about `a |u| dt` per tick; the defaults are loose (1e-3).
+//! Realtime: commands answer observations one or more ticks old, mixed across agents; the
+//! monitor predicts from the tick each command answered (its age), which is exact, so the
+//! noise-free tolerances stay at 1e-9. A command that does not arrive in time is a fault and
+//! shows as a violation.
 
 use enclose_core::config::{ClockMode, Config};
 use enclose_core::sensing::ScaleSpec;
@@ -55,13 +57,13 @@ impl Tolerances {
         let steps = config.clock.steps as f64;
         let size = s_o * (c_s / (2.0 * (n + 1.0))).sqrt();
         let realtime = config.clock.mode == ClockMode::Realtime;
-        let base = if realtime { 1e-3 } else { 1e-9 };
-        let walk = 20.0 * steps.sqrt() * kick * (2.0 * (n + 1.0) / c_s).sqrt()
-            / s_o.max(f64::MIN_POSITIVE);
+        let base = 1e-9;
+        let walk =
+            8.0 * steps.sqrt() * kick * (2.0 * (n + 1.0) / c_s).sqrt() / s_o.max(f64::MIN_POSITIVE);
         let mut t = Tolerances {
             scale_rel: base + walk,
             angle_rad: base + walk,
-            centroid: base * (1.0 + size) + 20.0 * kick,
+            centroid: base * (1.0 + size) + 8.0 * kick,
             formation_rel: 1e-6,
             formation_ratio: (-config.controller.gain_per_sec() * steps * config.clock.dt_secs)
                 .exp()

@@ -326,6 +326,34 @@ fn realtime(
     let period = Duration::from_secs_f64(config.clock.dt_secs);
     // The newest command of each agent: (tick it answers, velocity, when it arrived).
     let mut newest: Vec<Option<(u64, Vec2, Instant)>> = vec![None; n];
+    // Prime: tick 0's observations go out and its commands come back before the clock
+    // starts, so that no agent starts the run without a command.
+    link.set_tick(0);
+    for (k, obs) in sim.observe_all(0, 0, steps == 0).iter().enumerate() {
+        link.publish_obs(k, obs)?;
+    }
+    let deadline = Instant::now() + config.clock.command_timeout;
+    while (0..n).any(|k| presence.agents[k] && newest[k].is_none()) {
+        match link.next_event(deadline) {
+            Some(Event::Command {
+                agent_id,
+                command,
+                received,
+            }) if command.header.tick == 0 => {
+                newest[agent_id] = Some((
+                    0,
+                    Vec2::new(command.velocity[0], command.velocity[1]),
+                    received,
+                ));
+            }
+            Some(Event::Command { .. }) => summary.stale += 1,
+            Some(Event::Rejected { key, reason }) => note_rejected(summary, &key, &reason),
+            Some(Event::Liveliness { role, id, present }) => {
+                note_liveliness(summary, presence, 0, role, id, present)
+            }
+            None => break,
+        }
+    }
     let start = Instant::now();
     for tick in 0..=steps {
         let last = tick == steps;
@@ -387,8 +415,10 @@ fn realtime(
         );
         link.set_tick(tick);
         link.publish_state(&state)?;
-        for (k, obs) in sim.observe_all(tick, tick, last).iter().enumerate() {
-            link.publish_obs(k, obs)?;
+        if tick > 0 {
+            for (k, obs) in sim.observe_all(tick, tick, last).iter().enumerate() {
+                link.publish_obs(k, obs)?;
+            }
         }
         sim.step(&velocities);
         summary.ticks = tick + 1;
