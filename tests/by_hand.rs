@@ -1,0 +1,220 @@
+//! World, agents and monitor started by hand, as a user spreads a run over machines: the same
+//! run completes and the same files appear; a killed agent does not hang the world.
+
+mod common;
+
+use std::time::Duration;
+
+use common::*;
+
+#[test]
+fn world_agents_and_monitor_by_hand_match_the_launcher() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = write_config(
+        dir.path(),
+        "hand.toml",
+        &three_agents(
+            "hand",
+            "rotating",
+            0.3,
+            400,
+            "",
+            "frames = \"random\"\nseed = 7",
+        ),
+    );
+    let port = free_port();
+    let listen = format!("tcp/127.0.0.1:{port}");
+    let swarm = swarm("hand");
+    let out = dir.path().join("out");
+    // Agents and the monitor first: they wait for the world.
+    let mut agents: Vec<Proc> = (0..3)
+        .map(|k| {
+            let mut c = agent();
+            c.args([
+                "--id",
+                &k.to_string(),
+                "--connect",
+                &listen,
+                "--swarm",
+                &swarm,
+            ]);
+            Proc::start(
+                &format!("agent-{k}"),
+                c,
+                &dir.path().join(format!("agent-{k}.log")),
+            )
+        })
+        .collect();
+    let mut m = monitor();
+    m.args(["--connect", &listen, "--swarm", &swarm])
+        .arg("--out")
+        .arg(&out);
+    let mut mon = Proc::start("monitor", m, &dir.path().join("monitor.log"));
+    let mut w = world();
+    w.arg(&config)
+        .args(["--listen", &listen, "--swarm", &swarm])
+        .arg("--out")
+        .arg(&out);
+    let mut wor = Proc::start("world", w, &dir.path().join("world.log"));
+    assert_eq!(
+        mon.wait(Duration::from_secs(120)).code(),
+        Some(0),
+        "monitor: {}",
+        std::fs::read_to_string(dir.path().join("monitor.log")).unwrap()
+    );
+    assert_eq!(wor.wait(Duration::from_secs(60)).code(), Some(0));
+    for a in &mut agents {
+        assert_eq!(
+            a.wait(Duration::from_secs(60)).code(),
+            Some(0),
+            "{} exits when the world leaves",
+            a.name
+        );
+    }
+    for f in ["trajectory.csv", "report.json", "world.json", "config.toml"] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    assert_eq!(report(&out)["verdict"], "pass");
+    // The launcher's run of the same config writes the same trajectory, byte for byte.
+    let launched = dir.path().join("launched");
+    assert!(run_config(&config, &launched, "hand-launched")
+        .status
+        .success());
+    assert!(
+        std::fs::read(out.join("trajectory.csv")).unwrap()
+            == std::fs::read(launched.join("trajectory.csv")).unwrap()
+    );
+}
+
+#[test]
+fn a_killed_agent_times_out_is_counted_and_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = write_config(
+        dir.path(),
+        "kill.toml",
+        &three_agents("kill", "fixed", 0.0, 3000, "command_timeout_ms = 300", ""),
+    );
+    let port = free_port();
+    let listen = format!("tcp/127.0.0.1:{port}");
+    let swarm = swarm("kill");
+    let out = dir.path().join("out");
+    let mut w = world();
+    w.arg(&config)
+        .args(["--listen", &listen, "--swarm", &swarm])
+        .arg("--out")
+        .arg(&out);
+    let mut wor = Proc::start("world", w, &dir.path().join("world.log"));
+    let mut agents: Vec<Proc> = (0..3)
+        .map(|k| {
+            let mut c = agent();
+            c.args([
+                "--id",
+                &k.to_string(),
+                "--connect",
+                &listen,
+                "--swarm",
+                &swarm,
+            ]);
+            Proc::start(
+                &format!("agent-{k}"),
+                c,
+                &dir.path().join(format!("agent-{k}.log")),
+            )
+        })
+        .collect();
+    let mut m = monitor();
+    m.args([
+        "--connect",
+        &listen,
+        "--swarm",
+        &swarm,
+        "--progress-secs",
+        "0.1",
+    ])
+    .arg("--out")
+    .arg(&out);
+    let mut mon = Proc::start("monitor", m, &dir.path().join("monitor.log"));
+    // Once the run is under way (the monitor reports progress), kill agent 1.
+    let mut lines = mon.lines();
+    let first = lines
+        .find(|l| l.as_ref().is_ok_and(|l| l.starts_with("tick ")))
+        .expect("progress")
+        .unwrap();
+    assert!(first.contains("missed 0"), "{first}");
+    agents[1].kill();
+    // Keep reading the monitor's stdout so it never blocks on a full pipe.
+    let reader = std::thread::spawn(move || lines.map_while(Result::ok).collect::<Vec<_>>());
+    assert_eq!(
+        mon.wait(Duration::from_secs(120)).code(),
+        Some(1),
+        "the monitor's verdict is fail"
+    );
+    assert_eq!(
+        wor.wait(Duration::from_secs(60)).code(),
+        Some(0),
+        "the world finishes the run"
+    );
+    let lines = reader.join().unwrap();
+    assert!(
+        lines.iter().any(|l| l.contains("verdict: FAIL")),
+        "{lines:?}"
+    );
+    let r = report(&out);
+    assert_eq!(r["verdict"], "fail");
+    assert_eq!(r["complete"], true);
+    let missed = r["transport"]["missed_per_agent"].as_array().unwrap();
+    assert_eq!(missed[0], 0);
+    assert!(
+        missed[1].as_u64().unwrap() > 100,
+        "agent 1 missed {:?} ticks",
+        missed[1]
+    );
+    assert_eq!(missed[2], 0);
+    assert_eq!(invariant(&r, "commands")["holds"], false);
+    let world: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("world.json")).unwrap()).unwrap();
+    let gone = world["liveliness"].as_array().unwrap();
+    assert!(
+        gone.iter().any(|e| e[1] == 1 && e[2] == false),
+        "the world saw agent 1 go: {world}"
+    );
+    for (k, a) in agents.iter_mut().enumerate() {
+        if k != 1 {
+            assert_eq!(a.wait(Duration::from_secs(60)).code(), Some(0));
+        }
+    }
+}
+
+#[test]
+fn an_agent_with_an_id_out_of_range_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = write_config(
+        dir.path(),
+        "id.toml",
+        &three_agents("id", "fixed", 0.0, 10, "startup_timeout_s = 20", ""),
+    );
+    let listen = format!("tcp/127.0.0.1:{}", free_port());
+    let swarm = swarm("badid");
+    let mut w = world();
+    w.arg(&config)
+        .args(["--listen", &listen, "--swarm", &swarm, "--no-monitor"]);
+    let _world = Proc::start("world", w, &dir.path().join("world.log"));
+    let mut c = agent();
+    c.args([
+        "--id",
+        "7",
+        "--connect",
+        &listen,
+        "--swarm",
+        &swarm,
+        "--wait-world",
+        "20",
+    ]);
+    let o = run_with_timeout(c, Duration::from_secs(60));
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("--id 7 is out of range") && stderr.contains("3 agents"),
+        "{stderr}"
+    );
+}

@@ -1,0 +1,219 @@
+//! The launcher: determinism, bad configs, `enclose check`, Ctrl-C, realtime.
+
+mod common;
+
+use std::time::Duration;
+
+use common::*;
+
+#[test]
+fn the_same_config_and_seed_give_byte_identical_trajectories() {
+    let dir = tempfile::tempdir().unwrap();
+    // Random frames, noise, time-varying unknown scales and a random-walk target: every
+    // random choice of the run, all from the seed.
+    let text = three_agents("det", "fixed", 0.0, 300, "", "frames = \"random\"\nscales = \"unknown\"\nnoise_std = 0.01\nseed = 42")
+        .replace("[swarm]", "[swarm]\nnormalise = [0, 2]")
+        .replace("motion = \"sinusoid\"\nstart = [0.5, 0.3]\nvelocity = [0.0, 0.0]\namplitude = [0.5, 0.5]\nomega = [0.5, 1.0]\nphase = [0.0, 0.0]", "motion = \"random-walk\"\nstart = [0.5, 0.3]\nspeed = 0.3");
+    let config = write_config(dir.path(), "det.toml", &text);
+    let a = dir.path().join("a");
+    let b = dir.path().join("b");
+    assert!(run_config(&config, &a, "det-a").status.success());
+    assert!(run_config(&config, &b, "det-b").status.success());
+    let ta = std::fs::read(a.join("trajectory.csv")).unwrap();
+    let tb = std::fs::read(b.join("trajectory.csv")).unwrap();
+    assert_eq!(ta.len(), tb.len());
+    assert!(
+        ta == tb,
+        "trajectory.csv differs between two runs of the same config"
+    );
+    // And it is not trivially so: the seed matters.
+    let c = dir.path().join("c");
+    let other = write_config(
+        dir.path(),
+        "det2.toml",
+        &text.replace("seed = 42", "seed = 43"),
+    );
+    assert!(run_config(&other, &c, "det-c").status.success());
+    assert!(std::fs::read(c.join("trajectory.csv")).unwrap() != ta);
+}
+
+#[test]
+fn bad_configs_exit_2_naming_the_key_and_start_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = three_agents("bad", "fixed", 0.0, 10, "", "");
+    let cases = [
+        (
+            "unknown key",
+            good.replace("gain = 1.0", "gain = 1.0\ngian = 2.0"),
+            "gian",
+        ),
+        (
+            "wrong initial length",
+            good.replace(", [0.4, 1.5]]", "]"),
+            "swarm.initial",
+        ),
+        (
+            "dalpha out of range",
+            good.replace("law = \"fixed\"", "law = \"rotating\"")
+                .replace("dalpha = 0", "dalpha = 2"),
+            "swarm.dalpha",
+        ),
+        (
+            "zero gain",
+            good.replace("gain = 1.0", "gain = 0.0"),
+            "swarm.gain",
+        ),
+        (
+            "negative gain",
+            good.replace("gain = 1.0", "gain = -1.0"),
+            "swarm.gain",
+        ),
+        ("not toml", "name = \n".to_string(), "TOML parse error"),
+    ];
+    for (what, text, key) in cases {
+        let config = write_config(dir.path(), "bad.toml", &text);
+        let out = dir.path().join("out");
+        let mut cmd = enclose();
+        cmd.arg("run").arg(&config).arg("--out").arg(&out);
+        let o = run_with_timeout(cmd, Duration::from_secs(30));
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{what}: {stderr}");
+        assert!(
+            stderr.contains(key),
+            "{what}: stderr does not name `{key}`: {stderr}"
+        );
+        assert!(
+            !out.exists(),
+            "{what}: a bad config must change nothing, but {} was created",
+            out.display()
+        );
+        let mut cmd = enclose();
+        cmd.arg("check").arg(&config);
+        let o = run_with_timeout(cmd, Duration::from_secs(30));
+        assert_eq!(o.status.code(), Some(2), "check, {what}");
+    }
+    // Usage errors are exit 2 too.
+    let o = run_with_timeout(
+        {
+            let mut c = enclose();
+            c.arg("run");
+            c
+        },
+        Duration::from_secs(30),
+    );
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn check_prints_the_theorem_5_5_condition() {
+    let dir = tempfile::tempdir().unwrap();
+    let ok = write_config(
+        dir.path(),
+        "ok.toml",
+        &three_agents("ok", "fixed", 0.0, 10, "", ""),
+    );
+    let o = run_with_timeout(
+        {
+            let mut c = enclose();
+            c.arg("check").arg(&ok);
+            c
+        },
+        Duration::from_secs(30),
+    );
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{stdout}");
+    assert!(stdout.contains("initial condition HOLDS"), "{stdout}");
+    // Two agents swapped: the initial condition fails, and the pair is named.
+    let swapped = three_agents("sw", "fixed", 0.0, 10, "", "").replace(
+        "initial = [[0.1, 0.2], [1.3, -0.1], [0.4, 1.5]]",
+        "initial = [[1.3, -0.1], [0.1, 0.2], [0.4, 1.5]]",
+    );
+    let bad = write_config(dir.path(), "sw.toml", &swapped);
+    let o = run_with_timeout(
+        {
+            let mut c = enclose();
+            c.arg("check").arg(&bad);
+            c
+        },
+        Duration::from_secs(30),
+    );
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success());
+    assert!(stdout.contains("initial condition FAILS"), "{stdout}");
+    assert!(stdout.contains("agent 0 - agent 1"), "{stdout}");
+}
+
+#[test]
+fn ctrl_c_stops_every_child() {
+    let dir = tempfile::tempdir().unwrap();
+    let swarm = swarm("ctrlc");
+    let config = write_config(
+        dir.path(),
+        "long.toml",
+        &three_agents("long", "fixed", 0.0, 10_000_000, "", ""),
+    );
+    let mut cmd = enclose();
+    cmd.arg("run")
+        .arg(&config)
+        .arg("--out")
+        .arg(dir.path().join("out"))
+        .args(["--swarm", &swarm]);
+    let mut launcher = Proc::start("enclose", cmd, &dir.path().join("launcher.log"));
+    // Wait for the run to be under way: the monitor's first progress line.
+    let mut lines = launcher.lines();
+    let progress = lines
+        .find(|l| l.as_ref().is_ok_and(|l| l.contains("tick ")))
+        .expect("a progress line")
+        .unwrap();
+    assert!(progress.contains("ticks/s"), "{progress}");
+    let children: Vec<u32> = processes_mentioning(&swarm)
+        .into_iter()
+        .filter(|&p| p != launcher.pid())
+        .collect();
+    assert_eq!(
+        children.len(),
+        5,
+        "world, monitor and three agents are running: {children:?}"
+    );
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(launcher.pid() as i32),
+        nix::sys::signal::Signal::SIGINT,
+    )
+    .unwrap();
+    let status = launcher.wait(Duration::from_secs(30));
+    assert_eq!(status.code(), Some(130));
+    let left = processes_mentioning(&swarm);
+    assert!(left.is_empty(), "processes outlived the run: {left:?}");
+}
+
+#[test]
+fn a_realtime_run_completes_and_passes() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = write_config(
+        dir.path(),
+        "rt.toml",
+        &three_agents(
+            "rt",
+            "rotating-sampled",
+            0.4,
+            200,
+            "mode = \"realtime\"",
+            "frames = \"random\"\nseed = 5",
+        ),
+    );
+    let out = dir.path().join("out");
+    let o = run_config(&config, &out, "rt");
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    let r = report(&out);
+    assert_eq!(r["mode"], "realtime");
+    assert_eq!(r["ticks"], 201);
+    let world: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("world.json")).unwrap()).unwrap();
+    // Realtime: 200 ticks of 10 ms take about 2 s of wall time, not less.
+    assert!(world["wall_secs"].as_f64().unwrap() >= 1.99, "{world}");
+}

@@ -1,0 +1,210 @@
+//! Every config in configs/ runs end to end with the real binaries over Zenoh on loopback
+//! and passes; and the trajectory it writes shows, recomputed here from the CSV alone, what
+//! the theory (in discrete time, DESIGN.md) says it should.
+
+mod common;
+
+use common::*;
+
+/// Run `configs/<name>.toml`; check the verdict and the files; return the run folder.
+fn run_paper_config(
+    name: &str,
+) -> (
+    tempfile::TempDir,
+    serde_json::Value,
+    Vec<String>,
+    Vec<Vec<f64>>,
+) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join(name);
+    let config = repo().join("configs").join(format!("{name}.toml"));
+    let output = run_config(&config, &out, name);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert_eq!(
+        output.status.code(),
+        Some(0),
+        "{name}: stdout:\n{stdout}\nstderr:\n{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    assert!(stdout.contains("verdict PASS"), "{stdout}");
+    let report = report(&out);
+    assert_eq!(report["verdict"], "pass");
+    for f in [
+        "trajectory.csv",
+        "report.json",
+        "world.json",
+        "config.toml",
+        "logs/world.log",
+        "logs/monitor.log",
+        "logs/agent-0.log",
+    ] {
+        assert!(out.join(f).exists(), "{name}: {f} missing");
+    }
+    let (header, rows) = trajectory(&out);
+    let steps = report["ticks"].as_u64().unwrap() - 1;
+    assert_eq!(rows.len() as u64, steps + 1, "one row per tick");
+    for (k, row) in rows.iter().enumerate() {
+        assert_eq!(row[0] as usize, k, "rows are ticks 0..=steps in order");
+        assert_eq!(row.len(), header.len());
+    }
+    (dir, report, header, rows)
+}
+
+fn series(header: &[String], rows: &[Vec<f64>], name: &str) -> Vec<f64> {
+    let c = column(header, name);
+    rows.iter().map(|r| r[c]).collect()
+}
+
+fn unwrap(angles: &[f64]) -> Vec<f64> {
+    let mut out = vec![angles[0]];
+    for w in angles.windows(2) {
+        let d = enclose_core_wrap(w[1] - w[0]);
+        out.push(out.last().unwrap() + d);
+    }
+    out
+}
+
+fn enclose_core_wrap(a: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let mut a = a.rem_euclid(TAU);
+    if a > PI {
+        a -= TAU;
+    }
+    a
+}
+
+#[test]
+fn fig2_example1_controller_1_holds_s_o_and_alpha_o_in_random_frames() {
+    let (_d, report, header, rows) = run_paper_config("fig2-example1");
+    let s = series(&header, &rows, "s_o");
+    let a = series(&header, &rows, "alpha_o");
+    let max_rel_s = s
+        .iter()
+        .map(|v| (v - s[0]).abs() / s[0])
+        .fold(0.0, f64::max);
+    let max_da = a
+        .iter()
+        .map(|v| enclose_core_wrap(v - a[0]).abs())
+        .fold(0.0, f64::max);
+    assert!(max_rel_s <= 1e-9, "s_o drifted by {max_rel_s:e}");
+    assert!(max_da <= 1e-9, "alpha_o drifted by {max_da:e}");
+    // The paper's example: s_o 0.97, alpha_o 0.78 rad.
+    assert!((s[0] - 0.97).abs() < 1e-3 && (a[0] - 0.78).abs() < 1e-3);
+    // gamma_minus vanishes exponentially; gamma does not (the target keeps moving).
+    let gm = series(&header, &rows, "gamma_minus");
+    let g = series(&header, &rows, "gamma");
+    assert!(
+        gm.last().unwrap() / gm[0] < 1e-12,
+        "gamma_minus {} -> {}",
+        gm[0],
+        gm.last().unwrap()
+    );
+    assert!(g.last().unwrap() / g[0] > 1e-3);
+    assert_eq!(invariant(&report, "commands")["holds"], true);
+}
+
+#[test]
+fn fig2_example2_no_distance_sensing_with_noise_does_not_drift() {
+    let (_d, report, header, rows) = run_paper_config("fig2-example2");
+    let s = series(&header, &rows, "s_o");
+    let a = series(&header, &rows, "alpha_o");
+    let max_rel_s = s
+        .iter()
+        .map(|v| (v - s[0]).abs() / s[0])
+        .fold(0.0, f64::max);
+    let max_da = a
+        .iter()
+        .map(|v| enclose_core_wrap(v - a[0]).abs())
+        .fold(0.0, f64::max);
+    // Noise makes s_o and alpha_o wander a little, but neither drifts away.
+    assert!(
+        max_rel_s < 0.01 && max_da < 0.01,
+        "s_o {max_rel_s:e}, alpha_o {max_da:e}"
+    );
+    assert!(
+        max_rel_s > 1e-6,
+        "with noise the truth is not exactly constant: {max_rel_s:e}"
+    );
+    let gm = series(&header, &rows, "gamma_minus");
+    assert!(gm.last().unwrap() < &(gm[0] * 1e-3));
+    assert_eq!(report["summary"]["tolerances"]["formation_exact"], false);
+}
+
+#[test]
+fn fig2_example3_printed_controller_2_turns_and_grows_as_sampling_predicts() {
+    let (_d, report, header, rows) = run_paper_config("fig2-example3");
+    let (gain, dt, dalpha) = (1.0f64, 0.01f64, 0.5f64);
+    let a = gain * dt;
+    let turn = (a * dalpha.tan()).atan();
+    let growth = (1.0 + (a * dalpha.tan()).powi(2)).sqrt();
+    let s = series(&header, &rows, "s_o");
+    let al = unwrap(&series(&header, &rows, "alpha_o"));
+    for k in 1..rows.len() {
+        assert!(
+            (al[k] - al[k - 1] - turn).abs() < 1e-9,
+            "tick {k}: turned {} not {turn}",
+            al[k] - al[k - 1]
+        );
+        assert!(
+            (s[k] / s[k - 1] - growth).abs() < 1e-12,
+            "tick {k}: grew {} not {growth}",
+            s[k] / s[k - 1]
+        );
+    }
+    // DESIGN.md: +3.0 % over 2000 steps at K = 1, h = 0.01, da = 0.5.
+    let total = s.last().unwrap() / s[0];
+    assert!((total - 1.030).abs() < 0.001, "{total}");
+    assert!(
+        (s[0] - 2.22).abs() < 1e-3,
+        "the paper's scale 2.22 at t = 0"
+    );
+    assert_eq!(report["law"], "rotating");
+}
+
+#[test]
+fn fig3_rotating_sampled_keeps_s_o_and_turns_exactly() {
+    let (_d, _report, header, rows) = run_paper_config("fig3-circle");
+    let (gain, dt, dalpha) = (1.0f64, 0.01f64, 0.6f64);
+    let phi = dt * gain * dalpha.tan();
+    let s = series(&header, &rows, "s_o");
+    let al = unwrap(&series(&header, &rows, "alpha_o"));
+    let max_rel_s = s
+        .iter()
+        .map(|v| (v - s[0]).abs() / s[0])
+        .fold(0.0, f64::max);
+    assert!(max_rel_s <= 1e-9, "s_o drifted by {max_rel_s:e}");
+    for k in 1..rows.len() {
+        assert!((al[k] - al[k - 1] - phi).abs() < 1e-9, "tick {k}");
+    }
+    let drift = (al.last().unwrap() - al[0] - phi * (rows.len() - 1) as f64).abs();
+    assert!(
+        drift < 1e-9,
+        "alpha_o is {drift:e} off dt K tan(da) per tick after the run"
+    );
+}
+
+/// A config added to configs/ must get a test here (and so must run and pass).
+#[test]
+fn every_config_in_configs_is_covered() {
+    let mut found: Vec<String> = std::fs::read_dir(repo().join("configs"))
+        .unwrap()
+        .flatten()
+        .filter_map(|e| {
+            e.file_name()
+                .to_str()
+                .and_then(|n| n.strip_suffix(".toml"))
+                .map(str::to_string)
+        })
+        .collect();
+    found.sort();
+    assert_eq!(
+        found,
+        [
+            "fig2-example1",
+            "fig2-example2",
+            "fig2-example3",
+            "fig3-circle"
+        ],
+        "add a test for each new config"
+    );
+}
