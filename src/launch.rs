@@ -175,6 +175,19 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
                             describe(code, signal),
                             logs.join("world.log").display()
                         );
+                        // The monitor notices that the world is gone and writes what it has.
+                        let grace = Instant::now() + Duration::from_secs(10);
+                        while monitor_code.is_none() {
+                            match children.next(Some(grace)) {
+                                Some(Event::Line(l)) => on_line(l),
+                                Some(Event::Exited { name, code, .. }) if name == "monitor" => {
+                                    monitor_code = Some(code)
+                                }
+                                Some(_) => {}
+                                None => break,
+                            }
+                        }
+                        break;
                     }
                 } else if code != Some(0) {
                     tracing::warn!(
@@ -238,7 +251,9 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
         ));
         return Ok(EXIT_RUN_ERROR);
     }
+    let world_failed = matches!(world_code, Some(c) if c != Some(0));
     let verdict = match monitor_code.flatten() {
+        _ if world_failed => EXIT_RUN_ERROR,
         Some(0) => 0,
         Some(1) => 1,
         _ => EXIT_RUN_ERROR,
@@ -248,6 +263,7 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
         match verdict {
             0 => "verdict PASS",
             1 => "verdict FAIL",
+            _ if world_failed => "the world failed",
             _ => "the monitor could not finish",
         },
         match world_code {

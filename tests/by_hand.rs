@@ -218,3 +218,44 @@ fn an_agent_with_an_id_out_of_range_says_so() {
         "{stderr}"
     );
 }
+
+#[test]
+fn the_world_names_the_agents_that_never_came() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = write_config(
+        dir.path(),
+        "late.toml",
+        &three_agents("late", "fixed", 0.0, 10, "startup_timeout_s = 3", ""),
+    );
+    let listen = format!("tcp/127.0.0.1:{}", free_port());
+    let swarm = swarm("late");
+    let mut w = world();
+    w.arg(&config)
+        .args(["--listen", &listen, "--swarm", &swarm, "--no-monitor"]);
+    let mut wor = Proc::start("world", w, &dir.path().join("world.log"));
+    let _agents: Vec<Proc> = [0, 2]
+        .iter()
+        .map(|k| {
+            let mut c = agent();
+            c.args([
+                "--id",
+                &k.to_string(),
+                "--connect",
+                &listen,
+                "--swarm",
+                &swarm,
+            ]);
+            Proc::start(
+                &format!("agent-{k}"),
+                c,
+                &dir.path().join(format!("agent-{k}.log")),
+            )
+        })
+        .collect();
+    assert_eq!(wor.wait(Duration::from_secs(60)).code(), Some(1));
+    let log = std::fs::read_to_string(dir.path().join("world.log")).unwrap();
+    assert!(
+        log.contains("start-up timed out") && log.contains("agents [1]"),
+        "{log}"
+    );
+}

@@ -217,3 +217,38 @@ fn a_realtime_run_completes_and_passes() {
     // Realtime: 200 ticks of 10 ms take about 2 s of wall time, not less.
     assert!(world["wall_secs"].as_f64().unwrap() >= 1.99, "{world}");
 }
+
+#[test]
+fn a_world_that_cannot_start_ends_the_run_with_exit_3() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = write_config(
+        dir.path(),
+        "busy.toml",
+        &three_agents("busy", "fixed", 0.0, 10, "", ""),
+    );
+    // Something else holds the port the world is told to listen on.
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = taken.local_addr().unwrap().port().to_string();
+    let swarm = swarm("busy");
+    let mut cmd = enclose();
+    cmd.arg("run")
+        .arg(&config)
+        .arg("--out")
+        .arg(dir.path().join("out"))
+        .args(["--port", &port, "--swarm", &swarm]);
+    let o = run_with_timeout(cmd, Duration::from_secs(60));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(stdout.contains("the world failed"), "{stdout}");
+    let log = std::fs::read_to_string(dir.path().join("out/logs/world.log")).unwrap();
+    assert!(
+        log.contains("Zenoh session"),
+        "the world's log says why: {log}"
+    );
+    assert!(processes_mentioning(&swarm).is_empty());
+}

@@ -215,6 +215,51 @@ mod tests {
     }
 
     #[test]
+    fn a_stock_zenoh_config_file_is_read_and_flags_apply_on_top() {
+        let dir = std::env::temp_dir().join(format!("enclose-zcfg-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("zenoh.json5");
+        std::fs::write(
+            &file,
+            r#"{ mode: "client", connect: { endpoints: ["tcp/10.0.0.1:7447"] } }"#,
+        )
+        .unwrap();
+        let args = ZenohArgs {
+            zenoh_config: Some(file.clone()),
+            ..Default::default()
+        };
+        let c = args
+            .to_config(DefaultRole::Listener, Duration::from_secs(1))
+            .unwrap();
+        assert_eq!(c.get_json("mode").unwrap(), "\"client\"");
+        assert!(c
+            .get_json("connect/endpoints")
+            .unwrap()
+            .contains("10.0.0.1:7447"));
+        let args = ZenohArgs {
+            zenoh_config: Some(file),
+            connect: vec!["tcp/127.0.0.1:9000".into()],
+            ..Default::default()
+        };
+        let c = args
+            .to_config(DefaultRole::Listener, Duration::from_secs(1))
+            .unwrap();
+        assert!(c
+            .get_json("connect/endpoints")
+            .unwrap()
+            .contains("127.0.0.1:9000"));
+        let missing = ZenohArgs {
+            zenoh_config: Some(dir.join("nope.json5")),
+            ..Default::default()
+        };
+        assert!(matches!(
+            missing.to_config(DefaultRole::Listener, Duration::from_secs(1)),
+            Err(SessionError::ConfigFile { .. })
+        ));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
     fn a_bad_endpoint_names_the_setting() {
         let args = ZenohArgs {
             connect: vec!["not an endpoint".into()],

@@ -154,16 +154,17 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
             },
             Some(Event::World(false)) => {
                 world_gone = true;
-                // Drain what the world sent before it left.
+                tracing::warn!("the world left before the last tick");
+                // Take what the world sent before it left, then stop.
                 while let Ok(e) = rx.try_recv() {
                     pending.push_back(e);
-                }
-                if pending.is_empty() {
-                    break;
                 }
             }
             Some(Event::World(true)) => {}
             None => {}
+        }
+        if world_gone && pending.is_empty() {
+            break;
         }
         if Instant::now() >= next_progress {
             next_progress += every;
@@ -187,8 +188,6 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
                     analyzer.missed.iter().sum::<u64>(),
                     if held.is_empty() { "all invariants hold".to_string() } else { format!("VIOLATED: {}", held.join(", ")) }
                 ));
-            } else if world_gone {
-                break;
             }
         }
     }
