@@ -22,42 +22,16 @@ fn world_agents_and_monitor_by_hand_match_the_launcher() {
             "frames = \"random\"\nseed = 7",
         ),
     );
-    let port = free_port();
-    let listen = format!("tcp/127.0.0.1:{port}");
-    let swarm = swarm("hand");
+    let run = ByHand::new(dir.path(), "hand");
     let out = dir.path().join("out");
+    let out_arg = out.to_str().unwrap();
     // Agents and the monitor first: they wait for the world.
-    let mut agents: Vec<Proc> = (0..3)
-        .map(|k| {
-            let mut c = agent();
-            c.args([
-                "--id",
-                &k.to_string(),
-                "--connect",
-                &listen,
-                "--swarm",
-                &swarm,
-            ]);
-            Proc::start(
-                &format!("agent-{k}"),
-                c,
-                &dir.path().join(format!("agent-{k}.log")),
-            )
-        })
-        .collect();
-    let mut m = monitor();
-    m.args(["--connect", &listen, "--swarm", &swarm])
-        .arg("--out")
-        .arg(&out);
-    let mut mon = Proc::start("monitor", m, &dir.path().join("monitor.log"));
-    let mut w = world();
-    w.arg(&config)
-        .args(["--listen", &listen, "--swarm", &swarm])
-        .arg("--out")
-        .arg(&out);
-    let mut wor = Proc::start("world", w, &dir.path().join("world.log"));
+    let mut agents = run.agents(&[0, 1, 2]);
+    let mut mon = run.monitor(&["--out", out_arg]);
+    let mut wor = run.world(&config, &["--out", out_arg]);
+    let status = mon.wait(Duration::from_secs(120));
     assert_eq!(
-        mon.wait(Duration::from_secs(120)).code(),
+        status.code(),
         Some(0),
         "monitor: {}",
         std::fs::read_to_string(dir.path().join("monitor.log")).unwrap()
@@ -94,46 +68,12 @@ fn a_killed_agent_times_out_is_counted_and_reported() {
         "kill.toml",
         &three_agents("kill", "fixed", 0.0, 3000, "command_timeout_ms = 300", ""),
     );
-    let port = free_port();
-    let listen = format!("tcp/127.0.0.1:{port}");
-    let swarm = swarm("kill");
+    let run = ByHand::new(dir.path(), "kill");
     let out = dir.path().join("out");
-    let mut w = world();
-    w.arg(&config)
-        .args(["--listen", &listen, "--swarm", &swarm])
-        .arg("--out")
-        .arg(&out);
-    let mut wor = Proc::start("world", w, &dir.path().join("world.log"));
-    let mut agents: Vec<Proc> = (0..3)
-        .map(|k| {
-            let mut c = agent();
-            c.args([
-                "--id",
-                &k.to_string(),
-                "--connect",
-                &listen,
-                "--swarm",
-                &swarm,
-            ]);
-            Proc::start(
-                &format!("agent-{k}"),
-                c,
-                &dir.path().join(format!("agent-{k}.log")),
-            )
-        })
-        .collect();
-    let mut m = monitor();
-    m.args([
-        "--connect",
-        &listen,
-        "--swarm",
-        &swarm,
-        "--progress-secs",
-        "0.1",
-    ])
-    .arg("--out")
-    .arg(&out);
-    let mut mon = Proc::start("monitor", m, &dir.path().join("monitor.log"));
+    let out_arg = out.to_str().unwrap();
+    let mut wor = run.world(&config, &["--out", out_arg]);
+    let mut agents = run.agents(&[0, 1, 2]);
+    let mut mon = run.monitor(&["--out", out_arg, "--progress-secs", "0.1"]);
     // Once the run is under way (the monitor reports progress), kill agent 1.
     let mut lines = mon.lines();
     let first = lines
@@ -178,10 +118,8 @@ fn a_killed_agent_times_out_is_counted_and_reported() {
         gone.iter().any(|e| e[1] == 1 && e[2] == false),
         "the world saw agent 1 go: {world}"
     );
-    for (k, a) in agents.iter_mut().enumerate() {
-        if k != 1 {
-            assert_eq!(a.wait(Duration::from_secs(60)).code(), Some(0));
-        }
+    for k in [0, 2] {
+        assert_eq!(agents[k].wait(Duration::from_secs(60)).code(), Some(0));
     }
 }
 
@@ -193,20 +131,16 @@ fn an_agent_with_an_id_out_of_range_says_so() {
         "id.toml",
         &three_agents("id", "fixed", 0.0, 10, "startup_timeout_s = 20", ""),
     );
-    let listen = format!("tcp/127.0.0.1:{}", free_port());
-    let swarm = swarm("badid");
-    let mut w = world();
-    w.arg(&config)
-        .args(["--listen", &listen, "--swarm", &swarm, "--no-monitor"]);
-    let _world = Proc::start("world", w, &dir.path().join("world.log"));
+    let run = ByHand::new(dir.path(), "badid");
+    let _world = run.world(&config, &["--no-monitor"]);
     let mut c = agent();
     c.args([
         "--id",
         "7",
         "--connect",
-        &listen,
+        &run.listen,
         "--swarm",
-        &swarm,
+        &run.swarm,
         "--wait-world",
         "20",
     ]);
@@ -227,31 +161,9 @@ fn the_world_names_the_agents_that_never_came() {
         "late.toml",
         &three_agents("late", "fixed", 0.0, 10, "startup_timeout_s = 3", ""),
     );
-    let listen = format!("tcp/127.0.0.1:{}", free_port());
-    let swarm = swarm("late");
-    let mut w = world();
-    w.arg(&config)
-        .args(["--listen", &listen, "--swarm", &swarm, "--no-monitor"]);
-    let mut wor = Proc::start("world", w, &dir.path().join("world.log"));
-    let _agents: Vec<Proc> = [0, 2]
-        .iter()
-        .map(|k| {
-            let mut c = agent();
-            c.args([
-                "--id",
-                &k.to_string(),
-                "--connect",
-                &listen,
-                "--swarm",
-                &swarm,
-            ]);
-            Proc::start(
-                &format!("agent-{k}"),
-                c,
-                &dir.path().join(format!("agent-{k}.log")),
-            )
-        })
-        .collect();
+    let run = ByHand::new(dir.path(), "late");
+    let mut wor = run.world(&config, &["--no-monitor"]);
+    let _agents = run.agents(&[0, 2]);
     assert_eq!(wor.wait(Duration::from_secs(60)).code(), Some(1));
     let log = std::fs::read_to_string(dir.path().join("world.log")).unwrap();
     assert!(

@@ -55,40 +55,41 @@ fn series(header: &[String], rows: &[Vec<f64>], name: &str) -> Vec<f64> {
     rows.iter().map(|r| r[c]).collect()
 }
 
+/// The largest relative change of `s_o` and the largest change of `alpha_o` from tick 0.
+fn drift(header: &[String], rows: &[Vec<f64>]) -> (f64, f64) {
+    let s = series(header, rows, "s_o");
+    let a = series(header, rows, "alpha_o");
+    let rel_s = s
+        .iter()
+        .map(|v| (v - s[0]).abs() / s[0])
+        .fold(0.0, f64::max);
+    let d_alpha = a
+        .iter()
+        .map(|v| enclose_core::wrap_angle(v - a[0]).abs())
+        .fold(0.0, f64::max);
+    (rel_s, d_alpha)
+}
+
 fn unwrap(angles: &[f64]) -> Vec<f64> {
     let mut out = vec![angles[0]];
     for w in angles.windows(2) {
-        let d = enclose_core_wrap(w[1] - w[0]);
+        let d = enclose_core::wrap_angle(w[1] - w[0]);
         out.push(out.last().unwrap() + d);
     }
     out
 }
 
-fn enclose_core_wrap(a: f64) -> f64 {
-    use std::f64::consts::{PI, TAU};
-    let mut a = a.rem_euclid(TAU);
-    if a > PI {
-        a -= TAU;
-    }
-    a
-}
-
 #[test]
 fn fig2_example1_controller_1_holds_s_o_and_alpha_o_in_random_frames() {
     let (_d, report, header, rows) = run_paper_config("fig2-example1");
-    let s = series(&header, &rows, "s_o");
-    let a = series(&header, &rows, "alpha_o");
-    let max_rel_s = s
-        .iter()
-        .map(|v| (v - s[0]).abs() / s[0])
-        .fold(0.0, f64::max);
-    let max_da = a
-        .iter()
-        .map(|v| enclose_core_wrap(v - a[0]).abs())
-        .fold(0.0, f64::max);
+    let (max_rel_s, max_da) = drift(&header, &rows);
     assert!(max_rel_s <= 1e-9, "s_o drifted by {max_rel_s:e}");
     assert!(max_da <= 1e-9, "alpha_o drifted by {max_da:e}");
     // The paper's example: s_o 0.97, alpha_o 0.78 rad.
+    let (s, a) = (
+        series(&header, &rows, "s_o"),
+        series(&header, &rows, "alpha_o"),
+    );
     assert!((s[0] - 0.97).abs() < 1e-3 && (a[0] - 0.78).abs() < 1e-3);
     // gamma_minus vanishes exponentially; gamma does not (the target keeps moving).
     let gm = series(&header, &rows, "gamma_minus");
@@ -106,16 +107,7 @@ fn fig2_example1_controller_1_holds_s_o_and_alpha_o_in_random_frames() {
 #[test]
 fn fig2_example2_no_distance_sensing_with_noise_does_not_drift() {
     let (_d, report, header, rows) = run_paper_config("fig2-example2");
-    let s = series(&header, &rows, "s_o");
-    let a = series(&header, &rows, "alpha_o");
-    let max_rel_s = s
-        .iter()
-        .map(|v| (v - s[0]).abs() / s[0])
-        .fold(0.0, f64::max);
-    let max_da = a
-        .iter()
-        .map(|v| enclose_core_wrap(v - a[0]).abs())
-        .fold(0.0, f64::max);
+    let (max_rel_s, max_da) = drift(&header, &rows);
     // Noise makes s_o and alpha_o wander a little, but neither drifts away.
     assert!(
         max_rel_s < 0.01 && max_da < 0.01,
@@ -166,20 +158,16 @@ fn fig3_rotating_sampled_keeps_s_o_and_turns_exactly() {
     let (_d, _report, header, rows) = run_paper_config("fig3-circle");
     let (gain, dt, dalpha) = (1.0f64, 0.01f64, 0.6f64);
     let phi = dt * gain * dalpha.tan();
-    let s = series(&header, &rows, "s_o");
     let al = unwrap(&series(&header, &rows, "alpha_o"));
-    let max_rel_s = s
-        .iter()
-        .map(|v| (v - s[0]).abs() / s[0])
-        .fold(0.0, f64::max);
+    let (max_rel_s, _) = drift(&header, &rows);
     assert!(max_rel_s <= 1e-9, "s_o drifted by {max_rel_s:e}");
     for k in 1..rows.len() {
         assert!((al[k] - al[k - 1] - phi).abs() < 1e-9, "tick {k}");
     }
-    let drift = (al.last().unwrap() - al[0] - phi * (rows.len() - 1) as f64).abs();
+    let off = (al.last().unwrap() - al[0] - phi * (rows.len() - 1) as f64).abs();
     assert!(
-        drift < 1e-9,
-        "alpha_o is {drift:e} off dt K tan(da) per tick after the run"
+        off < 1e-9,
+        "alpha_o is {off:e} off dt K tan(da) per tick after the run"
     );
 }
 

@@ -4,13 +4,12 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
-use enclose_core::config::{ClockMode, Config};
+use enclose_core::config::ClockMode;
 use enclose_core::control::Controller;
 use enclose_core::keys::{Keys, Role};
-use enclose_core::session::{fetch_manifest, wire_encoding, DefaultRole};
+use enclose_core::session::{join_run, watch_world, wire_encoding, DefaultRole, Joined};
 use enclose_core::wire::{self, Command, Header, Limits, NodeId, Observation, Telemetry};
 use zenoh::qos::{CongestionControl, Priority};
-use zenoh::sample::SampleKind;
 use zenoh::Wait;
 
 use crate::respond::Brain;
@@ -51,26 +50,11 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
 
     let (tx, rx) = mpsc::channel();
     let world_tx = tx.clone();
-    let _world_watch = session
-        .liveliness()
-        .declare_subscriber(keys.alive(Role::World, 0))
-        .history(true)
-        .callback(move |s| {
-            let _ = world_tx.send(Event::World(s.kind() == SampleKind::Put));
-        })
-        .wait()
-        .map_err(z)?;
-    // Wait for the world's token (an event), then ask it for the manifest.
-    loop {
-        match rx.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
-            Ok(Event::World(true)) => break,
-            Ok(_) => continue,
-            Err(_) => bail!("no world on swarm `{}` within {wait:?}: start enclose-world first, with the same --swarm, reachable at the --connect endpoint", args.swarm),
-        }
-    }
-    let manifest = fetch_manifest(&session, &keys, deadline)?;
-    let config = Config::from_toml_str(&manifest.config_toml)
-        .context("the world's manifest holds an invalid config")?;
+    let _world_watch = watch_world(&session, &keys, move |present| {
+        let _ = world_tx.send(Event::World(present));
+    })
+    .map_err(z)?;
+    let Joined { config, .. } = join_run(&session, &keys, deadline)?;
     let n = config.n_agents();
     if k >= n {
         bail!(

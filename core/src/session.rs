@@ -272,6 +272,67 @@ mod tests {
     }
 }
 
+/// Call `on_change(true)` when the world's liveliness token appears (or is already there)
+/// and `on_change(false)` when it goes, for as long as the returned subscriber lives.
+pub fn watch_world<F>(
+    session: &zenoh::Session,
+    keys: &crate::keys::Keys,
+    on_change: F,
+) -> zenoh::Result<zenoh::pubsub::Subscriber<()>>
+where
+    F: Fn(bool) + Send + Sync + 'static,
+{
+    use zenoh::Wait;
+    session
+        .liveliness()
+        .declare_subscriber(keys.alive(crate::keys::Role::World, 0))
+        .history(true)
+        .callback(move |s| on_change(s.kind() == zenoh::sample::SampleKind::Put))
+        .wait()
+}
+
+/// A run joined: its manifest and the validated config it carries.
+#[derive(Debug, Clone)]
+pub struct Joined {
+    /// The manifest as served.
+    pub manifest: crate::wire::Manifest,
+    /// Its config, parsed and validated by the same code as the world's.
+    pub config: crate::config::Config,
+}
+
+/// Join a run: wait for the world's liveliness token (an event, with history, so a world
+/// that is already up counts), then fetch the manifest and validate its config.
+pub fn join_run(
+    session: &zenoh::Session,
+    keys: &crate::keys::Keys,
+    deadline: std::time::Instant,
+) -> Result<Joined, ManifestError> {
+    use zenoh::Wait;
+    let watch = session
+        .liveliness()
+        .declare_subscriber(keys.alive(crate::keys::Role::World, 0))
+        .history(true)
+        .wait()
+        .map_err(|e| ManifestError::Query(e.to_string()))?;
+    loop {
+        let wait = deadline.saturating_duration_since(std::time::Instant::now());
+        match watch.recv_timeout(wait) {
+            Ok(Some(sample)) if sample.kind() == zenoh::sample::SampleKind::Put => break,
+            Ok(Some(_)) => continue,
+            Ok(None) | Err(_) => {
+                return Err(ManifestError::Timeout {
+                    key: keys.alive(crate::keys::Role::World, 0),
+                    last_problem: "no world liveliness token".into(),
+                })
+            }
+        }
+    }
+    let manifest = fetch_manifest(session, keys, deadline)?;
+    let config = crate::config::Config::from_toml_str(&manifest.config_toml)
+        .map_err(ManifestError::BadConfig)?;
+    Ok(Joined { manifest, config })
+}
+
 /// Fetch the run's manifest from the world's queryable, retrying until `deadline` (the
 /// world may not be up yet). Each attempt waits at most one second for a reply.
 pub fn fetch_manifest(
@@ -323,7 +384,7 @@ pub fn fetch_manifest(
 #[derive(Debug, thiserror::Error)]
 pub enum ManifestError {
     /// Nobody answered in time.
-    #[error("no manifest on {key} before the deadline ({last_problem}): is the world running, with the same --swarm, reachable at the endpoint given?")]
+    #[error("nothing on {key} before the deadline ({last_problem}): is the world running, with the same --swarm, reachable at the endpoint given?")]
     Timeout {
         /// Key queried.
         key: String,
@@ -333,4 +394,7 @@ pub enum ManifestError {
     /// The query itself failed.
     #[error("querying the manifest: {0}")]
     Query(String),
+    /// The manifest's config does not validate (a world of another version?).
+    #[error("the world's manifest holds an invalid config: {0}")]
+    BadConfig(crate::config::ConfigError),
 }

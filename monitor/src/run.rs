@@ -4,12 +4,11 @@ use std::io::{BufWriter, Write};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use anyhow::{bail, Context, Result};
-use enclose_core::config::{default_run_dir, Config};
+use anyhow::{Context, Result};
+use enclose_core::config::default_run_dir;
 use enclose_core::keys::{Keys, Role};
-use enclose_core::session::{fetch_manifest, DefaultRole};
+use enclose_core::session::{join_run, watch_world, DefaultRole, Joined};
 use enclose_core::wire::{self, Limits, State, Telemetry};
-use zenoh::sample::SampleKind;
 use zenoh::Wait;
 
 use crate::analysis::Analyzer;
@@ -67,28 +66,12 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
         })
         .wait()
         .map_err(z)?;
-    let _world = session
-        .liveliness()
-        .declare_subscriber(keys.alive(Role::World, 0))
-        .history(true)
-        .callback(move |s| {
-            let _ = world_tx.send(Event::World(s.kind() == SampleKind::Put));
-        })
-        .wait()
-        .map_err(z)?;
-    // States that arrive before we know the config wait here.
-    let mut early = Vec::new();
-    loop {
-        match rx.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
-            Ok(Event::World(true)) => break,
-            Ok(Event::State(b)) => early.push(b),
-            Ok(_) => {}
-            Err(_) => bail!("no world on swarm `{}` within {wait:?}: start enclose-world first, with the same --swarm, reachable at the --connect endpoint", args.swarm),
-        }
-    }
-    let manifest = fetch_manifest(&session, &keys, deadline)?;
-    let config = Config::from_toml_str(&manifest.config_toml)
-        .context("the world's manifest holds an invalid config")?;
+    let _world = watch_world(&session, &keys, move |present| {
+        let _ = world_tx.send(Event::World(present));
+    })
+    .map_err(z)?;
+    // States that arrive before we know the config wait in the channel.
+    let Joined { manifest, config } = join_run(&session, &keys, deadline)?;
     let n = config.n_agents();
     let out = args
         .out
@@ -117,8 +100,7 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
     let every = Duration::from_secs_f64(args.progress_secs.max(0.05));
     let started = Instant::now();
     let mut next_progress = started + every;
-    let mut pending: std::collections::VecDeque<Event> =
-        early.into_iter().map(Event::State).collect();
+    let mut pending: std::collections::VecDeque<Event> = std::collections::VecDeque::new();
     let mut world_gone = false;
     loop {
         let event = match pending.pop_front() {

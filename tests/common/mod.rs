@@ -264,3 +264,60 @@ pub fn processes_mentioning(needle: &str) -> Vec<u32> {
     }
     found
 }
+
+/// One run's processes started by hand, on `listen`, under a unique swarm.
+pub struct ByHand {
+    pub dir: PathBuf,
+    pub listen: String,
+    pub swarm: String,
+}
+
+impl ByHand {
+    /// A fresh loopback endpoint and swarm name for test `test`, logs into `dir`.
+    pub fn new(dir: &Path, test: &str) -> Self {
+        Self {
+            dir: dir.to_path_buf(),
+            listen: format!("tcp/127.0.0.1:{}", free_port()),
+            swarm: swarm(test),
+        }
+    }
+
+    /// `enclose-world CONFIG --listen .. --swarm .. EXTRA..`.
+    pub fn world(&self, config: &Path, extra: &[&str]) -> Proc {
+        let mut c = world();
+        c.arg(config)
+            .args(["--listen", &self.listen, "--swarm", &self.swarm])
+            .args(extra);
+        Proc::start("world", c, &self.dir.join("world.log"))
+    }
+
+    /// `enclose-agent --id K --connect .. --swarm ..` for each id.
+    pub fn agents(&self, ids: &[usize]) -> Vec<Proc> {
+        ids.iter()
+            .map(|k| {
+                let mut c = agent();
+                c.args([
+                    "--id",
+                    &k.to_string(),
+                    "--connect",
+                    &self.listen,
+                    "--swarm",
+                    &self.swarm,
+                ]);
+                Proc::start(
+                    &format!("agent-{k}"),
+                    c,
+                    &self.dir.join(format!("agent-{k}.log")),
+                )
+            })
+            .collect()
+    }
+
+    /// `enclose-monitor --connect .. --swarm .. EXTRA..`.
+    pub fn monitor(&self, extra: &[&str]) -> Proc {
+        let mut c = monitor();
+        c.args(["--connect", &self.listen, "--swarm", &self.swarm])
+            .args(extra);
+        Proc::start("monitor", c, &self.dir.join("monitor.log"))
+    }
+}
