@@ -121,6 +121,16 @@ fn a_killed_agent_times_out_is_counted_and_reported() {
     for k in [0, 2] {
         assert_eq!(agents[k].wait(Duration::from_secs(60)).code(), Some(0));
     }
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        md.contains("`commands` did NOT hold") && md.contains("- agent 1:"),
+        "{md}"
+    );
+    let a1 = &r["transport"]["agents"][1];
+    assert_eq!(
+        a1["alive"], false,
+        "the monitor saw agent 1's token go: {a1}"
+    );
 }
 
 #[test]
@@ -170,4 +180,103 @@ fn the_world_names_the_agents_that_never_came() {
         log.contains("start-up timed out") && log.contains("agents [1]"),
         "{log}"
     );
+}
+
+#[test]
+fn one_agent_with_a_wrong_gain_breaks_the_invariants_and_the_monitor_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = write_config(
+        dir.path(),
+        "wrong.toml",
+        &three_agents(
+            "wrong",
+            "fixed",
+            0.0,
+            500,
+            "",
+            "frames = \"random\"\nseed = 11",
+        ),
+    );
+    let run = ByHand::new(dir.path(), "wrong");
+    let out = dir.path().join("out");
+    let out_arg = out.to_str().unwrap();
+    let mut wor = run.world(&config, &["--out", out_arg]);
+    let mut agents = run.agents(&[0, 2]);
+    let mut c = agent();
+    c.args([
+        "--id",
+        "1",
+        "--connect",
+        &run.listen,
+        "--swarm",
+        &run.swarm,
+        "--gain",
+        "1.3",
+    ]);
+    agents.push(Proc::start("agent-1", c, &dir.path().join("agent-1.log")));
+    let mut mon = run.monitor(&["--out", out_arg]);
+    assert_eq!(mon.wait(Duration::from_secs(120)).code(), Some(1));
+    assert_eq!(wor.wait(Duration::from_secs(60)).code(), Some(0));
+    let r = report(&out);
+    assert_eq!(r["verdict"], "fail");
+    for name in ["scale", "angle", "centroid"] {
+        let i = invariant(&r, name);
+        assert_eq!(i["status"], "violated", "{name}: {i}");
+        assert!(
+            i["first_violation_tick"].as_u64().unwrap() <= 5,
+            "{name} is caught at once: {i}"
+        );
+    }
+    // Its estimates are still right (its fit is the same): only its motion is wrong.
+    assert_eq!(invariant(&r, "agreement-scale")["status"], "holds");
+    assert_eq!(invariant(&r, "commands")["status"], "holds");
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.starts_with("# Run `wrong`: FAIL"), "{md}");
+    assert!(md.contains("`scale` did NOT hold"), "{md}");
+    let log = std::fs::read_to_string(dir.path().join("agent-1.log")).unwrap();
+    assert!(log.contains("running with overrides"), "{log}");
+}
+
+#[test]
+fn a_monitor_that_joins_late_reports_from_where_it_joined() {
+    use std::io::BufRead;
+    let dir = tempfile::tempdir().unwrap();
+    let config = write_config(
+        dir.path(),
+        "late.toml",
+        &three_agents(
+            "latemon",
+            "rotating-sampled",
+            0.5,
+            4000,
+            "",
+            "frames = \"random\"\nseed = 2",
+        ),
+    );
+    let run = ByHand::new(dir.path(), "latemon");
+    let mut world = run.world_piped(&config, &["--no-monitor"]);
+    let _agents = run.agents(&[0, 1, 2]);
+    // Wait until the world has started ticking, then start the monitor.
+    let mut log = std::io::BufReader::new(world.stderr.take().unwrap()).lines();
+    assert!(
+        log.by_ref()
+            .map_while(Result::ok)
+            .any(|l| l.contains("starting tick 0")),
+        "the world never started"
+    );
+    let drain = std::thread::spawn(move || log.map_while(Result::ok).collect::<Vec<_>>());
+    let out = dir.path().join("out");
+    let mut mon = run.monitor(&["--out", out.to_str().unwrap()]);
+    let code = mon.wait(Duration::from_secs(120)).code();
+    let _ = world.wait();
+    let world_log = drain.join().unwrap();
+    let r = report(&out);
+    assert_eq!(code, Some(0), "{r:#}\n{world_log:?}");
+    let first = r["summary"]["first_tick"].as_u64().unwrap();
+    assert!(first > 0, "the monitor joined after tick 0");
+    assert_eq!(r["summary"]["last_tick"], 4000);
+    assert_eq!(r["ticks"].as_u64().unwrap(), 4001 - first);
+    assert_eq!(invariant(&r, "scale")["status"], "holds");
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains(&format!("it joined at tick {first}")), "{md}");
 }

@@ -1,7 +1,7 @@
 //! The monitor's checks, with no I/O: feed it each tick's truth, it computes the optimal
 //! similarity, the costs and the distances, compares `s_o`, `alpha_o`, the centroid and
-//! `gamma_minus` with what the law predicts in discrete time, and keeps the worst error of
-//! each check with the tick it happened at.
+//! `gamma_minus` with what the law predicts in discrete time, checks each agent's own estimate
+//! against the truth, and keeps every check's record over time ([`crate::check`]).
 //!
 //! Predictions come from [`enclose_core::closed_loop::law_step`]: from the truth of the
 //! tick each agent acted on (its command's age, 0 in lockstep), with the common gain ratio
@@ -21,86 +21,16 @@ use std::collections::VecDeque;
 use enclose_core::closed_loop::{law_step, z_of, TickView};
 use enclose_core::collision::safety_condition;
 use enclose_core::config::Config;
+use enclose_core::control::Law;
 use enclose_core::cost::costs;
-use enclose_core::wire::{State, Telemetry};
-use enclose_core::Vec2;
+use enclose_core::wire::{NodeId, State, Telemetry};
+use enclose_core::{wrap_angle, Vec2};
+use nalgebra::Complex;
 use serde::Serialize;
 
+use crate::check::{Check, InvariantReport};
+use crate::health::Health;
 use crate::tolerance::Tolerances;
-
-/// One invariant's outcome, as it goes into `report.json`.
-#[derive(Debug, Clone, Serialize)]
-pub struct InvariantReport {
-    /// Short name: `scale`, `angle`, `centroid`, `formation`, `agent-collisions`,
-    /// `target-collisions`, `commands`, `ticks`.
-    pub name: String,
-    /// Whether it held over the whole run.
-    pub holds: bool,
-    /// The worst error seen (for distances: the smallest distance).
-    pub measured: f64,
-    /// The tolerance (for distances: the smallest allowed distance).
-    pub tolerance: f64,
-    /// What the theory predicts, in words.
-    pub prediction: String,
-    /// Tick of the worst value.
-    pub worst_tick: Option<u64>,
-    /// First tick at which it was violated.
-    pub first_violation_tick: Option<u64>,
-    /// Ticks at which it was violated.
-    pub violations: u64,
-}
-
-/// Tracks the worst error of one check against a tolerance.
-#[derive(Debug, Clone)]
-struct Check {
-    name: &'static str,
-    prediction: String,
-    tolerance: f64,
-    worst: f64,
-    worst_tick: Option<u64>,
-    first_violation: Option<u64>,
-    violations: u64,
-}
-
-impl Check {
-    fn new(name: &'static str, prediction: String, tolerance: f64) -> Self {
-        Self {
-            name,
-            prediction,
-            tolerance,
-            worst: 0.0,
-            worst_tick: None,
-            first_violation: None,
-            violations: 0,
-        }
-    }
-
-    fn observe(&mut self, tick: u64, error: f64) {
-        // A NaN error is a violation, never silently the best value.
-        let error = if error.is_nan() { f64::INFINITY } else { error };
-        if self.worst_tick.is_none() || error > self.worst {
-            self.worst = error;
-            self.worst_tick = Some(tick);
-        }
-        if error > self.tolerance {
-            self.violations += 1;
-            self.first_violation.get_or_insert(tick);
-        }
-    }
-
-    fn report(&self) -> InvariantReport {
-        InvariantReport {
-            name: self.name.to_string(),
-            holds: self.violations == 0,
-            measured: self.worst,
-            tolerance: self.tolerance,
-            prediction: self.prediction.clone(),
-            worst_tick: self.worst_tick,
-            first_violation_tick: self.first_violation,
-            violations: self.violations,
-        }
-    }
-}
 
 /// The closest approach of two things over the run.
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -138,22 +68,29 @@ pub struct TickRecord {
     pub centroid_distance: f64,
 }
 
-/// A recent tick, to predict later ones from.
+/// A recent tick, to predict later ones from and to check agents' estimates against.
 #[derive(Debug, Clone)]
 struct Past {
     tick: u64,
     agents: Vec<Vec2>,
     target: Vec2,
     centroid: Vec2,
-    z: nalgebra::Complex<f64>,
+    z: Complex<f64>,
+    s_o: f64,
+    alpha_o: f64,
+    /// The common gain ratio the theory assumes at this tick.
     gain_ratio: f64,
+    /// Each agent's effective measurement scale at this tick (after any normalising).
+    agent_scales: Vec<f64>,
+    frames: Vec<f64>,
     /// Age of each agent's command applied over this tick (0 for a missed one: the theory
     /// assumes every agent acted on this tick).
     ages: Vec<u64>,
     gm_pred: f64,
 }
 
-/// How many past ticks are kept for commands that answer old observations.
+/// How many past ticks are kept for commands that answer old observations and for
+/// telemetry that arrives late.
 const HISTORY: usize = 64;
 
 /// Theorem 5.5 evaluated on the first tick seen.
@@ -171,58 +108,45 @@ pub struct Preconditions {
     pub target_speed_bound: f64,
 }
 
+/// Every check, created on the first tick seen (their tolerances depend on it).
+#[derive(Debug)]
+struct Checks {
+    scale: Check,
+    angle: Check,
+    centroid: Check,
+    formation_exact: Option<Check>,
+    agent_distance: Check,
+    target_distance: Check,
+    agreement_scale: Check,
+    agreement_angle: Check,
+}
+
 /// The monitor's running analysis of one run.
 #[derive(Debug)]
 pub struct Analyzer {
     config: Config,
     tol: Option<Tolerances>,
+    checks: Option<Checks>,
     history: VecDeque<Past>,
-    z_error: nalgebra::Complex<f64>,
+    z_error: Complex<f64>,
+    pending_telemetry: Vec<Telemetry>,
     first: Option<TickRecord>,
     last: Option<TickRecord>,
-    scale: Option<Check>,
-    angle: Option<Check>,
-    centroid: Option<Check>,
-    formation_exact: Option<Check>,
-    gm_first: f64,
     closest_agents: Option<Closest>,
     closest_target: Option<Closest>,
     max_centroid_distance: f64,
     max_target_speed: f64,
     preconditions: Option<Preconditions>,
+    /// Transport health.
+    pub health: Health,
     /// Ticks seen.
     pub ticks: u64,
     /// Ticks the monitor expected but did not see (gaps in the tick sequence).
     pub ticks_missing: u64,
     /// Ticks whose prediction needed a tick older than the history kept (not checked).
     pub ticks_unchecked: u64,
-    /// Missed commands per agent, as the world reported them.
-    pub missed: Vec<u64>,
-    /// Ticks at which at least one command was missed.
-    pub ticks_with_missed: u64,
-    /// Commands the world rejected (from the newest state).
-    pub world_rejected: u64,
-    /// Telemetry messages per agent.
-    pub telemetry: Vec<u64>,
-    /// Observations each agent reported rejecting (newest telemetry).
-    pub agent_rejected: Vec<u64>,
     /// Whether the last tick of the run was seen.
     pub complete: bool,
-}
-
-/// The gain ratio the agents act with at this tick, and whether it is common to all.
-fn gain_ratio(config: &Config, state: &State, agents: &[Vec2]) -> (f64, bool) {
-    if let Some([i, j]) = config.normalise {
-        return (1.0 / (agents[i] - agents[j]).norm(), true);
-    }
-    let n = state.scales.len() as f64;
-    let mean = state.scales.iter().sum::<f64>() / n;
-    let spread = state
-        .scales
-        .iter()
-        .map(|r| (r - mean).abs())
-        .fold(0.0, f64::max);
-    (mean, spread <= 1e-12 * mean)
 }
 
 fn v(p: [f64; 2]) -> Vec2 {
@@ -236,28 +160,21 @@ impl Analyzer {
         Self {
             config,
             tol: None,
+            checks: None,
             history: VecDeque::with_capacity(HISTORY),
-            z_error: nalgebra::Complex::new(0.0, 0.0),
+            z_error: Complex::new(0.0, 0.0),
+            pending_telemetry: Vec::new(),
             first: None,
             last: None,
-            scale: None,
-            angle: None,
-            centroid: None,
-            formation_exact: None,
-            gm_first: 0.0,
             closest_agents: None,
             closest_target: None,
             max_centroid_distance: 0.0,
             max_target_speed: 0.0,
             preconditions: None,
+            health: Health::new(n),
             ticks: 0,
             ticks_missing: 0,
             ticks_unchecked: 0,
-            missed: vec![0; n],
-            ticks_with_missed: 0,
-            world_rejected: 0,
-            telemetry: vec![0; n],
-            agent_rejected: vec![0; n],
             complete: false,
         }
     }
@@ -272,82 +189,81 @@ impl Analyzer {
         self.tol.as_ref()
     }
 
+    /// The first tick's record.
+    pub fn first(&self) -> Option<&TickRecord> {
+        self.first.as_ref()
+    }
+
     /// The newest tick's record.
     pub fn last(&self) -> Option<&TickRecord> {
         self.last.as_ref()
     }
 
-    /// Count one agent's telemetry.
+    /// One agent's telemetry (already validated): counted now, checked against the truth of
+    /// its tick once that tick has been seen.
     pub fn telemetry(&mut self, t: &Telemetry) {
-        if let enclose_core::wire::NodeId::Agent(k) = t.header.sender {
-            let k = k as usize;
-            if k < self.telemetry.len() {
-                self.telemetry[k] += 1;
-                self.agent_rejected[k] = self.agent_rejected[k].max(t.rejected);
+        self.health.telemetry(t);
+        self.pending_telemetry.push(t.clone());
+        self.match_telemetry();
+    }
+
+    /// Check waiting telemetry whose tick has been seen.
+    fn match_telemetry(&mut self) {
+        let Some(newest) = self.history.back().map(|p| p.tick) else {
+            return;
+        };
+        let oldest = self.history.front().map(|p| p.tick).unwrap_or(newest);
+        let pending = std::mem::take(&mut self.pending_telemetry);
+        for t in pending {
+            let tick = t.header.tick;
+            if tick > newest {
+                self.pending_telemetry.push(t);
+                continue;
             }
+            let (Some(past), Some(checks), NodeId::Agent(k)) = (
+                self.history.iter().find(|p| p.tick == tick),
+                self.checks.as_mut(),
+                t.header.sender,
+            ) else {
+                if tick < oldest {
+                    self.health.telemetry_unmatched += 1;
+                }
+                continue;
+            };
+            let k = k as usize;
+            // Eq. (37), (40): the agent's s_o is the truth's times its effective scale; eq.
+            // (36): its alpha_o is the truth's plus its frame rotation.
+            let s_expected = past.s_o * past.agent_scales[k];
+            let a_expected = past.alpha_o + past.frames[k];
+            checks
+                .agreement_scale
+                .observe(tick, (t.s_o / s_expected - 1.0).abs());
+            checks
+                .agreement_angle
+                .observe(tick, wrap_angle(t.alpha_o - a_expected).abs());
         }
     }
 
     /// Analyse one tick of truth (already validated against the run's limits).
     pub fn push(&mut self, state: &State) -> TickRecord {
+        if self.checks.is_none() {
+            let agents: Vec<Vec2> = state.agents.iter().map(|p| v(*p)).collect();
+            let first = self.record(state, &agents);
+            let ratio = self.gain_ratio(state, &agents).1;
+            self.start_checks(&first, ratio);
+        }
         let cfg = &self.config;
         let n = cfg.n_agents();
         let tick = state.header.tick;
         let agents: Vec<Vec2> = state.agents.iter().map(|p| v(*p)).collect();
         let target = v(state.target);
         let centroid = agents.iter().sum::<Vec2>() / n as f64;
-        let c = costs(&cfg.pattern, &agents, target).ok();
-        let (alpha_o, s_o) = c
-            .map(|c| (c.fit.alpha_o, c.fit.s_o))
-            .unwrap_or((f64::NAN, f64::NAN));
-        let (gamma, gamma_minus) = c
-            .map(|c| (c.gamma, c.gamma_minus))
-            .unwrap_or((f64::NAN, f64::NAN));
-        let record = TickRecord {
-            tick,
-            t: state.t,
-            target,
-            agents: agents.clone(),
-            alpha_o,
-            s_o,
-            gamma,
-            gamma_minus,
-            centroid_distance: (centroid - target).norm(),
-        };
-        let (ratio, _common) = gain_ratio(cfg, state, &agents);
+        let record = self.record(state, &agents);
+        let (s_o, alpha_o, gamma_minus) = (record.s_o, record.alpha_o, record.gamma_minus);
+        let (agent_scales, ratio) = self.gain_ratio(state, &agents);
         let a = cfg.controller.gain_per_sec() * cfg.clock.dt_secs;
-
-        // Distances: every pair, every tick.
-        for i in 0..n {
-            let d = (agents[i] - target).norm();
-            if self.closest_target.is_none_or(|c| d < c.distance) {
-                self.closest_target = Some(Closest {
-                    distance: d,
-                    tick,
-                    i,
-                    j: n,
-                });
-            }
-            for j in (i + 1)..n {
-                let d = (agents[i] - agents[j]).norm();
-                if self.closest_agents.is_none_or(|c| d < c.distance) {
-                    self.closest_agents = Some(Closest {
-                        distance: d,
-                        tick,
-                        i,
-                        j,
-                    });
-                }
-            }
-        }
+        self.health.state(state);
         self.max_centroid_distance = self.max_centroid_distance.max(record.centroid_distance);
-        for &k in &state.missed {
-            self.missed[k as usize] += 1;
-        }
-        if !state.missed.is_empty() {
-            self.ticks_with_missed += 1;
-        }
-        self.world_rejected = state.rejected;
 
         let z = z_of(&cfg.pattern, &agents);
         let mut ages: Vec<u64> = state.command_age.clone();
@@ -374,6 +290,11 @@ impl Analyzer {
                 })
                 .collect()
         });
+        let checks = self
+            .checks
+            .as_mut()
+            .expect("checks exist after the first tick");
+        let tol = self.tol.expect("tolerances exist after the first tick");
         let gm_pred = match (&prev, sources) {
             (Some(p), Some(sources)) => {
                 let step = law_step(&cfg.controller, &cfg.pattern, &sources);
@@ -381,19 +302,14 @@ impl Analyzer {
                 self.max_target_speed = self
                     .max_target_speed
                     .max((target - p.target).norm() / cfg.clock.dt_secs);
-                let tol = self.tol.expect("tolerances are set on the first tick");
                 self.z_error += z - (p.z + step.dz);
                 let along = self.z_error * z.conj() / z.norm_sqr();
-                if let Some(ch) = self.scale.as_mut() {
-                    ch.observe(tick, along.re.abs());
-                }
-                if let Some(ch) = self.angle.as_mut() {
-                    ch.observe(tick, along.im.abs());
-                }
-                if let Some(ch) = self.centroid.as_mut() {
-                    ch.observe(tick, (centroid - p.centroid - step.dcentroid).norm());
-                }
-                if let Some(ch) = self.formation_exact.as_mut() {
+                checks.scale.observe(tick, along.re.abs());
+                checks.angle.observe(tick, along.im.abs());
+                checks
+                    .centroid
+                    .observe(tick, (centroid - p.centroid - step.dcentroid).norm());
+                if let Some(ch) = checks.formation_exact.as_mut() {
                     ch.observe(
                         tick,
                         (gamma_minus - gm_pred).abs() / (gm_pred + tol.formation_floor),
@@ -407,12 +323,48 @@ impl Analyzer {
             }
             (None, _) => {
                 // First tick, or after a gap: (re)anchor the predictions on what we see.
-                self.start_checks(&record, state, ratio);
                 self.history.clear();
-                self.z_error = nalgebra::Complex::new(0.0, 0.0);
+                self.z_error = Complex::new(0.0, 0.0);
                 gamma_minus
             }
         };
+        // Distances: every pair, every tick.
+        let mut closest_target: Option<Closest> = None;
+        let mut closest_agents: Option<Closest> = None;
+        for i in 0..n {
+            let d = (agents[i] - target).norm();
+            if closest_target.is_none_or(|c| d < c.distance) {
+                closest_target = Some(Closest {
+                    distance: d,
+                    tick,
+                    i,
+                    j: n,
+                });
+            }
+            for j in (i + 1)..n {
+                let d = (agents[i] - agents[j]).norm();
+                if closest_agents.is_none_or(|c| d < c.distance) {
+                    closest_agents = Some(Closest {
+                        distance: d,
+                        tick,
+                        i,
+                        j,
+                    });
+                }
+            }
+        }
+        if let Some(c) = closest_agents {
+            checks.agent_distance.observe(tick, c.distance);
+            if self.closest_agents.is_none_or(|o| c.distance < o.distance) {
+                self.closest_agents = Some(c);
+            }
+        }
+        if let Some(c) = closest_target {
+            checks.target_distance.observe(tick, c.distance);
+            if self.closest_target.is_none_or(|o| c.distance < o.distance) {
+                self.closest_target = Some(c);
+            }
+        }
         if self.history.len() == HISTORY {
             self.history.pop_front();
         }
@@ -422,10 +374,15 @@ impl Analyzer {
             target,
             centroid,
             z,
+            s_o,
+            alpha_o,
             gain_ratio: ratio,
+            agent_scales,
+            frames: state.frames.clone(),
             ages,
             gm_pred,
         });
+        self.match_telemetry();
         self.ticks += 1;
         if state.last {
             self.complete = true;
@@ -434,64 +391,116 @@ impl Analyzer {
         record
     }
 
-    fn start_checks(&mut self, first: &TickRecord, _state: &State, ratio: f64) {
-        if self.first.is_some() {
-            return;
+    /// What the monitor derives from one tick's truth.
+    fn record(&self, state: &State, agents: &[Vec2]) -> TickRecord {
+        let cfg = &self.config;
+        let target = v(state.target);
+        let centroid = agents.iter().sum::<Vec2>() / agents.len() as f64;
+        let c = costs(&cfg.pattern, agents, target).ok();
+        let (alpha_o, s_o) = c
+            .map(|c| (c.fit.alpha_o, c.fit.s_o))
+            .unwrap_or((f64::NAN, f64::NAN));
+        let (gamma, gamma_minus) = c
+            .map(|c| (c.gamma, c.gamma_minus))
+            .unwrap_or((f64::NAN, f64::NAN));
+        TickRecord {
+            tick: state.header.tick,
+            t: state.t,
+            target,
+            agents: agents.to_vec(),
+            alpha_o,
+            s_o,
+            gamma,
+            gamma_minus,
+            centroid_distance: (centroid - target).norm(),
         }
+    }
+
+    /// Each agent's effective measurement scale, and the common gain ratio the theory
+    /// assumes (their mean). With normalising every agent's is `1/|q_i - q_j|` (section
+    /// 6.1); otherwise its `r_k(t)`.
+    fn gain_ratio(&self, state: &State, agents: &[Vec2]) -> (Vec<f64>, f64) {
+        let n = agents.len();
+        let scales: Vec<f64> = match self.config.normalise {
+            Some([i, j]) => vec![1.0 / (agents[i] - agents[j]).norm(); n],
+            None => state.scales.clone(),
+        };
+        let mean = scales.iter().sum::<f64>() / n as f64;
+        (scales, mean)
+    }
+
+    fn start_checks(&mut self, first: &TickRecord, ratio: f64) {
         let cfg = &self.config;
         let tol = Tolerances::for_run(cfg, first.s_o, ratio);
-        let law = cfg.controller.law();
-        let (scale_pred, angle_pred) = match law {
-            enclose_core::control::Law::Fixed => (
+        let p = cfg.controller.step_prediction(1.0);
+        let (scale_pred, angle_pred) = match cfg.controller.law() {
+            Law::Fixed => (
                 "s_o constant (Lemma 5.1)".to_string(),
                 "alpha_o constant (Lemma 5.2)".to_string(),
             ),
-            enclose_core::control::Law::Rotating => {
-                let p = cfg.controller.step_prediction(1.0);
-                (
-                    format!(
-                        "s_o grows by {:.12} per tick (sampled printed Controller 2, DESIGN.md)",
-                        p.scale_factor
-                    ),
-                    format!(
-                        "alpha_o turns by atan(a tan(dalpha)) = {:.12e} rad per tick",
-                        p.turn_rad
-                    ),
-                )
-            }
-            enclose_core::control::Law::RotatingSampled => {
-                let p = cfg.controller.step_prediction(1.0);
-                (
-                    "s_o constant (sampled-exact Controller 2)".to_string(),
-                    format!(
-                        "alpha_o turns by dt K_c tan(dalpha) = {:.12e} rad per tick",
-                        p.turn_rad
-                    ),
-                )
-            }
+            Law::Rotating => (
+                format!(
+                    "s_o grows by {:.12} per tick (the printed Controller 2, sampled; DESIGN.md)",
+                    p.scale_factor
+                ),
+                format!(
+                    "alpha_o turns by atan(K_c dt tan(dalpha)) = {:.12e} rad per tick",
+                    p.turn_rad
+                ),
+            ),
+            Law::RotatingSampled => (
+                "s_o constant (sampled-exact Controller 2)".to_string(),
+                format!(
+                    "alpha_o turns by dt K_c tan(dalpha) = {:.12e} rad per tick",
+                    p.turn_rad
+                ),
+            ),
         };
-        self.scale = Some(Check::new("scale", scale_pred, tol.scale_rel));
-        self.angle = Some(Check::new("angle", angle_pred, tol.angle_rad));
-        self.centroid = Some(Check::new(
-            "centroid",
-            "p_k+1 = p_k + a r (q_target(t_k) - p_k) (Theorem 5.4)".into(),
-            tol.centroid,
-        ));
-        if tol.formation_exact {
-            self.formation_exact = Some(Check::new(
-                "formation",
-                "gamma_minus shrinks by (1 - a r)^2 per tick".into(),
-                tol.formation_rel,
-            ));
-        }
-        self.gm_first = first.gamma_minus;
+        let r = cfg.safety.agent_radius;
+        let rt = cfg.safety.target_radius;
+        self.checks = Some(Checks {
+            scale: Check::at_most("scale", scale_pred, tol.scale_rel),
+            angle: Check::at_most("angle", angle_pred, tol.angle_rad),
+            centroid: Check::at_most(
+                "centroid",
+                "p_k+1 = p_k + K_c dt r (q_target(t_k) - p_k) (Theorem 5.4)".into(),
+                tol.centroid,
+            ),
+            formation_exact: tol.formation_exact.then(|| {
+                Check::at_most(
+                    "formation",
+                    "gamma_minus shrinks by (1 - K_c dt r)^2 per tick".into(),
+                    tol.formation_rel,
+                )
+            }),
+            agent_distance: Check::at_least(
+                "agent-collisions",
+                format!("agents stay at least 2r = {} apart", 2.0 * r),
+                2.0 * r,
+            ),
+            target_distance: Check::at_least(
+                "target-collisions",
+                format!("agents stay at least r + r_t = {} from the target", r + rt),
+                r + rt,
+            ),
+            agreement_scale: Check::at_most(
+                "agreement-scale",
+                "each agent's s_o is the truth's times its own scale (eq. 37, 40)".into(),
+                tol.agreement_rel,
+            ),
+            agreement_angle: Check::at_most(
+                "agreement-angle",
+                "each agent's alpha_o is the truth's plus its frame rotation (eq. 36)".into(),
+                tol.agreement_rad,
+            ),
+        });
         if let Ok(c) = safety_condition(
             &cfg.pattern,
             &first.agents,
             first.target,
             cfg.controller.gain_per_sec(),
-            cfg.safety.agent_radius,
-            cfg.safety.target_radius,
+            r,
+            rt,
         ) {
             self.preconditions = Some(Preconditions {
                 tick: first.tick,
@@ -505,79 +514,58 @@ impl Analyzer {
         self.first = Some(first.clone());
     }
 
-    /// The outcome of every invariant so far.
-    pub fn invariants(&self) -> Vec<InvariantReport> {
-        let mut out: Vec<InvariantReport> = [&self.scale, &self.angle, &self.centroid]
+    /// The outcome of every invariant so far; with `series`, each check's margin series.
+    pub fn invariants(&self, series: bool) -> Vec<InvariantReport> {
+        let Some(checks) = &self.checks else {
+            return Vec::new();
+        };
+        let mut out: Vec<InvariantReport> = [&checks.scale, &checks.angle, &checks.centroid]
             .iter()
-            .filter_map(|c| c.as_ref().map(Check::report))
+            .map(|c| c.report(series))
             .collect();
-        let cfg = &self.config;
-        if let (Some(first), Some(last), Some(tol)) = (&self.first, &self.last, &self.tol) {
-            match &self.formation_exact {
-                Some(ch) => out.push(ch.report()),
-                None => {
-                    let allowed = tol.formation_ratio * self.gm_first + tol.formation_floor;
-                    let holds = last.gamma_minus <= allowed;
-                    out.push(InvariantReport {
-                        name: "formation".into(),
-                        holds,
-                        measured: last.gamma_minus,
-                        tolerance: allowed,
-                        prediction: format!(
-                            "gamma_minus decays exponentially: final <= {:.3e} x initial ({:.3e}) + noise floor {:.3e}",
-                            tol.formation_ratio, first.gamma_minus, tol.formation_floor
-                        ),
-                        worst_tick: Some(last.tick),
-                        first_violation_tick: (!holds).then_some(last.tick),
-                        violations: u64::from(!holds),
-                    });
-                }
-            }
-        }
-        let r = cfg.safety.agent_radius;
-        let rt = cfg.safety.target_radius;
-        for (name, closest, required) in [
-            ("agent-collisions", self.closest_agents, 2.0 * r),
-            ("target-collisions", self.closest_target, r + rt),
-        ] {
-            if let Some(c) = closest {
-                let holds = c.distance >= required;
-                out.push(InvariantReport {
-                    name: name.into(),
-                    holds,
-                    measured: c.distance,
-                    tolerance: required,
-                    prediction: format!(
-                        "closest pair ({}, {}) stays at least {required} apart",
-                        c.i, c.j
+        let (Some(first), Some(last), Some(tol)) = (&self.first, &self.last, &self.tol) else {
+            return out;
+        };
+        match &checks.formation_exact {
+            Some(ch) => out.push(ch.report(series)),
+            None => {
+                // Decay mode: one comparison, at the end (or now, while the run goes on).
+                let allowed = tol.formation_ratio * first.gamma_minus + tol.formation_floor;
+                let mut ch = Check::at_most(
+                    "formation",
+                    format!(
+                        "gamma_minus decays exponentially: final <= {:.3e} x initial ({:.3e}) + noise floor {:.3e}",
+                        tol.formation_ratio, first.gamma_minus, tol.formation_floor
                     ),
-                    worst_tick: Some(c.tick),
-                    first_violation_tick: (!holds).then_some(c.tick),
-                    violations: u64::from(!holds),
-                });
+                    allowed,
+                );
+                ch.observe(last.tick, last.gamma_minus);
+                out.push(ch.report(false));
             }
         }
-        let missed: u64 = self.missed.iter().sum();
-        out.push(InvariantReport {
-            name: "commands".into(),
-            holds: missed == 0 && self.world_rejected == 0,
-            measured: (missed + self.world_rejected) as f64,
-            tolerance: 0.0,
-            prediction: "every agent's command arrives for every tick; none is rejected".into(),
-            worst_tick: None,
-            first_violation_tick: None,
-            violations: self.ticks_with_missed,
-        });
-        out.push(InvariantReport {
-            name: "ticks".into(),
-            holds: self.complete && self.ticks_missing == 0,
-            measured: self.ticks_missing as f64,
-            tolerance: 0.0,
-            prediction: "the monitor sees every tick up to the last".into(),
-            worst_tick: None,
-            first_violation_tick: None,
-            violations: self.ticks_missing + u64::from(!self.complete),
-        });
+        out.push(checks.agent_distance.report(series));
+        out.push(checks.target_distance.report(series));
+        out.push(checks.agreement_scale.report(series));
+        out.push(checks.agreement_angle.report(series));
+        let missed = self.health.missed_total();
+        let rejected = self.health.world_rejected_commands;
+        let mut commands = Check::at_most(
+            "commands",
+            "every agent's command arrives for every tick; none is rejected".into(),
+            0.0,
+        );
+        commands.observe(last.tick, (missed + rejected) as f64);
+        out.push(commands.report(false));
+        let mut ticks = Check::at_most(
+            "ticks",
+            "the monitor sees every tick up to the last".into(),
+            0.0,
+        );
+        ticks.observe(
+            last.tick,
+            (self.ticks_missing + u64::from(!self.complete)) as f64,
+        );
+        out.push(ticks.report(false));
         out
     }
 
@@ -603,6 +591,7 @@ impl Analyzer {
             "max_target_speed": self.max_target_speed,
             "preconditions": self.preconditions,
             "tolerances": self.tol,
+            "ticks_unchecked": self.ticks_unchecked,
         })
     }
 }
@@ -610,7 +599,7 @@ impl Analyzer {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use enclose_core::wire::{Header, NodeId};
+    use enclose_core::wire::Header;
 
     const CONFIG: &str = r#"
 name = "t"
@@ -642,7 +631,8 @@ steps = 3
         }
     }
 
-    /// Drive the analyzer with the exact law; then with one agent that moves wrongly.
+    /// Drive the analyzer with the exact law (agents' telemetry included); then with one
+    /// agent that moves wrongly and reports a wrong estimate.
     fn run(perturb: bool) -> Vec<InvariantReport> {
         let config = Config::from_toml_str(CONFIG).unwrap();
         let pattern = config.pattern.clone();
@@ -651,29 +641,50 @@ steps = 3
         let target = Vec2::new(1.0, 0.7);
         let mut an = Analyzer::new(config);
         for tick in 0..=3u64 {
+            let mut tele = Vec::new();
             let u: Vec<Vec2> = (0..3)
                 .map(|k| {
                     let rel: Vec<Vec2> = q.iter().map(|p| p - q[k]).collect();
                     let f = enclose_core::pattern_fit::fit(&pattern, &rel).unwrap();
                     let mut u = ctrl.command(&pattern, k, &f, target - q[k]);
+                    let mut s_o = f.s_o;
                     if perturb && k == 1 {
                         u *= 1.5;
+                        s_o *= 1.1;
                     }
+                    tele.push(Telemetry {
+                        header: Header::new(NodeId::Agent(k as u32), tick, tick),
+                        alpha_o: f.alpha_o,
+                        s_o,
+                        rejected: 0,
+                        degenerate: 0,
+                    });
                     u
                 })
                 .collect();
+            // Telemetry of a tick arrives before its state, as in lockstep.
+            for t in &tele {
+                an.telemetry(t);
+            }
             an.push(&state(tick, &q, &u, tick == 3));
             for (p, u) in q.iter_mut().zip(&u) {
                 *p += u * 0.01;
             }
         }
-        an.invariants()
+        an.invariants(true)
     }
 
     #[test]
     fn the_exact_law_passes_and_a_wrong_agent_is_caught() {
         let good = run(false);
         assert!(good.iter().all(|i| i.holds), "{good:#?}");
+        assert!(
+            good.iter()
+                .find(|i| i.name == "agreement-scale")
+                .unwrap()
+                .checked
+                == 12
+        );
         let bad = run(true);
         let failed: Vec<&str> = bad
             .iter()
@@ -685,5 +696,8 @@ steps = 3
             "{failed:?}"
         );
         assert!(failed.contains(&"centroid"), "{failed:?}");
+        assert!(failed.contains(&"agreement-scale"), "{failed:?}");
+        let agree = bad.iter().find(|i| i.name == "agreement-scale").unwrap();
+        assert_eq!(agree.violation_intervals, vec![(0, 3)]);
     }
 }

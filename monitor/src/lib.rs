@@ -1,10 +1,15 @@
 //! enclose-monitor: subscribes to a run's truth and telemetry, checks the theory's
-//! invariants tick by tick, and writes `trajectory.csv`, `report.json` and `config.toml`.
+//! invariants tick by tick, publishes a JSON status about 10 times a second on
+//! `enclose/<swarm>/monitor/status`, prints a progress line a second, and at the end writes
+//! `trajectory.csv`, `report.json`, `report.md` and `config.toml`.
 //!
 //! It is never waited for per tick: it subscribes, and the world only waits for it to be
 //! there at start (and to finish its report at the end).
 
 pub mod analysis;
+pub mod check;
+pub mod health;
+pub mod report;
 pub mod tolerance;
 pub mod trajectory;
 
@@ -37,6 +42,9 @@ pub struct MonitorArgs {
     /// Seconds between progress lines on stdout.
     #[arg(long, default_value_t = 1.0)]
     pub progress_secs: f64,
+    /// JSON status messages per second on `enclose/<swarm>/monitor/status` (0: none).
+    #[arg(long, default_value_t = 10.0)]
+    pub status_hz: f64,
     /// Zenoh session settings.
     #[command(flatten)]
     pub zenoh: ZenohArgs,

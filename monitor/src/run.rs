@@ -9,9 +9,14 @@ use enclose_core::config::default_run_dir;
 use enclose_core::keys::{Keys, Role};
 use enclose_core::session::{join_run, watch_world, DefaultRole, Joined};
 use enclose_core::wire::{self, Limits, State, Telemetry};
+use zenoh::bytes::Encoding;
+use zenoh::qos::CongestionControl;
+use zenoh::sample::SampleKind;
 use zenoh::Wait;
 
 use crate::analysis::Analyzer;
+use crate::check::Status;
+use crate::report::{report_json, report_markdown, status, verdict};
 use crate::{trajectory, MonitorArgs};
 
 /// The verdict.
@@ -27,6 +32,7 @@ enum Event {
     State(Vec<u8>),
     Telemetry(Vec<u8>),
     World(bool),
+    Agent(usize, bool),
 }
 
 fn z(e: zenoh::Error) -> anyhow::Error {
@@ -40,6 +46,30 @@ fn progress(line: &str) {
     let _ = std::io::stdout().flush();
 }
 
+fn progress_line(analyzer: &Analyzer, elapsed_secs: f64) -> Option<String> {
+    let r = analyzer.last()?;
+    let steps = analyzer.config().clock.steps;
+    let violated: Vec<String> = analyzer
+        .invariants(false)
+        .into_iter()
+        .filter(|i| i.status == Status::Violated)
+        .map(|i| i.name)
+        .collect();
+    Some(format!(
+        "tick {}/{} ({:.0}%)  {:.0} ticks/s  s_o {:.6}  alpha_o {:+.6}  gamma_minus {:.3e}  centroid-target {:.3e}  missed {}  {}",
+        r.tick,
+        steps,
+        100.0 * r.tick as f64 / steps as f64,
+        analyzer.ticks as f64 / elapsed_secs.max(1e-9),
+        r.s_o,
+        r.alpha_o,
+        r.gamma_minus,
+        r.centroid_distance,
+        analyzer.health.missed_total(),
+        if violated.is_empty() { "all invariants hold".to_string() } else { format!("VIOLATED: {}", violated.join(", ")) }
+    ))
+}
+
 /// Watch one run to its end and write the report.
 pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
     let keys = Keys::new(&args.swarm)?;
@@ -50,8 +80,9 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
         .open(DefaultRole::Connector, wait)
         .context("opening the monitor's Zenoh session")?;
     let (tx, rx) = mpsc::channel();
-    let (state_tx, telemetry_tx, world_tx) = (tx.clone(), tx.clone(), tx);
-    // Subscribe first, so that nothing published after the world sees our token is lost.
+    let (state_tx, telemetry_tx, world_tx, agent_tx) = (tx.clone(), tx.clone(), tx.clone(), tx);
+    // Subscribe first, so that nothing published after the world sees our token is lost;
+    // states that arrive before we know the config wait in the channel.
     let _state = session
         .declare_subscriber(keys.state())
         .callback(move |s| {
@@ -70,7 +101,23 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
         let _ = world_tx.send(Event::World(present));
     })
     .map_err(z)?;
-    // States that arrive before we know the config wait in the channel.
+    let _agents = session
+        .liveliness()
+        .declare_subscriber(keys.alive_role(Role::Agent))
+        .history(true)
+        .callback(move |s| {
+            if let Some(id) = Keys::trailing_id(s.key_expr().as_str()) {
+                let _ = agent_tx.send(Event::Agent(id, s.kind() == SampleKind::Put));
+            }
+        })
+        .wait()
+        .map_err(z)?;
+    let status_pub = session
+        .declare_publisher(keys.monitor_status())
+        .encoding(Encoding::APPLICATION_JSON)
+        .congestion_control(CongestionControl::Drop)
+        .wait()
+        .map_err(z)?;
     let Joined { manifest, config } = join_run(&session, &keys, deadline)?;
     let n = config.n_agents();
     let out = args
@@ -95,23 +142,23 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
 
     let limits = Limits { n_agents: n };
     let mut analyzer = Analyzer::new(config.clone());
-    let mut rejected = 0u64;
-    let steps = config.clock.steps;
-    let every = Duration::from_secs_f64(args.progress_secs.max(0.05));
     let started = Instant::now();
-    let mut next_progress = started + every;
+    let progress_every = Duration::from_secs_f64(args.progress_secs.max(0.05));
+    let status_every =
+        (args.status_hz > 0.0).then(|| Duration::from_secs_f64(1.0 / args.status_hz));
+    let mut next_progress = started + progress_every;
+    let mut next_status = status_every.map(|d| started + d);
     let mut pending: std::collections::VecDeque<Event> = std::collections::VecDeque::new();
     let mut world_gone = false;
     loop {
+        let wake = next_status.map_or(next_progress, |s| s.min(next_progress));
         let event = match pending.pop_front() {
             Some(e) => Some(e),
-            None => {
-                match rx.recv_timeout(next_progress.saturating_duration_since(Instant::now())) {
-                    Ok(e) => Some(e),
-                    Err(mpsc::RecvTimeoutError::Timeout) => None,
-                    Err(mpsc::RecvTimeoutError::Disconnected) => break,
-                }
-            }
+            None => match rx.recv_timeout(wake.saturating_duration_since(Instant::now())) {
+                Ok(e) => Some(e),
+                Err(mpsc::RecvTimeoutError::Timeout) => None,
+                Err(mpsc::RecvTimeoutError::Disconnected) => break,
+            },
         };
         match event {
             Some(Event::State(bytes)) => match wire::decode::<State>(&bytes, &limits) {
@@ -119,21 +166,42 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
                     let record = analyzer.push(&state);
                     trajectory::write_row(&mut csv, &record)?;
                     if state.last {
+                        // Telemetry of the last tick may still be on its way: take what is here.
+                        while let Ok(Event::Telemetry(bytes)) = rx.try_recv() {
+                            if let Ok(t) = wire::decode::<Telemetry>(&bytes, &limits) {
+                                analyzer.telemetry(&t);
+                            }
+                        }
                         break;
                     }
                 }
                 Err(e) => {
-                    rejected += 1;
-                    tracing::warn!(rejected, "dropped a state message: {e}");
+                    analyzer.health.rejected_by_monitor += 1;
+                    tracing::warn!(
+                        rejected = analyzer.health.rejected_by_monitor,
+                        "dropped a state message: {e}"
+                    );
                 }
             },
             Some(Event::Telemetry(bytes)) => match wire::decode::<Telemetry>(&bytes, &limits) {
                 Ok(t) => analyzer.telemetry(&t),
                 Err(e) => {
-                    rejected += 1;
-                    tracing::warn!(rejected, "dropped a telemetry message: {e}");
+                    analyzer.health.rejected_by_monitor += 1;
+                    tracing::warn!(
+                        rejected = analyzer.health.rejected_by_monitor,
+                        "dropped a telemetry message: {e}"
+                    );
                 }
             },
+            Some(Event::Agent(id, present)) => {
+                let tick = analyzer.last().map(|r| r.tick);
+                analyzer
+                    .health
+                    .liveliness(id, present, started.elapsed().as_secs_f64(), tick);
+                if !present {
+                    tracing::warn!(agent_id = id, ?tick, "agent's liveliness token is gone");
+                }
+            }
             Some(Event::World(false)) => {
                 world_gone = true;
                 tracing::warn!("the world left before the last tick");
@@ -142,67 +210,48 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
                     pending.push_back(e);
                 }
             }
-            Some(Event::World(true)) => {}
-            None => {}
+            Some(Event::World(true)) | None => {}
         }
         if world_gone && pending.is_empty() {
             break;
         }
-        if Instant::now() >= next_progress {
-            next_progress += every;
-            if let Some(r) = analyzer.last() {
-                let held = analyzer
-                    .invariants()
-                    .iter()
-                    .filter(|i| !i.holds && i.name != "ticks")
-                    .map(|i| i.name.clone())
-                    .collect::<Vec<_>>();
-                progress(&format!(
-                    "tick {}/{} ({:.0}%)  {:.0} ticks/s  s_o {:.6}  alpha_o {:+.6}  gamma_minus {:.3e}  centroid-target {:.3e}  missed {}  {}",
-                    r.tick,
-                    steps,
-                    100.0 * r.tick as f64 / steps as f64,
-                    analyzer.ticks as f64 / started.elapsed().as_secs_f64(),
-                    r.s_o,
-                    r.alpha_o,
-                    r.gamma_minus,
-                    r.centroid_distance,
-                    analyzer.missed.iter().sum::<u64>(),
-                    if held.is_empty() { "all invariants hold".to_string() } else { format!("VIOLATED: {}", held.join(", ")) }
-                ));
+        let now = Instant::now();
+        if next_status.is_some_and(|s| now >= s) {
+            let every = status_every.expect("a status period exists when a status deadline does");
+            next_status = Some(now + every);
+            let json = status(&analyzer, &args.swarm, started.elapsed().as_secs_f64());
+            if let Err(e) = status_pub.put(json.to_string()).wait() {
+                tracing::debug!("publishing the status: {e}");
+            }
+        }
+        if now >= next_progress {
+            next_progress = now + progress_every;
+            if let Some(line) = progress_line(&analyzer, started.elapsed().as_secs_f64()) {
+                progress(&line);
             }
         }
     }
     csv.flush()?;
-    let invariants = analyzer.invariants();
-    let pass = analyzer.complete && invariants.iter().all(|i| i.holds);
-    let report = serde_json::json!({
-        "verdict": if pass { "pass" } else { "fail" },
-        "name": config.name,
-        "swarm": args.swarm,
-        "law": config.controller.law().name(),
-        "mode": format!("{:?}", config.clock.mode).to_lowercase(),
-        "n_agents": n,
-        "ticks": analyzer.ticks,
-        "complete": analyzer.complete,
-        "invariants": invariants,
-        "summary": analyzer.summary(),
-        "transport": {
-            "missed_per_agent": analyzer.missed,
-            "ticks_with_missed": analyzer.ticks_with_missed,
-            "rejected_commands": analyzer.world_rejected,
-            "rejected_by_monitor": rejected,
-            "telemetry_per_agent": analyzer.telemetry,
-            "rejected_observations_per_agent": analyzer.agent_rejected,
-            "ticks_missing": analyzer.ticks_missing,
-        },
-        "wall_secs": started.elapsed().as_secs_f64(),
-        "seed": config.sensing.seed,
-        "config": manifest.config_toml,
-    });
+    // One last status, so a follower sees the end.
+    let _ = status_pub
+        .put(status(&analyzer, &args.swarm, started.elapsed().as_secs_f64()).to_string())
+        .wait();
+    let invariants = analyzer.invariants(false);
+    let pass = verdict(&analyzer, &invariants);
+    let report = report_json(
+        &analyzer,
+        &args.swarm,
+        &manifest.config_toml,
+        started.elapsed().as_secs_f64(),
+    );
     let report_path = out.join("report.json");
     std::fs::write(&report_path, serde_json::to_string_pretty(&report)?)
         .with_context(|| format!("writing {}", report_path.display()))?;
+    std::fs::write(
+        out.join("report.md"),
+        report_markdown(&analyzer, &args.swarm),
+    )
+    .context("writing report.md")?;
     let failed: Vec<String> = invariants
         .iter()
         .filter(|i| !i.holds)

@@ -8,7 +8,13 @@
 //! `|P + i P_perp| / c_s` with `P` linear in the positions, so one tick moves it by about
 //! `u sqrt(2N / c_s)`, and over `steps` ticks it wanders by `sqrt(steps)` times that. The
 //! defaults allow 8 times this random walk (and 8 times the kick for the one-tick centroid
-//! residual); the report prints measured against tolerance, so the margin is visible.
+//! residual); the report prints measured against tolerance, so the margin is visible. An
+//! agent's own estimate of `s_o` is off by about `sigma_w sqrt(2N / c_s)` (one tick's noise,
+//! not a walk); the agreement checks allow 12 times that, plus 8 times the relative noise of
+//! the agreed pair's length when agents normalise (section 6.1).
+//! The formation error of each agent follows `e' = (1 - a) e + a sigma_w n` under noise, of
+//! stationary variance about `a sigma_w^2 / 2`, so gamma_minus settles near
+//! `n^2 a sigma_w^2`; the convergence floor allows 5 times that.
 //! Realtime: commands answer observations one or more ticks old, mixed across agents; the
 //! monitor predicts from the tick each command answered (its age), which is exact, so the
 //! noise-free tolerances stay at 1e-9. A command that does not arrive in time is a fault and
@@ -35,6 +41,10 @@ pub struct Tolerances {
     pub formation_floor: f64,
     /// Whether gamma_minus is checked against its exact law (`fixed`, lockstep, no noise).
     pub formation_exact: bool,
+    /// Relative error of an agent's own `s_o` against the truth's times its scale.
+    pub agreement_rel: f64,
+    /// Error of an agent's own `alpha_o` against the truth's plus its frame rotation, rad.
+    pub agreement_rad: f64,
 }
 
 /// Smallest measurement scale the run can have, for converting sensed noise to world units.
@@ -58,6 +68,14 @@ impl Tolerances {
         let size = s_o * (c_s / (2.0 * (n + 1.0))).sqrt();
         let realtime = config.clock.mode == ClockMode::Realtime;
         let base = 1e-9;
+        // One agent's estimate of s_o from noisy measurements: P has noise sigma sqrt(2N c_s).
+        let estimate = 12.0 * sigma_w * (2.0 * (n + 1.0) / c_s).sqrt() / s_o.max(f64::MIN_POSITIVE);
+        // With normalising, the agreed pair's own noise rescales the whole estimate.
+        let pair = config.normalise.map_or(0.0, |[i, j]| {
+            let c_ij = (config.pattern.offset(i) - config.pattern.offset(j)).norm();
+            8.0 * std::f64::consts::SQRT_2 * sigma_w / (s_o * c_ij).max(f64::MIN_POSITIVE)
+        });
+        let estimate = estimate + pair;
         let walk =
             8.0 * steps.sqrt() * kick * (2.0 * (n + 1.0) / c_s).sqrt() / s_o.max(f64::MIN_POSITIVE);
         let mut t = Tolerances {
@@ -69,10 +87,12 @@ impl Tolerances {
                 .exp()
                 .max(1e-12),
             formation_floor: 1e-18 * s_o * s_o * c_s
-                + 50.0 * n * n * a * gain_ratio * sigma_w * sigma_w,
+                + 5.0 * n * n * a * gain_ratio * sigma_w * sigma_w,
             formation_exact: !realtime
                 && sigma_w == 0.0
                 && config.controller.law() == enclose_core::control::Law::Fixed,
+            agreement_rel: base + estimate,
+            agreement_rad: base + estimate,
         };
         let m = &config.monitor;
         if let Some(v) = m.scale_tolerance {

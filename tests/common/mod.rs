@@ -291,6 +291,19 @@ impl ByHand {
         Proc::start("world", c, &self.dir.join("world.log"))
     }
 
+    /// The world with its stderr piped (to read its log as it happens).
+    pub fn world_piped(&self, config: &Path, extra: &[&str]) -> Child {
+        let mut c = world();
+        c.arg(config)
+            .args(["--listen", &self.listen, "--swarm", &self.swarm])
+            .args(extra);
+        c.stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    }
+
     /// `enclose-agent --id K --connect .. --swarm ..` for each id.
     pub fn agents(&self, ids: &[usize]) -> Vec<Proc> {
         ids.iter()
@@ -320,4 +333,44 @@ impl ByHand {
             .args(extra);
         Proc::start("monitor", c, &self.dir.join("monitor.log"))
     }
+}
+
+/// The Python interpreter with the interop clients of `tests/python/requirements.txt`:
+/// `$ENCLOSE_PYTHON` if set (.ci/run sets it), else `target/pyenv`, created on first use.
+/// Fails loudly, with the command to run, when that cannot be done.
+pub fn python() -> PathBuf {
+    if let Ok(p) = std::env::var("ENCLOSE_PYTHON") {
+        return PathBuf::from(p);
+    }
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    let venv = repo().join("target").join("pyenv");
+    let py = venv.join("bin").join("python");
+    ONCE.call_once(|| {
+        if py.exists() {
+            return;
+        }
+        let fix = format!(
+            "python3 -m venv {0} && {0}/bin/pip install -r tests/python/requirements.txt",
+            venv.display()
+        );
+        let ok = Command::new("python3")
+            .args(["-m", "venv"])
+            .arg(&venv)
+            .status()
+            .is_ok_and(|s| s.success());
+        assert!(
+            ok,
+            "cannot create the Python venv for the interop tests; run: {fix}"
+        );
+        let ok = Command::new(&py)
+            .args(["-m", "pip", "install", "--quiet", "-r"])
+            .arg(repo().join("tests/python/requirements.txt"))
+            .status()
+            .is_ok_and(|s| s.success());
+        if !ok {
+            let _ = std::fs::remove_dir_all(&venv);
+            panic!("cannot install the Python interop clients; run: {fix}");
+        }
+    });
+    py
 }

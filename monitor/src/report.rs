@@ -1,0 +1,223 @@
+//! What the monitor says about a run: the live JSON status, `report.json`, and `report.md`
+//! (the same in words).
+
+use std::fmt::Write;
+
+use serde_json::{json, Value};
+
+use crate::analysis::Analyzer;
+use crate::check::{InvariantReport, Status};
+
+/// The verdict over everything so far: pass only for a complete run where every invariant
+/// holds.
+pub fn verdict(analyzer: &Analyzer, invariants: &[InvariantReport]) -> bool {
+    analyzer.complete && invariants.iter().all(|i| i.holds)
+}
+
+/// The live status, published about 10 times a second (documented in the README).
+pub fn status(analyzer: &Analyzer, swarm: &str, elapsed_secs: f64) -> Value {
+    let invariants = analyzer.invariants(false);
+    let last = analyzer.last();
+    json!({
+        "swarm": swarm,
+        "tick": last.map(|r| r.tick),
+        "steps": analyzer.config().clock.steps,
+        "t": last.map(|r| r.t),
+        "ticks_seen": analyzer.ticks,
+        "ticks_per_sec": analyzer.ticks as f64 / elapsed_secs.max(1e-9),
+        "complete": analyzer.complete,
+        "all_hold": invariants.iter().all(|i| i.status != Status::Violated),
+        "s_o": last.map(|r| r.s_o),
+        "alpha_o": last.map(|r| r.alpha_o),
+        "gamma": last.map(|r| r.gamma),
+        "gamma_minus": last.map(|r| r.gamma_minus),
+        "centroid_distance": last.map(|r| r.centroid_distance),
+        "invariants": invariants.iter().map(|i| json!({
+            "name": i.name,
+            "status": i.status,
+            "current": i.current,
+            "measured": i.measured,
+            "tolerance": i.tolerance,
+            "min_margin": i.min_margin,
+            "first_violation_tick": i.first_violation_tick,
+        })).collect::<Vec<_>>(),
+        "agents": analyzer.health.agents.iter().map(|a| json!({
+            "id": a.id,
+            "alive": a.alive,
+            "telemetry": a.telemetry,
+            "missed_commands": a.missed_commands,
+            "rejected_observations": a.rejected_observations,
+            "max_command_age": a.max_command_age,
+        })).collect::<Vec<_>>(),
+    })
+}
+
+/// `report.json`.
+pub fn report_json(analyzer: &Analyzer, swarm: &str, config_toml: &str, wall_secs: f64) -> Value {
+    let invariants = analyzer.invariants(true);
+    let pass = verdict(analyzer, &invariants);
+    let cfg = analyzer.config();
+    json!({
+        "verdict": if pass { "pass" } else { "fail" },
+        "name": cfg.name,
+        "swarm": swarm,
+        "law": cfg.controller.law().name(),
+        "mode": format!("{:?}", cfg.clock.mode).to_lowercase(),
+        "n_agents": cfg.n_agents(),
+        "ticks": analyzer.ticks,
+        "complete": analyzer.complete,
+        "invariants": invariants,
+        "summary": analyzer.summary(),
+        "transport": {
+            "missed_per_agent": analyzer.health.agents.iter().map(|a| a.missed_commands).collect::<Vec<_>>(),
+            "ticks_with_missed": analyzer.health.ticks_with_missed,
+            "rejected_commands": analyzer.health.world_rejected_commands,
+            "rejected_by_monitor": analyzer.health.rejected_by_monitor,
+            "telemetry_per_agent": analyzer.health.agents.iter().map(|a| a.telemetry).collect::<Vec<_>>(),
+            "rejected_observations_per_agent": analyzer.health.agents.iter().map(|a| a.rejected_observations).collect::<Vec<_>>(),
+            "telemetry_unmatched": analyzer.health.telemetry_unmatched,
+            "ticks_missing": analyzer.ticks_missing,
+            "agents": analyzer.health.agents,
+        },
+        "wall_secs": wall_secs,
+        "seed": cfg.sensing.seed,
+        "config": config_toml,
+    })
+}
+
+fn intervals(i: &InvariantReport) -> String {
+    let shown: Vec<String> = i
+        .violation_intervals
+        .iter()
+        .take(5)
+        .map(|(a, b)| {
+            if a == b {
+                format!("{a}")
+            } else {
+                format!("{a}-{b}")
+            }
+        })
+        .collect();
+    let more = i.violation_intervals.len().saturating_sub(5);
+    format!(
+        "{}{}",
+        shown.join(", "),
+        if more > 0 {
+            format!(" and {more} more")
+        } else {
+            String::new()
+        }
+    )
+}
+
+/// `report.md`: what held and what did not, in words.
+pub fn report_markdown(analyzer: &Analyzer, swarm: &str) -> String {
+    let invariants = analyzer.invariants(false);
+    let pass = verdict(analyzer, &invariants);
+    let cfg = analyzer.config();
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "# Run `{}`: {}\n",
+        cfg.name,
+        if pass { "PASS" } else { "FAIL" }
+    );
+    let _ = writeln!(
+        md,
+        "{} agents, law `{}` (gain {} 1/s, dalpha {} rad), {:?} clock, dt {} s, swarm `{swarm}`. The monitor saw {} ticks{}.\n",
+        cfg.n_agents(),
+        cfg.controller.law(),
+        cfg.controller.gain_per_sec(),
+        cfg.controller.dalpha_rad(),
+        cfg.clock.mode,
+        cfg.clock.dt_secs,
+        analyzer.ticks,
+        match (analyzer.first(), analyzer.complete) {
+            (Some(f), true) if f.tick > 0 => format!(" (it joined at tick {}) up to the last", f.tick),
+            (_, true) => " up to the last".to_string(),
+            _ => "; the run ended before its last tick".to_string(),
+        }
+    );
+    if let (Some(f), Some(l)) = (analyzer.first(), analyzer.last()) {
+        let _ = writeln!(
+            md,
+            "The optimal scale went from {:.6} to {:.6} and the optimal angle from {:.6} to {:.6} rad; gamma_minus went from {:.3e} to {:.3e}; the centroid ended {:.3e} from the target.\n",
+            f.s_o, l.s_o, f.alpha_o, l.alpha_o, f.gamma_minus, l.gamma_minus, l.centroid_distance
+        );
+    }
+    let _ = writeln!(
+        md,
+        "| invariant | status | worst | tolerance | smallest margin | violated at |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|");
+    for i in &invariants {
+        let _ = writeln!(
+            md,
+            "| {} | {:?} | {:.3e} | {:.3e} | {:.3e} | {} |",
+            i.name,
+            i.status,
+            i.measured,
+            i.tolerance,
+            i.min_margin,
+            if i.violation_intervals.is_empty() {
+                "-".to_string()
+            } else {
+                intervals(i)
+            }
+        );
+    }
+    let _ = writeln!(md);
+    for i in &invariants {
+        let what = match i.status {
+            Status::Holds => format!(
+                "held: {} (worst {:.3e} against {:.3e}).",
+                i.prediction, i.measured, i.tolerance
+            ),
+            Status::Violated => format!(
+                "did NOT hold: {}; first violated at tick {}, {} ticks in all (ticks {}).",
+                i.prediction,
+                i.first_violation_tick.map_or("?".into(), |t| t.to_string()),
+                i.violations,
+                intervals(i)
+            ),
+            Status::Unknown => format!("was not checked: {}.", i.prediction),
+        };
+        let _ = writeln!(md, "- `{}` {what}", i.name);
+    }
+    let h = &analyzer.health;
+    let _ = writeln!(md, "\nTransport: {} missed commands over {} ticks, {} commands rejected by the world, {} messages rejected by the monitor.", h.missed_total(), h.ticks_with_missed, h.world_rejected_commands, h.rejected_by_monitor);
+    for a in &h.agents {
+        if a.missed_commands > 0
+            || a.rejected_observations > 0
+            || a.seq_gaps > 0
+            || a.liveliness.iter().any(|e| !e.present)
+        {
+            let gone: Vec<String> = a
+                .liveliness
+                .iter()
+                .filter(|e| !e.present)
+                .map(|e| {
+                    format!(
+                        "{:.2} s (tick {})",
+                        e.at_secs,
+                        e.tick.map_or("?".into(), |t| t.to_string())
+                    )
+                })
+                .collect();
+            let _ = writeln!(
+                md,
+                "- agent {}: {} missed commands, {} rejected observations, {} telemetry gaps{}",
+                a.id,
+                a.missed_commands,
+                a.rejected_observations,
+                a.seq_gaps,
+                if gone.is_empty() {
+                    String::new()
+                } else {
+                    format!(", gone at {}", gone.join(", "))
+                }
+            );
+        }
+    }
+    md
+}
