@@ -259,7 +259,7 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
         _ => EXIT_RUN_ERROR,
     };
     say(&format!(
-        "enclose: {} in {wall:.1} s; world {}; files: {}/{{report.json,trajectory.csv,world.json,config.toml,logs/}}",
+        "enclose: {} in {wall:.1} s; world {}; files: {}/{{report.json,report.md,plots.png,trajectory.csv,world.json,config.toml,logs/}}",
         match verdict {
             0 => "verdict PASS",
             1 => "verdict FAIL",

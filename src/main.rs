@@ -39,6 +39,14 @@ enum Command {
         /// The config (TOML).
         config: PathBuf,
     },
+    /// Run the monitor's analysis again over a run's recording.mcap and write its report.
+    Replay {
+        /// A run's recording, e.g. runs/NAME-TIME/recording.mcap.
+        recording: PathBuf,
+        /// Folder for the replayed report [default: replay/ beside the recording].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+    },
 }
 
 fn main() -> ExitCode {
@@ -47,6 +55,35 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Run(args) => launch::run(&args),
         Command::Check { config } => check::check(&config),
+        Command::Replay { recording, out } => replay(&recording, out),
+    }
+}
+
+#[allow(clippy::print_stdout)]
+fn replay(recording: &std::path::Path, out: Option<PathBuf>) -> ExitCode {
+    if !recording.is_file() {
+        eprintln!(
+            "error: {} is not a file: give a run's recording.mcap",
+            recording.display()
+        );
+        return ExitCode::from(EXIT_USAGE);
+    }
+    let out = out.unwrap_or_else(|| recording.with_file_name("replay"));
+    match enclose_monitor::replay::replay(recording, &out) {
+        Ok(outcome) => {
+            let pass = outcome == enclose_monitor::Outcome::Pass;
+            println!(
+                "enclose: replayed {}: verdict {}; report in {}",
+                recording.display(),
+                if pass { "PASS" } else { "FAIL" },
+                out.display()
+            );
+            ExitCode::from(if pass { 0 } else { 1 })
+        }
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(EXIT_RUN_ERROR)
+        }
     }
 }
 

@@ -29,6 +29,10 @@ fn run_paper_config(
     assert!(stdout.contains("verdict PASS"), "{stdout}");
     let report = report(&out);
     assert_eq!(report["verdict"], "pass");
+    assert_eq!(report["plots"], "plots.png");
+    assert_plot(&out.join("plots.png"));
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.starts_with(&format!("# Run `{name}`: PASS")), "{md}");
     for f in [
         "trajectory.csv",
         "report.json",

@@ -93,3 +93,118 @@ fn python_zenoh_follows_the_monitor_status() {
     let r = report(&out);
     assert_eq!(r["ticks"], seen["last"]["ticks_seen"]);
 }
+
+#[test]
+fn python_mcap_reads_the_recording_and_replay_reproduces_the_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = write_config(
+        dir.path(),
+        "rec.toml",
+        &three_agents(
+            "rec",
+            "rotating",
+            0.4,
+            300,
+            "",
+            "frames = \"random\"\nnoise_std = 0.002\nseed = 8",
+        ),
+    );
+    let out = dir.path().join("out");
+    let o = run_config(&config, &out, "rec");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
+    let r = report(&out);
+    let recording = out.join("recording.mcap");
+    let o = run_with_timeout(
+        {
+            let mut c = Command::new(python());
+            c.arg(repo().join("tests/python/read_recording.py"))
+                .arg(&recording);
+            c
+        },
+        Duration::from_secs(120),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let seen: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let topics = seen["topics"].as_object().unwrap();
+    let swarm = r["swarm"].as_str().unwrap();
+    let ticks = r["ticks"].as_u64().unwrap();
+    assert_eq!(ticks, 301);
+    let count = |t: &str| {
+        topics
+            .get(&format!("enclose/{swarm}/{t}"))
+            .unwrap_or_else(|| panic!("no channel {t} in {topics:?}"))["count"]
+            .as_u64()
+            .unwrap()
+    };
+    assert_eq!(count("state"), ticks);
+    for k in 0..3 {
+        assert_eq!(
+            count(&format!("telemetry/{k}")),
+            r["transport"]["telemetry_per_agent"][k].as_u64().unwrap()
+        );
+        assert_eq!(
+            count(&format!("obs/{k}")),
+            ticks,
+            "lockstep: one observation per agent per tick"
+        );
+        assert_eq!(count(&format!("cmd/{k}")), ticks);
+        assert_eq!(
+            count(&format!("alive/agent/{k}")),
+            1,
+            "each agent's token appeared once"
+        );
+    }
+    let state = &topics[&format!("enclose/{swarm}/state")];
+    assert_eq!(state["message_encoding"], "json");
+    assert_eq!(state["schema_encoding"], "jsonschema");
+    assert_eq!(state["schema"], "enclose.State");
+    assert_eq!(seen["metadata"], serde_json::json!(["enclose"]));
+    assert_eq!(seen["first_state"]["header"]["tick"], 0);
+    assert_eq!(seen["first_state"]["agents"].as_array().unwrap().len(), 3);
+
+    // enclose replay re-runs the analysis and reproduces the report and the trajectory.
+    let replayed = dir.path().join("replayed");
+    let o = run_with_timeout(
+        {
+            let mut c = enclose();
+            c.arg("replay").arg(&recording).arg("--out").arg(&replayed);
+            c
+        },
+        Duration::from_secs(120),
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let again = report(&replayed);
+    for key in ["verdict", "ticks", "invariants", "summary", "transport"] {
+        assert_eq!(again[key], r[key], "replay differs in `{key}`");
+    }
+    assert!(
+        std::fs::read(replayed.join("trajectory.csv")).unwrap()
+            == std::fs::read(out.join("trajectory.csv")).unwrap()
+    );
+    assert_plot(&replayed.join("plots.png"));
+    // Not a recording: a clear error, exit 2 or 3, no panic.
+    let o = run_with_timeout(
+        {
+            let mut c = enclose();
+            c.arg("replay").arg(out.join("report.json"));
+            c
+        },
+        Duration::from_secs(30),
+    );
+    assert_eq!(o.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not an MCAP file"));
+    let o = run_with_timeout(
+        {
+            let mut c = enclose();
+            c.arg("replay").arg(dir.path().join("nope.mcap"));
+            c
+        },
+        Duration::from_secs(30),
+    );
+    assert_eq!(o.status.code(), Some(2));
+}

@@ -30,6 +30,7 @@ use serde::Serialize;
 
 use crate::check::{Check, InvariantReport};
 use crate::health::Health;
+use crate::series::{Sample, Series};
 use crate::tolerance::Tolerances;
 
 /// The closest approach of two things over the run.
@@ -72,6 +73,7 @@ pub struct TickRecord {
 #[derive(Debug, Clone)]
 struct Past {
     tick: u64,
+    t: f64,
     agents: Vec<Vec2>,
     target: Vec2,
     centroid: Vec2,
@@ -139,6 +141,8 @@ pub struct Analyzer {
     preconditions: Option<Preconditions>,
     /// Transport health.
     pub health: Health,
+    /// The time series for the plots.
+    pub series: Series,
     /// Ticks seen.
     pub ticks: u64,
     /// Ticks the monitor expected but did not see (gaps in the tick sequence).
@@ -157,6 +161,7 @@ impl Analyzer {
     /// A fresh analysis for a validated config.
     pub fn new(config: Config) -> Self {
         let n = config.n_agents();
+        let steps = config.clock.steps;
         Self {
             config,
             tol: None,
@@ -172,6 +177,7 @@ impl Analyzer {
             max_target_speed: 0.0,
             preconditions: None,
             health: Health::new(n),
+            series: Series::new(steps, n),
             ticks: 0,
             ticks_missing: 0,
             ticks_unchecked: 0,
@@ -241,6 +247,13 @@ impl Analyzer {
             checks
                 .agreement_angle
                 .observe(tick, wrap_angle(t.alpha_o - a_expected).abs());
+            self.series.push_estimate(
+                k,
+                tick,
+                past.t,
+                t.alpha_o - past.frames[k],
+                t.s_o / past.agent_scales[k],
+            );
         }
     }
 
@@ -368,8 +381,22 @@ impl Analyzer {
         if self.history.len() == HISTORY {
             self.history.pop_front();
         }
+        self.series.push(Sample {
+            tick,
+            t: state.t,
+            agents: &agents,
+            target,
+            velocities: &state.velocities,
+            gamma: record.gamma,
+            gamma_minus,
+            alpha_o,
+            s_o,
+            centroid_distance: record.centroid_distance,
+            gain: cfg.controller.gain_per_sec() * ratio,
+        });
         self.history.push_back(Past {
             tick,
+            t: state.t,
             agents,
             target,
             centroid,
@@ -556,15 +583,20 @@ impl Analyzer {
         );
         commands.observe(last.tick, (missed + rejected) as f64);
         out.push(commands.report(false));
-        let mut ticks = Check::at_most(
-            "ticks",
-            "the monitor sees every tick up to the last".into(),
-            0.0,
-        );
-        ticks.observe(
-            last.tick,
-            (self.ticks_missing + u64::from(!self.complete)) as f64,
-        );
+        // In lockstep nothing may be lost; in realtime the truth is published with
+        // congestion control Drop (the monitor never slows the swarm), so a lost state is
+        // transport health (`ticks_missing`), not a violation: only the end must arrive.
+        let lockstep = self.config.clock.mode == enclose_core::config::ClockMode::Lockstep;
+        let (prediction, lost) = if lockstep {
+            (
+                "the monitor sees every tick up to the last",
+                self.ticks_missing,
+            )
+        } else {
+            ("the monitor sees the last tick (realtime: lost ticks are reported under transport)", 0)
+        };
+        let mut ticks = Check::at_most("ticks", prediction.into(), 0.0);
+        ticks.observe(last.tick, (lost + u64::from(!self.complete)) as f64);
         out.push(ticks.report(false));
         out
     }
@@ -672,6 +704,30 @@ steps = 3
             }
         }
         an.invariants(true)
+    }
+
+    /// A lost state is a violation in lockstep, transport health in realtime.
+    #[test]
+    fn a_gap_in_the_ticks_counts_by_mode() {
+        for (mode, holds) in [("lockstep", false), ("realtime", true)] {
+            let config = Config::from_toml_str(
+                &CONFIG.replace("steps = 3", &format!("steps = 3\nmode = \"{mode}\"")),
+            )
+            .unwrap();
+            let q = config.initial.clone();
+            let zero = vec![Vec2::zeros(); 3];
+            let mut an = Analyzer::new(config);
+            for tick in [0, 1, 3] {
+                an.push(&state(tick, &q, &zero, tick == 3));
+            }
+            assert_eq!(an.ticks_missing, 1);
+            let ticks = an
+                .invariants(false)
+                .into_iter()
+                .find(|i| i.name == "ticks")
+                .unwrap();
+            assert_eq!(ticks.holds, holds, "{mode}");
+        }
     }
 
     #[test]

@@ -1,7 +1,8 @@
 //! enclose-monitor: subscribes to a run's truth and telemetry, checks the theory's
 //! invariants tick by tick, publishes a JSON status about 10 times a second on
 //! `enclose/<swarm>/monitor/status`, prints a progress line a second, and at the end writes
-//! `trajectory.csv`, `report.json`, `report.md` and `config.toml`.
+//! `trajectory.csv`, `report.json`, `report.md`, `plots.png`, `recording.mcap` and
+//! `config.toml`.
 //!
 //! It is never waited for per tick: it subscribes, and the world only waits for it to be
 //! there at start (and to finish its report at the end).
@@ -9,11 +10,15 @@
 pub mod analysis;
 pub mod check;
 pub mod health;
+pub mod plots;
+pub mod recording;
+pub mod replay;
 pub mod report;
+pub mod series;
 pub mod tolerance;
 pub mod trajectory;
 
-mod run;
+pub mod run;
 
 use std::path::PathBuf;
 
@@ -42,6 +47,9 @@ pub struct MonitorArgs {
     /// Seconds between progress lines on stdout.
     #[arg(long, default_value_t = 1.0)]
     pub progress_secs: f64,
+    /// Do not write recording.mcap (and do not subscribe to observations and commands).
+    #[arg(long)]
+    pub no_record: bool,
     /// JSON status messages per second on `enclose/<swarm>/monitor/status` (0: none).
     #[arg(long, default_value_t = 10.0)]
     pub status_hz: f64,

@@ -185,7 +185,7 @@ pub fn report_markdown(analyzer: &Analyzer, swarm: &str) -> String {
         let _ = writeln!(md, "- `{}` {what}", i.name);
     }
     let h = &analyzer.health;
-    let _ = writeln!(md, "\nTransport: {} missed commands over {} ticks, {} commands rejected by the world, {} messages rejected by the monitor.", h.missed_total(), h.ticks_with_missed, h.world_rejected_commands, h.rejected_by_monitor);
+    let _ = writeln!(md, "\nTransport: {} missed commands over {} ticks, {} commands rejected by the world, {} messages rejected by the monitor, {} ticks the monitor never saw.", h.missed_total(), h.ticks_with_missed, h.world_rejected_commands, h.rejected_by_monitor, analyzer.ticks_missing);
     for a in &h.agents {
         if a.missed_commands > 0
             || a.rejected_observations > 0
@@ -220,4 +220,37 @@ pub fn report_markdown(analyzer: &Analyzer, swarm: &str) -> String {
         }
     }
     md
+}
+
+/// Write `report.json`, `report.md` and `plots.png` into `out`; returns the verdict.
+pub fn write_outputs(
+    analyzer: &Analyzer,
+    swarm: &str,
+    config_toml: &str,
+    out: &std::path::Path,
+    wall_secs: f64,
+) -> anyhow::Result<bool> {
+    use anyhow::Context;
+    let cfg = analyzer.config();
+    let title = format!(
+        "{}: law {}, {} agents",
+        cfg.name,
+        cfg.controller.law(),
+        cfg.n_agents()
+    );
+    let plots_note = match crate::plots::draw(&analyzer.series, &title, &out.join("plots.png")) {
+        Ok(()) => "plots.png".to_string(),
+        Err(e) => {
+            tracing::warn!("no plots: {e}");
+            format!("not drawn: {e}")
+        }
+    };
+    let mut report = report_json(analyzer, swarm, config_toml, wall_secs);
+    report["plots"] = Value::String(plots_note);
+    let path = out.join("report.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&report)?)
+        .with_context(|| format!("writing {}", path.display()))?;
+    std::fs::write(out.join("report.md"), report_markdown(analyzer, swarm))
+        .context("writing report.md")?;
+    Ok(verdict(analyzer, &analyzer.invariants(false)))
 }

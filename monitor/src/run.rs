@@ -8,7 +8,7 @@ use anyhow::{Context, Result};
 use enclose_core::config::default_run_dir;
 use enclose_core::keys::{Keys, Role};
 use enclose_core::session::{join_run, watch_world, DefaultRole, Joined};
-use enclose_core::wire::{self, Limits, State, Telemetry};
+use enclose_core::wire::{self, Command, Limits, NodeId, Observation, State, Telemetry};
 use zenoh::bytes::Encoding;
 use zenoh::qos::CongestionControl;
 use zenoh::sample::SampleKind;
@@ -16,7 +16,8 @@ use zenoh::Wait;
 
 use crate::analysis::Analyzer;
 use crate::check::Status;
-use crate::report::{report_json, report_markdown, status, verdict};
+use crate::recording::{LivelinessRecord, Recorder};
+use crate::report::{status, write_outputs};
 use crate::{trajectory, MonitorArgs};
 
 /// The verdict.
@@ -31,6 +32,8 @@ pub enum Outcome {
 enum Event {
     State(Vec<u8>),
     Telemetry(Vec<u8>),
+    /// An observation or a command, to record: key and payload.
+    Wire(String, Vec<u8>),
     World(bool),
     Agent(usize, bool),
 }
@@ -70,6 +73,88 @@ fn progress_line(analyzer: &Analyzer, elapsed_secs: f64) -> Option<String> {
     ))
 }
 
+/// What the monitor holds while it watches.
+struct Watch {
+    analyzer: Analyzer,
+    limits: Limits,
+    keys: Keys,
+    csv: BufWriter<std::fs::File>,
+    recorder: Option<Recorder>,
+    started: Instant,
+}
+
+impl Watch {
+    fn record<T: serde::Serialize + schemars::JsonSchema>(
+        &mut self,
+        topic: &str,
+        msg: &T,
+    ) -> Result<()> {
+        match self.recorder.as_mut() {
+            Some(r) => r.record(topic, msg).context("writing recording.mcap"),
+            None => Ok(()),
+        }
+    }
+
+    fn rejected(&mut self, what: &str, e: wire::WireError) {
+        self.analyzer.health.rejected_by_monitor += 1;
+        tracing::warn!(
+            rejected = self.analyzer.health.rejected_by_monitor,
+            "dropped {what}: {e}"
+        );
+    }
+
+    /// Take one event; true once the last tick has been seen.
+    fn handle(&mut self, event: Event) -> Result<bool> {
+        match event {
+            Event::State(bytes) => match wire::decode::<State>(&bytes, &self.limits) {
+                Ok(state) => {
+                    self.record(&self.keys.state(), &state)?;
+                    let row = self.analyzer.push(&state);
+                    trajectory::write_row(&mut self.csv, &row)?;
+                    return Ok(state.last);
+                }
+                Err(e) => self.rejected("a state message", e),
+            },
+            Event::Telemetry(bytes) => match wire::decode::<Telemetry>(&bytes, &self.limits) {
+                Ok(t) => {
+                    if let NodeId::Agent(k) = t.header.sender {
+                        self.record(&self.keys.telemetry(k as usize), &t)?;
+                    }
+                    self.analyzer.telemetry(&t);
+                }
+                Err(e) => self.rejected("a telemetry message", e),
+            },
+            Event::Wire(key, bytes) => {
+                if key.contains("/obs/") {
+                    match wire::decode::<Observation>(&bytes, &self.limits) {
+                        Ok(o) => self.record(&key, &o)?,
+                        Err(e) => self.rejected("an observation", e),
+                    }
+                } else {
+                    match wire::decode::<Command>(&bytes, &self.limits) {
+                        Ok(c) => self.record(&key, &c)?,
+                        Err(e) => self.rejected("a command", e),
+                    }
+                }
+            }
+            Event::Agent(id, present) => {
+                let at_secs = self.started.elapsed().as_secs_f64();
+                self.record(
+                    &self.keys.alive(Role::Agent, id),
+                    &LivelinessRecord { present, at_secs },
+                )?;
+                let tick = self.analyzer.last().map(|r| r.tick);
+                self.analyzer.health.liveliness(id, present, at_secs, tick);
+                if !present {
+                    tracing::warn!(agent_id = id, ?tick, "agent's liveliness token is gone");
+                }
+            }
+            Event::World(_) => {}
+        }
+        Ok(false)
+    }
+}
+
 /// Watch one run to its end and write the report.
 pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
     let keys = Keys::new(&args.swarm)?;
@@ -80,7 +165,8 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
         .open(DefaultRole::Connector, wait)
         .context("opening the monitor's Zenoh session")?;
     let (tx, rx) = mpsc::channel();
-    let (state_tx, telemetry_tx, world_tx, agent_tx) = (tx.clone(), tx.clone(), tx.clone(), tx);
+    let (state_tx, telemetry_tx, world_tx, agent_tx, wire_tx) =
+        (tx.clone(), tx.clone(), tx.clone(), tx.clone(), tx);
     // Subscribe first, so that nothing published after the world sees our token is lost;
     // states that arrive before we know the config wait in the channel.
     let _state = session
@@ -112,6 +198,33 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
         })
         .wait()
         .map_err(z)?;
+    // Observations and commands only go into the recording.
+    let _wire = if args.no_record {
+        None
+    } else {
+        let (obs_tx, cmd_tx) = (wire_tx.clone(), wire_tx);
+        let obs = session
+            .declare_subscriber(keys.obs_all())
+            .callback(move |s| {
+                let _ = obs_tx.send(Event::Wire(
+                    s.key_expr().to_string(),
+                    s.payload().to_bytes().into_owned(),
+                ));
+            })
+            .wait()
+            .map_err(z)?;
+        let cmd = session
+            .declare_subscriber(keys.cmd_all())
+            .callback(move |s| {
+                let _ = cmd_tx.send(Event::Wire(
+                    s.key_expr().to_string(),
+                    s.payload().to_bytes().into_owned(),
+                ));
+            })
+            .wait()
+            .map_err(z)?;
+        Some((obs, cmd))
+    };
     let status_pub = session
         .declare_publisher(keys.monitor_status())
         .encoding(Encoding::APPLICATION_JSON)
@@ -140,9 +253,24 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
         .map_err(z)?;
     tracing::info!(swarm = %args.swarm, out = %out.display(), "monitor joined");
 
-    let limits = Limits { n_agents: n };
-    let mut analyzer = Analyzer::new(config.clone());
+    let recorder = if args.no_record {
+        None
+    } else {
+        Some(Recorder::create(
+            &out.join("recording.mcap"),
+            &args.swarm,
+            &manifest.config_toml,
+        )?)
+    };
     let started = Instant::now();
+    let mut watch = Watch {
+        analyzer: Analyzer::new(config.clone()),
+        limits: Limits { n_agents: n },
+        keys: keys.clone(),
+        csv,
+        recorder,
+        started,
+    };
     let progress_every = Duration::from_secs_f64(args.progress_secs.max(0.05));
     let status_every =
         (args.status_hz > 0.0).then(|| Duration::from_secs_f64(1.0 / args.status_hz));
@@ -161,47 +289,6 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
             },
         };
         match event {
-            Some(Event::State(bytes)) => match wire::decode::<State>(&bytes, &limits) {
-                Ok(state) => {
-                    let record = analyzer.push(&state);
-                    trajectory::write_row(&mut csv, &record)?;
-                    if state.last {
-                        // Telemetry of the last tick may still be on its way: take what is here.
-                        while let Ok(Event::Telemetry(bytes)) = rx.try_recv() {
-                            if let Ok(t) = wire::decode::<Telemetry>(&bytes, &limits) {
-                                analyzer.telemetry(&t);
-                            }
-                        }
-                        break;
-                    }
-                }
-                Err(e) => {
-                    analyzer.health.rejected_by_monitor += 1;
-                    tracing::warn!(
-                        rejected = analyzer.health.rejected_by_monitor,
-                        "dropped a state message: {e}"
-                    );
-                }
-            },
-            Some(Event::Telemetry(bytes)) => match wire::decode::<Telemetry>(&bytes, &limits) {
-                Ok(t) => analyzer.telemetry(&t),
-                Err(e) => {
-                    analyzer.health.rejected_by_monitor += 1;
-                    tracing::warn!(
-                        rejected = analyzer.health.rejected_by_monitor,
-                        "dropped a telemetry message: {e}"
-                    );
-                }
-            },
-            Some(Event::Agent(id, present)) => {
-                let tick = analyzer.last().map(|r| r.tick);
-                analyzer
-                    .health
-                    .liveliness(id, present, started.elapsed().as_secs_f64(), tick);
-                if !present {
-                    tracing::warn!(agent_id = id, ?tick, "agent's liveliness token is gone");
-                }
-            }
             Some(Event::World(false)) => {
                 world_gone = true;
                 tracing::warn!("the world left before the last tick");
@@ -210,7 +297,18 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
                     pending.push_back(e);
                 }
             }
-            Some(Event::World(true)) | None => {}
+            Some(e) => {
+                let last_tick = watch.handle(e)?;
+                if last_tick {
+                    // The last tick: take what else is already here (telemetry of that
+                    // tick may be on its way), then finish.
+                    while let Ok(e) = rx.try_recv() {
+                        watch.handle(e)?;
+                    }
+                    break;
+                }
+            }
+            None => {}
         }
         if world_gone && pending.is_empty() {
             break;
@@ -219,39 +317,45 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
         if next_status.is_some_and(|s| now >= s) {
             let every = status_every.expect("a status period exists when a status deadline does");
             next_status = Some(now + every);
-            let json = status(&analyzer, &args.swarm, started.elapsed().as_secs_f64());
+            let json = status(
+                &watch.analyzer,
+                &args.swarm,
+                started.elapsed().as_secs_f64(),
+            );
             if let Err(e) = status_pub.put(json.to_string()).wait() {
                 tracing::debug!("publishing the status: {e}");
             }
         }
         if now >= next_progress {
             next_progress = now + progress_every;
-            if let Some(line) = progress_line(&analyzer, started.elapsed().as_secs_f64()) {
+            if let Some(line) = progress_line(&watch.analyzer, started.elapsed().as_secs_f64()) {
                 progress(&line);
             }
         }
     }
+    let Watch {
+        analyzer,
+        mut csv,
+        mut recorder,
+        ..
+    } = watch;
     csv.flush()?;
     // One last status, so a follower sees the end.
     let _ = status_pub
         .put(status(&analyzer, &args.swarm, started.elapsed().as_secs_f64()).to_string())
         .wait();
     let invariants = analyzer.invariants(false);
-    let pass = verdict(&analyzer, &invariants);
-    let report = report_json(
+    let pass = write_outputs(
         &analyzer,
         &args.swarm,
         &manifest.config_toml,
+        &out,
         started.elapsed().as_secs_f64(),
-    );
+    )?;
+    if let Some(r) = recorder.take() {
+        r.finish().context("finishing recording.mcap")?;
+    }
     let report_path = out.join("report.json");
-    std::fs::write(&report_path, serde_json::to_string_pretty(&report)?)
-        .with_context(|| format!("writing {}", report_path.display()))?;
-    std::fs::write(
-        out.join("report.md"),
-        report_markdown(&analyzer, &args.swarm),
-    )
-    .context("writing report.md")?;
     let failed: Vec<String> = invariants
         .iter()
         .filter(|i| !i.holds)

@@ -374,3 +374,32 @@ pub fn python() -> PathBuf {
     });
     py
 }
+
+/// Check that `path` is a PNG of the expected size with real content: many colours, and
+/// more than a few pixels that are not background.
+pub fn assert_plot(path: &Path) {
+    let img = image::open(path)
+        .unwrap_or_else(|e| panic!("{} is not a readable PNG: {e}", path.display()))
+        .to_rgb8();
+    assert_eq!(img.dimensions(), (1800, 1150), "{}", path.display());
+    let mut colours = std::collections::HashSet::new();
+    let mut ink = 0usize;
+    for p in img.pixels() {
+        colours.insert(p.0);
+        if p.0 != [255, 255, 255] {
+            ink += 1;
+        }
+    }
+    assert!(
+        colours.len() > 50,
+        "{}: only {} colours",
+        path.display(),
+        colours.len()
+    );
+    let total = (img.width() * img.height()) as usize;
+    assert!(
+        ink > total / 50 && ink < total * 9 / 10,
+        "{}: {ink} of {total} pixels drawn",
+        path.display()
+    );
+}

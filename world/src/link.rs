@@ -60,6 +60,7 @@ pub struct Qos {
 
 /// The world's open Zenoh declarations.
 pub struct WorldLink {
+    session: Session,
     obs: Vec<Publisher<'static>>,
     state: Publisher<'static>,
     events: Receiver<Event>,
@@ -195,6 +196,7 @@ impl WorldLink {
             .map_err(z)
             .context("declaring the world's liveliness token")?;
         Ok(Self {
+            session: session.clone(),
             obs,
             state,
             events,
@@ -241,6 +243,18 @@ impl WorldLink {
     /// Publish the truth.
     pub fn publish_state(&mut self, state: &wire::State) -> Result<()> {
         wire::encode_into(state, &mut self.buf)?;
+        if state.last {
+            // The last state ends the monitor's watch: it is never dropped, in any mode.
+            return self
+                .session
+                .put(self.state.key_expr().clone(), self.buf.as_slice())
+                .encoding(wire_encoding())
+                .congestion_control(CongestionControl::Block)
+                .express(true)
+                .wait()
+                .map_err(|e| anyhow::anyhow!("{e}"))
+                .context("publishing the last state");
+        }
         self.state
             .put(self.buf.as_slice())
             .wait()

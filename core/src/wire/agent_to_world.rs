@@ -6,6 +6,7 @@ use super::{check_agent_sender, check_finite, Header, Limits, Message, Point, Wi
 
 /// Agent k's velocity command for tick `header.tick`, in its own frame.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct Command {
     /// Sender is the agent; `tick` is the tick of the observation it answers.
     pub header: Header,
@@ -27,6 +28,7 @@ impl Message for Command {
 /// What agent k computed at tick `header.tick`, for the monitor: its own estimate of the
 /// optimal similarity (in its own frame and scale) and its health counters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct Telemetry {
     /// Sender is the agent.
     pub header: Header,

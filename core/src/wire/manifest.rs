@@ -7,6 +7,7 @@ use super::{check_world_sender, Header, Limits, Message, WireError};
 
 /// The run as the world runs it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct Manifest {
     /// Sender is the world; `tick` is the tick the world is at.
     pub header: Header,

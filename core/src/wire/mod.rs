@@ -32,6 +32,7 @@ pub const MAX_MESSAGE_BYTES: usize = 1 << 20;
 
 /// Who sent a message.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub enum NodeId {
     /// The world.
     World,
@@ -53,6 +54,7 @@ impl std::fmt::Display for NodeId {
 
 /// The first field of every message.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct Header {
     /// [`SCHEMA_VERSION`] of the sender.
     pub schema: u16,

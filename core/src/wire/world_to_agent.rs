@@ -9,6 +9,7 @@ use super::{
 /// Agent k's measurements at tick `header.tick`, in its own frame and scale: the relative
 /// position of every agent (its own entry zero) and of the target.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct Observation {
     /// Sender is the world; `tick` is the tick being sensed.
     pub header: Header,

@@ -9,6 +9,7 @@ use super::{
 /// The truth at tick `header.tick` (t = tick * dt), with what the world did with the
 /// commands of that tick.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct State {
     /// Sender is the world.
     pub header: Header,

@@ -1,0 +1,392 @@
+//! `plots.png`: the panels of the paper's Fig. 2 for one run, drawn with plotters.
+//!
+//! Paths of agents and target with initial, final and intermediate positions (the final
+//! formation joined by a dashed outline); velocity norms of agents and target; gamma and
+//! gamma_minus on a log scale; alpha_o and s_o over time (with each agent's own estimates
+//! when there is noise); the centroid-target distance; the effective control gain.
+
+use std::path::Path;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use crate::series::Series;
+
+/// Why the plots were not drawn.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// No TrueType font to draw labels with.
+    #[error("no font for the plot labels: set ENCLOSE_FONT to a .ttf file, or install one (Debian: apt-get install fonts-dejavu-core)")]
+    NoFont,
+    /// Nothing to plot.
+    #[error("no ticks to plot")]
+    Empty,
+    /// Drawing failed.
+    #[error("drawing the plots: {0}")]
+    Draw(String),
+}
+
+const FONT_PATHS: [&str; 3] = [
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+];
+
+fn register_font() -> Result<(), PlotError> {
+    static FONT: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    let ok = FONT.get_or_init(|| {
+        let from_env = std::env::var("ENCLOSE_FONT").ok();
+        let candidates = from_env.iter().map(String::as_str).chain(FONT_PATHS);
+        for path in candidates {
+            if let Ok(bytes) = std::fs::read(path) {
+                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+                if plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_ok() {
+                    return true;
+                }
+            }
+        }
+        false
+    });
+    if *ok {
+        Ok(())
+    } else {
+        Err(PlotError::NoFont)
+    }
+}
+
+fn draw_err<E: std::fmt::Display>(e: E) -> PlotError {
+    PlotError::Draw(e.to_string())
+}
+
+/// A finite range around the values, padded, never empty.
+fn range(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return 0.0..1.0;
+    }
+    let pad = ((hi - lo) * 0.05).max(1e-9 * hi.abs().max(1.0));
+    (lo - pad)..(hi + pad)
+}
+
+fn color(k: usize) -> RGBColor {
+    let c = Palette99::pick(k).to_rgba();
+    RGBColor(c.0, c.1, c.2)
+}
+
+type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+
+/// Draw every panel into `path` (PNG). `title` goes on top.
+pub fn draw(series: &Series, title: &str, path: &Path) -> Result<(), PlotError> {
+    if series.t.is_empty() {
+        return Err(PlotError::Empty);
+    }
+    register_font()?;
+    let root = BitMapBackend::new(path, (1800, 1150)).into_drawing_area();
+    root.fill(&WHITE).map_err(draw_err)?;
+    let root = root.titled(title, ("sans-serif", 26)).map_err(draw_err)?;
+    let panels = root.split_evenly((2, 3));
+    paths(series, &panels[0])?;
+    speeds(series, &panels[1])?;
+    costs(series, &panels[2])?;
+    angle(series, &panels[3])?;
+    scale(series, &panels[4])?;
+    tracking(series, &panels[5])?;
+    root.present().map_err(draw_err)?;
+    Ok(())
+}
+
+fn paths(s: &Series, area: &Area) -> Result<(), PlotError> {
+    let n = s.agents[0].len();
+    let xs = s
+        .agents
+        .iter()
+        .flatten()
+        .map(|p| p.x)
+        .chain(s.target.iter().map(|p| p.x));
+    let ys = s
+        .agents
+        .iter()
+        .flatten()
+        .map(|p| p.y)
+        .chain(s.target.iter().map(|p| p.y));
+    let (xr, yr) = (range(xs), range(ys));
+    // Equal scale on both axes, as a map should be.
+    let span = (xr.end - xr.start).max(yr.end - yr.start);
+    let (cx, cy) = ((xr.start + xr.end) / 2.0, (yr.start + yr.end) / 2.0);
+    let mut chart = ChartBuilder::on(area)
+        .caption(
+            "paths: agents (circles), target (square, dashed)",
+            ("sans-serif", 18),
+        )
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(50)
+        .build_cartesian_2d(
+            (cx - span / 2.0)..(cx + span / 2.0),
+            (cy - span / 2.0)..(cy + span / 2.0),
+        )
+        .map_err(draw_err)?;
+    chart
+        .configure_mesh()
+        .x_desc("x")
+        .y_desc("y")
+        .draw()
+        .map_err(draw_err)?;
+    for k in 0..n {
+        let c = color(k);
+        chart
+            .draw_series(LineSeries::new(
+                s.agents.iter().map(|a| (a[k].x, a[k].y)),
+                c.stroke_width(2),
+            ))
+            .map_err(draw_err)?;
+    }
+    chart
+        .draw_series(DashedLineSeries::new(
+            s.target.iter().map(|p| (p.x, p.y)),
+            6,
+            4,
+            BLACK.stroke_width(2),
+        ))
+        .map_err(draw_err)?;
+    // Initial (hollow), intermediate (small) and final (filled) positions.
+    let last = s.t.len() - 1;
+    let marks = [0, last / 4, last / 2, 3 * last / 4, last];
+    for (m, &i) in marks.iter().enumerate() {
+        let filled = m == marks.len() - 1;
+        let size = if m == 0 || filled { 6 } else { 3 };
+        for k in 0..n {
+            let style = if filled || m != 0 {
+                color(k).filled()
+            } else {
+                color(k).stroke_width(2)
+            };
+            chart
+                .draw_series(std::iter::once(Circle::new(
+                    (s.agents[i][k].x, s.agents[i][k].y),
+                    size,
+                    style,
+                )))
+                .map_err(draw_err)?;
+        }
+        let q = s.target[i];
+        let d = span * 0.008 * if m == 0 || filled { 1.5 } else { 1.0 };
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(q.x - d, q.y - d), (q.x + d, q.y + d)],
+                if filled {
+                    BLACK.filled()
+                } else {
+                    BLACK.stroke_width(2)
+                },
+            )))
+            .map_err(draw_err)?;
+    }
+    let mut outline: Vec<(f64, f64)> = s.agents[last].iter().map(|p| (p.x, p.y)).collect();
+    outline.push(outline[0]);
+    chart
+        .draw_series(DashedLineSeries::new(
+            outline,
+            4,
+            4,
+            BLACK.mix(0.5).stroke_width(1),
+        ))
+        .map_err(draw_err)?;
+    Ok(())
+}
+
+fn time_chart<'a, 'b>(
+    area: &'a Area<'b>,
+    s: &Series,
+    caption: &str,
+    y_desc: &str,
+    yr: std::ops::Range<f64>,
+) -> Result<
+    ChartContext<
+        'a,
+        BitMapBackend<'b>,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    PlotError,
+> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 18))
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(70)
+        .build_cartesian_2d(s.t[0]..*s.t.last().unwrap() + 1e-9, yr)
+        .map_err(draw_err)?;
+    chart
+        .configure_mesh()
+        .x_desc("t (s)")
+        .y_desc(y_desc)
+        .draw()
+        .map_err(draw_err)?;
+    Ok(chart)
+}
+
+fn speeds(s: &Series, area: &Area) -> Result<(), PlotError> {
+    let target = s.target_speed();
+    let yr = range(
+        s.speeds
+            .iter()
+            .flatten()
+            .copied()
+            .chain(target.iter().map(|p| p.1))
+            .chain([0.0]),
+    );
+    let mut chart = time_chart(
+        area,
+        s,
+        "velocity norms: agents (solid), target (dashed)",
+        "speed",
+        yr,
+    )?;
+    for k in 0..s.speeds[0].len() {
+        chart
+            .draw_series(LineSeries::new(
+                s.t.iter().zip(&s.speeds).map(|(t, v)| (*t, v[k])),
+                color(k).stroke_width(2),
+            ))
+            .map_err(draw_err)?;
+    }
+    chart
+        .draw_series(DashedLineSeries::new(target, 6, 4, BLACK.stroke_width(2)))
+        .map_err(draw_err)?;
+    Ok(())
+}
+
+fn costs(s: &Series, area: &Area) -> Result<(), PlotError> {
+    let floor = 1e-30;
+    let clamp = |v: f64| if v.is_finite() { v.max(floor) } else { floor };
+    let lo = s
+        .gamma
+        .iter()
+        .chain(&s.gamma_minus)
+        .map(|v| clamp(*v))
+        .fold(f64::INFINITY, f64::min);
+    let hi = s
+        .gamma
+        .iter()
+        .chain(&s.gamma_minus)
+        .map(|v| clamp(*v))
+        .fold(floor, f64::max);
+    let mut chart = ChartBuilder::on(area)
+        .caption(
+            "cost functions: gamma (blue), gamma_minus (red)",
+            ("sans-serif", 18),
+        )
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(70)
+        .build_cartesian_2d(
+            s.t[0]..*s.t.last().unwrap() + 1e-9,
+            (lo * 0.5..hi * 2.0).log_scale(),
+        )
+        .map_err(draw_err)?;
+    chart
+        .configure_mesh()
+        .x_desc("t (s)")
+        .y_desc("cost")
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .draw()
+        .map_err(draw_err)?;
+    chart
+        .draw_series(LineSeries::new(
+            s.t.iter().zip(&s.gamma).map(|(t, v)| (*t, clamp(*v))),
+            BLUE.stroke_width(2),
+        ))
+        .map_err(draw_err)?;
+    chart
+        .draw_series(LineSeries::new(
+            s.t.iter().zip(&s.gamma_minus).map(|(t, v)| (*t, clamp(*v))),
+            RED.stroke_width(2),
+        ))
+        .map_err(draw_err)?;
+    Ok(())
+}
+
+fn with_estimates(
+    s: &Series,
+    area: &Area,
+    caption: &str,
+    y_desc: &str,
+    truth: &[f64],
+    estimates: &[Vec<(f64, f64)>],
+) -> Result<(), PlotError> {
+    let yr = range(
+        truth
+            .iter()
+            .copied()
+            .chain(estimates.iter().flatten().map(|p| p.1)),
+    );
+    let mut chart = time_chart(area, s, caption, y_desc, yr)?;
+    for (k, e) in estimates.iter().enumerate() {
+        chart
+            .draw_series(LineSeries::new(
+                e.iter().copied(),
+                color(k).mix(0.5).stroke_width(1),
+            ))
+            .map_err(draw_err)?;
+    }
+    chart
+        .draw_series(LineSeries::new(
+            s.t.iter().copied().zip(truth.iter().copied()),
+            BLACK.stroke_width(2),
+        ))
+        .map_err(draw_err)?;
+    Ok(())
+}
+
+fn angle(s: &Series, area: &Area) -> Result<(), PlotError> {
+    with_estimates(
+        s,
+        area,
+        "optimal angle alpha_o: truth (black), each agent's (colours)",
+        "alpha_o (rad)",
+        &s.alpha_o,
+        &s.agent_alpha,
+    )
+}
+
+fn scale(s: &Series, area: &Area) -> Result<(), PlotError> {
+    with_estimates(
+        s,
+        area,
+        "optimal scale s_o: truth (black), each agent's (colours)",
+        "s_o",
+        &s.s_o,
+        &s.agent_s,
+    )
+}
+
+fn tracking(s: &Series, area: &Area) -> Result<(), PlotError> {
+    let (upper, lower) = area.split_vertically(area.dim_in_pixel().1 / 2);
+    let yr = range(s.centroid_distance.iter().copied().chain([0.0]));
+    let mut chart = time_chart(&upper, s, "centroid-target distance", "distance", yr)?;
+    chart
+        .draw_series(LineSeries::new(
+            s.t.iter().copied().zip(s.centroid_distance.iter().copied()),
+            BLACK.stroke_width(2),
+        ))
+        .map_err(draw_err)?;
+    let yr = range(s.gain.iter().copied());
+    let mut chart = time_chart(
+        &lower,
+        s,
+        "effective control gain K_c r(t)",
+        "gain (1/s)",
+        yr,
+    )?;
+    chart
+        .draw_series(LineSeries::new(
+            s.t.iter().copied().zip(s.gain.iter().copied()),
+            BLUE.stroke_width(2),
+        ))
+        .map_err(draw_err)?;
+    Ok(())
+}

@@ -1,0 +1,122 @@
+//! `recording.mcap`: every topic of the run as the monitor heard it, in MCAP (the format of
+//! ROS 2 bags and Foxglove). Messages are JSON with a JSON Schema per type, so Foxglove can
+//! plot any field; topics are the Zenoh key expressions. The run's config and swarm are in a
+//! metadata record named `enclose`, so that `enclose replay` can re-run the analysis.
+//!
+//! Messages are written in the order the monitor processed them, which is the order replay
+//! feeds them back: replay reproduces the report.
+
+use std::collections::{BTreeMap, HashMap};
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+/// Name of the metadata record with the run's config.
+pub const METADATA_NAME: &str = "enclose";
+
+/// A liveliness change, as recorded on `enclose/<swarm>/alive/<role>/<k>`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct LivelinessRecord {
+    /// Appeared (true) or vanished.
+    pub present: bool,
+    /// Seconds since the monitor started.
+    pub at_secs: f64,
+}
+
+/// Writes `recording.mcap`.
+pub struct Recorder {
+    writer: mcap::Writer<BufWriter<File>>,
+    schemas: HashMap<String, u16>,
+    channels: HashMap<String, u16>,
+    sequence: u32,
+    buf: Vec<u8>,
+}
+
+fn mcap_err(e: mcap::McapError) -> anyhow::Error {
+    anyhow::anyhow!("{e}")
+}
+
+impl Recorder {
+    /// Create the file and write the run's metadata.
+    pub fn create(path: &Path, swarm: &str, config_toml: &str) -> Result<Self> {
+        let file = File::create(path).with_context(|| format!("creating {}", path.display()))?;
+        let mut writer = mcap::Writer::new(BufWriter::new(file)).map_err(mcap_err)?;
+        let metadata = BTreeMap::from([
+            ("swarm".to_string(), swarm.to_string()),
+            ("config_toml".to_string(), config_toml.to_string()),
+            (
+                "schema_version".to_string(),
+                enclose_core::wire::SCHEMA_VERSION.to_string(),
+            ),
+        ]);
+        writer
+            .write_metadata(&mcap::records::Metadata {
+                name: METADATA_NAME.to_string(),
+                metadata,
+            })
+            .map_err(mcap_err)?;
+        Ok(Self {
+            writer,
+            schemas: HashMap::new(),
+            channels: HashMap::new(),
+            sequence: 0,
+            buf: Vec::new(),
+        })
+    }
+
+    fn channel<T: JsonSchema>(&mut self, topic: &str) -> Result<u16> {
+        if let Some(&id) = self.channels.get(topic) {
+            return Ok(id);
+        }
+        let name = T::schema_name().to_string();
+        let schema_id = match self.schemas.get(&name) {
+            Some(&id) => id,
+            None => {
+                let schema = serde_json::to_vec(&schemars::schema_for!(T))?;
+                let id = self
+                    .writer
+                    .add_schema(&format!("enclose.{name}"), "jsonschema", &schema)
+                    .map_err(mcap_err)?;
+                self.schemas.insert(name, id);
+                id
+            }
+        };
+        let id = self
+            .writer
+            .add_channel(schema_id, topic, "json", &BTreeMap::new())
+            .map_err(mcap_err)?;
+        self.channels.insert(topic.to_string(), id);
+        Ok(id)
+    }
+
+    /// Record one message on `topic`, stamped with the wall clock now.
+    pub fn record<T: Serialize + JsonSchema>(&mut self, topic: &str, msg: &T) -> Result<()> {
+        let channel_id = self.channel::<T>(topic)?;
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos() as u64)
+            .unwrap_or(0);
+        self.buf.clear();
+        serde_json::to_writer(&mut self.buf, msg)?;
+        let header = mcap::records::MessageHeader {
+            channel_id,
+            sequence: self.sequence,
+            log_time: now,
+            publish_time: now,
+        };
+        self.sequence = self.sequence.wrapping_add(1);
+        self.writer
+            .write_to_known_channel(&header, &self.buf)
+            .map_err(mcap_err)
+    }
+
+    /// Write the summary and close the file.
+    pub fn finish(mut self) -> Result<()> {
+        self.writer.finish().map_err(mcap_err)?;
+        Ok(())
+    }
+}

@@ -1,0 +1,135 @@
+//! The time series the plots are drawn from, kept at most every `stride` ticks so that a long
+//! run stays small in memory.
+
+use enclose_core::Vec2;
+
+/// Points kept per series at most (roughly): the stride is chosen from the run's length.
+const TARGET_POINTS: u64 = 4000;
+
+/// Everything the plots show, over the run.
+#[derive(Debug, Clone, Default)]
+pub struct Series {
+    /// Ticks between kept points.
+    pub stride: u64,
+    /// Time of each kept point, s.
+    pub t: Vec<f64>,
+    /// Agent positions at each kept point.
+    pub agents: Vec<Vec<Vec2>>,
+    /// Target position at each kept point.
+    pub target: Vec<Vec2>,
+    /// Each agent's applied speed at each kept point.
+    pub speeds: Vec<Vec<f64>>,
+    /// gamma.
+    pub gamma: Vec<f64>,
+    /// gamma_minus.
+    pub gamma_minus: Vec<f64>,
+    /// alpha_o, unwrapped.
+    pub alpha_o: Vec<f64>,
+    /// s_o.
+    pub s_o: Vec<f64>,
+    /// Centroid-target distance.
+    pub centroid_distance: Vec<f64>,
+    /// Effective control gain `K_c r(t)`.
+    pub gain: Vec<f64>,
+    /// Each agent's own estimate of alpha_o, taken back to the world frame: `(t, value)`.
+    pub agent_alpha: Vec<Vec<(f64, f64)>>,
+    /// Each agent's own estimate of s_o, taken back to world scale: `(t, value)`.
+    pub agent_s: Vec<Vec<(f64, f64)>>,
+}
+
+/// One tick's values, as [`Series::push`] takes them.
+#[derive(Debug, Clone, Copy)]
+pub struct Sample<'a> {
+    /// Tick.
+    pub tick: u64,
+    /// Time, s.
+    pub t: f64,
+    /// Agent positions.
+    pub agents: &'a [Vec2],
+    /// Target.
+    pub target: Vec2,
+    /// Applied velocities.
+    pub velocities: &'a [[f64; 2]],
+    /// gamma.
+    pub gamma: f64,
+    /// gamma_minus.
+    pub gamma_minus: f64,
+    /// alpha_o (wrapped).
+    pub alpha_o: f64,
+    /// s_o.
+    pub s_o: f64,
+    /// Centroid-target distance.
+    pub centroid_distance: f64,
+    /// Effective gain.
+    pub gain: f64,
+}
+
+impl Series {
+    /// Empty series for a run of `steps` steps and `n` agents.
+    pub fn new(steps: u64, n: usize) -> Self {
+        Self {
+            stride: steps / TARGET_POINTS + 1,
+            agent_alpha: vec![Vec::new(); n],
+            agent_s: vec![Vec::new(); n],
+            ..Default::default()
+        }
+    }
+
+    /// Whether `tick` is one that is kept.
+    pub fn keeps(&self, tick: u64) -> bool {
+        tick % self.stride == 0
+    }
+
+    /// Keep one tick (if it is one that is kept).
+    pub fn push(&mut self, s: Sample<'_>) {
+        if !self.keeps(s.tick) {
+            return;
+        }
+        self.t.push(s.t);
+        self.agents.push(s.agents.to_vec());
+        self.target.push(s.target);
+        self.speeds
+            .push(s.velocities.iter().map(|v| v[0].hypot(v[1])).collect());
+        self.gamma.push(s.gamma);
+        self.gamma_minus.push(s.gamma_minus);
+        let alpha = match self.alpha_o.last() {
+            Some(prev) => prev + enclose_core::wrap_angle(s.alpha_o - prev),
+            None => s.alpha_o,
+        };
+        self.alpha_o.push(alpha);
+        self.s_o.push(s.s_o);
+        self.centroid_distance.push(s.centroid_distance);
+        self.gain.push(s.gain);
+    }
+
+    /// Keep one agent's estimate, in world terms, near the truth's unwrapped angle.
+    pub fn push_estimate(
+        &mut self,
+        agent_id: usize,
+        tick: u64,
+        t: f64,
+        alpha_world: f64,
+        s_world: f64,
+    ) {
+        if !self.keeps(tick) || agent_id >= self.agent_alpha.len() {
+            return;
+        }
+        let near = self.alpha_o.last().copied().unwrap_or(alpha_world);
+        self.agent_alpha[agent_id].push((t, near + enclose_core::wrap_angle(alpha_world - near)));
+        self.agent_s[agent_id].push((t, s_world));
+    }
+
+    /// The target's speed between kept points (finite differences).
+    pub fn target_speed(&self) -> Vec<(f64, f64)> {
+        self.t
+            .windows(2)
+            .zip(self.target.windows(2))
+            .map(|(t, q)| {
+                (
+                    t[1],
+                    (q[1] - q[0]).norm() / (t[1] - t[0]).max(f64::MIN_POSITIVE),
+                )
+            })
+            .collect()
+    }
+}
