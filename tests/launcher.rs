@@ -252,3 +252,47 @@ fn a_world_that_cannot_start_ends_the_run_with_exit_3() {
     );
     assert!(processes_mentioning(&swarm).is_empty());
 }
+
+#[test]
+fn a_rotating_run_over_many_turns_has_no_angle_violation_from_wrapping() {
+    let dir = tempfile::tempdir().unwrap();
+    // dalpha = 1.4: tan = 5.8, about 0.058 rad per tick, 27 turns in 3000 ticks.
+    let config = write_config(
+        dir.path(),
+        "turns.toml",
+        &three_agents(
+            "turns",
+            "rotating-sampled",
+            1.4,
+            3000,
+            "",
+            "frames = \"random\"\nseed = 21",
+        ),
+    );
+    let out = dir.path().join("out");
+    let o = run_config(&config, &out, "turns");
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    let r = report(&out);
+    assert_eq!(invariant(&r, "angle")["status"], "holds");
+    assert_eq!(invariant(&r, "agreement-angle")["status"], "holds");
+    let (header, rows) = trajectory(&out);
+    let c = column(&header, "alpha_o");
+    let mut turned = 0.0;
+    for w in rows.windows(2) {
+        turned += enclose_core::wrap_angle(w[1][c] - w[0][c]);
+    }
+    assert!(
+        turned > 25.0 * std::f64::consts::TAU,
+        "turned only {turned} rad"
+    );
+    let m = &r["monitor"];
+    assert!(
+        m["status_published"].as_u64().unwrap() > 0 && m["cpu_secs"].as_f64().unwrap() > 0.0,
+        "{m}"
+    );
+}

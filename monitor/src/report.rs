@@ -55,6 +55,15 @@ pub fn status(analyzer: &Analyzer, swarm: &str, elapsed_secs: f64) -> Value {
 /// `report.json`.
 pub fn report_json(analyzer: &Analyzer, swarm: &str, config_toml: &str, wall_secs: f64) -> Value {
     let invariants = analyzer.invariants(true);
+    let dt = analyzer.config().clock.dt_secs;
+    let with_times: Vec<Value> = invariants
+        .iter()
+        .map(|i| {
+            let mut v = serde_json::to_value(i).unwrap_or(Value::Null);
+            v["first_violation_t"] = json!(i.first_violation_tick.map(|k| k as f64 * dt));
+            v
+        })
+        .collect();
     let pass = verdict(analyzer, &invariants);
     let cfg = analyzer.config();
     json!({
@@ -66,7 +75,7 @@ pub fn report_json(analyzer: &Analyzer, swarm: &str, config_toml: &str, wall_sec
         "n_agents": cfg.n_agents(),
         "ticks": analyzer.ticks,
         "complete": analyzer.complete,
-        "invariants": invariants,
+        "invariants": with_times,
         "summary": analyzer.summary(),
         "transport": {
             "missed_per_agent": analyzer.health.agents.iter().map(|a| a.missed_commands).collect::<Vec<_>>(),
@@ -229,6 +238,7 @@ pub fn write_outputs(
     config_toml: &str,
     out: &std::path::Path,
     wall_secs: f64,
+    monitor: Option<Value>,
 ) -> anyhow::Result<bool> {
     use anyhow::Context;
     let cfg = analyzer.config();
@@ -247,6 +257,9 @@ pub fn write_outputs(
     };
     let mut report = report_json(analyzer, swarm, config_toml, wall_secs);
     report["plots"] = Value::String(plots_note);
+    if let Some(m) = monitor {
+        report["monitor"] = m;
+    }
     let path = out.join("report.json");
     std::fs::write(&path, serde_json::to_string_pretty(&report)?)
         .with_context(|| format!("writing {}", path.display()))?;

@@ -73,6 +73,14 @@ fn progress_line(analyzer: &Analyzer, elapsed_secs: f64) -> Option<String> {
     ))
 }
 
+/// CPU time (user + system) this process has used, s.
+fn own_cpu_secs() -> Option<f64> {
+    use nix::sys::resource::{getrusage, UsageWho};
+    let u = getrusage(UsageWho::RUSAGE_SELF).ok()?;
+    let secs = |t: nix::sys::time::TimeVal| t.tv_sec() as f64 + t.tv_usec() as f64 * 1e-6;
+    Some(secs(u.user_time()) + secs(u.system_time()))
+}
+
 /// What the monitor holds while it watches.
 struct Watch {
     analyzer: Analyzer,
@@ -278,6 +286,7 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
     let mut next_status = status_every.map(|d| started + d);
     let mut pending: std::collections::VecDeque<Event> = std::collections::VecDeque::new();
     let mut world_gone = false;
+    let mut statuses = 0u64;
     loop {
         let wake = next_status.map_or(next_progress, |s| s.min(next_progress));
         let event = match pending.pop_front() {
@@ -322,6 +331,7 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
                 &args.swarm,
                 started.elapsed().as_secs_f64(),
             );
+            statuses += 1;
             if let Err(e) = status_pub.put(json.to_string()).wait() {
                 tracing::debug!("publishing the status: {e}");
             }
@@ -345,12 +355,23 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
         .put(status(&analyzer, &args.swarm, started.elapsed().as_secs_f64()).to_string())
         .wait();
     let invariants = analyzer.invariants(false);
+    let wall = started.elapsed().as_secs_f64();
+    let cpu_secs = own_cpu_secs();
+    let monitor = serde_json::json!({
+        "status_published": statuses,
+        "status_hz": statuses as f64 / wall.max(1e-9),
+        "cpu_secs": cpu_secs,
+        "cpu_share": cpu_secs.map(|c| c / wall.max(1e-9)),
+        "wall_secs": wall,
+    });
+    tracing::info!(statuses, status_hz = format!("{:.1}", statuses as f64 / wall.max(1e-9)), cpu_secs = ?cpu_secs, "monitor done");
     let pass = write_outputs(
         &analyzer,
         &args.swarm,
         &manifest.config_toml,
         &out,
-        started.elapsed().as_secs_f64(),
+        wall,
+        Some(monitor),
     )?;
     if let Some(r) = recorder.take() {
         r.finish().context("finishing recording.mcap")?;
