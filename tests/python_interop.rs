@@ -154,11 +154,19 @@ fn python_mcap_reads_the_recording_and_replay_reproduces_the_report() {
             "each agent's token appeared once"
         );
     }
+    assert_eq!(
+        topics[&format!("enclose/{swarm}/obs/0")]["message_encoding"],
+        "enclose.postcard.v1"
+    );
     let state = &topics[&format!("enclose/{swarm}/state")];
     assert_eq!(state["message_encoding"], "json");
     assert_eq!(state["schema_encoding"], "jsonschema");
     assert_eq!(state["schema"], "enclose.State");
     assert_eq!(seen["metadata"], serde_json::json!(["enclose"]));
+    assert!(
+        count("monitor/status") >= 1,
+        "the monitor's own status is recorded too"
+    );
     assert_eq!(seen["first_state"]["header"]["tick"], 0);
     assert_eq!(seen["first_state"]["agents"].as_array().unwrap().len(), 3);
 

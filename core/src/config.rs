@@ -235,6 +235,36 @@ pub struct MonitorSettings {
     /// Required ratio `gamma_minus(end) / gamma_minus(0)` for the formation to count as
     /// converged (the rotating laws; `fixed` is checked against its exact law).
     pub formation_ratio: Option<f64>,
+    /// What goes into recording.mcap.
+    #[serde(default)]
+    pub record: Record,
+}
+
+/// What the monitor records into `recording.mcap`, `[monitor] record`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Record {
+    /// Every topic: truth, telemetry, status, liveliness, and every observation and command.
+    #[default]
+    All,
+    /// Everything but observations and commands (about half the monitor's CPU with 8 agents).
+    Truth,
+    /// No recording.
+    None,
+}
+
+impl std::str::FromStr for Record {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "all" => Ok(Record::All),
+            "truth" => Ok(Record::Truth),
+            "none" => Ok(Record::None),
+            other => Err(format!(
+                "unknown record level `{other}`, expected `all`, `truth` or `none`"
+            )),
+        }
+    }
 }
 
 /// Sensing model settings, validated.
@@ -620,6 +650,22 @@ steps = 2000
             "name"
         );
         assert_eq!(key_of(&GOOD.replace("dt = 0.01", "dt = 2.0")), "swarm.gain");
+    }
+
+    #[test]
+    fn the_record_level_is_read_and_checked() {
+        assert_eq!(
+            Config::from_toml_str(GOOD).unwrap().monitor.record,
+            Record::All
+        );
+        let c = Config::from_toml_str(&format!("{GOOD}[monitor]\nrecord = \"truth\"\n")).unwrap();
+        assert_eq!(c.monitor.record, Record::Truth);
+        let e =
+            Config::from_toml_str(&format!("{GOOD}[monitor]\nrecord = \"some\"\n")).unwrap_err();
+        assert!(
+            e.to_string().contains("some") && e.to_string().contains("record"),
+            "{e}"
+        );
     }
 
     #[test]

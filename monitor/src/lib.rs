@@ -47,9 +47,10 @@ pub struct MonitorArgs {
     /// Seconds between progress lines on stdout.
     #[arg(long, default_value_t = 1.0)]
     pub progress_secs: f64,
-    /// Do not write recording.mcap (and do not subscribe to observations and commands).
-    #[arg(long)]
-    pub no_record: bool,
+    /// What goes into recording.mcap: `all` topics, the `truth` (no observations and
+    /// commands), or `none` [default: the config's `monitor.record`, else all].
+    #[arg(long, value_name = "LEVEL")]
+    pub record: Option<enclose_core::config::Record>,
     /// JSON status messages per second on `enclose/<swarm>/monitor/status` (0: none).
     #[arg(long, default_value_t = 10.0)]
     pub status_hz: f64,

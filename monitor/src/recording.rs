@@ -1,6 +1,8 @@
 //! `recording.mcap`: every topic of the run as the monitor heard it, in MCAP (the format of
-//! ROS 2 bags and Foxglove). Messages are JSON with a JSON Schema per type, so Foxglove can
-//! plot any field; topics are the Zenoh key expressions. The run's config and swarm are in a
+//! ROS 2 bags and Foxglove). Topics are the Zenoh key expressions. The truth, the telemetry,
+//! the monitor's status and liveliness are JSON with a JSON Schema per type, so Foxglove can
+//! plot any field; observations and commands are the raw postcard bytes as they crossed the
+//! wire (encoding `enclose.postcard.v1`), which is cheap and keeps garbage as garbage. The run's config and swarm are in a
 //! metadata record named `enclose`, so that `enclose replay` can re-run the analysis.
 //!
 //! Messages are written in the order the monitor processed them, which is the order replay
@@ -14,6 +16,9 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
+
+/// Message encoding of the raw wire channels (see `core/src/wire`).
+pub const RAW_ENCODING: &str = "enclose.postcard.v1";
 
 /// Name of the metadata record with the run's config.
 pub const METADATA_NAME: &str = "enclose";
@@ -111,6 +116,37 @@ impl Recorder {
         self.sequence = self.sequence.wrapping_add(1);
         self.writer
             .write_to_known_channel(&header, &self.buf)
+            .map_err(mcap_err)
+    }
+
+    /// Record the raw bytes of a wire message (postcard, as it crossed the wire, valid or
+    /// not), on a channel without a schema. Observations and commands go this way: encoding
+    /// them as JSON cost the monitor a third of the swarm's tick rate on 2 cores.
+    pub fn record_raw(&mut self, topic: &str, bytes: &[u8]) -> Result<()> {
+        let channel_id = match self.channels.get(topic) {
+            Some(&id) => id,
+            None => {
+                let id = self
+                    .writer
+                    .add_channel(0, topic, RAW_ENCODING, &BTreeMap::new())
+                    .map_err(mcap_err)?;
+                self.channels.insert(topic.to_string(), id);
+                id
+            }
+        };
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos() as u64)
+            .unwrap_or(0);
+        let header = mcap::records::MessageHeader {
+            channel_id,
+            sequence: self.sequence,
+            log_time: now,
+            publish_time: now,
+        };
+        self.sequence = self.sequence.wrapping_add(1);
+        self.writer
+            .write_to_known_channel(&header, bytes)
             .map_err(mcap_err)
     }
 

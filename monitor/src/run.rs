@@ -5,10 +5,10 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
-use enclose_core::config::default_run_dir;
+use enclose_core::config::{default_run_dir, Record};
 use enclose_core::keys::{Keys, Role};
 use enclose_core::session::{join_run, watch_world, DefaultRole, Joined};
-use enclose_core::wire::{self, Command, Limits, NodeId, Observation, State, Telemetry};
+use enclose_core::wire::{self, Limits, NodeId, State, Telemetry};
 use zenoh::bytes::Encoding;
 use zenoh::qos::CongestionControl;
 use zenoh::sample::SampleKind;
@@ -133,16 +133,9 @@ impl Watch {
                 Err(e) => self.rejected("a telemetry message", e),
             },
             Event::Wire(key, bytes) => {
-                if key.contains("/obs/") {
-                    match wire::decode::<Observation>(&bytes, &self.limits) {
-                        Ok(o) => self.record(&key, &o)?,
-                        Err(e) => self.rejected("an observation", e),
-                    }
-                } else {
-                    match wire::decode::<Command>(&bytes, &self.limits) {
-                        Ok(c) => self.record(&key, &c)?,
-                        Err(e) => self.rejected("a command", e),
-                    }
+                if let Some(r) = self.recorder.as_mut() {
+                    r.record_raw(&key, &bytes)
+                        .context("writing recording.mcap")?;
                 }
             }
             Event::Agent(id, present) => {
@@ -206,8 +199,17 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
         })
         .wait()
         .map_err(z)?;
+    let status_pub = session
+        .declare_publisher(keys.monitor_status())
+        .encoding(Encoding::APPLICATION_JSON)
+        .congestion_control(CongestionControl::Drop)
+        .wait()
+        .map_err(z)?;
+    let Joined { manifest, config } = join_run(&session, &keys, deadline)?;
+    let n = config.n_agents();
+    let record = args.record.unwrap_or(config.monitor.record);
     // Observations and commands only go into the recording.
-    let _wire = if args.no_record {
+    let _wire = if record != Record::All {
         None
     } else {
         let (obs_tx, cmd_tx) = (wire_tx.clone(), wire_tx);
@@ -233,14 +235,6 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
             .map_err(z)?;
         Some((obs, cmd))
     };
-    let status_pub = session
-        .declare_publisher(keys.monitor_status())
-        .encoding(Encoding::APPLICATION_JSON)
-        .congestion_control(CongestionControl::Drop)
-        .wait()
-        .map_err(z)?;
-    let Joined { manifest, config } = join_run(&session, &keys, deadline)?;
-    let n = config.n_agents();
     let out = args
         .out
         .clone()
@@ -261,7 +255,7 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
         .map_err(z)?;
     tracing::info!(swarm = %args.swarm, out = %out.display(), "monitor joined");
 
-    let recorder = if args.no_record {
+    let recorder = if record == Record::None {
         None
     } else {
         Some(Recorder::create(
@@ -335,6 +329,7 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
             if let Err(e) = status_pub.put(json.to_string()).wait() {
                 tracing::debug!("publishing the status: {e}");
             }
+            watch.record(&keys.monitor_status(), &json)?;
         }
         if now >= next_progress {
             next_progress = now + progress_every;
