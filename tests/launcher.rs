@@ -202,14 +202,7 @@ fn a_realtime_run_completes_and_passes() {
         ),
     );
     let out = dir.path().join("out");
-    let o = run_config(&config, &out, "rt");
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stdout)
-    );
-    let r = report(&out);
+    let r = run_passing(&config, &out, "rt");
     assert_eq!(r["mode"], "realtime");
     assert_eq!(r["ticks"], 201);
     let world: serde_json::Value =
@@ -270,14 +263,7 @@ fn a_rotating_run_over_many_turns_has_no_angle_violation_from_wrapping() {
         ),
     );
     let out = dir.path().join("out");
-    let o = run_config(&config, &out, "turns");
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stdout)
-    );
-    let r = report(&out);
+    let r = run_passing(&config, &out, "turns");
     assert_eq!(invariant(&r, "angle")["status"], "holds");
     assert_eq!(invariant(&r, "agreement-angle")["status"], "holds");
     let (header, rows) = trajectory(&out);

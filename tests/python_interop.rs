@@ -110,9 +110,7 @@ fn python_mcap_reads_the_recording_and_replay_reproduces_the_report() {
         ),
     );
     let out = dir.path().join("out");
-    let o = run_config(&config, &out, "rec");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
-    let r = report(&out);
+    let r = run_passing(&config, &out, "rec");
     let recording = out.join("recording.mcap");
     let o = run_with_timeout(
         {

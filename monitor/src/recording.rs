@@ -101,12 +101,20 @@ impl Recorder {
     /// Record one message on `topic`, stamped with the wall clock now.
     pub fn record<T: Serialize + JsonSchema>(&mut self, topic: &str, msg: &T) -> Result<()> {
         let channel_id = self.channel::<T>(topic)?;
+        let mut buf = std::mem::take(&mut self.buf);
+        buf.clear();
+        serde_json::to_writer(&mut buf, msg)?;
+        let written = self.write(channel_id, &buf);
+        self.buf = buf;
+        written
+    }
+
+    /// Write one message on a known channel, stamped with the wall clock now.
+    fn write(&mut self, channel_id: u16, data: &[u8]) -> Result<()> {
         let now = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map(|d| d.as_nanos() as u64)
             .unwrap_or(0);
-        self.buf.clear();
-        serde_json::to_writer(&mut self.buf, msg)?;
         let header = mcap::records::MessageHeader {
             channel_id,
             sequence: self.sequence,
@@ -115,13 +123,13 @@ impl Recorder {
         };
         self.sequence = self.sequence.wrapping_add(1);
         self.writer
-            .write_to_known_channel(&header, &self.buf)
+            .write_to_known_channel(&header, data)
             .map_err(mcap_err)
     }
 
     /// Record the raw bytes of a wire message (postcard, as it crossed the wire, valid or
-    /// not), on a channel without a schema. Observations and commands go this way: encoding
-    /// them as JSON cost the monitor a third of the swarm's tick rate on 2 cores.
+    /// not), on a channel without a schema. Observations and commands go this way: cheaper
+    /// than JSON, and a malformed message is kept as it was.
     pub fn record_raw(&mut self, topic: &str, bytes: &[u8]) -> Result<()> {
         let channel_id = match self.channels.get(topic) {
             Some(&id) => id,
@@ -134,20 +142,7 @@ impl Recorder {
                 id
             }
         };
-        let now = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_nanos() as u64)
-            .unwrap_or(0);
-        let header = mcap::records::MessageHeader {
-            channel_id,
-            sequence: self.sequence,
-            log_time: now,
-            publish_time: now,
-        };
-        self.sequence = self.sequence.wrapping_add(1);
-        self.writer
-            .write_to_known_channel(&header, bytes)
-            .map_err(mcap_err)
+        self.write(channel_id, bytes)
     }
 
     /// Write the summary and close the file.

@@ -162,6 +162,20 @@ pub fn run_config(config: &Path, out: &Path, test: &str) -> Output {
     run_with_timeout(cmd, Duration::from_secs(300))
 }
 
+/// `enclose run` that must pass: asserts exit code 0 (showing the launcher's output if not)
+/// and returns the report.
+pub fn run_passing(config: &Path, out: &Path, test: &str) -> serde_json::Value {
+    let o = run_config(config, out, test);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    report(out)
+}
+
 /// Write a config file into `dir`.
 pub fn write_config(dir: &Path, file: &str, text: &str) -> PathBuf {
     let p = dir.join(file);
