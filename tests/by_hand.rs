@@ -80,7 +80,10 @@ fn a_killed_agent_times_out_is_counted_and_reported() {
         .find(|l| l.as_ref().is_ok_and(|l| l.starts_with("tick ")))
         .expect("progress")
         .unwrap();
-    assert!(first.contains("missed 0"), "{first}");
+    assert!(
+        first.contains("missed 0") && first.contains("all invariants hold"),
+        "{first}"
+    );
     agents[1].kill();
     // Keep reading the monitor's stdout so it never blocks on a full pipe.
     let reader = std::thread::spawn(move || lines.map_while(Result::ok).collect::<Vec<_>>());

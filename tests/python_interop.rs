@@ -65,6 +65,10 @@ fn python_zenoh_follows_the_monitor_status() {
         serde_json::json!(["application/json"]),
         "{seen}"
     );
+    assert_eq!(
+        seen["all_hold_every_time"], true,
+        "a passing run never shows a violation live: {seen}"
+    );
     let last = &seen["last"];
     assert_eq!(last["complete"], true);
     assert_eq!(last["tick"], 1500);

@@ -151,6 +151,8 @@ pub struct Analyzer {
     pub ticks_unchecked: u64,
     /// Whether the last tick of the run was seen.
     pub complete: bool,
+    /// Whether the run is over for the monitor (last tick seen, or the world gone).
+    ended: bool,
 }
 
 fn v(p: [f64; 2]) -> Vec2 {
@@ -182,7 +184,17 @@ impl Analyzer {
             ticks_missing: 0,
             ticks_unchecked: 0,
             complete: false,
+            ended: false,
         }
+    }
+
+    /// The run is over (the world left): checks decided at the end are decided now.
+    pub fn mark_ended(&mut self) {
+        self.ended = true;
+    }
+
+    fn finished(&self) -> bool {
+        self.complete || self.ended
     }
 
     /// The config.
@@ -556,7 +568,7 @@ impl Analyzer {
         match &checks.formation_exact {
             Some(ch) => out.push(ch.report(series)),
             None => {
-                // Decay mode: one comparison, at the end (or now, while the run goes on).
+                // Decay mode: one comparison, at the end; `unknown` while the run goes on.
                 let allowed = tol.formation_ratio * first.gamma_minus + tol.formation_floor;
                 let mut ch = Check::at_most(
                     "formation",
@@ -566,7 +578,9 @@ impl Analyzer {
                     ),
                     allowed,
                 );
-                ch.observe(last.tick, last.gamma_minus);
+                if self.finished() {
+                    ch.observe(last.tick, last.gamma_minus);
+                }
                 out.push(ch.report(false));
             }
         }
@@ -596,7 +610,10 @@ impl Analyzer {
             ("the monitor sees the last tick (realtime: lost ticks are reported under transport)", 0)
         };
         let mut ticks = Check::at_most("ticks", prediction.into(), 0.0);
-        ticks.observe(last.tick, (lost + u64::from(!self.complete)) as f64);
+        // Completeness is only known at the end; until then only lost ticks count.
+        if self.finished() || lost > 0 {
+            ticks.observe(last.tick, (lost + u64::from(!self.complete)) as f64);
+        }
         out.push(ticks.report(false));
         out
     }
@@ -721,6 +738,7 @@ steps = 3
                 an.push(&state(tick, &q, &zero, tick == 3));
             }
             assert_eq!(an.ticks_missing, 1);
+            an.mark_ended();
             let ticks = an
                 .invariants(false)
                 .into_iter()

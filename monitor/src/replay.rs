@@ -83,6 +83,7 @@ pub fn replay(recording: &Path, out: &Path) -> Result<Outcome> {
         }
     }
     csv.flush()?;
+    analyzer.mark_ended();
     let pass = write_outputs(&analyzer, &swarm, &toml, out, 0.0, None)?;
     Ok(if pass { Outcome::Pass } else { Outcome::Fail })
 }

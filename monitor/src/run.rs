@@ -339,11 +339,12 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
         }
     }
     let Watch {
-        analyzer,
+        mut analyzer,
         mut csv,
         mut recorder,
         ..
     } = watch;
+    analyzer.mark_ended();
     csv.flush()?;
     // One last status, so a follower sees the end.
     let _ = status_pub

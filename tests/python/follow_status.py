@@ -4,7 +4,7 @@ usage: follow_status.py ENDPOINT KEY TIMEOUT_SECS
 
 Connects as a Zenoh client to ENDPOINT, subscribes to KEY, and collects the JSON status
 messages until one says the run is complete (or TIMEOUT_SECS pass). Prints one JSON line:
-{"count": N, "encodings": [...], "first": {...}, "last": {...}}.
+{"count": N, "encodings": [...], "all_hold_every_time": bool, "first": {...}, "last": {...}}.
 """
 
 import json
@@ -38,6 +38,7 @@ def main() -> int:
     print(json.dumps({
         "count": len(messages),
         "encodings": sorted(encodings),
+        "all_hold_every_time": all(m.get("all_hold") for m in messages),
         "first": messages[0] if messages else None,
         "last": messages[-1] if messages else None,
     }))
