@@ -172,7 +172,7 @@ fn the_world_names_the_agents_that_never_came() {
     let config = write_config(
         dir.path(),
         "late.toml",
-        &three_agents("late", "fixed", 0.0, 10, "startup_timeout_s = 3", ""),
+        &three_agents("late", "fixed", 0.0, 10, "startup_timeout_s = 5", ""),
     );
     let run = ByHand::new(dir.path(), "late");
     let mut wor = run.world(&config, &["--no-monitor"]);
@@ -251,7 +251,7 @@ fn a_monitor_that_joins_late_reports_from_where_it_joined() {
             "latemon",
             "rotating-sampled",
             0.5,
-            4000,
+            6000,
             "",
             "frames = \"random\"\nseed = 2",
         ),
@@ -277,8 +277,8 @@ fn a_monitor_that_joins_late_reports_from_where_it_joined() {
     assert_eq!(code, Some(0), "{r:#}\n{world_log:?}");
     let first = r["summary"]["first_tick"].as_u64().unwrap();
     assert!(first > 0, "the monitor joined after tick 0");
-    assert_eq!(r["summary"]["last_tick"], 4000);
-    assert_eq!(r["ticks"].as_u64().unwrap(), 4001 - first);
+    assert_eq!(r["summary"]["last_tick"], 6000);
+    assert_eq!(r["ticks"].as_u64().unwrap(), 6001 - first);
     assert_eq!(invariant(&r, "scale")["status"], "holds");
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(md.contains(&format!("it joined at tick {first}")), "{md}");

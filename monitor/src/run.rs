@@ -346,10 +346,16 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
     } = watch;
     analyzer.mark_ended();
     csv.flush()?;
-    // One last status, so a follower sees the end.
-    let _ = status_pub
-        .put(status(&analyzer, &args.swarm, started.elapsed().as_secs_f64()).to_string())
-        .wait();
+    // One last status, so a follower sees the end: never dropped.
+    let last_status = status(&analyzer, &args.swarm, started.elapsed().as_secs_f64());
+    if let Err(e) = session
+        .put(keys.monitor_status(), last_status.to_string())
+        .encoding(Encoding::APPLICATION_JSON)
+        .congestion_control(CongestionControl::Block)
+        .wait()
+    {
+        tracing::warn!("publishing the last status: {e}");
+    }
     let invariants = analyzer.invariants(false);
     let wall = started.elapsed().as_secs_f64();
     let cpu_secs = own_cpu_secs();
