@@ -243,6 +243,64 @@ fn note_liveliness(
     }
 }
 
+/// Publish what every agent senses at `tick`.
+fn publish_observations(
+    link: &mut WorldLink,
+    sim: &mut Simulation,
+    tick: u64,
+    last: bool,
+) -> Result<()> {
+    link.set_tick(tick);
+    for (k, obs) in sim.observe_all(tick, tick, last).iter().enumerate() {
+        link.publish_obs(k, obs)?;
+    }
+    Ok(())
+}
+
+/// Publish tick `tick`'s observations and wait until every live agent has answered them,
+/// or `clock.command_timeout` has passed. Returns each agent's answer (velocity in its frame,
+/// when it arrived), `None` where none came.
+fn exchange(
+    config: &Config,
+    link: &mut WorldLink,
+    sim: &mut Simulation,
+    presence: &mut Presence,
+    summary: &mut WorldSummary,
+    tick: u64,
+    last: bool,
+) -> Result<Vec<Option<(Vec2, Instant)>>> {
+    publish_observations(link, sim, tick, last)?;
+    let n = config.n_agents();
+    let mut answers: Vec<Option<(Vec2, Instant)>> = vec![None; n];
+    let deadline = Instant::now() + config.clock.command_timeout;
+    while (0..n).any(|k| presence.agents[k] && answers[k].is_none()) {
+        match link.next_event(deadline) {
+            Some(Event::Command {
+                agent_id,
+                command,
+                received,
+            }) => {
+                if command.header.tick != tick {
+                    summary.stale += 1;
+                } else if answers[agent_id].is_some() {
+                    summary.duplicates += 1;
+                } else {
+                    answers[agent_id] = Some((
+                        Vec2::new(command.velocity[0], command.velocity[1]),
+                        received,
+                    ));
+                }
+            }
+            Some(Event::Rejected { key, reason }) => note_rejected(summary, &key, &reason),
+            Some(Event::Liveliness { role, id, present }) => {
+                note_liveliness(summary, presence, tick, role, id, present)
+            }
+            None => break,
+        }
+    }
+    Ok(answers)
+}
+
 fn lockstep(
     config: &Config,
     link: &mut WorldLink,
@@ -252,36 +310,13 @@ fn lockstep(
 ) -> Result<()> {
     let n = config.n_agents();
     let steps = config.clock.steps;
-    let mut commands: Vec<Option<Vec2>> = vec![None; n];
     for tick in 0..=steps {
         let last = tick == steps;
-        link.set_tick(tick);
-        for (k, obs) in sim.observe_all(tick, tick, last).iter().enumerate() {
-            link.publish_obs(k, obs)?;
-        }
-        commands.iter_mut().for_each(|c| *c = None);
-        let deadline = Instant::now() + config.clock.command_timeout;
-        while (0..n).any(|k| presence.agents[k] && commands[k].is_none()) {
-            match link.next_event(deadline) {
-                Some(Event::Command {
-                    agent_id, command, ..
-                }) => {
-                    if command.header.tick != tick {
-                        summary.stale += 1;
-                    } else if commands[agent_id].is_some() {
-                        summary.duplicates += 1;
-                    } else {
-                        commands[agent_id] =
-                            Some(Vec2::new(command.velocity[0], command.velocity[1]));
-                    }
-                }
-                Some(Event::Rejected { key, reason }) => note_rejected(summary, &key, &reason),
-                Some(Event::Liveliness { role, id, present }) => {
-                    note_liveliness(summary, presence, tick, role, id, present)
-                }
-                None => break,
-            }
-        }
+        let commands: Vec<Option<Vec2>> =
+            exchange(config, link, sim, presence, summary, tick, last)?
+                .into_iter()
+                .map(|a| a.map(|(u, _)| u))
+                .collect();
         let mut missed = Vec::new();
         for (k, c) in commands.iter().enumerate() {
             if c.is_none() {
@@ -328,31 +363,9 @@ fn realtime(
     let mut newest: Vec<Option<(u64, Vec2, Instant)>> = vec![None; n];
     // Prime: tick 0's observations go out and its commands come back before the clock
     // starts, so that no agent starts the run without a command.
-    link.set_tick(0);
-    for (k, obs) in sim.observe_all(0, 0, steps == 0).iter().enumerate() {
-        link.publish_obs(k, obs)?;
-    }
-    let deadline = Instant::now() + config.clock.command_timeout;
-    while (0..n).any(|k| presence.agents[k] && newest[k].is_none()) {
-        match link.next_event(deadline) {
-            Some(Event::Command {
-                agent_id,
-                command,
-                received,
-            }) if command.header.tick == 0 => {
-                newest[agent_id] = Some((
-                    0,
-                    Vec2::new(command.velocity[0], command.velocity[1]),
-                    received,
-                ));
-            }
-            Some(Event::Command { .. }) => summary.stale += 1,
-            Some(Event::Rejected { key, reason }) => note_rejected(summary, &key, &reason),
-            Some(Event::Liveliness { role, id, present }) => {
-                note_liveliness(summary, presence, 0, role, id, present)
-            }
-            None => break,
-        }
+    let primed = exchange(config, link, sim, presence, summary, 0, steps == 0)?;
+    for (slot, answer) in newest.iter_mut().zip(primed) {
+        *slot = answer.map(|(u, at)| (0, u, at));
     }
     let start = Instant::now();
     for tick in 0..=steps {
@@ -416,9 +429,7 @@ fn realtime(
         link.set_tick(tick);
         link.publish_state(&state)?;
         if tick > 0 {
-            for (k, obs) in sim.observe_all(tick, tick, last).iter().enumerate() {
-                link.publish_obs(k, obs)?;
-            }
+            publish_observations(link, sim, tick, last)?;
         }
         sim.step(&velocities);
         summary.ticks = tick + 1;
