@@ -120,48 +120,59 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
     let mut seq = 0u64;
     let mut scratch = Vec::with_capacity(n);
     let mut buf = Vec::with_capacity(64);
-    while let Ok(mut event) = rx.recv() {
-        if realtime {
-            // Only the newest observation matters: skip to it.
-            while let Ok(newer) = rx.try_recv() {
-                match newer {
-                    Event::Obs(_) if matches!(event, Event::Obs(_)) => {
-                        summary.skipped += 1;
-                        event = newer;
+    'run: while let Ok(first) = rx.recv() {
+        // Take everything that has arrived and answer only the newest observation: in
+        // realtime the older ones are superseded; in lockstep several are only queued
+        // after a stall (a paused process) or a reorder or duplicate. Every message is
+        // decoded, so every bad or stale one is counted.
+        let mut batch = vec![first];
+        batch.extend(rx.try_iter());
+        let mut best: Option<Observation> = None;
+        for event in batch {
+            let bytes = match event {
+                Event::World(false) => break 'run,
+                Event::World(true) => continue,
+                Event::Obs(bytes) => bytes,
+            };
+            let obs: Observation = match wire::decode(&bytes, &limits) {
+                Ok(o) => o,
+                Err(e) => {
+                    summary.rejected += 1;
+                    if summary.rejected <= 5 || summary.rejected % 100 == 0 {
+                        tracing::warn!(
+                            agent_id = k,
+                            rejected = summary.rejected,
+                            "dropped an observation: {e}"
+                        );
                     }
-                    other => {
-                        event = other;
-                        break;
-                    }
+                    continue;
                 }
-            }
-        }
-        let bytes = match event {
-            Event::World(false) => break,
-            Event::World(true) => continue,
-            Event::Obs(bytes) => bytes,
-        };
-        let obs: Observation = match wire::decode(&bytes, &limits) {
-            Ok(o) => o,
-            Err(e) => {
+            };
+            let tick = obs.header.tick;
+            if last_tick.is_some_and(|t| tick <= t)
+                || best.as_ref().is_some_and(|b| b.header.tick == tick)
+            {
                 summary.rejected += 1;
-                tracing::warn!(
-                    agent_id = k,
-                    rejected = summary.rejected,
-                    "dropped an observation: {e}"
-                );
+                if summary.rejected <= 5 || summary.rejected % 100 == 0 {
+                    tracing::warn!(
+                        agent_id = k,
+                        tick,
+                        rejected = summary.rejected,
+                        "dropped an observation not newer than one already answered (a replay, duplicate or reordered message)"
+                    );
+                }
                 continue;
             }
-        };
-        if last_tick.is_some_and(|t| obs.header.tick <= t) {
-            summary.rejected += 1;
-            tracing::warn!(
-                agent_id = k,
-                tick = obs.header.tick,
-                "dropped an observation older than one already answered"
-            );
-            continue;
+            match &best {
+                Some(b) if b.header.tick > tick => summary.skipped += 1,
+                Some(_) => {
+                    summary.skipped += 1;
+                    best = Some(obs);
+                }
+                None => best = Some(obs),
+            }
         }
+        let Some(obs) = best else { continue };
         last_tick = Some(obs.header.tick);
         let response = match brain.respond(&obs, &mut scratch) {
             Ok(r) => r,

@@ -20,6 +20,7 @@ use std::time::Duration;
 use serde::{Deserialize, Serialize};
 
 use crate::control::{Controller, Law};
+use crate::faults::{Fault, RawFault, RunShape};
 use crate::pattern::Pattern;
 use crate::sensing::{FrameSpec, ScaleSpec};
 use crate::target::TargetMotion;
@@ -73,6 +74,8 @@ struct RawConfig {
     safety: Safety,
     #[serde(default)]
     monitor: MonitorSettings,
+    #[serde(default)]
+    faults: Vec<RawFault>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -324,6 +327,8 @@ pub struct Config {
     pub safety: Safety,
     /// Monitor tolerance overrides.
     pub monitor: MonitorSettings,
+    /// Declared faults, in config order.
+    pub faults: Vec<Fault>,
 }
 
 /// Whether `name` may be used as a run or swarm name (it goes into key expressions and
@@ -457,6 +462,19 @@ impl Config {
                 }
             }
         }
+        let shape = RunShape {
+            n_agents: n,
+            dt_secs: clock.dt_secs,
+            steps: clock.steps,
+            mode: clock.mode,
+        };
+        let faults = raw
+            .faults
+            .into_iter()
+            .enumerate()
+            .map(|(i, f)| f.validate(i, &shape))
+            .collect::<Result<Vec<_>, _>>()?;
+        crate::faults::validate_all(&faults)?;
         Ok(Config {
             name: raw.name,
             controller,
@@ -469,6 +487,7 @@ impl Config {
             clock,
             safety,
             monitor: m,
+            faults,
         })
     }
 }

@@ -17,6 +17,7 @@
 //! - [`target`]: target motions evaluated at each tick.
 //! - [`sensing`]: what an agent senses: frame rotation, unknown scale, noise.
 //! - [`config`]: the run's TOML configuration, parsed and validated.
+//! - [`faults`]: the declared faults of a run, `[[faults]]`, and who applies each.
 //! - [`wire`]: message types and the one codec (postcard); [`keys`]: every key expression.
 //! - `session` and `logging` (feature `process`): Zenoh session setup and tracing, shared by
 //!   every binary.
@@ -29,6 +30,7 @@ pub mod collision;
 pub mod config;
 pub mod control;
 pub mod cost;
+pub mod faults;
 pub mod keys;
 #[cfg(feature = "process")]
 pub mod logging;

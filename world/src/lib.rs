@@ -8,6 +8,7 @@
 //! command of tick k (bounded by `clock.command_timeout_ms`); in `realtime` it steps on the
 //! wall clock with the newest command of each agent.
 
+pub mod faults;
 pub mod link;
 pub mod sim;
 

@@ -5,6 +5,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
 use enclose_core::config::{ClockMode, Config};
+use enclose_core::faults::Actor;
 use enclose_core::keys::{Keys, Role};
 use enclose_core::session::DefaultRole;
 use enclose_core::wire::{Header, Manifest, NodeId};
@@ -12,6 +13,7 @@ use enclose_core::Vec2;
 use serde::Serialize;
 use zenoh::qos::{CongestionControl, Priority};
 
+use crate::faults::{Arrival, FaultPlan, FaultTally, Outgoing, Pending};
 use crate::link::{Event, Qos, WorldLink};
 use crate::sim::Simulation;
 use crate::WorldArgs;
@@ -42,6 +44,11 @@ pub struct WorldSummary {
     pub overruns: u64,
     /// Liveliness changes of agents during the run: (tick, agent id, present).
     pub liveliness: Vec<(u64, usize, bool)>,
+    /// Velocities refused by the integrator because they were not finite (always 0: the
+    /// wire rejects such commands first).
+    pub non_finite: u64,
+    /// The world-side faults and how often each acted.
+    pub faults: Vec<FaultTally>,
 }
 
 /// Who is there.
@@ -161,13 +168,46 @@ pub fn run_world(args: &WorldArgs, config: &Config, config_text: &str) -> Result
         duplicates: 0,
         overruns: 0,
         liveliness: Vec::new(),
+        non_finite: 0,
+        faults: Vec::new(),
     };
     let mut sim = Simulation::new(config);
+    let mut plan = FaultPlan::new(config);
+    for f in &config.faults {
+        match f.kind.actor() {
+            Actor::World => tracing::info!("fault declared: {}", f.label()),
+            Actor::Launcher | Actor::Injector => tracing::info!(
+                "fault declared: {} (carried out by the {}, not by the world)",
+                f.label(),
+                if f.kind.actor() == Actor::Launcher {
+                    "launcher"
+                } else {
+                    "injector"
+                }
+            ),
+        }
+    }
     let started = Instant::now();
     match config.clock.mode {
-        ClockMode::Lockstep => lockstep(config, &mut link, &mut sim, &mut presence, &mut summary)?,
-        ClockMode::Realtime => realtime(config, &mut link, &mut sim, &mut presence, &mut summary)?,
+        ClockMode::Lockstep => lockstep(
+            config,
+            &mut link,
+            &mut sim,
+            &mut plan,
+            &mut presence,
+            &mut summary,
+        )?,
+        ClockMode::Realtime => realtime(
+            config,
+            &mut link,
+            &mut sim,
+            &mut plan,
+            &mut presence,
+            &mut summary,
+        )?,
     }
+    summary.non_finite = sim.non_finite();
+    summary.faults = plan.tallies().to_vec();
     summary.wall_secs = started.elapsed().as_secs_f64();
     summary.ticks_per_sec = summary.ticks as f64 / summary.wall_secs.max(1e-9);
     tracing::info!(
@@ -243,37 +283,50 @@ fn note_liveliness(
     }
 }
 
-/// Publish what every agent senses at `tick`.
+/// Compute what every agent senses at `tick`, pass it through the fault plan and publish
+/// it. Returns, per agent, whether an answer can come and how old the content is.
 fn publish_observations(
     link: &mut WorldLink,
     sim: &mut Simulation,
+    plan: &mut FaultPlan,
     tick: u64,
     last: bool,
-) -> Result<()> {
+) -> Result<Vec<Outgoing>> {
     link.set_tick(tick);
-    for (k, obs) in sim.observe_all(tick, tick, last).iter().enumerate() {
-        link.publish_obs(k, obs)?;
+    sim.set_target_offset(plan.target_offset(tick));
+    let mut outgoing = plan.outgoing(tick, sim.observe_all(tick, tick, last));
+    for (k, o) in outgoing.iter_mut().enumerate() {
+        for obs in o.messages.drain(..) {
+            link.publish_obs(k, &obs)?;
+        }
     }
-    Ok(())
+    Ok(outgoing)
 }
 
-/// Publish tick `tick`'s observations and wait until every live agent has answered them,
-/// or `clock.command_timeout` has passed. Returns each agent's answer (velocity in its frame,
-/// when it arrived), `None` where none came.
+/// One agent's answer to a tick: velocity in its frame, the age of the observation it
+/// answered (ticks) and when it arrived.
+type Answer = Option<(Vec2, u64, Instant)>;
+
+/// Publish tick `tick`'s observations and wait until every live agent that can answer has
+/// answered them, or `clock.command_timeout` has passed. Returns each agent's answer, and
+/// whether one was expected (not when a fault held the observation back).
+#[allow(clippy::too_many_arguments)]
 fn exchange(
     config: &Config,
     link: &mut WorldLink,
     sim: &mut Simulation,
+    plan: &mut FaultPlan,
     presence: &mut Presence,
     summary: &mut WorldSummary,
     tick: u64,
     last: bool,
-) -> Result<Vec<Option<(Vec2, Instant)>>> {
-    publish_observations(link, sim, tick, last)?;
+) -> Result<(Vec<Answer>, Vec<bool>)> {
+    let outgoing = publish_observations(link, sim, plan, tick, last)?;
+    let expected: Vec<bool> = outgoing.iter().map(|o| o.answer_expected).collect();
     let n = config.n_agents();
-    let mut answers: Vec<Option<(Vec2, Instant)>> = vec![None; n];
+    let mut answers: Vec<Answer> = vec![None; n];
     let deadline = Instant::now() + config.clock.command_timeout;
-    while (0..n).any(|k| presence.agents[k] && answers[k].is_none()) {
+    while (0..n).any(|k| presence.agents[k] && expected[k] && answers[k].is_none()) {
         match link.next_event(deadline) {
             Some(Event::Command {
                 agent_id,
@@ -287,6 +340,7 @@ fn exchange(
                 } else {
                     answers[agent_id] = Some((
                         Vec2::new(command.velocity[0], command.velocity[1]),
+                        outgoing[agent_id].age,
                         received,
                     ));
                 }
@@ -298,30 +352,24 @@ fn exchange(
             None => break,
         }
     }
-    Ok(answers)
+    Ok((answers, expected))
 }
 
 fn lockstep(
     config: &Config,
     link: &mut WorldLink,
     sim: &mut Simulation,
+    plan: &mut FaultPlan,
     presence: &mut Presence,
     summary: &mut WorldSummary,
 ) -> Result<()> {
-    let n = config.n_agents();
     let steps = config.clock.steps;
     for tick in 0..=steps {
         let last = tick == steps;
-        let commands: Vec<Option<Vec2>> =
-            exchange(config, link, sim, presence, summary, tick, last)?
-                .into_iter()
-                .map(|a| a.map(|(u, _)| u))
-                .collect();
-        let mut missed = Vec::new();
-        for (k, c) in commands.iter().enumerate() {
-            if c.is_none() {
+        let (answers, expected) = exchange(config, link, sim, plan, presence, summary, tick, last)?;
+        for (k, a) in answers.iter().enumerate() {
+            if a.is_none() && expected[k] {
                 summary.missed[k] += 1;
-                missed.push(k as u32);
                 if presence.agents[k] && worth_logging(summary.missed[k]) {
                     tracing::warn!(
                         agent_id = k,
@@ -332,13 +380,25 @@ fn lockstep(
                 }
             }
         }
-        let velocities = sim.world_velocities(&commands);
+        let applied = plan.apply(
+            tick,
+            answers
+                .into_iter()
+                .map(|a| a.map(|(u, age, _)| (u, age)))
+                .collect(),
+        );
+        summary.duplicates += applied.duplicates;
+        let missed: Vec<u32> = (0..applied.commands.len())
+            .filter(|&k| applied.commands[k].is_none())
+            .map(|k| k as u32)
+            .collect();
+        let velocities = sim.world_velocities(&applied.commands);
         let state = sim.state(
             tick,
             tick,
             &velocities,
             missed,
-            vec![0; n],
+            applied.ages,
             summary.rejected,
             last,
         );
@@ -349,23 +409,38 @@ fn lockstep(
     Ok(())
 }
 
+/// Realtime: the newest usable command of one agent, `(tick it answers, velocity, when it
+/// arrived)`.
+type Newest = Option<(u64, Vec2, Instant)>;
+
+/// Keep `candidate` as agent k's newest command unless a newer one is held.
+fn offer(newest: &mut Newest, summary: &mut WorldSummary, tick: u64, velocity: Vec2, at: Instant) {
+    match *newest {
+        Some((t, ..)) if t > tick => summary.stale += 1,
+        Some((t, ..)) if t == tick => summary.duplicates += 1,
+        _ => *newest = Some((tick, velocity, at)),
+    }
+}
+
 fn realtime(
     config: &Config,
     link: &mut WorldLink,
     sim: &mut Simulation,
+    plan: &mut FaultPlan,
     presence: &mut Presence,
     summary: &mut WorldSummary,
 ) -> Result<()> {
     let n = config.n_agents();
     let steps = config.clock.steps;
     let period = Duration::from_secs_f64(config.clock.dt_secs);
-    // The newest command of each agent: (tick it answers, velocity, when it arrived).
-    let mut newest: Vec<Option<(u64, Vec2, Instant)>> = vec![None; n];
+    let mut newest: Vec<Newest> = vec![None; n];
+    // Commands a delay fault holds back, per agent.
+    let mut pending: Vec<Vec<Pending>> = vec![Vec::new(); n];
     // Prime: tick 0's observations go out and its commands come back before the clock
     // starts, so that no agent starts the run without a command.
-    let primed = exchange(config, link, sim, presence, summary, 0, steps == 0)?;
+    let (primed, _) = exchange(config, link, sim, plan, presence, summary, 0, steps == 0)?;
     for (slot, answer) in newest.iter_mut().zip(primed) {
-        *slot = answer.map(|(u, at)| (0, u, at));
+        *slot = answer.map(|(u, _, at)| (0, u, at));
     }
     let start = Instant::now();
     for tick in 0..=steps {
@@ -383,17 +458,25 @@ fn realtime(
                     agent_id,
                     command,
                     received,
-                } => match newest[agent_id] {
-                    Some((t, ..)) if t > command.header.tick => summary.stale += 1,
-                    Some((t, ..)) if t == command.header.tick => summary.duplicates += 1,
-                    _ => {
-                        newest[agent_id] = Some((
-                            command.header.tick,
-                            Vec2::new(command.velocity[0], command.velocity[1]),
-                            received,
-                        ))
+                } => {
+                    let u = Vec2::new(command.velocity[0], command.velocity[1]);
+                    let answers = command.header.tick;
+                    match plan.arrival(tick, agent_id) {
+                        Arrival::Drop => {}
+                        Arrival::Delay(d) => pending[agent_id].push(Pending {
+                            due: received + d,
+                            tick: answers,
+                            velocity: u,
+                        }),
+                        Arrival::Duplicate => {
+                            offer(&mut newest[agent_id], summary, answers, u, received);
+                            offer(&mut newest[agent_id], summary, answers, u, received);
+                        }
+                        Arrival::Accept => {
+                            offer(&mut newest[agent_id], summary, answers, u, received)
+                        }
                     }
-                },
+                }
                 Event::Rejected { key, reason } => note_rejected(summary, &key, &reason),
                 Event::Liveliness { role, id, present } => {
                     note_liveliness(summary, presence, tick, role, id, present)
@@ -401,21 +484,36 @@ fn realtime(
             }
         }
         let now = Instant::now();
+        for (k, held) in pending.iter_mut().enumerate() {
+            held.retain(|p| {
+                if p.due <= now {
+                    offer(&mut newest[k], summary, p.tick, p.velocity, p.due);
+                    false
+                } else {
+                    true
+                }
+            });
+        }
         let mut missed = Vec::new();
         let mut ages = vec![0u64; n];
-        let commands: Vec<Option<Vec2>> = (0..n)
-            .map(|k| match newest[k] {
+        let mut commands: Vec<Option<Vec2>> = vec![None; n];
+        for k in 0..n {
+            let frozen = plan.frozen(tick, k);
+            match newest[k] {
                 Some((t, u, at)) if now.duration_since(at) <= config.clock.agent_timeout => {
-                    ages[k] = tick.saturating_sub(t);
-                    Some(u)
+                    if frozen {
+                        missed.push(k as u32);
+                    } else {
+                        ages[k] = tick.saturating_sub(t);
+                        commands[k] = Some(u);
+                    }
                 }
                 _ => {
                     summary.missed[k] += 1;
                     missed.push(k as u32);
-                    None
                 }
-            })
-            .collect();
+            }
+        }
         let velocities = sim.world_velocities(&commands);
         let state = sim.state(
             tick,
@@ -429,7 +527,7 @@ fn realtime(
         link.set_tick(tick);
         link.publish_state(&state)?;
         if tick > 0 {
-            publish_observations(link, sim, tick, last)?;
+            publish_observations(link, sim, plan, tick, last)?;
         }
         sim.step(&velocities);
         summary.ticks = tick + 1;

@@ -15,6 +15,8 @@ pub struct Simulation {
     target: TargetPath,
     sensing: SensingModel,
     scratch: Vec<Vec2>,
+    target_offset: Vec2,
+    non_finite: u64,
 }
 
 fn point(v: Vec2) -> Point {
@@ -37,6 +39,8 @@ impl Simulation {
                 s.seed,
             ),
             scratch: Vec::with_capacity(config.n_agents()),
+            target_offset: Vec2::zeros(),
+            non_finite: 0,
         }
     }
 
@@ -50,16 +54,27 @@ impl Simulation {
         &self.agents
     }
 
-    /// The target's position at `tick`.
+    /// The target's position at `tick` (with any jump applied).
     pub fn target_at(&mut self, tick: u64) -> Vec2 {
-        self.target.position(tick)
+        self.target.position(tick) + self.target_offset
+    }
+
+    /// Displace the target by `offset` from now on (a `target-jump` fault; zero otherwise).
+    pub fn set_target_offset(&mut self, offset: Vec2) {
+        self.target_offset = offset;
+    }
+
+    /// Velocities refused by the integrator because they were not finite (the wire
+    /// rejects such commands first, so this stays 0; it is reported to prove it).
+    pub fn non_finite(&self) -> u64 {
+        self.non_finite
     }
 
     /// What every agent senses at `tick`, agent by agent (this draws the tick's noise, so
     /// call it once per tick). `seq` is the observation's sequence number.
     pub fn observe_all(&mut self, tick: u64, seq: u64, last: bool) -> Vec<Observation> {
         let t = tick as f64 * self.dt_secs;
-        let target = self.target.position(tick);
+        let target = self.target_at(tick);
         (0..self.agents.len())
             .map(|k| {
                 let target_rel =
@@ -104,7 +119,7 @@ impl Simulation {
         State {
             header: Header::new(NodeId::World, tick, seq),
             t,
-            target: point(self.target.position(tick)),
+            target: point(self.target_at(tick)),
             agents: self.agents.iter().map(|v| point(*v)).collect(),
             velocities: velocities.iter().map(|v| point(*v)).collect(),
             scales: (0..self.agents.len())
@@ -118,10 +133,15 @@ impl Simulation {
         }
     }
 
-    /// One zero-order-hold step: `q += dt u`.
+    /// One zero-order-hold step: `q += dt u`. A velocity that is not finite is refused
+    /// (the agent does not move) and counted: nothing but a number reaches the state.
     pub fn step(&mut self, velocities: &[Vec2]) {
         for (q, u) in self.agents.iter_mut().zip(velocities) {
-            *q += u * self.dt_secs;
+            if u.x.is_finite() && u.y.is_finite() {
+                *q += u * self.dt_secs;
+            } else {
+                self.non_finite += 1;
+            }
         }
     }
 }
