@@ -238,6 +238,9 @@ pub struct MonitorSettings {
     /// Required ratio `gamma_minus(end) / gamma_minus(0)` for the formation to count as
     /// converged (the rotating laws; `fixed` is checked against its exact law).
     pub formation_ratio: Option<f64>,
+    /// Relative formation error under which the formation counts as re-converged after a
+    /// declared fault (default 0.01, or 3 times the noise floor).
+    pub converged_error: Option<f64>,
     /// What goes into recording.mcap.
     #[serde(default)]
     pub record: Record,
@@ -455,6 +458,7 @@ impl Config {
             ("monitor.angle_tolerance", m.angle_tolerance),
             ("monitor.centroid_tolerance", m.centroid_tolerance),
             ("monitor.formation_ratio", m.formation_ratio),
+            ("monitor.converged_error", m.converged_error),
         ] {
             if let Some(v) = v {
                 if !(v.is_finite() && v > 0.0) {

@@ -218,13 +218,16 @@ impl FaultKind {
     /// Whether the fault changes the swarm's motion, so that the theory's liveness claims
     /// (scale, angle, centroid, formation, agreement) are `unknown` while it lasts. Faults
     /// our own protocol must absorb (duplicates, garbage, a monitor restart) do not suspend
-    /// anything: the invariants must hold straight through them.
+    /// anything: the invariants must hold straight through them. Nor does a target jump:
+    /// the target drops out of `s_o`, `alpha_o` and `gamma_minus`, and the centroid law
+    /// (Theorem 5.4) predicts the chase exactly.
     pub fn disturbs_motion(&self) -> bool {
         !matches!(
             self,
             FaultKind::Duplicate { .. }
                 | FaultKind::Garbage { .. }
                 | FaultKind::MonitorCrash { .. }
+                | FaultKind::TargetJump { .. }
         )
     }
 }

@@ -89,6 +89,117 @@ struct Past {
     /// assumes every agent acted on this tick).
     ages: Vec<u64>,
     gm_pred: f64,
+    /// A declared fault took the motion outside the theory at this tick.
+    disturbed: bool,
+}
+
+/// A declared fault as the monitor follows it: when the motion was back inside the theory
+/// and when the formation (or, after a target jump, the tracking) had re-converged.
+#[derive(Debug, Clone, Serialize)]
+pub struct FaultOutcome {
+    /// Index in `[[faults]]`.
+    pub index: usize,
+    /// Kind.
+    pub kind: &'static str,
+    /// Agents hit.
+    pub agents: Vec<usize>,
+    /// Declared window, ticks `[start, end)`.
+    pub start_tick: u64,
+    /// End of the declared window.
+    pub end_tick: u64,
+    /// Whether the liveness checks are suspended while it lasts.
+    pub suspends_checks: bool,
+    /// First tick at or after the end at which every agent's command was applied again
+    /// (the checks resume from the next step).
+    pub recovered_tick: Option<u64>,
+    /// First tick at or after recovery at which the relative formation error was back
+    /// under `converged_error` (target jump: the centroid back near the target).
+    pub reconverged_tick: Option<u64>,
+    /// `(reconverged_tick - end_tick) dt`: re-convergence time after the fault ended (after
+    /// the jump, for a target jump), s.
+    pub reconvergence_secs: Option<f64>,
+    /// Largest relative formation error `sqrt(gamma_minus / (s_o^2 sum_ij |c_i - c_j|^2))`
+    /// from the start until re-convergence.
+    pub peak_formation_error: f64,
+    /// Commands not applied (missed, dropped, frozen) from the start until recovery.
+    pub commands_lost: u64,
+    #[serde(skip)]
+    jump: Option<f64>,
+    #[serde(skip)]
+    pre_centroid: Option<f64>,
+}
+
+impl FaultOutcome {
+    fn new(f: &enclose_core::faults::Fault) -> Self {
+        Self {
+            index: f.index,
+            kind: f.kind.name(),
+            agents: f.agents.clone(),
+            start_tick: f.start_tick,
+            end_tick: f.end_tick,
+            suspends_checks: f.kind.disturbs_motion(),
+            recovered_tick: None,
+            reconverged_tick: None,
+            reconvergence_secs: None,
+            peak_formation_error: 0.0,
+            commands_lost: 0,
+            jump: match f.kind {
+                enclose_core::faults::FaultKind::TargetJump { offset } => {
+                    Some(Vec2::new(offset[0], offset[1]).norm())
+                }
+                _ => None,
+            },
+            pre_centroid: None,
+        }
+    }
+
+    /// Follow one tick; returns whether the fault disturbs the motion at this tick.
+    fn follow(&mut self, tick: u64, lost: u64, view: FaultView) -> bool {
+        if tick < self.start_tick || self.reconverged_tick.is_some() {
+            return false;
+        }
+        if self.pre_centroid.is_none() {
+            self.pre_centroid = Some(view.previous_centroid.unwrap_or(view.centroid));
+        }
+        // A jump is an event: the chase starts at once, however long the offset stays.
+        let end = if self.jump.is_some() {
+            self.start_tick + 1
+        } else {
+            self.end_tick
+        };
+        let inside = tick < end;
+        if self.recovered_tick.is_none() {
+            if !inside && lost == 0 {
+                self.recovered_tick = Some(tick);
+            } else {
+                self.commands_lost += lost;
+            }
+        }
+        self.peak_formation_error = self.peak_formation_error.max(view.formation_error);
+        if let Some(r) = self.recovered_tick {
+            let back = match self.jump {
+                Some(jump) => {
+                    view.centroid <= self.pre_centroid.unwrap_or(0.0).max(0.01 * jump)
+                }
+                None => view.formation_error <= view.converged_error,
+            };
+            if back && tick >= r {
+                self.reconverged_tick = Some(tick);
+                self.reconvergence_secs = Some(tick.saturating_sub(end) as f64 * view.dt_secs);
+            }
+        }
+        self.suspends_checks && self.recovered_tick.is_none()
+    }
+}
+
+/// What a fault's follower needs of one tick.
+#[derive(Debug, Clone, Copy)]
+struct FaultView {
+    formation_error: f64,
+    converged_error: f64,
+    centroid: f64,
+    previous_centroid: Option<f64>,
+    dt_secs: f64,
 }
 
 /// How many past ticks are kept for commands that answer old observations and for
@@ -153,6 +264,14 @@ pub struct Analyzer {
     pub complete: bool,
     /// Whether the run is over for the monitor (last tick seen, or the world gone).
     ended: bool,
+    /// The declared faults, followed.
+    faults: Vec<FaultOutcome>,
+    /// Whether any `garbage` fault is declared (rejected commands are then expected).
+    garbage_declared: bool,
+    /// Commands not applied at ticks no declared fault explains.
+    missed_undeclared: u64,
+    /// `sum_ij |c_i - c_j|^2` over agent pairs, the scale of gamma_minus.
+    gm_scale: f64,
 }
 
 fn v(p: [f64; 2]) -> Vec2 {
@@ -164,6 +283,21 @@ impl Analyzer {
     pub fn new(config: Config) -> Self {
         let n = config.n_agents();
         let steps = config.clock.steps;
+        let faults = config.faults.iter().map(FaultOutcome::new).collect();
+        let garbage_declared = config
+            .faults
+            .iter()
+            .any(|f| matches!(f.kind, enclose_core::faults::FaultKind::Garbage { .. }));
+        let offsets: Vec<Vec2> = (0..n).map(|i| config.pattern.offset(i)).collect();
+        let sum: Vec2 = offsets.iter().sum();
+        let gm_scale = 2.0 * n as f64 * offsets.iter().map(|c| c.norm_squared()).sum::<f64>()
+            - 2.0 * sum.norm_squared();
+        let dt = config.clock.dt_secs;
+        let fault_windows = config
+            .faults
+            .iter()
+            .map(|f| (f.start_tick as f64 * dt, f.end_tick as f64 * dt))
+            .collect();
         Self {
             config,
             tol: None,
@@ -179,13 +313,25 @@ impl Analyzer {
             max_target_speed: 0.0,
             preconditions: None,
             health: Health::new(n),
-            series: Series::new(steps, n),
+            series: Series {
+                fault_windows,
+                ..Series::new(steps, n)
+            },
             ticks: 0,
             ticks_missing: 0,
             ticks_unchecked: 0,
             complete: false,
             ended: false,
+            faults,
+            garbage_declared,
+            missed_undeclared: 0,
+            gm_scale,
         }
+    }
+
+    /// The declared faults as followed so far.
+    pub fn faults(&self) -> &[FaultOutcome] {
+        &self.faults
     }
 
     /// The run is over (the world left): checks decided at the end are decided now.
@@ -249,6 +395,13 @@ impl Analyzer {
                 continue;
             };
             let k = k as usize;
+            if past.disturbed {
+                checks.agreement_scale.excuse();
+                checks.agreement_angle.excuse();
+                continue;
+            }
+            checks.agreement_scale.resume();
+            checks.agreement_angle.resume();
             // Eq. (37), (40): the agent's s_o is the truth's times its effective scale; eq.
             // (36): its alpha_o is the truth's plus its frame rotation.
             let s_expected = past.s_o * past.agent_scales[k];
@@ -296,6 +449,30 @@ impl Analyzer {
             ages[k as usize] = 0;
         }
         let prev = self.history.back().filter(|p| p.tick + 1 == tick).cloned();
+        // Declared faults: is the motion outside the theory at this tick?
+        let formation_error = (gamma_minus / (s_o * s_o * self.gm_scale)).sqrt();
+        let converged_error = self.tol.map_or(0.01, |t| t.converged_error);
+        let view = FaultView {
+            formation_error: if formation_error.is_finite() {
+                formation_error
+            } else {
+                f64::INFINITY
+            },
+            converged_error,
+            centroid: record.centroid_distance,
+            previous_centroid: self.last.as_ref().map(|l| l.centroid_distance),
+            dt_secs: cfg.clock.dt_secs,
+        };
+        let lost = state.missed.len() as u64;
+        let mut disturbed = false;
+        for f in &mut self.faults {
+            disturbed |= f.follow(tick, lost, view);
+        }
+        if !disturbed {
+            self.missed_undeclared += lost;
+        }
+        // The step into this tick answers the previous tick's commands.
+        let step_excused = prev.as_ref().is_some_and(|p| p.disturbed);
         if let Some(p) = self.history.back() {
             if tick > p.tick + 1 {
                 self.ticks_missing += tick - p.tick - 1;
@@ -321,7 +498,24 @@ impl Analyzer {
             .expect("checks exist after the first tick");
         let tol = self.tol.expect("tolerances exist after the first tick");
         let gm_pred = match (&prev, sources) {
+            (Some(_), _) if step_excused => {
+                // A declared fault moved the swarm outside the theory: no prediction; the
+                // next one starts from what we see now.
+                checks.scale.excuse();
+                checks.angle.excuse();
+                checks.centroid.excuse();
+                if let Some(ch) = checks.formation_exact.as_mut() {
+                    ch.excuse();
+                }
+                gamma_minus
+            }
             (Some(p), Some(sources)) => {
+                checks.scale.resume();
+                checks.angle.resume();
+                checks.centroid.resume();
+                if let Some(ch) = checks.formation_exact.as_mut() {
+                    ch.resume();
+                }
                 let step = law_step(&cfg.controller, &cfg.pattern, &sources);
                 let gm_pred = p.gm_pred * (1.0 - a * p.gain_ratio).powi(2);
                 self.max_target_speed = self
@@ -420,6 +614,7 @@ impl Analyzer {
             frames: state.frames.clone(),
             ages,
             gm_pred,
+            disturbed,
         });
         self.match_telemetry();
         self.ticks += 1;
@@ -588,11 +783,20 @@ impl Analyzer {
         out.push(checks.target_distance.report(series));
         out.push(checks.agreement_scale.report(series));
         out.push(checks.agreement_angle.report(series));
-        let missed = self.health.missed_total();
-        let rejected = self.health.world_rejected_commands;
+        let missed = self.missed_undeclared;
+        let rejected = if self.garbage_declared {
+            0
+        } else {
+            self.health.world_rejected_commands
+        };
         let mut commands = Check::at_most(
             "commands",
-            "every agent's command arrives for every tick; none is rejected".into(),
+            match (self.faults.is_empty(), self.garbage_declared) {
+                (true, _) => "every agent's command arrives for every tick; none is rejected",
+                (false, false) => "every agent's command arrives for every tick outside the declared faults; none is rejected",
+                (false, true) => "every agent's command arrives for every tick outside the declared faults (garbage is declared: rejected messages are expected and counted under transport)",
+            }
+            .into(),
             0.0,
         );
         commands.observe(last.tick, (missed + rejected) as f64);

@@ -104,6 +104,8 @@ pub struct InvariantReport {
     pub violation_intervals: Vec<(u64, u64)>,
     /// Ticks checked.
     pub checked: u64,
+    /// Ticks not checked because a declared fault disturbed the motion.
+    pub excused: u64,
     /// The margin over time (not in the live status).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub margin_series: Option<MarginSeries>,
@@ -134,6 +136,8 @@ pub struct Check {
     violations: u64,
     intervals: Vec<(u64, u64)>,
     checked: u64,
+    excused: u64,
+    suspended: bool,
     series: MarginSeries,
 }
 
@@ -166,8 +170,22 @@ impl Check {
             violations: 0,
             intervals: Vec::new(),
             checked: 0,
+            excused: 0,
+            suspended: false,
             series: MarginSeries::default(),
         }
+    }
+
+    /// A declared fault is active: the check is not made at this tick, and its live status
+    /// is `unknown` (unless it was already violated) until [`Check::resume`].
+    pub fn excuse(&mut self) {
+        self.excused += 1;
+        self.suspended = true;
+    }
+
+    /// The fault is over: the check is made again.
+    pub fn resume(&mut self) {
+        self.suspended = false;
     }
 
     /// The check's name.
@@ -217,7 +235,7 @@ impl Check {
     pub fn status(&self) -> Status {
         if self.violations > 0 {
             Status::Violated
-        } else if self.checked == 0 {
+        } else if self.checked == 0 || self.suspended {
             Status::Unknown
         } else {
             Status::Holds
@@ -242,6 +260,7 @@ impl Check {
             violations: self.violations,
             violation_intervals: self.intervals.clone(),
             checked: self.checked,
+            excused: self.excused,
             margin_series: series.then(|| MarginSeries {
                 points: self.series.all_points(),
                 ..self.series.clone()

@@ -218,13 +218,23 @@ fn time_chart<'a, 'b>(
         .margin(10)
         .x_label_area_size(35)
         .y_label_area_size(70)
-        .build_cartesian_2d(s.t[0]..*s.t.last().unwrap() + 1e-9, yr)
+        .build_cartesian_2d(s.t[0]..*s.t.last().unwrap() + 1e-9, yr.clone())
         .map_err(draw_err)?;
     chart
         .configure_mesh()
         .x_desc("t (s)")
         .y_desc(y_desc)
         .draw()
+        .map_err(draw_err)?;
+    // Declared fault windows, shaded.
+    let (t0, t1) = (s.t[0], *s.t.last().unwrap());
+    chart
+        .draw_series(s.fault_windows.iter().map(|&(a, b)| {
+            Rectangle::new(
+                [(a.max(t0), yr.start), (b.min(t1).max(a.max(t0)), yr.end)],
+                RGBAColor(255, 140, 0, 0.18).filled(),
+            )
+        }))
         .map_err(draw_err)?;
     Ok(chart)
 }

@@ -9,9 +9,12 @@ use crate::analysis::Analyzer;
 use crate::check::{InvariantReport, Status};
 
 /// The verdict over everything so far: pass only for a complete run where every invariant
-/// holds.
+/// holds, or is `unknown` only because a declared fault lasted to the end.
 pub fn verdict(analyzer: &Analyzer, invariants: &[InvariantReport]) -> bool {
-    analyzer.complete && invariants.iter().all(|i| i.holds)
+    analyzer.complete
+        && invariants
+            .iter()
+            .all(|i| i.holds || (i.status == Status::Unknown && i.excused > 0))
 }
 
 /// The live status, published about 10 times a second (documented in the README).
@@ -40,6 +43,13 @@ pub fn status(analyzer: &Analyzer, swarm: &str, elapsed_secs: f64) -> Value {
             "tolerance": i.tolerance,
             "min_margin": i.min_margin,
             "first_violation_tick": i.first_violation_tick,
+        })).collect::<Vec<_>>(),
+        "faults": analyzer.faults().iter().map(|f| json!({
+            "index": f.index,
+            "kind": f.kind,
+            "active": last.is_some_and(|r| r.tick >= f.start_tick && r.tick < f.end_tick),
+            "recovered_tick": f.recovered_tick,
+            "reconvergence_secs": f.reconvergence_secs,
         })).collect::<Vec<_>>(),
         "agents": analyzer.health.agents.iter().map(|a| json!({
             "id": a.id,
@@ -77,6 +87,7 @@ pub fn report_json(analyzer: &Analyzer, swarm: &str, config_toml: &str, wall_sec
         "complete": analyzer.complete,
         "invariants": with_times,
         "summary": analyzer.summary(),
+        "faults": analyzer.faults(),
         "transport": {
             "missed_per_agent": analyzer.health.agents.iter().map(|a| a.missed_commands).collect::<Vec<_>>(),
             "ticks_with_missed": analyzer.health.ticks_with_missed,
@@ -192,6 +203,33 @@ pub fn report_markdown(analyzer: &Analyzer, swarm: &str) -> String {
             Status::Unknown => format!("was not checked: {}.", i.prediction),
         };
         let _ = writeln!(md, "- `{}` {what}", i.name);
+    }
+    let dt = cfg.clock.dt_secs;
+    if !analyzer.faults().is_empty() {
+        let _ = writeln!(md, "\nDeclared faults (liveness checks are `unknown` while a fault that takes the swarm outside the theory lasts, and until every command is applied again; safety is checked throughout):\n");
+        for f in analyzer.faults() {
+            let secs = |t: u64| format!("{:.2} s", t as f64 * dt);
+            let _ = writeln!(
+                md,
+                "- faults[{}] `{}` on agents {:?}, {} to {}{}: {}; {}; {} commands not applied; peak formation error {:.3e}.",
+                f.index,
+                f.kind,
+                f.agents,
+                secs(f.start_tick),
+                secs(f.end_tick),
+                if f.suspends_checks { "" } else { " (checks not suspended: the invariants must hold through it)" },
+                match f.recovered_tick {
+                    Some(t) => format!("every command applied again at {}", secs(t)),
+                    None => "commands never all applied again".to_string(),
+                },
+                match (f.reconverged_tick, f.reconvergence_secs) {
+                    (Some(t), Some(r)) => format!("re-converged at {} ({r:.2} s after the fault ended)", secs(t)),
+                    _ => "did not re-converge before the end".to_string(),
+                },
+                f.commands_lost,
+                f.peak_formation_error,
+            );
+        }
     }
     let h = &analyzer.health;
     let _ = writeln!(md, "\nTransport: {} missed commands over {} ticks, {} commands rejected by the world, {} messages rejected by the monitor, {} ticks the monitor never saw.", h.missed_total(), h.ticks_with_missed, h.world_rejected_commands, h.rejected_by_monitor, analyzer.ticks_missing);

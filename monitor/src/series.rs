@@ -35,6 +35,8 @@ pub struct Series {
     pub agent_alpha: Vec<Vec<(f64, f64)>>,
     /// Each agent's own estimate of s_o, taken back to world scale: `(t, value)`.
     pub agent_s: Vec<Vec<(f64, f64)>>,
+    /// Declared fault windows, `(start, end)` in s, shaded in the plots.
+    pub fault_windows: Vec<(f64, f64)>,
 }
 
 /// One tick's values, as [`Series::push`] takes them.

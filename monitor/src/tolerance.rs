@@ -45,6 +45,9 @@ pub struct Tolerances {
     pub agreement_rel: f64,
     /// Error of an agent's own `alpha_o` against the truth's plus its frame rotation, rad.
     pub agreement_rad: f64,
+    /// Relative formation error `sqrt(gamma_minus / (s_o^2 sum_ij |c_i - c_j|^2))` under
+    /// which the formation counts as re-converged after a fault.
+    pub converged_error: f64,
 }
 
 /// Smallest measurement scale the run can have, for converting sensed noise to world units.
@@ -93,7 +96,15 @@ impl Tolerances {
                 && config.controller.law() == enclose_core::control::Law::Fixed,
             agreement_rel: base + estimate,
             agreement_rad: base + estimate,
+            converged_error: 0.01,
         };
+        // With noise the formation settles at its floor, not at zero: 3 times above it.
+        let gm_scale = 2.0 * n * c_s / (2.0 * (n + 1.0)) * s_o * s_o;
+        if gm_scale > 0.0 {
+            t.converged_error = t
+                .converged_error
+                .max(3.0 * (t.formation_floor / gm_scale).sqrt());
+        }
         let m = &config.monitor;
         if let Some(v) = m.scale_tolerance {
             t.scale_rel = v;
@@ -106,6 +117,9 @@ impl Tolerances {
         }
         if let Some(v) = m.formation_ratio {
             t.formation_ratio = v;
+        }
+        if let Some(v) = m.converged_error {
+            t.converged_error = v;
         }
         t
     }
