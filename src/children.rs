@@ -30,6 +30,8 @@ pub enum Event {
     Line(String),
     /// Ctrl-C or SIGTERM reached the launcher.
     Interrupt,
+    /// The world published this tick (only when someone follows the ticks).
+    Tick(u64),
 }
 
 struct Running {
@@ -129,6 +131,19 @@ impl Children {
             }
         }
         event
+    }
+
+    /// A sender for events from elsewhere (the tick follower).
+    pub fn sender(&self) -> Sender<Event> {
+        self.tx.clone()
+    }
+
+    /// Send `signal` to the running child `name`; false if there is none.
+    pub fn signal(&self, name: &str, signal: Signal) -> bool {
+        self.running
+            .iter()
+            .find(|r| r.alive && r.name == name)
+            .is_some_and(|r| kill(r.pid, signal).is_ok())
     }
 
     /// Names of children still running.

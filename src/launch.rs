@@ -8,7 +8,15 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, Context, Result};
 use enclose_core::config::{default_run_dir, valid_name};
 
+use std::collections::HashSet;
+
+use enclose_core::faults::FaultKind;
+use enclose_core::keys::Keys;
+use enclose_core::session::{DefaultRole, ZenohArgs};
+use nix::sys::signal::Signal;
+
 use crate::children::{Children, Event};
+use crate::process_faults::{Act, Done, Process, Schedule};
 use crate::{check, EXIT_RUN_ERROR, EXIT_USAGE};
 
 /// Arguments of `enclose run`.
@@ -123,13 +131,15 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
         .arg("--out")
         .arg(&out);
     children.spawn("world", world, &logs.join("world.log"), false)?;
-    let mut monitor = Command::new(&monitor_bin);
-    monitor
-        .args(["--swarm", &swarm, "--connect", &endpoint])
-        .arg("--out")
-        .arg(&out);
-    children.spawn("monitor", monitor, &logs.join("monitor.log"), true)?;
-    for k in 0..n {
+    let spawn_monitor = |children: &mut Children, name: &str| -> Result<()> {
+        let mut monitor = Command::new(&monitor_bin);
+        monitor
+            .args(["--swarm", &swarm, "--connect", &endpoint])
+            .arg("--out")
+            .arg(&out);
+        children.spawn(name, monitor, &logs.join(format!("{name}.log")), true)
+    };
+    let spawn_agent = |children: &mut Children, k: usize, name: &str| -> Result<()> {
         let mut agent = Command::new(&agent_bin);
         agent.args([
             "--id",
@@ -139,13 +149,40 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
             "--connect",
             &endpoint,
         ]);
-        children.spawn(
-            &format!("agent-{k}"),
-            agent,
-            &logs.join(format!("agent-{k}.log")),
-            false,
-        )?;
+        children.spawn(name, agent, &logs.join(format!("{name}.log")), false)
+    };
+    spawn_monitor(&mut children, "monitor")?;
+    if config
+        .faults
+        .iter()
+        .any(|f| matches!(f.kind, FaultKind::Garbage { .. }))
+    {
+        let mut inject = Command::new(std::env::current_exe()?);
+        inject
+            .args(["inject", "--swarm", &swarm, "--connect", &endpoint])
+            .arg("--out")
+            .arg(&out);
+        children.spawn("injector", inject, &logs.join("injector.log"), false)?;
     }
+    let mut agent_names: Vec<String> = (0..n).map(|k| format!("agent-{k}")).collect();
+    for (k, name) in agent_names.iter().enumerate() {
+        spawn_agent(&mut children, k, name)?;
+    }
+    let mut schedule = Schedule::new(config);
+    if !schedule.is_empty() {
+        follow_ticks(
+            &children,
+            &swarm,
+            &endpoint,
+            n,
+            config.clock.startup_timeout,
+        );
+    }
+    let mut monitor_name = "monitor".to_string();
+    let mut expected_exits: HashSet<String> = HashSet::new();
+    let mut done: Vec<Done> = Vec::new();
+    let mut restarts = 0usize;
+    let mut newest_tick = 0u64;
 
     let quiet = args.quiet;
     let mut on_line = |line: String| {
@@ -164,8 +201,69 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
     while monitor_code.is_none() {
         match children.next(deadline) {
             Some(Event::Line(line)) => on_line(line),
+            Some(Event::Tick(tick)) => {
+                newest_tick = newest_tick.max(tick);
+                for action in schedule.due(newest_tick) {
+                    let child = match action.process {
+                        Process::Agent(k) => agent_names[k].clone(),
+                        Process::Monitor => monitor_name.clone(),
+                    };
+                    let ok = match action.act {
+                        Act::Kill => {
+                            expected_exits.insert(child.clone());
+                            children.signal(&child, Signal::SIGKILL)
+                        }
+                        Act::Stop => children.signal(&child, Signal::SIGSTOP),
+                        Act::Continue => children.signal(&child, Signal::SIGCONT),
+                        Act::Restart => {
+                            restarts += 1;
+                            let base = child.split('.').next().unwrap_or(&child).to_string();
+                            let fresh = format!("{base}.r{restarts}");
+                            let started = match action.process {
+                                Process::Agent(k) => spawn_agent(&mut children, k, &fresh),
+                                Process::Monitor => spawn_monitor(&mut children, &fresh),
+                            };
+                            if let Err(e) = &started {
+                                tracing::error!("could not restart {base}: {e:#}");
+                            }
+                            match action.process {
+                                Process::Agent(k) => agent_names[k] = fresh.clone(),
+                                Process::Monitor => monitor_name = fresh.clone(),
+                            }
+                            started.is_ok()
+                        }
+                    };
+                    let line = format!(
+                        "fault {}: {:?} {} at tick {} (planned {})",
+                        action.fault, action.act, child, newest_tick, action.tick
+                    );
+                    if ok {
+                        tracing::info!("{line}");
+                    } else {
+                        tracing::warn!("{line}: the process was not there");
+                    }
+                    done.push(Done {
+                        fault: action.fault,
+                        process: action.process,
+                        act: action.act,
+                        planned_tick: action.tick,
+                        at_tick: newest_tick,
+                        child: match action.act {
+                            Act::Restart => match action.process {
+                                Process::Agent(k) => agent_names[k].clone(),
+                                Process::Monitor => monitor_name.clone(),
+                            },
+                            _ => child,
+                        },
+                        ok,
+                    });
+                }
+            }
+            Some(Event::Exited { name, .. }) if expected_exits.contains(&name) => {
+                tracing::debug!("{name} exited as the fault plan said");
+            }
             Some(Event::Exited { name, code, signal }) => {
-                if name == "monitor" {
+                if name == monitor_name {
                     monitor_code = Some(code);
                 } else if name == "world" {
                     world_code = Some(code);
@@ -180,7 +278,7 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
                         while monitor_code.is_none() {
                             match children.next(Some(grace)) {
                                 Some(Event::Line(l)) => on_line(l),
-                                Some(Event::Exited { name, code, .. }) if name == "monitor" => {
+                                Some(Event::Exited { name, code, .. }) if name == monitor_name => {
                                     monitor_code = Some(code)
                                 }
                                 Some(_) => {}
@@ -224,6 +322,18 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
                 None => break,
             }
         }
+    }
+    // No process is left stopped by a pause.
+    children.signal_all(Signal::SIGCONT);
+    if !done.is_empty() {
+        let path = out.join("faults.json");
+        let text = serde_json::to_string_pretty(&serde_json::json!({
+            "done": done,
+            "not_done": schedule.remaining().iter().map(|a| serde_json::json!({
+                "fault": a.fault, "process": a.process, "act": a.act, "planned_tick": a.tick
+            })).collect::<Vec<_>>(),
+        }))?;
+        std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
     }
     let lingering = children.alive();
     let killed = children.stop_all(Duration::from_secs(3), &mut on_line);
@@ -282,4 +392,41 @@ fn describe(code: Option<i32>, signal: Option<i32>) -> String {
         (None, Some(s)) => format!("signal {s}"),
         _ => "unknown status".to_string(),
     }
+}
+
+/// Follow the world's ticks from a thread of our own, as [`Event::Tick`]s: the process
+/// faults act on them. The session lives as long as the launcher.
+fn follow_ticks(
+    children: &Children,
+    swarm: &str,
+    endpoint: &str,
+    n_agents: usize,
+    connect_wait: Duration,
+) {
+    let tx = children.sender();
+    let zenoh = ZenohArgs {
+        connect: vec![endpoint.to_string()],
+        ..Default::default()
+    };
+    let swarm = swarm.to_string();
+    std::thread::spawn(move || {
+        let keys = match Keys::new(&swarm) {
+            Ok(k) => k,
+            Err(e) => return tracing::error!("the fault plan cannot follow the run: {e}"),
+        };
+        let session = match zenoh.open(DefaultRole::Connector, connect_wait) {
+            Ok(s) => s,
+            Err(e) => return tracing::error!("the fault plan cannot follow the run: {e}"),
+        };
+        let _sub =
+            match enclose_core::session::follow_ticks(&session, &keys, n_agents, move |t, _| {
+                let _ = tx.send(Event::Tick(t));
+            }) {
+                Ok(s) => s,
+                Err(e) => return tracing::error!("the fault plan cannot follow the run: {e}"),
+            };
+        loop {
+            std::thread::park();
+        }
+    });
 }

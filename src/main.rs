@@ -7,7 +7,9 @@
 
 mod check;
 mod children;
+mod inject;
 mod launch;
+mod process_faults;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -39,6 +41,9 @@ enum Command {
         /// The config (TOML).
         config: PathBuf,
     },
+    /// Publish bad bytes on a run's keys during its `garbage` fault windows (`enclose run`
+    /// starts it when the config declares one; it can also be started by hand).
+    Inject(inject::InjectArgs),
     /// Run the monitor's analysis again over a run's recording.mcap and write its report.
     Replay {
         /// A run's recording, e.g. runs/NAME-TIME/recording.mcap.
@@ -56,6 +61,13 @@ fn main() -> ExitCode {
         Command::Run(args) => launch::run(&args),
         Command::Check { config } => check::check(&config),
         Command::Replay { recording, out } => replay(&recording, out),
+        Command::Inject(args) => match inject::run(&args) {
+            Ok(_) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                ExitCode::from(EXIT_RUN_ERROR)
+            }
+        },
     }
 }
 

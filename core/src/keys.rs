@@ -22,6 +22,8 @@ pub enum Role {
     Agent,
     /// A monitor.
     Monitor,
+    /// The wire-level fault injector (`enclose inject`), for runs that declare `garbage`.
+    Injector,
 }
 
 impl Role {
@@ -30,6 +32,7 @@ impl Role {
             Role::World => "world",
             Role::Agent => "agent",
             Role::Monitor => "monitor",
+            Role::Injector => "injector",
         }
     }
 }

@@ -291,6 +291,32 @@ where
         .wait()
 }
 
+/// Call `on_tick(tick, last)` for every state the world publishes (undecodable ones are
+/// skipped), for as long as the returned subscriber lives. For processes that act at given
+/// ticks (the launcher's process faults, the injector).
+pub fn follow_ticks<F>(
+    session: &zenoh::Session,
+    keys: &crate::keys::Keys,
+    n_agents: usize,
+    on_tick: F,
+) -> zenoh::Result<zenoh::pubsub::Subscriber<()>>
+where
+    F: Fn(u64, bool) + Send + Sync + 'static,
+{
+    use zenoh::Wait;
+    let limits = crate::wire::Limits { n_agents };
+    session
+        .declare_subscriber(keys.state())
+        .callback(move |s| {
+            if let Ok(state) =
+                crate::wire::decode::<crate::wire::State>(&s.payload().to_bytes(), &limits)
+            {
+                on_tick(state.header.tick, state.last);
+            }
+        })
+        .wait()
+}
+
 /// A run joined: its manifest and the validated config it carries.
 #[derive(Debug, Clone)]
 pub struct Joined {

@@ -123,6 +123,9 @@ pub struct FaultOutcome {
     pub peak_formation_error: f64,
     /// Commands not applied (missed, dropped, frozen) from the start until recovery.
     pub commands_lost: u64,
+    /// The fault was over before the monitor's first tick (it joined late): nothing of it
+    /// was seen.
+    pub before_monitor: bool,
     #[serde(skip)]
     jump: Option<f64>,
     #[serde(skip)]
@@ -143,6 +146,7 @@ impl FaultOutcome {
             reconvergence_secs: None,
             peak_formation_error: 0.0,
             commands_lost: 0,
+            before_monitor: false,
             jump: match f.kind {
                 enclose_core::faults::FaultKind::TargetJump { offset } => {
                     Some(Vec2::new(offset[0], offset[1]).norm())
@@ -155,8 +159,15 @@ impl FaultOutcome {
 
     /// Follow one tick; returns whether the fault disturbs the motion at this tick.
     fn follow(&mut self, tick: u64, lost: u64, view: FaultView) -> bool {
-        if tick < self.start_tick || self.reconverged_tick.is_some() {
+        if tick < self.start_tick || self.reconverged_tick.is_some() || self.before_monitor {
             return false;
+        }
+        if self.pre_centroid.is_none() && view.first_tick > self.start_tick {
+            // Joined after the fault began: what came before is not ours to judge.
+            if view.first_tick >= self.end_tick {
+                self.before_monitor = true;
+                return false;
+            }
         }
         if self.pre_centroid.is_none() {
             self.pre_centroid = Some(view.previous_centroid.unwrap_or(view.centroid));
@@ -178,9 +189,7 @@ impl FaultOutcome {
         self.peak_formation_error = self.peak_formation_error.max(view.formation_error);
         if let Some(r) = self.recovered_tick {
             let back = match self.jump {
-                Some(jump) => {
-                    view.centroid <= self.pre_centroid.unwrap_or(0.0).max(0.01 * jump)
-                }
+                Some(jump) => view.centroid <= self.pre_centroid.unwrap_or(0.0).max(0.01 * jump),
                 None => view.formation_error <= view.converged_error,
             };
             if back && tick >= r {
@@ -200,6 +209,8 @@ struct FaultView {
     centroid: f64,
     previous_centroid: Option<f64>,
     dt_secs: f64,
+    /// The first tick the monitor saw.
+    first_tick: u64,
 }
 
 /// How many past ticks are kept for commands that answer old observations and for
@@ -462,6 +473,7 @@ impl Analyzer {
             centroid: record.centroid_distance,
             previous_centroid: self.last.as_ref().map(|l| l.centroid_distance),
             dt_secs: cfg.clock.dt_secs,
+            first_tick: self.first.as_ref().map_or(tick, |f| f.tick),
         };
         let lost = state.missed.len() as u64;
         let mut disturbed = false;

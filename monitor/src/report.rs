@@ -209,6 +209,17 @@ pub fn report_markdown(analyzer: &Analyzer, swarm: &str) -> String {
         let _ = writeln!(md, "\nDeclared faults (liveness checks are `unknown` while a fault that takes the swarm outside the theory lasts, and until every command is applied again; safety is checked throughout):\n");
         for f in analyzer.faults() {
             let secs = |t: u64| format!("{:.2} s", t as f64 * dt);
+            if f.before_monitor {
+                let _ = writeln!(
+                    md,
+                    "- faults[{}] `{}`, {} to {}: over before this monitor joined; not seen.",
+                    f.index,
+                    f.kind,
+                    secs(f.start_tick),
+                    secs(f.end_tick)
+                );
+                continue;
+            }
             let _ = writeln!(
                 md,
                 "- faults[{}] `{}` on agents {:?}, {} to {}{}: {}; {}; {} commands not applied; peak formation error {:.3e}.",

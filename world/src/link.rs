@@ -69,6 +69,7 @@ pub struct WorldLink {
     _commands: Subscriber<()>,
     _agents: Subscriber<()>,
     _monitors: Subscriber<()>,
+    _injectors: Subscriber<()>,
     _token: LivelinessToken,
     buf: Vec<u8>,
 }
@@ -188,7 +189,8 @@ impl WorldLink {
             .map_err(z)
             .context("declaring the command subscriber")?;
         let agents = liveliness_watcher(session, keys, Role::Agent, tx.clone())?;
-        let monitors = liveliness_watcher(session, keys, Role::Monitor, tx)?;
+        let monitors = liveliness_watcher(session, keys, Role::Monitor, tx.clone())?;
+        let injectors = liveliness_watcher(session, keys, Role::Injector, tx)?;
         let token = session
             .liveliness()
             .declare_token(keys.alive(Role::World, 0))
@@ -205,6 +207,7 @@ impl WorldLink {
             _commands: commands,
             _agents: agents,
             _monitors: monitors,
+            _injectors: injectors,
             _token: token,
             buf: Vec::with_capacity(256),
         })

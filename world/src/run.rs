@@ -56,6 +56,7 @@ pub struct WorldSummary {
 struct Presence {
     agents: Vec<bool>,
     monitors: BTreeSet<usize>,
+    injectors: BTreeSet<usize>,
 }
 
 impl Presence {
@@ -71,6 +72,13 @@ impl Presence {
                     self.monitors.insert(id)
                 } else {
                     self.monitors.remove(&id)
+                }
+            }
+            Role::Injector => {
+                if present {
+                    self.injectors.insert(id)
+                } else {
+                    self.injectors.remove(&id)
                 }
             }
             _ => false,
@@ -120,9 +128,18 @@ pub fn run_world(args: &WorldArgs, config: &Config, config_text: &str) -> Result
     let mut presence = Presence {
         agents: vec![false; n],
         monitors: BTreeSet::new(),
+        injectors: BTreeSet::new(),
     };
+    // A run with `garbage` faults needs its injector before tick 0.
+    let wait_injector = config
+        .faults
+        .iter()
+        .any(|f| f.kind.actor() == Actor::Injector);
     let deadline = Instant::now() + config.clock.startup_timeout;
-    while !presence.missing_agents().is_empty() || (wait_monitor && presence.monitors.is_empty()) {
+    while !presence.missing_agents().is_empty()
+        || (wait_monitor && presence.monitors.is_empty())
+        || (wait_injector && presence.injectors.is_empty())
+    {
         match link.next_event(deadline) {
             Some(Event::Liveliness { role, id, present }) => {
                 if presence.apply(role, id, present) {
@@ -141,6 +158,12 @@ pub fn run_world(args: &WorldArgs, config: &Config, config_text: &str) -> Result
                 }
                 if wait_monitor && presence.monitors.is_empty() {
                     what.push("a monitor (or pass --no-monitor)".to_string());
+                }
+                if wait_injector && presence.injectors.is_empty() {
+                    what.push(format!(
+                        "the injector of its `garbage` faults (`enclose inject --swarm {}`)",
+                        args.swarm
+                    ));
                 }
                 bail!(
                     "start-up timed out after {:?} waiting for {}",
@@ -322,11 +345,18 @@ fn exchange(
     last: bool,
 ) -> Result<(Vec<Answer>, Vec<bool>)> {
     let outgoing = publish_observations(link, sim, plan, tick, last)?;
+    // An agent that (re)appears during the tick has not seen its observation: it is not
+    // waited for until the next tick.
     let expected: Vec<bool> = outgoing.iter().map(|o| o.answer_expected).collect();
+    let waiting: Vec<bool> = expected
+        .iter()
+        .zip(&presence.agents)
+        .map(|(&e, &present)| e && present)
+        .collect();
     let n = config.n_agents();
     let mut answers: Vec<Answer> = vec![None; n];
     let deadline = Instant::now() + config.clock.command_timeout;
-    while (0..n).any(|k| presence.agents[k] && expected[k] && answers[k].is_none()) {
+    while (0..n).any(|k| presence.agents[k] && waiting[k] && answers[k].is_none()) {
         match link.next_event(deadline) {
             Some(Event::Command {
                 agent_id,
