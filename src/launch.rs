@@ -256,6 +256,9 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
                             _ => child,
                         },
                         ok,
+                        unix_secs: std::time::SystemTime::now()
+                            .duration_since(std::time::UNIX_EPOCH)
+                            .map_or(0.0, |d| d.as_secs_f64()),
                     });
                 }
             }

@@ -63,6 +63,8 @@ pub struct Done {
     pub child: String,
     /// Whether the action could be carried out (the process was there).
     pub ok: bool,
+    /// When, s since the Unix epoch (to compare with the world's liveliness changes).
+    pub unix_secs: f64,
 }
 
 /// Every process action of a run, in tick order.

@@ -118,7 +118,8 @@ fn a_killed_agent_times_out_is_counted_and_reported() {
         serde_json::from_str(&std::fs::read_to_string(out.join("world.json")).unwrap()).unwrap();
     let gone = world["liveliness"].as_array().unwrap();
     assert!(
-        gone.iter().any(|e| e[1] == 1 && e[2] == false),
+        gone.iter()
+            .any(|e| e["agent"] == 1 && e["present"] == false),
         "the world saw agent 1 go: {world}"
     );
     for k in [0, 2] {

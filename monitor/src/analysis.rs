@@ -939,6 +939,57 @@ steps = 3
         an.invariants(true)
     }
 
+    /// A declared freeze: the liveness checks are `unknown` while the frozen agent's
+    /// commands are not applied, and hold again (re-anchored) once they are.
+    #[test]
+    fn a_declared_fault_makes_liveness_unknown_then_checked_again() {
+        let text = CONFIG.replace("steps = 3", "steps = 6")
+            + "[[faults]]\nkind = \"freeze\"\nstart = 0.01\nduration = 0.02\nagents = [0]\n";
+        let config = Config::from_toml_str(&text).unwrap();
+        let pattern = config.pattern.clone();
+        let ctrl = config.controller;
+        let mut q = config.initial.clone();
+        let target = Vec2::new(1.0, 0.7);
+        let mut an = Analyzer::new(config);
+        let mut statuses = Vec::new();
+        for tick in 0..=6u64 {
+            let frozen = (1..3).contains(&tick);
+            let u: Vec<Vec2> = (0..3)
+                .map(|k| {
+                    let rel: Vec<Vec2> = q.iter().map(|p| p - q[k]).collect();
+                    let f = enclose_core::pattern_fit::fit(&pattern, &rel).unwrap();
+                    if frozen && k == 0 {
+                        Vec2::zeros()
+                    } else {
+                        ctrl.command(&pattern, k, &f, target - q[k])
+                    }
+                })
+                .collect();
+            let mut st = state(tick, &q, &u, tick == 6);
+            if frozen {
+                st.missed = vec![0];
+            }
+            an.push(&st);
+            let scale = an
+                .invariants(false)
+                .into_iter()
+                .find(|i| i.name == "scale")
+                .unwrap();
+            statuses.push(scale.status);
+            for (p, u) in q.iter_mut().zip(&u) {
+                *p += u * 0.01;
+            }
+        }
+        use crate::check::Status::{Holds, Unknown};
+        // Tick 0: nothing to compare yet; ticks 2, 3: the steps out of frozen ticks 1, 2.
+        assert_eq!(
+            statuses,
+            vec![Unknown, Holds, Unknown, Unknown, Holds, Holds, Holds]
+        );
+        let f = &an.faults()[0];
+        assert_eq!((f.recovered_tick, f.commands_lost), (Some(3), 2));
+    }
+
     /// A lost state is a violation in lockstep, transport health in realtime.
     #[test]
     fn a_gap_in_the_ticks_counts_by_mode() {

@@ -42,13 +42,34 @@ pub struct WorldSummary {
     pub duplicates: u64,
     /// Realtime: ticks the world itself started late by more than one period.
     pub overruns: u64,
-    /// Liveliness changes of agents during the run: (tick, agent id, present).
-    pub liveliness: Vec<(u64, usize, bool)>,
+    /// Liveliness changes of agents during the run.
+    pub liveliness: Vec<LivelinessChange>,
     /// Velocities refused by the integrator because they were not finite (always 0: the
     /// wire rejects such commands first).
     pub non_finite: u64,
     /// The world-side faults and how often each acted.
     pub faults: Vec<FaultTally>,
+}
+
+/// An agent's liveliness token came or went during the run.
+#[derive(Debug, Clone, Serialize)]
+pub struct LivelinessChange {
+    /// The tick the world was at.
+    pub tick: u64,
+    /// Agent id.
+    pub agent: usize,
+    /// Whether it appeared (true) or vanished.
+    pub present: bool,
+    /// When the world learnt of it, s since the Unix epoch (to compare with the launcher's
+    /// `faults.json`).
+    pub unix_secs: f64,
+}
+
+/// Seconds since the Unix epoch, now.
+fn unix_now() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
 }
 
 /// Who is there.
@@ -293,7 +314,12 @@ fn note_liveliness(
     present: bool,
 ) {
     if presence.apply(role, id, present) && role == Role::Agent {
-        summary.liveliness.push((tick, id, present));
+        summary.liveliness.push(LivelinessChange {
+            tick,
+            agent: id,
+            present,
+            unix_secs: unix_now(),
+        });
         if present {
             tracing::info!(agent_id = id, tick, "agent is back");
         } else {

@@ -1,0 +1,438 @@
+//! Fault injection end to end: each fault kind on a real swarm of processes over Zenoh on
+//! loopback, checking what the fault must do and what the monitor must say about it.
+
+mod common;
+
+use std::path::Path;
+
+use common::*;
+use serde_json::Value;
+
+/// Four agents on a square around a static target, random frames, fixed law, lockstep,
+/// `steps` ticks of 10 ms, then `extra` TOML (clock keys first, then `[[faults]]`).
+fn square(name: &str, steps: u64, clock_extra: &str, faults: &str) -> String {
+    format!(
+        r#"name = "{name}"
+[swarm]
+law = "fixed"
+gain = 1.0
+pattern = [[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]]
+initial = [[-1.3, -0.6], [0.9, -1.4], [1.6, 0.9], [-0.7, 1.2]]
+[target]
+motion = "static"
+start = [0.1, -0.05]
+[sensing]
+frames = "random"
+seed = 5
+[clock]
+dt = 0.01
+steps = {steps}
+{clock_extra}
+{faults}
+"#
+    )
+}
+
+fn json(path: &Path) -> Value {
+    let text =
+        std::fs::read_to_string(path).unwrap_or_else(|e| panic!("reading {}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap()
+}
+
+fn fault<'a>(report: &'a Value, index: usize) -> &'a Value {
+    &report["faults"][index]
+}
+
+fn tally(world: &Value, index: usize) -> u64 {
+    world["faults"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|f| f["index"] == index)
+        .unwrap_or_else(|| panic!("no tally for fault {index}: {world}"))["acted"]
+        .as_u64()
+        .unwrap()
+}
+
+/// No process panicked and every logged number was finite.
+fn assert_clean_logs(out: &Path) {
+    for entry in std::fs::read_dir(out.join("logs")).unwrap() {
+        let path = entry.unwrap().path();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(!text.contains("panicked"), "{}: {text}", path.display());
+    }
+    let (_, rows) = trajectory(out);
+    for row in &rows {
+        // Positions (every column but alpha_o, s_o, gamma, gamma_minus) are finite.
+        assert!(
+            row[..row.len() - 4].iter().all(|v| v.is_finite()),
+            "{row:?}"
+        );
+    }
+}
+
+#[test]
+fn dropped_messages_suspend_the_checks_and_are_counted() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = square(
+        "drop",
+        400,
+        "",
+        "[[faults]]\nkind = \"drop\"\nstart = 1.0\nduration = 1.0\nagents = [1]\non = \"obs\"\nprobability = 0.5\n\
+         [[faults]]\nkind = \"drop\"\nstart = 1.0\nduration = 1.0\nagents = [2]\non = \"cmd\"\nprobability = 0.5\n",
+    );
+    let config = write_config(dir.path(), "drop.toml", &text);
+    let out = dir.path().join("run");
+    let r = run_passing(&config, &out, "drop");
+    let world = json(&out.join("world.json"));
+    let (obs, cmd) = (tally(&world, 0), tally(&world, 1));
+    // p = 0.5 over 100 ticks.
+    assert!(
+        (25..=75).contains(&obs) && (25..=75).contains(&cmd),
+        "{obs} {cmd}"
+    );
+    // Lost on purpose, not missed: the world did not wait for them.
+    assert_eq!(world["missed"], serde_json::json!([0, 0, 0, 0]), "{world}");
+    let f = fault(&r, 0);
+    assert_eq!(f["commands_lost"].as_u64().unwrap(), obs + cmd, "{f}");
+    assert_eq!(f["recovered_tick"], 200, "{f}");
+    for name in ["scale", "angle", "centroid", "formation", "agreement-scale"] {
+        let i = invariant(&r, name);
+        assert_eq!(i["status"], "holds", "{name}: {i}");
+        assert!(i["excused"].as_u64().unwrap() >= 90, "{name}: {i}");
+        // Checked tightly outside the window (noise-free lockstep).
+        assert!(i["checked"].as_u64().unwrap() >= 290, "{name}: {i}");
+    }
+    assert_eq!(invariant(&r, "commands")["status"], "holds");
+    assert_clean_logs(&out);
+}
+
+#[test]
+fn a_lockstep_delay_answers_old_observations_and_recovers() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = square(
+        "delay",
+        400,
+        "",
+        "[[faults]]\nkind = \"delay\"\nstart = 1.0\nduration = 0.5\nagents = [0, 3]\non = \"obs\"\ndelay = 3\njitter = 2\n\
+         [[faults]]\nkind = \"delay\"\nstart = 2.0\nduration = 0.5\nagents = [1]\non = \"cmd\"\ndelay = 4\n",
+    );
+    let config = write_config(dir.path(), "delay.toml", &text);
+    let out = dir.path().join("run");
+    let r = run_passing(&config, &out, "delay");
+    let world = json(&out.join("world.json"));
+    assert_eq!(tally(&world, 0), 2 * 50, "{world}");
+    assert_eq!(tally(&world, 1), 50, "{world}");
+    // The monitor saw commands answering observations 3 to 5 ticks old (obs delay) and
+    // 4 ticks old (command delay).
+    let agents = &r["transport"]["agents"];
+    let age = |k: usize| agents[k]["max_command_age"].as_u64().unwrap();
+    assert!(
+        (3..=5).contains(&age(0)) && (3..=5).contains(&age(3)),
+        "{agents}"
+    );
+    assert_eq!(age(1), 4, "{agents}");
+    assert_eq!(age(2), 0, "{agents}");
+    for i in 0..2 {
+        let f = fault(&r, i);
+        assert_eq!(f["recovered_tick"], f["end_tick"], "{f}");
+        assert!(f["reconvergence_secs"].as_f64().is_some(), "{f}");
+    }
+}
+
+#[test]
+fn duplicates_are_absorbed_and_reordered_observations_never_answered_late() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = square(
+        "dup",
+        400,
+        "",
+        "[[faults]]\nkind = \"duplicate\"\nstart = 0.5\nduration = 1.0\nagents = [0]\non = \"obs\"\n\
+         [[faults]]\nkind = \"reorder\"\nstart = 2.0\nduration = 1.0\nagents = [2]\nprobability = 0.3\n",
+    );
+    let config = write_config(dir.path(), "dup.toml", &text);
+    let out = dir.path().join("run");
+    let r = run_passing(&config, &out, "dup");
+    let world = json(&out.join("world.json"));
+    assert_eq!(tally(&world, 0), 100);
+    assert!(tally(&world, 1) > 10, "{world}");
+    // Agent 0 rejected exactly the duplicates; the duplicate window suspends nothing, so
+    // the invariants held through it. Nothing ever answered an old tick.
+    let rejected = &r["transport"]["rejected_observations_per_agent"];
+    assert_eq!(rejected[0], 100, "{r}");
+    assert_eq!(world["stale"], 0, "{world}");
+    assert_eq!(fault(&r, 0)["suspends_checks"], false);
+    let scale = invariant(&r, "scale");
+    assert!(scale["checked"].as_u64().unwrap() >= 390 - 100, "{scale}");
+    assert_eq!(scale["status"], "holds");
+}
+
+#[test]
+fn a_frozen_agent_does_not_move_and_the_formation_reconverges() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = square(
+        "freeze",
+        600,
+        "",
+        "[[faults]]\nkind = \"freeze\"\nstart = 1.0\nduration = 1.0\nagents = [2]\n",
+    );
+    let config = write_config(dir.path(), "freeze.toml", &text);
+    let out = dir.path().join("run");
+    let r = run_passing(&config, &out, "freeze");
+    let (header, rows) = trajectory(&out);
+    let (x, y) = (column(&header, "agent2_x"), column(&header, "agent2_y"));
+    for row in &rows[100..=200] {
+        assert_eq!((row[x], row[y]), (rows[100][x], rows[100][y]));
+    }
+    assert_ne!(rows[99][x], rows[100][x]);
+    assert_ne!(rows[201][x], rows[200][x]);
+    let f = fault(&r, 0);
+    assert_eq!(f["commands_lost"], 100, "{f}");
+    let t = f["reconvergence_secs"].as_f64().expect("re-converged");
+    assert!(t > 0.0 && t < 4.0, "{f}");
+    assert!(f["peak_formation_error"].as_f64().unwrap() > 0.01, "{f}");
+}
+
+#[test]
+fn noise_bursts_and_outliers_suspend_the_checks_which_then_hold_again() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = square(
+        "noisy",
+        400,
+        "",
+        "[[faults]]\nkind = \"noise-burst\"\nstart = 0.5\nduration = 0.5\nnoise_std = 0.05\n\
+         [[faults]]\nkind = \"outlier\"\nstart = 2.0\nduration = 0.5\nprobability = 0.2\nmagnitude = 1.0\nagents = [1, 3]\n",
+    );
+    let config = write_config(dir.path(), "noisy.toml", &text);
+    let out = dir.path().join("run");
+    let r = run_passing(&config, &out, "noisy");
+    let world = json(&out.join("world.json"));
+    assert_eq!(tally(&world, 0), 4 * 50);
+    assert!((5..=40).contains(&tally(&world, 1)), "{world}");
+    for name in ["scale", "agreement-scale", "agreement-angle"] {
+        let i = invariant(&r, name);
+        assert_eq!(i["status"], "holds", "{i}");
+        assert!(i["excused"].as_u64().unwrap() > 0, "{i}");
+        // Back to the noise-free tolerance after the windows.
+        assert!(i["tolerance"].as_f64().unwrap() < 1e-8, "{i}");
+    }
+    // The burst moved s_o: the trajectory shows it changing inside the window only.
+    let (header, rows) = trajectory(&out);
+    let s = column(&header, "s_o");
+    assert!((rows[70][s] / rows[40][s] - 1.0).abs() > 1e-6);
+    assert!((rows[399][s] / rows[300][s] - 1.0).abs() < 1e-12);
+}
+
+/// The target drops out of s_o, alpha_o and gamma_minus, and the centroid law predicts the
+/// chase: nothing is suspended, and the centroid is back within 1 % of the jump after about
+/// ln(0.01) / ln(1 - K dt) = 458 ticks. But a jump is a target of unbounded speed, outside
+/// Theorem 5.5: here the formation sweeps an agent through the target's disk, and the
+/// monitor, which checks safety throughout, says so.
+#[test]
+fn a_target_jump_is_chased_as_the_theory_predicts_and_breaks_collision_safety() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = square(
+        "jump",
+        1200,
+        "",
+        "[[faults]]\nkind = \"target-jump\"\nstart = 6.0\noffset = [2.0, 1.0]\n",
+    );
+    let config = write_config(dir.path(), "jump.toml", &text);
+    let out = dir.path().join("run");
+    let o = run_config(&config, &out, "jump");
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    let r = report(&out);
+    for i in r["invariants"].as_array().unwrap() {
+        assert_eq!(i["excused"], 0, "{i}");
+        if i["name"] != "target-collisions" {
+            assert_eq!(i["status"], "holds", "{i}");
+        }
+    }
+    let hit = invariant(&r, "target-collisions");
+    assert_eq!(hit["status"], "violated", "{hit}");
+    assert!(hit["first_violation_tick"].as_u64().unwrap() > 600, "{hit}");
+    let s = &r["summary"];
+    assert!(
+        s["max_target_speed"].as_f64().unwrap()
+            > s["preconditions"]["target_speed_bound"].as_f64().unwrap(),
+        "{s}"
+    );
+    let f = fault(&r, 0);
+    let t = f["reconvergence_secs"].as_f64().expect("re-converged");
+    assert!((t - 4.58).abs() <= 0.011, "{f}");
+    let (header, rows) = trajectory(&out);
+    let tx = column(&header, "target_x");
+    assert!((rows[600][tx] - rows[599][tx] - 2.0).abs() < 1e-12);
+}
+
+#[test]
+fn a_crashed_agent_is_restarted_and_rejoins() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = square(
+        "crash",
+        500,
+        "command_timeout_ms = 500",
+        "[[faults]]\nkind = \"crash\"\nstart = 1.0\nrestart_after = 0.5\nagents = [1]\n",
+    );
+    let config = write_config(dir.path(), "crash.toml", &text);
+    let out = dir.path().join("run");
+    let r = run_passing(&config, &out, "crash");
+    let world = json(&out.join("world.json"));
+    let done = json(&out.join("faults.json"));
+    let acts: Vec<&str> = done["done"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| {
+            assert_eq!(d["ok"], true, "{d}");
+            d["act"].as_str().unwrap()
+        })
+        .collect();
+    assert_eq!(acts, ["kill", "restart"]);
+    let changes = world["liveliness"].as_array().unwrap();
+    let gone = changes
+        .iter()
+        .find(|c| c["agent"] == 1 && c["present"] == false)
+        .unwrap_or_else(|| panic!("{world}"));
+    let back = changes
+        .iter()
+        .find(|c| c["agent"] == 1 && c["present"] == true)
+        .unwrap_or_else(|| panic!("{world}"));
+    // Loss and return seen through liveliness: within a second of the kill and the
+    // restart on loopback (the note reports the measured times).
+    let kill_at = done["done"][0]["unix_secs"].as_f64().unwrap();
+    let restart_at = done["done"][1]["unix_secs"].as_f64().unwrap();
+    let lost_after = gone["unix_secs"].as_f64().unwrap() - kill_at;
+    let back_after = back["unix_secs"].as_f64().unwrap() - restart_at;
+    eprintln!("liveliness: loss seen {lost_after:.4} s after SIGKILL, return {back_after:.4} s after the restart");
+    assert!((0.0..1.0).contains(&lost_after), "{lost_after}");
+    assert!((0.0..5.0).contains(&back_after), "{back_after}");
+    let f = fault(&r, 0);
+    assert!(f["recovered_tick"].as_u64().unwrap() >= 150, "{f}");
+    assert!(f["reconvergence_secs"].as_f64().is_some(), "{f}");
+    assert!(out.join("logs/agent-1.r1.log").exists());
+    assert!(
+        r["transport"]["agents"][1]["liveliness"]
+            .as_array()
+            .unwrap()
+            .len()
+            >= 2
+    );
+}
+
+#[test]
+fn a_paused_agent_stalls_then_catches_up() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = square(
+        "pause",
+        400,
+        "command_timeout_ms = 40",
+        "[[faults]]\nkind = \"pause\"\nstart = 1.0\nduration = 0.3\nagents = [3]\n",
+    );
+    let config = write_config(dir.path(), "pause.toml", &text);
+    let out = dir.path().join("run");
+    let r = run_passing(&config, &out, "pause");
+    let world = json(&out.join("world.json"));
+    // The world timed out on agent 3 (alive, but stopped) for most of the 30 paused ticks.
+    let missed = world["missed"][3].as_u64().unwrap();
+    assert!((10..=40).contains(&missed), "{world}");
+    assert_eq!(world["missed"][0], 0);
+    // The same process went on: no liveliness change, no restart.
+    assert!(
+        world["liveliness"].as_array().unwrap().is_empty(),
+        "{world}"
+    );
+    let f = fault(&r, 0);
+    assert!(f["recovered_tick"].as_u64().is_some(), "{f}");
+}
+
+#[test]
+fn the_monitor_is_killed_and_its_successor_reports_from_where_it_joined() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = square(
+        "moncrash",
+        600,
+        "",
+        "[[faults]]\nkind = \"monitor-crash\"\nstart = 1.0\nrestart_after = 0.5\n",
+    );
+    let config = write_config(dir.path(), "moncrash.toml", &text);
+    let out = dir.path().join("run");
+    let r = run_passing(&config, &out, "moncrash");
+    let first = r["summary"]["first_tick"].as_u64().unwrap();
+    assert!(first >= 150, "{}", r["summary"]);
+    assert!(r["complete"] == true);
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains(&format!("it joined at tick {first}")), "{md}");
+    assert!(out.join("logs/monitor.r1.log").exists());
+}
+
+/// Every variety of bad bytes on the real keys: nobody panics, and the world and the agents
+/// reject exactly what the injector sent.
+#[test]
+fn garbage_on_the_wire_is_rejected_and_counted_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = square(
+        "garbage",
+        300,
+        "",
+        "[[faults]]\nkind = \"garbage\"\nstart = 0.5\nduration = 1.5\ncount = 4\nagents = [0, 2]\n",
+    );
+    let config = write_config(dir.path(), "garbage.toml", &text);
+    let out = dir.path().join("run");
+    let r = run_passing(&config, &out, "garbage");
+    let world = json(&out.join("world.json"));
+    let sent = json(&out.join("inject.json"));
+    assert_eq!(sent["rounds"], 4, "{sent}");
+    assert_eq!(sent["replays_skipped"], 0, "{sent}");
+    assert_eq!(sent["cmd_invalid"], 2 * 4 * 8, "{sent}");
+    assert_eq!(world["rejected"], sent["cmd_invalid"], "{world}");
+    assert_eq!(world["stale"], sent["cmd_replays"], "{world}");
+    assert_eq!(world["non_finite"], 0);
+    let rejected = &r["transport"]["rejected_observations_per_agent"];
+    assert_eq!(rejected[0], sent["obs_per_agent"]["0"], "{r}");
+    assert_eq!(rejected[2], sent["obs_per_agent"]["2"], "{r}");
+    assert_eq!(rejected[1], 0);
+    // Nothing got through: the invariants held, unsuspended, right through the window.
+    for i in r["invariants"].as_array().unwrap() {
+        assert_eq!(i["excused"], 0, "{i}");
+    }
+    assert_clean_logs(&out);
+}
+
+/// Realtime: a paused agent goes silent past its timeout and is stopped (velocity 0);
+/// delayed commands are applied late and predicted from their age.
+#[test]
+fn realtime_faults_stop_a_silent_agent_and_delay_commands() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = square(
+        "rt",
+        300,
+        "mode = \"realtime\"\nagent_timeout_ms = 60",
+        "[[faults]]\nkind = \"pause\"\nstart = 0.8\nduration = 0.5\nagents = [0]\n\
+         [[faults]]\nkind = \"delay\"\nstart = 1.8\nduration = 0.5\nagents = [2]\non = \"cmd\"\ndelay = 40\n",
+    );
+    let config = write_config(dir.path(), "rt.toml", &text);
+    let out = dir.path().join("run");
+    let r = run_passing(&config, &out, "rt");
+    let world = json(&out.join("world.json"));
+    assert!(world["missed"][0].as_u64().unwrap() >= 20, "{world}");
+    let (header, rows) = trajectory(&out);
+    let x = column(&header, "agent0_x");
+    // Stopped for a stretch of the pause: some run of 10 ticks with no motion at all.
+    assert!(
+        rows[80..130]
+            .windows(10)
+            .any(|w| w.iter().all(|row| row[x] == w[0][x])),
+        "agent 0 never stood still during its pause"
+    );
+    let agents = &r["transport"]["agents"];
+    assert!(
+        agents[2]["max_command_age"].as_u64().unwrap() >= 4,
+        "{agents}"
+    );
+}
