@@ -39,7 +39,7 @@ fn json(path: &Path) -> Value {
     serde_json::from_str(&text).unwrap()
 }
 
-fn fault<'a>(report: &'a Value, index: usize) -> &'a Value {
+fn fault(report: &Value, index: usize) -> &Value {
     &report["faults"][index]
 }
 
