@@ -5,6 +5,7 @@
 //! monitor's progress, and exits with the monitor's verdict: 0 pass, 1 fail, 2 bad config
 //! or usage, 3 when the run could not be carried out.
 
+mod campaign;
 mod check;
 mod children;
 mod inject;
@@ -41,6 +42,9 @@ enum Command {
         /// The config (TOML).
         config: PathBuf,
     },
+    /// Run a matrix of fault scenarios x laws x seeds and tabulate what each did to the
+    /// invariants (campaign.md, campaign.csv).
+    Campaign(campaign::CampaignArgs),
     /// Publish bad bytes on a run's keys during its `garbage` fault windows (`enclose run`
     /// starts it when the config declares one; it can also be started by hand).
     Inject(inject::InjectArgs),
@@ -61,6 +65,7 @@ fn main() -> ExitCode {
         Command::Run(args) => launch::run(&args),
         Command::Check { config } => check::check(&config),
         Command::Replay { recording, out } => replay(&recording, out),
+        Command::Campaign(args) => campaign::run(&args),
         Command::Inject(args) => match inject::run(&args) {
             Ok(_) => ExitCode::SUCCESS,
             Err(e) => {

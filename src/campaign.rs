@@ -1,0 +1,439 @@
+//! `enclose campaign FILE.toml`: a matrix of fault scenarios x laws x seeds, each run a
+//! real `enclose run` of its own, summed up in `campaign.csv` and `campaign.md`.
+//!
+//! ```toml
+//! name = "faults"
+//! base = "../fig2-example1.toml"   # a run config, relative to this file
+//! laws = ["fixed", "rotating-sampled"]
+//! dalpha = 0.3                      # for the rotating laws
+//! seeds = [1, 2, 3]                 # sensing.seed of each run
+//! steps = 800                       # clock.steps of every run (default: the base's)
+//! clock = { command_timeout_ms = 500 }  # other [clock] keys for every run
+//!
+//! [[scenario]]
+//! name = "crash+restart"
+//! faults = [{ kind = "crash", start = 2.0, restart_after = 0.5, agents = [1] }]
+//! clock = { startup_timeout_s = 10 }    # [clock] keys for this scenario only
+//! ```
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode};
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use enclose_core::config::{default_run_dir, Config};
+use serde::Deserialize;
+use serde_json::Value;
+
+use crate::{EXIT_RUN_ERROR, EXIT_USAGE};
+
+/// Arguments of `enclose campaign`.
+#[derive(Debug, clap::Args)]
+pub struct CampaignArgs {
+    /// The campaign (TOML); see configs/campaigns/.
+    pub campaign: PathBuf,
+    /// Folder for the runs and the tables [default: runs/campaign-<name>-<UTC time>].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Use only the first N seeds (a short version of the campaign).
+    #[arg(long, value_name = "N")]
+    pub seeds: Option<usize>,
+    /// Use only these laws (comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    pub laws: Vec<String>,
+    /// Give up on one run after this many seconds.
+    #[arg(long, value_name = "SECS", default_value_t = 300.0)]
+    pub run_timeout: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CampaignFile {
+    name: String,
+    base: PathBuf,
+    laws: Vec<String>,
+    #[serde(default)]
+    dalpha: Option<f64>,
+    seeds: Vec<u64>,
+    #[serde(default)]
+    steps: Option<u64>,
+    #[serde(default)]
+    clock: toml::Table,
+    scenario: Vec<Scenario>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Scenario {
+    name: String,
+    #[serde(default)]
+    faults: Vec<toml::Table>,
+    /// `[clock]` keys for this scenario's runs, over the campaign's.
+    #[serde(default)]
+    clock: toml::Table,
+}
+
+/// One run of the matrix and what came of it.
+#[derive(Debug, Clone)]
+struct Row {
+    scenario: String,
+    law: String,
+    seed: u64,
+    exit: Option<i32>,
+    verdict: String,
+    violated: Vec<String>,
+    liveness_held: bool,
+    collisions: bool,
+    min_safety_margin: f64,
+    reconvergence_secs: Option<f64>,
+    not_reconverged: usize,
+    lost: u64,
+    rejected: u64,
+    missed: u64,
+    process_actions: usize,
+    wall_secs: f64,
+    dir: PathBuf,
+}
+
+const SAFETY: [&str; 2] = ["agent-collisions", "target-collisions"];
+
+/// The config text of one run: the base with the law, seed, steps, clock keys and faults
+/// of the matrix cell.
+fn cell_config(
+    base: &toml::Table,
+    c: &CampaignFile,
+    s: &Scenario,
+    law: &str,
+    seed: u64,
+) -> Result<String> {
+    let mut t = base.clone();
+    let slug: String = format!("{}-{}-{law}-{seed}", c.name, s.name)
+        .chars()
+        .map(|ch| {
+            if ch.is_ascii_alphanumeric() || ch == '-' || ch == '_' {
+                ch
+            } else {
+                '-'
+            }
+        })
+        .take(64)
+        .collect();
+    t.insert("name".into(), toml::Value::String(slug));
+    let table = |t: &mut toml::Table, key: &str| -> Result<toml::Table> {
+        match t.remove(key) {
+            Some(toml::Value::Table(x)) => Ok(x),
+            None => Ok(toml::Table::new()),
+            Some(_) => bail!("`{key}` in the base config is not a table"),
+        }
+    };
+    let mut swarm = table(&mut t, "swarm")?;
+    swarm.insert("law".into(), toml::Value::String(law.into()));
+    if law != "fixed" {
+        if let Some(d) = c.dalpha {
+            swarm.insert("dalpha".into(), toml::Value::Float(d));
+        }
+    }
+    t.insert("swarm".into(), toml::Value::Table(swarm));
+    let mut sensing = table(&mut t, "sensing")?;
+    sensing.insert("seed".into(), toml::Value::Integer(seed as i64));
+    t.insert("sensing".into(), toml::Value::Table(sensing));
+    let mut clock = table(&mut t, "clock")?;
+    if let Some(steps) = c.steps {
+        clock.insert("steps".into(), toml::Value::Integer(steps as i64));
+    }
+    for (k, v) in c.clock.iter().chain(&s.clock) {
+        clock.insert(k.clone(), v.clone());
+    }
+    t.insert("clock".into(), toml::Value::Table(clock));
+    t.insert(
+        "faults".into(),
+        toml::Value::Array(s.faults.iter().cloned().map(toml::Value::Table).collect()),
+    );
+    Ok(toml::to_string(&t)?)
+}
+
+fn read_json(path: &Path) -> Option<Value> {
+    serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
+}
+
+fn row_of(scenario: &str, law: &str, seed: u64, exit: Option<i32>, dir: &Path, wall: f64) -> Row {
+    let report = read_json(&dir.join("report.json")).unwrap_or(Value::Null);
+    let world = read_json(&dir.join("world.json")).unwrap_or(Value::Null);
+    let actions = read_json(&dir.join("faults.json"))
+        .and_then(|f| f["done"].as_array().map(Vec::len))
+        .unwrap_or(0);
+    let invariants = report["invariants"].as_array().cloned().unwrap_or_default();
+    let violated: Vec<String> = invariants
+        .iter()
+        .filter(|i| i["status"] == "violated")
+        .filter_map(|i| i["name"].as_str().map(str::to_string))
+        .collect();
+    let min_safety_margin = invariants
+        .iter()
+        .filter(|i| SAFETY.iter().any(|s| i["name"] == *s))
+        .filter_map(|i| i["min_margin"].as_f64())
+        .fold(f64::INFINITY, f64::min);
+    let faults = report["faults"].as_array().cloned().unwrap_or_default();
+    let suspending: Vec<&Value> = faults
+        .iter()
+        .filter(|f| f["before_monitor"] != true)
+        .collect();
+    let reconvergence_secs = suspending
+        .iter()
+        .filter_map(|f| f["reconvergence_secs"].as_f64())
+        .fold(None, |m: Option<f64>, t| Some(m.map_or(t, |m| m.max(t))));
+    let not_reconverged = suspending
+        .iter()
+        .filter(|f| f["reconvergence_secs"].is_null())
+        .count();
+    let lost = world["faults"]
+        .as_array()
+        .map(|t| {
+            t.iter()
+                .filter(|f| f["kind"] == "drop")
+                .filter_map(|f| f["acted"].as_u64())
+                .sum()
+        })
+        .unwrap_or(0);
+    let agents_rejected: u64 = report["transport"]["rejected_observations_per_agent"]
+        .as_array()
+        .map(|a| a.iter().filter_map(Value::as_u64).sum())
+        .unwrap_or(0);
+    let rejected = world["rejected"].as_u64().unwrap_or(0) + agents_rejected;
+    let missed = world["missed"]
+        .as_array()
+        .map(|a| a.iter().filter_map(Value::as_u64).sum())
+        .unwrap_or(0);
+    let collisions = violated.iter().any(|v| SAFETY.contains(&v.as_str()));
+    let verdict = report["verdict"].as_str().unwrap_or("none").to_string();
+    Row {
+        scenario: scenario.into(),
+        law: law.into(),
+        seed,
+        exit,
+        liveness_held: verdict != "none"
+            && violated.iter().all(|v| SAFETY.contains(&v.as_str()))
+            && not_reconverged == 0,
+        verdict,
+        violated,
+        collisions,
+        min_safety_margin,
+        reconvergence_secs,
+        not_reconverged,
+        lost,
+        rejected,
+        missed,
+        process_actions: actions,
+        wall_secs: wall,
+        dir: dir.to_path_buf(),
+    }
+}
+
+fn csv(rows: &[Row]) -> String {
+    let mut s = String::from("scenario,law,seed,exit,verdict,violated,liveness_held_after_recovery,collisions,min_safety_margin,reconvergence_secs,faults_not_reconverged,messages_lost,rejected,missed_ticks,process_actions,wall_secs,dir\n");
+    for r in rows {
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{},{},{:.6},{},{},{},{},{},{},{:.2},{}",
+            r.scenario,
+            r.law,
+            r.seed,
+            r.exit.map_or("signal".into(), |c| c.to_string()),
+            r.verdict,
+            r.violated.join(" "),
+            r.liveness_held,
+            r.collisions,
+            r.min_safety_margin,
+            r.reconvergence_secs
+                .map_or(String::new(), |t| format!("{t:.2}")),
+            r.not_reconverged,
+            r.lost,
+            r.rejected,
+            r.missed,
+            r.process_actions,
+            r.wall_secs,
+            r.dir.display()
+        );
+    }
+    s
+}
+
+fn markdown(name: &str, rows: &[Row]) -> String {
+    let mut md = format!("# Campaign `{name}`: {} runs\n\n", rows.len());
+    let mut groups: BTreeMap<(String, String), Vec<&Row>> = BTreeMap::new();
+    for r in rows {
+        groups
+            .entry((r.scenario.clone(), r.law.clone()))
+            .or_default()
+            .push(r);
+    }
+    for ((scenario, law), rs) in &groups {
+        let held = rs.iter().filter(|r| r.liveness_held).count();
+        let collided = rs.iter().filter(|r| r.collisions).count();
+        let worst = rs
+            .iter()
+            .filter_map(|r| r.reconvergence_secs)
+            .fold(None, |m: Option<f64>, t| Some(m.map_or(t, |m| m.max(t))));
+        let _ = writeln!(
+            md,
+            "- {scenario}, {law} law: invariants held after recovery in {held} of {} seeds; {collided} with a collision{}.",
+            rs.len(),
+            worst.map_or(String::new(), |t| format!("; re-converged at most {t:.2} s after the fault"))
+        );
+    }
+    md.push_str("\n| scenario | law | seed | verdict | violated | min safety margin | re-convergence (s) | lost | rejected | missed | process actions |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for r in rows {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {:.3} | {} | {} | {} | {} | {} |",
+            r.scenario,
+            r.law,
+            r.seed,
+            r.verdict,
+            if r.violated.is_empty() {
+                "-".to_string()
+            } else {
+                r.violated.join(", ")
+            },
+            r.min_safety_margin,
+            r.reconvergence_secs.map_or(
+                if r.not_reconverged > 0 {
+                    "not".to_string()
+                } else {
+                    "-".to_string()
+                },
+                |t| format!("{t:.2}")
+            ),
+            r.lost,
+            r.rejected,
+            r.missed,
+            r.process_actions
+        );
+    }
+    md
+}
+
+#[allow(clippy::print_stdout)]
+fn say(line: &str) {
+    println!("{line}");
+}
+
+/// Run the campaign; the exit code is 0 when every run could be carried out (whatever
+/// its verdict: a campaign measures), 3 when one could not, 2 for a bad campaign file.
+pub fn run(args: &CampaignArgs) -> ExitCode {
+    match campaign(args) {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(EXIT_USAGE)
+        }
+    }
+}
+
+fn campaign(args: &CampaignArgs) -> Result<u8> {
+    let text = std::fs::read_to_string(&args.campaign)
+        .with_context(|| format!("cannot read campaign {}", args.campaign.display()))?;
+    let c: CampaignFile = toml::from_str(&text)
+        .with_context(|| format!("invalid campaign {}", args.campaign.display()))?;
+    let base_path = args
+        .campaign
+        .parent()
+        .unwrap_or(Path::new("."))
+        .join(&c.base);
+    let base_text = std::fs::read_to_string(&base_path)
+        .with_context(|| format!("`base`: cannot read {}", base_path.display()))?;
+    let base: toml::Table = toml::from_str(&base_text)
+        .with_context(|| format!("`base`: {} is not TOML", base_path.display()))?;
+    let laws: Vec<String> = if args.laws.is_empty() {
+        c.laws.clone()
+    } else {
+        args.laws.clone()
+    };
+    let seeds: Vec<u64> = c
+        .seeds
+        .iter()
+        .copied()
+        .take(args.seeds.unwrap_or(usize::MAX))
+        .collect();
+    if laws.is_empty() || seeds.is_empty() || c.scenario.is_empty() {
+        bail!("the campaign needs at least one law, one seed and one [[scenario]]");
+    }
+    // Every cell's config is validated before anything runs.
+    let mut cells = Vec::new();
+    for s in &c.scenario {
+        for law in &laws {
+            for &seed in &seeds {
+                let cfg = cell_config(&base, &c, s, law, seed)?;
+                Config::from_toml_str(&cfg).with_context(|| {
+                    format!("scenario `{}` with law {law}, seed {seed}", s.name)
+                })?;
+                cells.push((s.name.clone(), law.clone(), seed, cfg));
+            }
+        }
+    }
+    let out = args.out.clone().unwrap_or_else(|| {
+        default_run_dir(
+            &format!("campaign-{}", c.name),
+            std::time::SystemTime::now(),
+        )
+    });
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let me = std::env::current_exe()?;
+    say(&format!(
+        "enclose campaign `{}`: {} scenarios x {} laws x {} seeds = {} runs; writing {}",
+        c.name,
+        c.scenario.len(),
+        laws.len(),
+        seeds.len(),
+        cells.len(),
+        out.display()
+    ));
+    let mut rows = Vec::new();
+    let mut failed_to_run = 0;
+    for (i, (scenario, law, seed, cfg)) in cells.iter().enumerate() {
+        let dir = out.join(format!("{:03}", i + 1));
+        std::fs::create_dir_all(&dir)?;
+        let path = dir.join("run.toml");
+        std::fs::write(&path, cfg)?;
+        let started = Instant::now();
+        let status = Command::new(&me)
+            .arg("run")
+            .arg(&path)
+            .arg("--out")
+            .arg(&dir)
+            .args(["--quiet", "--timeout", &args.run_timeout.to_string()])
+            .stdout(std::fs::File::create(dir.join("launcher.log"))?)
+            .stderr(std::fs::File::create(dir.join("launcher.err.log"))?)
+            .status()
+            .context("starting `enclose run`")?;
+        let wall = started.elapsed().as_secs_f64();
+        let row = row_of(scenario, law, *seed, status.code(), &dir, wall);
+        if !matches!(status.code(), Some(0) | Some(1)) {
+            failed_to_run += 1;
+        }
+        say(&format!(
+            "[{}/{}] {scenario}, {law}, seed {seed}: {}{} ({wall:.1} s)",
+            i + 1,
+            cells.len(),
+            row.verdict.to_uppercase(),
+            if row.violated.is_empty() {
+                String::new()
+            } else {
+                format!(" (violated: {})", row.violated.join(", "))
+            }
+        ));
+        rows.push(row);
+    }
+    std::fs::write(out.join("campaign.csv"), csv(&rows))?;
+    let md = markdown(&c.name, &rows);
+    std::fs::write(out.join("campaign.md"), &md)?;
+    say(&md);
+    say(&format!(
+        "enclose campaign: {} runs; tables in {}/campaign.md and campaign.csv",
+        rows.len(),
+        out.display()
+    ));
+    Ok(if failed_to_run > 0 { EXIT_RUN_ERROR } else { 0 })
+}
