@@ -1,0 +1,124 @@
+//! `enclose campaign` end to end: a small matrix of real runs, tabulated.
+
+mod common;
+
+use std::time::Duration;
+
+use common::*;
+
+const BASE: &str = r#"name = "base"
+[swarm]
+law = "fixed"
+gain = 1.0
+dalpha = 0.2
+pattern = [[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]]
+initial = [[-1.3, -0.6], [0.9, -1.4], [1.6, 0.9], [-0.7, 1.2]]
+[target]
+motion = "static"
+start = [0.1, -0.05]
+[sensing]
+frames = "random"
+seed = 1
+[clock]
+dt = 0.01
+steps = 1000
+"#;
+
+#[test]
+fn a_campaign_runs_every_cell_and_tabulates_it() {
+    let dir = tempfile::tempdir().unwrap();
+    write_config(dir.path(), "base.toml", BASE);
+    let campaign = write_config(
+        dir.path(),
+        "c.toml",
+        r#"name = "small"
+base = "base.toml"
+laws = ["fixed", "rotating-sampled"]
+seeds = [4, 5, 6]
+steps = 300
+
+[[scenario]]
+name = "none"
+
+[[scenario]]
+name = "freeze"
+faults = [{ kind = "freeze", start = 0.5, duration = 0.5, agents = [0] }]
+"#,
+    );
+    let out = dir.path().join("out");
+    let mut cmd = enclose();
+    cmd.arg("campaign")
+        .arg(&campaign)
+        .arg("--out")
+        .arg(&out)
+        .args(["--seeds", "2"]);
+    let o = run_with_timeout(cmd, Duration::from_secs(300));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // 2 scenarios x 2 laws x the first 2 seeds, in order, with progress lines.
+    assert!(
+        stdout.contains("[8/8] freeze, rotating-sampled, seed 5: PASS"),
+        "{stdout}"
+    );
+    let csv = std::fs::read_to_string(out.join("campaign.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 8, "{csv}");
+    assert!(
+        rows.iter().all(|r| r[4] == "pass" && r[6] == "true"),
+        "{csv}"
+    );
+    let seeds: Vec<&str> = rows.iter().map(|r| r[2]).collect();
+    assert_eq!(seeds, ["4", "5", "4", "5", "4", "5", "4", "5"]);
+    // Each freeze run re-converged some time after the fault; the fault-free ones have none.
+    for r in &rows {
+        let t = r[9];
+        match r[0] {
+            "freeze" => assert!(t.parse::<f64>().unwrap() > 0.0, "{r:?}"),
+            _ => assert_eq!(t, "", "{r:?}"),
+        }
+    }
+    let md = std::fs::read_to_string(out.join("campaign.md")).unwrap();
+    assert!(
+        md.contains("- freeze, fixed law: invariants held after recovery in 2 of 2 seeds; 0 with a collision"),
+        "{md}"
+    );
+    // The run folders are complete runs.
+    assert!(out.join("001/report.json").exists() && out.join("008/world.json").exists());
+}
+
+#[test]
+fn a_bad_campaign_is_refused_before_anything_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    write_config(dir.path(), "base.toml", BASE);
+    let campaign = write_config(
+        dir.path(),
+        "c.toml",
+        "name = \"bad\"\nbase = \"base.toml\"\nlaws = [\"fixed\"]\nseeds = [1]\n\
+         [[scenario]]\nname = \"x\"\nfaults = [{ kind = \"freeze\", start = 0.5, probability = 0.2 }]\n",
+    );
+    let out = dir.path().join("out");
+    let o = run_with_timeout(
+        {
+            let mut c = enclose();
+            c.arg("campaign").arg(&campaign).arg("--out").arg(&out);
+            c
+        },
+        Duration::from_secs(60),
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("faults[0].probability") && err.contains("scenario `x`"),
+        "{err}"
+    );
+    assert!(!out.exists());
+}
