@@ -276,10 +276,20 @@ fn markdown(name: &str, rows: &[Row]) -> String {
             .iter()
             .filter_map(|r| r.reconvergence_secs)
             .fold(None, |m: Option<f64>, t| Some(m.map_or(t, |m| m.max(t))));
+        let margin = rs
+            .iter()
+            .map(|r| r.min_safety_margin)
+            .fold(f64::INFINITY, f64::min);
+        let never = rs.iter().filter(|r| r.not_reconverged > 0).count();
         let _ = writeln!(
             md,
-            "- {scenario}, {law} law: invariants held after recovery in {held} of {} seeds; {collided} with a collision{}.",
+            "- {scenario}, {law} law: invariants held after recovery in {held} of {} seeds{}; {collided} with a collision (smallest safety margin {margin:.3}){}.",
             rs.len(),
+            if never > 0 {
+                format!(" ({never} never re-converged before the end)")
+            } else {
+                String::new()
+            },
             worst.map_or(String::new(), |t| format!("; re-converged at most {t:.2} s after the fault"))
         );
     }

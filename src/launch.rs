@@ -9,6 +9,9 @@ use anyhow::{bail, Context, Result};
 use enclose_core::config::{default_run_dir, valid_name};
 
 use std::collections::HashSet;
+use std::io::IsTerminal;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
 
 use enclose_core::faults::FaultKind;
 use enclose_core::keys::Keys;
@@ -39,6 +42,10 @@ pub struct RunArgs {
     /// Do not forward the monitor's progress lines.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Show the live terminal view (invariants, faults, agents) instead of progress lines;
+    /// `q` stops the run. Needs a terminal: otherwise the plain lines are shown.
+    #[arg(long)]
+    pub tui: bool,
 }
 
 /// A free TCP port on loopback: bind port 0, read it, release it.
@@ -184,7 +191,17 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
     let mut restarts = 0usize;
     let mut newest_tick = 0u64;
 
-    let quiet = args.quiet;
+    let tui = if args.tui {
+        if std::io::stdout().is_terminal() {
+            Some(start_tui(&children, &swarm, &endpoint)?)
+        } else {
+            tracing::warn!("--tui needs a terminal on stdout: showing plain progress lines");
+            None
+        }
+    } else {
+        None
+    };
+    let quiet = args.quiet || tui.is_some();
     let mut on_line = |line: String| {
         if !quiet {
             say(&format!("  {line}"));
@@ -326,6 +343,10 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
             }
         }
     }
+    if let Some((stop, view)) = tui {
+        stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        let _ = view.join();
+    }
     // No process is left stopped by a pause.
     children.signal_all(Signal::SIGCONT);
     if !done.is_empty() {
@@ -432,4 +453,32 @@ fn follow_ticks(
             std::thread::park();
         }
     });
+}
+
+/// The terminal view in a thread of its own, following the monitor's status; `q` in it
+/// interrupts the run like Ctrl-C. Set the flag to close it.
+fn start_tui(
+    children: &Children,
+    swarm: &str,
+    endpoint: &str,
+) -> Result<(Arc<AtomicBool>, std::thread::JoinHandle<()>)> {
+    let zenoh = ZenohArgs {
+        connect: vec![endpoint.to_string()],
+        ..Default::default()
+    };
+    let (session, statuses) = crate::watch::follow(&zenoh, swarm)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    let tx = children.sender();
+    let view = std::thread::spawn(move || {
+        match crate::watch::show(&statuses, &flag) {
+            Ok(true) => {
+                let _ = tx.send(Event::Interrupt);
+            }
+            Ok(false) => {}
+            Err(e) => tracing::warn!("the terminal view failed: {e:#}"),
+        }
+        drop(session);
+    });
+    Ok((stop, view))
 }

@@ -11,6 +11,7 @@ mod children;
 mod inject;
 mod launch;
 mod process_faults;
+mod watch;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -48,6 +49,8 @@ enum Command {
     /// Publish bad bytes on a run's keys during its `garbage` fault windows (`enclose run`
     /// starts it when the config declares one; it can also be started by hand).
     Inject(inject::InjectArgs),
+    /// Follow a run live in a terminal view (the monitor's JSON status over Zenoh).
+    Watch(watch::WatchArgs),
     /// Run the monitor's analysis again over a run's recording.mcap and write its report.
     Replay {
         /// A run's recording, e.g. runs/NAME-TIME/recording.mcap.
@@ -66,6 +69,13 @@ fn main() -> ExitCode {
         Command::Check { config } => check::check(&config),
         Command::Replay { recording, out } => replay(&recording, out),
         Command::Campaign(args) => campaign::run(&args),
+        Command::Watch(args) => match watch::watch(&args) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                ExitCode::from(EXIT_RUN_ERROR)
+            }
+        },
         Command::Inject(args) => match inject::run(&args) {
             Ok(_) => ExitCode::SUCCESS,
             Err(e) => {

@@ -436,3 +436,31 @@ fn realtime_faults_stop_a_silent_agent_and_delay_commands() {
         "{agents}"
     );
 }
+
+/// World-side faults come from the seed: the same faulty config gives the same bytes.
+#[test]
+fn world_side_faults_are_reproducible_from_the_seed() {
+    let dir = tempfile::tempdir().unwrap();
+    let faults = "[[faults]]\nkind = \"drop\"\nstart = 0.3\nduration = 0.5\nprobability = 0.3\n\
+         [[faults]]\nkind = \"delay\"\nstart = 0.5\nduration = 0.5\nagents = [1]\ndelay = 1\njitter = 3\n\
+         [[faults]]\nkind = \"reorder\"\nstart = 1.0\nduration = 0.5\nprobability = 0.3\n\
+         [[faults]]\nkind = \"duplicate\"\nstart = 1.2\nduration = 0.5\nprobability = 0.5\n\
+         [[faults]]\nkind = \"outlier\"\nstart = 1.5\nduration = 0.5\nprobability = 0.3\nmagnitude = 0.5\n\
+         [[faults]]\nkind = \"noise-burst\"\nstart = 2.0\nduration = 0.3\nnoise_std = 0.02\n";
+    let config = write_config(dir.path(), "rep.toml", &square("rep", 300, "", faults));
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    run_passing(&config, &a, "rep-a");
+    run_passing(&config, &b, "rep-b");
+    let ta = std::fs::read(a.join("trajectory.csv")).unwrap();
+    assert!(
+        ta == std::fs::read(b.join("trajectory.csv")).unwrap(),
+        "trajectories differ"
+    );
+    let (wa, wb) = (json(&a.join("world.json")), json(&b.join("world.json")));
+    assert_eq!(wa["faults"], wb["faults"]);
+    // And the faults did something: the run differs from the fault-free one.
+    let clean = write_config(dir.path(), "clean.toml", &square("rep", 300, "", ""));
+    let c = dir.path().join("c");
+    run_passing(&clean, &c, "rep-c");
+    assert!(std::fs::read(c.join("trajectory.csv")).unwrap() != ta);
+}

@@ -282,3 +282,29 @@ fn a_rotating_run_over_many_turns_has_no_angle_violation_from_wrapping() {
         "{m}"
     );
 }
+
+/// `--tui` without a terminal (as here, and under CI) falls back to the plain lines.
+#[test]
+fn tui_without_a_terminal_falls_back_to_progress_lines() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = write_config(
+        dir.path(),
+        "tui.toml",
+        &three_agents("tui", "fixed", 0.0, 200, "", ""),
+    );
+    let out = dir.path().join("run");
+    let mut cmd = enclose();
+    cmd.arg("run")
+        .arg(&config)
+        .arg("--out")
+        .arg(&out)
+        .args(["--swarm", &swarm("tui"), "--tui"]);
+    let o = run_with_timeout(cmd, Duration::from_secs(120));
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr),
+    );
+    assert_eq!(o.status.code(), Some(0), "{stdout}{stderr}");
+    assert!(stderr.contains("--tui needs a terminal"), "{stderr}");
+    assert!(stdout.contains("verdict: PASS"), "{stdout}");
+}

@@ -785,7 +785,14 @@ impl Analyzer {
                     ),
                     allowed,
                 );
-                if self.finished() {
+                // A fault still unresolved at the end leaves the formation's fate unknown.
+                let unresolved = self
+                    .faults
+                    .iter()
+                    .any(|f| f.suspends_checks && !f.before_monitor && f.recovered_tick.is_none());
+                if self.finished() && unresolved {
+                    ch.excuse();
+                } else if self.finished() {
                     ch.observe(last.tick, last.gamma_minus);
                 }
                 out.push(ch.report(false));

@@ -252,7 +252,8 @@ impl FaultPlan {
                     continue;
                 }
                 match self.faults[i].kind.clone() {
-                    FaultKind::Delay { on, delay, jitter } if on.obs() => {
+                    // (Nothing to delay once an earlier fault has dropped it.)
+                    FaultKind::Delay { on, delay, jitter } if on.obs() && msg.is_some() => {
                         let d = self.delay_ticks(delay, jitter);
                         if d == 0 {
                             continue;
@@ -260,12 +261,15 @@ impl FaultPlan {
                         self.tallies[i].acted += 1;
                         match self.mode {
                             ClockMode::Lockstep => {
+                                // Content of tick - d, stamped now: it answers this tick.
                                 let h = &self.sent[k];
                                 let back = (d as usize).min(h.len() - 1);
                                 let mut old = h[h.len() - 1 - back].clone();
-                                o.age = tick - old.header.tick;
-                                old.header = msg.as_ref().map(|m| m.header).unwrap_or(old.header);
-                                old.last = msg.as_ref().is_some_and(|m| m.last);
+                                if let Some(now) = &msg {
+                                    o.age = tick - old.header.tick;
+                                    old.header = now.header;
+                                    old.last = now.last;
+                                }
                                 msg = Some(old);
                             }
                             ClockMode::Realtime => {
@@ -505,6 +509,23 @@ steps = 100
         assert_eq!(m.agents[0][0], 2.0, "content of tick 2");
         assert_eq!(out[2].age, 3);
         assert_eq!(out[0].age, 0);
+    }
+
+    /// A dropped observation stays dropped when a delay also hits it: nothing old and
+    /// unanswerable goes out (the world would wait for an answer that cannot come).
+    #[test]
+    fn a_delay_does_not_resurrect_a_dropped_observation() {
+        let mut plan = FaultPlan::new(&config(
+            "[[faults]]\nkind = \"drop\"\nstart = 0.0\nagents = [0]\non = \"obs\"\n\
+             [[faults]]\nkind = \"delay\"\nstart = 0.0\nagents = [0]\non = \"obs\"\ndelay = 2",
+        ));
+        for tick in 0..10 {
+            let out = plan.outgoing(tick, obs(tick));
+            assert!(
+                out[0].messages.is_empty() && !out[0].answer_expected,
+                "tick {tick}"
+            );
+        }
     }
 
     #[test]
