@@ -11,6 +11,7 @@ mod children;
 mod inject;
 mod launch;
 mod process_faults;
+mod router;
 mod watch;
 
 use std::path::PathBuf;
@@ -49,6 +50,8 @@ enum Command {
     /// Publish bad bytes on a run's keys during its `garbage` fault windows (`enclose run`
     /// starts it when the config declares one; it can also be started by hand).
     Inject(inject::InjectArgs),
+    /// A Zenoh router (router mode, Zenoh's own routing) for runs across machines.
+    Router(router::RouterArgs),
     /// Follow a run live in a terminal view (the monitor's JSON status over Zenoh).
     Watch(watch::WatchArgs),
     /// Run the monitor's analysis again over a run's recording.mcap and write its report.
@@ -69,6 +72,13 @@ fn main() -> ExitCode {
         Command::Check { config } => check::check(&config),
         Command::Replay { recording, out } => replay(&recording, out),
         Command::Campaign(args) => campaign::run(&args),
+        Command::Router(args) => match router::run(&args) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                ExitCode::from(EXIT_RUN_ERROR)
+            }
+        },
         Command::Watch(args) => match watch::watch(&args) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
