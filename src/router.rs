@@ -43,9 +43,6 @@ pub fn run(args: &RouterArgs) -> Result<()> {
     );
     let _ = rx.recv();
     tracing::info!("router stopping");
-    session
-        .close()
-        .wait()
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    session.close().wait().map_err(|e| anyhow::anyhow!("{e}"))?;
     Ok(())
 }
