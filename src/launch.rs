@@ -42,6 +42,14 @@ pub struct RunArgs {
     /// Do not forward the monitor's progress lines.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Run through an existing Zenoh router (stock `zenohd` or `enclose router`) at
+    /// ENDPOINT: every process, the world included, is a client of it.
+    #[arg(long, value_name = "ENDPOINT", conflicts_with_all = ["local_router", "port"])]
+    pub router: Option<String>,
+    /// Start an `enclose router` of our own on a free loopback port and run through it
+    /// (implied when the config declares a `router-restart` fault).
+    #[arg(long)]
+    pub local_router: bool,
     /// Show the live terminal view (invariants, faults, agents) instead of progress lines;
     /// `q` stops the run. Needs a terminal: otherwise the plain lines are shown.
     #[arg(long)]
@@ -109,11 +117,25 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
         .unwrap_or_else(|| default_run_dir(&config.name, std::time::SystemTime::now()));
     let logs = out.join("logs");
     std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
-    let port = match args.port {
-        Some(p) => p,
-        None => free_port()?,
+    let restarts_router = config
+        .faults
+        .iter()
+        .any(|f| matches!(f.kind, FaultKind::RouterRestart));
+    if restarts_router && args.router.is_some() {
+        bail!("the config declares a `router-restart` fault, which needs a router of the launcher's own: drop --router (--local-router is implied)");
+    }
+    let local_router = args.local_router || restarts_router;
+    let endpoint = match &args.router {
+        Some(e) => e.clone(),
+        None => format!(
+            "tcp/127.0.0.1:{}",
+            match args.port {
+                Some(p) => p,
+                None => free_port()?,
+            }
+        ),
     };
-    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let via_router = local_router || args.router.is_some();
     let (world_bin, agent_bin, monitor_bin) = (
         sibling("enclose-world")?,
         sibling("enclose-agent")?,
@@ -121,22 +143,39 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
     );
 
     say(&format!(
-        "enclose: run `{}`: {n} agents, law {}, {:?}, {} steps of {} s; swarm {swarm} on {endpoint}; writing {}",
+        "enclose: run `{}`: {n} agents, law {}, {:?}, {} steps of {} s; swarm {swarm} on {endpoint}{}; writing {}",
         config.name,
         config.controller.law(),
         config.clock.mode,
         config.clock.steps,
         config.clock.dt_secs,
+        match (local_router, &args.router) {
+            (true, _) => " (through a router of our own)",
+            (false, Some(_)) => " (through the router there)",
+            _ => "",
+        },
         out.display()
     ));
     let started = Instant::now();
     let mut children = Children::new()?;
+    let me = std::env::current_exe().context("locating the enclose executable")?;
+    let spawn_router = |children: &mut Children, name: &str| -> Result<()> {
+        let mut router = Command::new(&me);
+        router.args(["router", "--listen", &endpoint]);
+        children.spawn(name, router, &logs.join(format!("{name}.log")), false)
+    };
+    let mut router_name = "router".to_string();
+    if local_router {
+        spawn_router(&mut children, &router_name)?;
+    }
     let mut world = Command::new(&world_bin);
-    world
-        .arg(&args.config)
-        .args(["--swarm", &swarm, "--listen", &endpoint])
-        .arg("--out")
-        .arg(&out);
+    world.arg(&args.config).args(["--swarm", &swarm]);
+    if via_router {
+        world.args(["--mode", "client", "--connect", &endpoint]);
+    } else {
+        world.args(["--listen", &endpoint]);
+    }
+    world.arg("--out").arg(&out);
     children.spawn("world", world, &logs.join("world.log"), false)?;
     let spawn_monitor = |children: &mut Children, name: &str| -> Result<()> {
         let mut monitor = Command::new(&monitor_bin);
@@ -190,6 +229,9 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
     let mut done: Vec<Done> = Vec::new();
     let mut restarts = 0usize;
     let mut newest_tick = 0u64;
+    // A killed router comes back after its fault's duration of wall time (in lockstep the
+    // world waits for it, so the ticks stop): (when, fault index).
+    let mut router_back: Option<(Instant, usize)> = None;
 
     let tui = if args.tui {
         if std::io::stdout().is_terminal() {
@@ -216,7 +258,35 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
     let mut timed_out = false;
     // Wait for the monitor's verdict; the world and the agents end on their own after it.
     while monitor_code.is_none() {
-        match children.next(deadline) {
+        let wake = match (deadline, router_back) {
+            (Some(d), Some((r, _))) => Some(d.min(r)),
+            (d, r) => d.or(r.map(|(r, _)| r)),
+        };
+        let event = children.next(wake);
+        if let Some((at, fault)) = router_back {
+            if Instant::now() >= at {
+                router_back = None;
+                restarts += 1;
+                let fresh = format!("router.r{restarts}");
+                let ok = spawn_router(&mut children, &fresh).is_ok();
+                tracing::info!("fault {fault}: Restart {fresh} at tick {newest_tick}");
+                router_name = fresh.clone();
+                done.push(Done {
+                    fault,
+                    process: Process::Router,
+                    act: Act::Restart,
+                    planned_tick: newest_tick,
+                    at_tick: newest_tick,
+                    child: fresh,
+                    ok,
+                    unix_secs: unix_now(),
+                });
+            }
+        }
+        if event.is_none() && deadline.is_none_or(|d| Instant::now() < d) {
+            continue;
+        }
+        match event {
             Some(Event::Line(line)) => on_line(line),
             Some(Event::Tick(tick)) => {
                 newest_tick = newest_tick.max(tick);
@@ -224,7 +294,17 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
                     let child = match action.process {
                         Process::Agent(k) => agent_names[k].clone(),
                         Process::Monitor => monitor_name.clone(),
+                        Process::Router => router_name.clone(),
                     };
+                    if action.process == Process::Router && action.act == Act::Kill {
+                        let down = config.faults[action.fault].end_tick
+                            - config.faults[action.fault].start_tick;
+                        router_back = Some((
+                            Instant::now()
+                                + Duration::from_secs_f64(down as f64 * config.clock.dt_secs),
+                            action.fault,
+                        ));
+                    }
                     let ok = match action.act {
                         Act::Kill => {
                             expected_exits.insert(child.clone());
@@ -239,6 +319,7 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
                             let started = match action.process {
                                 Process::Agent(k) => spawn_agent(&mut children, k, &fresh),
                                 Process::Monitor => spawn_monitor(&mut children, &fresh),
+                                Process::Router => spawn_router(&mut children, &fresh),
                             };
                             if let Err(e) = &started {
                                 tracing::error!("could not restart {base}: {e:#}");
@@ -246,6 +327,7 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
                             match action.process {
                                 Process::Agent(k) => agent_names[k] = fresh.clone(),
                                 Process::Monitor => monitor_name = fresh.clone(),
+                                Process::Router => router_name = fresh.clone(),
                             }
                             started.is_ok()
                         }
@@ -269,13 +351,12 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
                             Act::Restart => match action.process {
                                 Process::Agent(k) => agent_names[k].clone(),
                                 Process::Monitor => monitor_name.clone(),
+                                Process::Router => router_name.clone(),
                             },
                             _ => child,
                         },
                         ok,
-                        unix_secs: std::time::SystemTime::now()
-                            .duration_since(std::time::UNIX_EPOCH)
-                            .map_or(0.0, |d| d.as_secs_f64()),
+                        unix_secs: unix_now(),
                     });
                 }
             }
@@ -328,7 +409,8 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
     // Let the world and the agents finish by themselves for a moment, then stop them.
     if !interrupted && !timed_out {
         let grace = Instant::now() + Duration::from_secs(15);
-        while !children.alive().is_empty() {
+        // Our router never leaves by itself: it is stopped with the rest below.
+        while children.alive().iter().any(|c| !c.starts_with("router")) {
             match children.next(Some(grace)) {
                 Some(Event::Line(l)) => on_line(l),
                 Some(Event::Exited { name, code, .. }) if name == "world" => {
@@ -359,7 +441,11 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
         }))?;
         std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
     }
-    let lingering = children.alive();
+    let lingering: Vec<String> = children
+        .alive()
+        .into_iter()
+        .filter(|c| !c.starts_with("router"))
+        .collect();
     let killed = children.stop_all(Duration::from_secs(3), &mut on_line);
     if !lingering.is_empty() && !interrupted && !timed_out {
         tracing::warn!(
@@ -481,4 +567,11 @@ fn start_tui(
         drop(session);
     });
     Ok((stop, view))
+}
+
+/// Seconds since the Unix epoch, now.
+fn unix_now() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
 }

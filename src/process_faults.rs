@@ -1,4 +1,5 @@
-//! The launcher's part of fault injection: `crash`, `pause` and `monitor-crash` act on the
+//! The launcher's part of fault injection: `crash`, `pause`, `monitor-crash` and
+//! `router-restart` act on the
 //! real OS processes (SIGKILL, SIGSTOP/SIGCONT, a fresh process started in place of a killed
 //! one) at the ticks the config names, as the world publishes them.
 //!
@@ -17,6 +18,8 @@ pub enum Process {
     Agent(usize),
     /// The monitor.
     Monitor,
+    /// The launcher's Zenoh router.
+    Router,
 }
 
 /// What the launcher does to it.
@@ -108,6 +111,9 @@ impl Schedule {
                     push(f.start_tick, Process::Monitor, Act::Kill);
                     push(f.end_tick, Process::Monitor, Act::Restart);
                 }
+                // The restart is timed on the wall clock by the launcher: while the
+                // router is down a lockstep world waits, and the ticks stop.
+                FaultKind::RouterRestart => push(f.start_tick, Process::Router, Act::Kill),
                 _ => {}
             }
         }

@@ -464,3 +464,63 @@ fn world_side_faults_are_reproducible_from_the_seed() {
     run_passing(&clean, &c, "rep-c");
     assert!(std::fs::read(c.join("trajectory.csv")).unwrap() != ta);
 }
+
+/// The launcher's own router is killed and restarted: every process loses every other, the
+/// lockstep world waits for the swarm to be whole again, and the run goes on.
+#[test]
+fn a_router_restart_is_ridden_out_by_every_process() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = square(
+        "router",
+        400,
+        "",
+        "[[faults]]\nkind = \"router-restart\"\nstart = 1.0\nduration = 0.5\n",
+    );
+    let config = write_config(dir.path(), "router.toml", &text);
+    let out = dir.path().join("run");
+    let r = run_passing(&config, &out, "router");
+    let done = json(&out.join("faults.json"));
+    let acts: Vec<(&str, &str)> = done["done"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| {
+            assert_eq!(d["ok"], true, "{d}");
+            (d["act"].as_str().unwrap(), d["child"].as_str().unwrap())
+        })
+        .collect();
+    assert_eq!(acts, [("kill", "router"), ("restart", "router.r1")]);
+    let down = done["done"][1]["unix_secs"].as_f64().unwrap()
+        - done["done"][0]["unix_secs"].as_f64().unwrap();
+    assert!((0.45..1.5).contains(&down), "router down {down} s");
+    let world = json(&out.join("world.json"));
+    let outages = world["router_outages"].as_array().unwrap();
+    assert_eq!(outages.len(), 1, "{world}");
+    let whole_after = outages[0][1].as_f64().unwrap();
+    eprintln!("router down {down:.3} s; swarm whole again {whole_after:.3} s after the loss");
+    assert!(
+        whole_after >= down - 0.05 && whole_after < down + 3.0,
+        "{world}"
+    );
+    // Every agent was seen to go and to come back.
+    let changes = world["liveliness"].as_array().unwrap();
+    for k in 0..4 {
+        assert!(
+            changes
+                .iter()
+                .any(|c| c["agent"] == k && c["present"] == false),
+            "{world}"
+        );
+        assert!(
+            changes
+                .iter()
+                .any(|c| c["agent"] == k && c["present"] == true),
+            "{world}"
+        );
+    }
+    // The monitor rode it out too and saw the run to its end.
+    assert_eq!(r["complete"], true);
+    assert_eq!(invariant(&r, "ticks")["status"], "holds");
+    assert!(fault(&r, 0)["recovered_tick"].as_u64().is_some());
+    assert!(out.join("logs/router.r1.log").exists());
+}

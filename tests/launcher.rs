@@ -308,3 +308,49 @@ fn tui_without_a_terminal_falls_back_to_progress_lines() {
     assert!(stderr.contains("--tui needs a terminal"), "{stderr}");
     assert!(stdout.contains("verdict: PASS"), "{stdout}");
 }
+
+/// `enclose run --router ENDPOINT` through an `enclose router` started separately: every
+/// process, the world included, is a client of it.
+#[test]
+fn a_run_goes_through_a_router_started_by_hand() {
+    let dir = tempfile::tempdir().unwrap();
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let mut router = {
+        let mut c = enclose();
+        c.args(["router", "--listen", &endpoint]);
+        Proc::start("router", c, &dir.path().join("router.log"))
+    };
+    let line = router.lines().next().unwrap().unwrap();
+    assert!(
+        line.contains("listening on") && line.contains(&endpoint),
+        "{line}"
+    );
+    let config = write_config(
+        dir.path(),
+        "via.toml",
+        &three_agents("via", "fixed", 0.0, 200, "", ""),
+    );
+    let out = dir.path().join("run");
+    let mut cmd = enclose();
+    cmd.arg("run").arg(&config).arg("--out").arg(&out).args([
+        "--swarm",
+        &swarm("via"),
+        "--router",
+        &endpoint,
+    ]);
+    let o = run_with_timeout(cmd, Duration::from_secs(120));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{stdout}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(stdout.contains("through the router there"), "{stdout}");
+    let world = std::fs::read_to_string(out.join("logs/world.log")).unwrap();
+    assert!(
+        world.contains("connected through a Zenoh router"),
+        "{world}"
+    );
+    router.kill();
+}

@@ -120,7 +120,33 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
     let mut seq = 0u64;
     let mut scratch = Vec::with_capacity(n);
     let mut buf = Vec::with_capacity(64);
-    'run: while let Ok(first) = rx.recv() {
+    // Across a declared router restart the world's token vanishes for a while: wait for it
+    // that long before leaving (unless the run's last tick was answered).
+    let grace = Duration::from_secs_f64(enclose_core::faults::world_grace_secs(
+        &config.faults,
+        config.clock.dt_secs,
+    ));
+    let mut world_gone: Option<Instant> = None;
+    let mut answered_last = false;
+    'run: loop {
+        let first = match world_gone {
+            Some(since) => {
+                match rx.recv_timeout((since + grace).saturating_duration_since(Instant::now())) {
+                    Ok(e) => e,
+                    Err(_) => {
+                        tracing::warn!(
+                            agent_id = k,
+                            "the world did not come back within {grace:?}: leaving"
+                        );
+                        break 'run;
+                    }
+                }
+            }
+            None => match rx.recv() {
+                Ok(e) => e,
+                Err(_) => break 'run,
+            },
+        };
         // Take everything that has arrived and answer only the newest observation: in
         // realtime the older ones are superseded; in lockstep several are only queued
         // after a stall (a paused process) or a reorder or duplicate. Every message is
@@ -130,8 +156,21 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
         let mut best: Option<Observation> = None;
         for event in batch {
             let bytes = match event {
-                Event::World(false) => break 'run,
-                Event::World(true) => continue,
+                Event::World(false) if answered_last || grace.is_zero() => break 'run,
+                Event::World(false) => {
+                    tracing::warn!(
+                        agent_id = k,
+                        "the world's token is gone: waiting up to {grace:?} for it"
+                    );
+                    world_gone = Some(Instant::now());
+                    continue;
+                }
+                Event::World(true) => {
+                    if world_gone.take().is_some() {
+                        tracing::info!(agent_id = k, "the world is back");
+                    }
+                    continue;
+                }
                 Event::Obs(bytes) => bytes,
             };
             let obs: Observation = match wire::decode(&bytes, &limits) {
@@ -174,6 +213,7 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
         }
         let Some(obs) = best else { continue };
         last_tick = Some(obs.header.tick);
+        answered_last |= obs.last;
         let response = match brain.respond(&obs, &mut scratch) {
             Ok(r) => r,
             Err(e) => {

@@ -162,6 +162,9 @@ pub enum FaultKind {
         /// Seconds of run time until the restart.
         restart_after: f64,
     },
+    /// The launcher's own Zenoh router is killed at the start and a fresh one started at the
+    /// end: every process loses every other for that long and must reconnect.
+    RouterRestart,
     /// The injector sends `count` rounds of every variety in `varieties`, spread over the
     /// window, on the observation key of each target agent (to the agent) and on its
     /// command key (to the world).
@@ -200,6 +203,7 @@ impl FaultKind {
             FaultKind::Crash { .. } => "crash",
             FaultKind::Pause => "pause",
             FaultKind::MonitorCrash { .. } => "monitor-crash",
+            FaultKind::RouterRestart => "router-restart",
             FaultKind::Garbage { .. } => "garbage",
         }
     }
@@ -207,9 +211,10 @@ impl FaultKind {
     /// Who applies it.
     pub fn actor(&self) -> Actor {
         match self {
-            FaultKind::Crash { .. } | FaultKind::Pause | FaultKind::MonitorCrash { .. } => {
-                Actor::Launcher
-            }
+            FaultKind::Crash { .. }
+            | FaultKind::Pause
+            | FaultKind::MonitorCrash { .. }
+            | FaultKind::RouterRestart => Actor::Launcher,
             FaultKind::Garbage { .. } => Actor::Injector,
             _ => Actor::World,
         }
@@ -301,7 +306,7 @@ fn invalid(i: usize, key: &str, message: impl Into<String>) -> ConfigError {
 }
 
 /// The kinds a config may name.
-pub const KINDS: [&str; 12] = [
+pub const KINDS: [&str; 13] = [
     "drop",
     "delay",
     "duplicate",
@@ -313,6 +318,7 @@ pub const KINDS: [&str; 12] = [
     "crash",
     "pause",
     "monitor-crash",
+    "router-restart",
     "garbage",
 ];
 
@@ -360,6 +366,7 @@ impl RawFault {
             "target-jump" => &["offset"],
             "crash" => &["restart_after"],
             "monitor-crash" => &["restart_after"],
+            "router-restart" => &[],
             "garbage" => &["count", "varieties"],
             other => {
                 return Err(invalid(
@@ -521,6 +528,19 @@ impl RawFault {
             ),
             "freeze" => (FaultKind::Freeze, end_tick),
             "pause" => (FaultKind::Pause, end_tick),
+            "router-restart" => {
+                if self.agents.is_some() {
+                    return Err(invalid(i, "agents", "a router restart hits every process"));
+                }
+                if self.duration.is_none() && self.end.is_none() {
+                    return Err(invalid(
+                        i,
+                        "duration",
+                        "is required by kind `router-restart`: how long the router stays down",
+                    ));
+                }
+                (FaultKind::RouterRestart, end_tick)
+            }
             "noise-burst" => (
                 FaultKind::NoiseBurst {
                     noise_std: positive("noise_std", self.noise_std)?,
@@ -610,7 +630,10 @@ impl RawFault {
             }
             _ => unreachable!("kinds were matched above"),
         };
-        let agents = if matches!(kind, FaultKind::MonitorCrash { .. }) {
+        let agents = if matches!(
+            kind,
+            FaultKind::MonitorCrash { .. } | FaultKind::RouterRestart
+        ) {
             Vec::new()
         } else {
             agents
@@ -623,6 +646,17 @@ impl RawFault {
             agents,
         })
     }
+}
+
+/// Seconds a process waits for the world to come back after its liveliness token vanished
+/// before it concludes the run is over: long enough to ride out the declared router
+/// restarts, 0 (leave at once) when there are none.
+pub fn world_grace_secs(faults: &[Fault], dt_secs: f64) -> f64 {
+    faults
+        .iter()
+        .filter(|f| matches!(f.kind, FaultKind::RouterRestart))
+        .map(|f| (f.end_tick - f.start_tick) as f64 * dt_secs + 10.0)
+        .fold(0.0, f64::max)
 }
 
 /// The longest lockstep delay the world buffers, ticks.
@@ -737,6 +771,14 @@ steps = 1000
         assert_eq!(
             key_of("kind = \"monitor-crash\"\nstart = 1.0"),
             "faults[0].restart_after"
+        );
+        assert_eq!(
+            key_of("kind = \"router-restart\"\nstart = 1.0"),
+            "faults[0].duration"
+        );
+        assert_eq!(
+            key_of("kind = \"router-restart\"\nstart = 1.0\nduration = 1.0\nagents = [1]"),
+            "faults[0].agents"
         );
         assert_eq!(
             key_of("kind = \"drop\"\nstart = 2.0\nend = 1.0"),

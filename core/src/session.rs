@@ -138,7 +138,8 @@ impl ZenohArgs {
         }
         if !from_file {
             set(&mut config, "scouting/gossip/enabled", "false".into())?;
-            // Keep retrying to reach the endpoint for `connect_wait`, quickly at first.
+            // Keep retrying to reach the endpoint for `connect_wait`, quickly at first and at
+            // least 4 times a second (a restarted router is found again within 250 ms).
             let is_client = mode.as_deref() == Some("client");
             if is_client {
                 set(
@@ -149,7 +150,7 @@ impl ZenohArgs {
                 set(
                     &mut config,
                     "connect/retry",
-                    r#"{"period_init_ms": 50, "period_max_ms": 1000, "period_increase_factor": 2}"#
+                    r#"{"period_init_ms": 50, "period_max_ms": 250, "period_increase_factor": 2}"#
                         .into(),
                 )?;
             }

@@ -269,6 +269,8 @@ pub struct Analyzer {
     pub ticks: u64,
     /// Ticks the monitor expected but did not see (gaps in the tick sequence).
     pub ticks_missing: u64,
+    /// Ticks not seen while a declared router restart cut the monitor off.
+    pub ticks_missing_excused: u64,
     /// Ticks whose prediction needed a tick older than the history kept (not checked).
     pub ticks_unchecked: u64,
     /// Whether the last tick of the run was seen.
@@ -330,6 +332,7 @@ impl Analyzer {
             },
             ticks: 0,
             ticks_missing: 0,
+            ticks_missing_excused: 0,
             ticks_unchecked: 0,
             complete: false,
             ended: false,
@@ -487,7 +490,16 @@ impl Analyzer {
         let step_excused = prev.as_ref().is_some_and(|p| p.disturbed);
         if let Some(p) = self.history.back() {
             if tick > p.tick + 1 {
-                self.ticks_missing += tick - p.tick - 1;
+                // A gap that opens inside a declared router restart is the restart's.
+                let restart = self.config.faults.iter().any(|f| {
+                    matches!(f.kind, enclose_core::faults::FaultKind::RouterRestart)
+                        && (f.start_tick..=f.end_tick).contains(&(p.tick + 1))
+                });
+                if restart {
+                    self.ticks_missing_excused += tick - p.tick - 1;
+                } else {
+                    self.ticks_missing += tick - p.tick - 1;
+                }
             }
         }
         let sources: Option<Vec<TickView>> = prev.as_ref().and_then(|p| {
@@ -864,6 +876,7 @@ impl Analyzer {
             "preconditions": self.preconditions,
             "tolerances": self.tol,
             "ticks_unchecked": self.ticks_unchecked,
+            "ticks_missing_in_router_restarts": self.ticks_missing_excused,
         })
     }
 }

@@ -280,6 +280,12 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
     let mut next_status = status_every.map(|d| started + d);
     let mut pending: std::collections::VecDeque<Event> = std::collections::VecDeque::new();
     let mut world_gone = false;
+    // Across a declared router restart the world's token vanishes for a while.
+    let grace = Duration::from_secs_f64(enclose_core::faults::world_grace_secs(
+        &config.faults,
+        config.clock.dt_secs,
+    ));
+    let mut world_missing_since: Option<Instant> = None;
     let mut statuses = 0u64;
     loop {
         let wake = next_status.map_or(next_progress, |s| s.min(next_progress));
@@ -291,7 +297,24 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
                 Err(mpsc::RecvTimeoutError::Disconnected) => break,
             },
         };
+        if world_missing_since.is_some_and(|t| t.elapsed() > grace) {
+            world_missing_since = None;
+            world_gone = true;
+            tracing::warn!("the world did not come back within {grace:?}");
+            while let Ok(e) = rx.try_recv() {
+                pending.push_back(e);
+            }
+        }
         match event {
+            Some(Event::World(false)) if !grace.is_zero() => {
+                tracing::warn!("the world's token is gone: waiting up to {grace:?} for it");
+                world_missing_since = Some(Instant::now());
+            }
+            Some(Event::World(true)) => {
+                if world_missing_since.take().is_some() {
+                    tracing::info!("the world is back");
+                }
+            }
             Some(Event::World(false)) => {
                 world_gone = true;
                 tracing::warn!("the world left before the last tick");

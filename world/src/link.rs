@@ -228,6 +228,11 @@ impl WorldLink {
         self.events.try_recv().ok()
     }
 
+    /// Whether the session is connected to a Zenoh router now.
+    pub fn has_router(&self) -> bool {
+        self.session.info().routers_zid().wait().next().is_some()
+    }
+
     /// Tell the manifest queryable which tick we are at.
     pub fn set_tick(&self, tick: u64) {
         self.tick.store(tick, Ordering::Relaxed);

@@ -49,6 +49,9 @@ pub struct WorldSummary {
     pub non_finite: u64,
     /// The world-side faults and how often each acted.
     pub faults: Vec<FaultTally>,
+    /// Times the world lost its Zenoh router (lockstep waits for it and for every agent to
+    /// come back): (tick, seconds until the swarm was whole again).
+    pub router_outages: Vec<(u64, f64)>,
 }
 
 /// An agent's liveliness token came or went during the run.
@@ -214,7 +217,13 @@ pub fn run_world(args: &WorldArgs, config: &Config, config_text: &str) -> Result
         liveliness: Vec::new(),
         non_finite: 0,
         faults: Vec::new(),
+        router_outages: Vec::new(),
     };
+    // Runs through a router (the world a client of it) ride out a router restart.
+    let via_router = link.has_router();
+    if via_router {
+        tracing::info!("connected through a Zenoh router");
+    }
     let mut sim = Simulation::new(config);
     let mut plan = FaultPlan::new(config);
     for f in &config.faults {
@@ -240,6 +249,7 @@ pub fn run_world(args: &WorldArgs, config: &Config, config_text: &str) -> Result
             &mut plan,
             &mut presence,
             &mut summary,
+            via_router.then_some(wait_monitor),
         )?,
         ClockMode::Realtime => realtime(
             config,
@@ -411,6 +421,53 @@ fn exchange(
     Ok((answers, expected))
 }
 
+/// The router is gone: wait (up to `clock.startup_timeout`) until it is back and every
+/// agent (and the monitor, if `with_monitor`) with it, so that no tick runs on a broken swarm.
+fn await_reconnect(
+    config: &Config,
+    link: &mut WorldLink,
+    presence: &mut Presence,
+    summary: &mut WorldSummary,
+    tick: u64,
+    with_monitor: bool,
+) {
+    let lost = Instant::now();
+    tracing::warn!(
+        tick,
+        "lost the Zenoh router: waiting up to {:?} for it and for every agent",
+        config.clock.startup_timeout
+    );
+    let deadline = lost + config.clock.startup_timeout;
+    loop {
+        let whole = link.has_router()
+            && presence.missing_agents().is_empty()
+            && (!with_monitor || !presence.monitors.is_empty());
+        if whole {
+            break;
+        }
+        if Instant::now() >= deadline {
+            tracing::warn!(
+                tick,
+                "the swarm is not whole again after {:?}: going on",
+                config.clock.startup_timeout
+            );
+            break;
+        }
+        match link.next_event(Instant::now() + Duration::from_millis(20)) {
+            Some(Event::Liveliness { role, id, present }) => {
+                note_liveliness(summary, presence, tick, role, id, present)
+            }
+            Some(Event::Rejected { key, reason }) => note_rejected(summary, &key, &reason),
+            Some(Event::Command { .. }) => summary.stale += 1,
+            None => {}
+        }
+    }
+    let secs = lost.elapsed().as_secs_f64();
+    tracing::info!(tick, "the swarm is whole again after {secs:.3} s");
+    summary.router_outages.push((tick, secs));
+}
+
+#[allow(clippy::too_many_arguments)]
 fn lockstep(
     config: &Config,
     link: &mut WorldLink,
@@ -418,10 +475,17 @@ fn lockstep(
     plan: &mut FaultPlan,
     presence: &mut Presence,
     summary: &mut WorldSummary,
+    // Through a router: whether to wait for a monitor after an outage.
+    router: Option<bool>,
 ) -> Result<()> {
     let steps = config.clock.steps;
     for tick in 0..=steps {
         let last = tick == steps;
+        if let Some(with_monitor) = router {
+            if !link.has_router() {
+                await_reconnect(config, link, presence, summary, tick, with_monitor);
+            }
+        }
         let (answers, expected) = exchange(config, link, sim, plan, presence, summary, tick, last)?;
         for (k, a) in answers.iter().enumerate() {
             if a.is_none() && expected[k] {
