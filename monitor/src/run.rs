@@ -310,10 +310,8 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
                 tracing::warn!("the world's token is gone: waiting up to {grace:?} for it");
                 world_missing_since = Some(Instant::now());
             }
-            Some(Event::World(true)) => {
-                if world_missing_since.take().is_some() {
-                    tracing::info!("the world is back");
-                }
+            Some(Event::World(true)) if world_missing_since.take().is_some() => {
+                tracing::info!("the world is back");
             }
             Some(Event::World(false)) => {
                 world_gone = true;
