@@ -91,20 +91,8 @@ impl Presence {
                 self.agents[id] = present;
                 changed
             }
-            Role::Monitor => {
-                if present {
-                    self.monitors.insert(id)
-                } else {
-                    self.monitors.remove(&id)
-                }
-            }
-            Role::Injector => {
-                if present {
-                    self.injectors.insert(id)
-                } else {
-                    self.injectors.remove(&id)
-                }
-            }
+            Role::Monitor => toggle(&mut self.monitors, id, present),
+            Role::Injector => toggle(&mut self.injectors, id, present),
             _ => false,
         }
     }
@@ -113,6 +101,15 @@ impl Presence {
         (0..self.agents.len())
             .filter(|&k| !self.agents[k])
             .collect()
+    }
+}
+
+/// Add or remove `id`; whether that changed the set.
+fn toggle(set: &mut BTreeSet<usize>, id: usize, present: bool) -> bool {
+    if present {
+        set.insert(id)
+    } else {
+        set.remove(&id)
     }
 }
 
