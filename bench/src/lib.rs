@@ -1,0 +1,343 @@
+//! enclose-bench: the loop, the processes and the transport of enclose, measured from
+//! outside against Zenoh's own round trip in the same run. Not part of the product.
+//!
+//! - [`floor`]: Zenoh's round trip between two processes with our session settings.
+//! - [`scenario`]: one run of the real binaries with a generated config, measured.
+//! - [`probe`]: the bench's Zenoh client that times states and commands.
+//! - [`procs`]: the child processes and their `/proc` samples.
+//! - [`report`]: the tables (stdout, `bench/results/<date>.md` and `.csv`).
+
+pub mod floor;
+pub mod probe;
+pub mod procs;
+pub mod report;
+pub mod scenario;
+pub mod stats;
+
+use std::path::PathBuf;
+use std::process::Command;
+use std::time::Duration;
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand};
+use enclose_core::session::{DefaultRole, ZenohArgs};
+use zenoh::Wait;
+
+use crate::report::{Report, Row};
+use crate::scenario::{AgentProgram, Bins, Clock, Endpoints, Spec, Topology};
+use crate::stats::Dist;
+
+/// Command line of `enclose-bench`.
+#[derive(Debug, Parser)]
+#[command(
+    name = "enclose-bench",
+    version,
+    about = "Benchmarks enclose's processes on loopback against Zenoh's own round trip.",
+    args_conflicts_with_subcommands = true
+)]
+pub struct Args {
+    /// The smoke run: smallest sizes, a few seconds each (under a minute in all).
+    #[arg(long)]
+    pub quick: bool,
+    /// Seconds of each realtime run [default: 60, quick: 2].
+    #[arg(long)]
+    pub secs: Option<f64>,
+    /// Steps of each lockstep run [default: 3000, quick: 200].
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Round trips timed for the floor [default: 5000, quick: 500].
+    #[arg(long)]
+    pub pings: Option<usize>,
+    /// Agent counts of the lockstep runs [default: 2,4,8,16,32,64; quick: 2,8].
+    #[arg(long, value_delimiter = ',')]
+    pub lockstep_n: Vec<usize>,
+    /// Agent counts of the realtime runs [default: 4,16,64; quick: 4].
+    #[arg(long, value_delimiter = ',')]
+    pub realtime_n: Vec<usize>,
+    /// Target rates of the realtime runs, Hz [default: 100,500,1000; quick: 100].
+    #[arg(long, value_delimiter = ',')]
+    pub rates: Vec<f64>,
+    /// Agent counts of the Python agent's realtime runs [default: 4,16; quick: none].
+    #[arg(long, value_delimiter = ',')]
+    pub python_n: Vec<usize>,
+    /// Sections to run [default: all]: floor, lockstep, realtime, python, topology.
+    #[arg(long, value_delimiter = ',')]
+    pub only: Vec<String>,
+    /// Folder of enclose-world, enclose-agent, enclose-monitor [default: next to this
+    /// executable].
+    #[arg(long, value_name = "DIR")]
+    pub bin_dir: Option<PathBuf>,
+    /// Python interpreter with eclipse-zenoh and numpy (bench/python/requirements.txt).
+    #[arg(long, env = "ENCLOSE_BENCH_PYTHON", default_value = "python3")]
+    pub python: PathBuf,
+    /// `ZENOH_RUNTIME` for every agent process (unset: Zenoh's defaults).
+    #[arg(long, value_name = "RON")]
+    pub agent_runtime: Option<String>,
+    /// Folder for `<date>[-label].md` and `.csv` [default: bench/results].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Keep the temp folder with every run's config, logs and outputs.
+    #[arg(long)]
+    pub keep: bool,
+    /// Suffix of the result files and a note in them (e.g. `before`).
+    #[arg(long)]
+    pub label: Option<String>,
+    /// Internal: the pong side of the floor measurement.
+    #[command(subcommand)]
+    pub command: Option<Sub>,
+}
+
+/// Subcommands (internal).
+#[derive(Debug, Subcommand)]
+pub enum Sub {
+    /// Echo pings (the far side of the floor measurement); started by the bench itself.
+    #[command(hide = true)]
+    Pong {
+        /// Keys are `bench/<tag>/ping` and `bench/<tag>/pong`.
+        #[arg(long)]
+        tag: String,
+        /// Zenoh session settings.
+        #[command(flatten)]
+        zenoh: ZenohArgs,
+    },
+}
+
+/// The sizes and durations of a suite, from the flags.
+struct Plan {
+    secs: f64,
+    steps: u64,
+    pings: usize,
+    lockstep_n: Vec<usize>,
+    realtime_n: Vec<usize>,
+    rates: Vec<f64>,
+    python_n: Vec<usize>,
+    topology_n: usize,
+}
+
+impl Plan {
+    fn from(args: &Args) -> Self {
+        let q = args.quick;
+        let or = |v: &Vec<usize>, full: &[usize], quick: &[usize]| {
+            if !v.is_empty() {
+                v.clone()
+            } else if q {
+                quick.to_vec()
+            } else {
+                full.to_vec()
+            }
+        };
+        Self {
+            secs: args.secs.unwrap_or(if q { 2.0 } else { 60.0 }),
+            steps: args.steps.unwrap_or(if q { 200 } else { 3000 }),
+            pings: args.pings.unwrap_or(if q { 500 } else { 5000 }),
+            lockstep_n: or(&args.lockstep_n, &[2, 4, 8, 16, 32, 64], &[2, 8]),
+            realtime_n: or(&args.realtime_n, &[4, 16, 64], &[4]),
+            rates: if !args.rates.is_empty() {
+                args.rates.clone()
+            } else if q {
+                vec![100.0]
+            } else {
+                vec![100.0, 500.0, 1000.0]
+            },
+            python_n: or(&args.python_n, &[4, 16], &[]),
+            topology_n: if q { 2 } else { 8 },
+        }
+    }
+}
+
+/// Run the suite (or the pong side).
+pub fn run(args: &Args) -> Result<()> {
+    if let Some(Sub::Pong { tag, zenoh }) = &args.command {
+        return floor::pong(zenoh, tag, Duration::from_secs(1));
+    }
+    let plan = Plan::from(args);
+    let me = std::env::current_exe().context("locating enclose-bench")?;
+    let bin_dir = match &args.bin_dir {
+        Some(d) => d.clone(),
+        None => me.parent().context("enclose-bench has no folder")?.into(),
+    };
+    let bins = Bins {
+        world: bin_dir.join("enclose-world"),
+        agent: bin_dir.join("enclose-agent"),
+        monitor: bin_dir.join("enclose-monitor"),
+    };
+    for b in [&bins.world, &bins.agent, &bins.monitor] {
+        if !b.is_file() {
+            bail!(
+                "{} not found: build them first (`cargo build --release -p enclose -p enclose-bench`) or pass --bin-dir",
+                b.display()
+            );
+        }
+    }
+    let mut tmp = tempfile::Builder::new()
+        .prefix("enclose-bench-")
+        .tempdir()
+        .context("making a temp dir")?;
+    let outcome = suite(args, &plan, &me, &bins, tmp.path());
+    if outcome.is_err() || args.keep {
+        // Keep the configs and logs of a failed run for a look.
+        tmp.disable_cleanup(true);
+        tracing::info!("runs kept in {}", tmp.path().display());
+    }
+    outcome
+}
+
+/// Every section of the plan, in `dir`.
+fn suite(
+    args: &Args,
+    plan: &Plan,
+    me: &std::path::Path,
+    bins: &Bins,
+    dir: &std::path::Path,
+) -> Result<()> {
+    let want = |s: &str| args.only.is_empty() || args.only.iter().any(|o| o == s);
+    let mut report = Report::new(args.quick, args.label.clone(), &args.agent_runtime);
+    let agent_env: Vec<(String, String)> = args
+        .agent_runtime
+        .iter()
+        .map(|r| ("ZENOH_RUNTIME".to_string(), r.clone()))
+        .collect();
+    let spec = |n: usize, clock: Clock, topology: Topology, agent: AgentProgram| Spec {
+        n,
+        clock,
+        topology,
+        agent,
+        agent_env: agent_env.clone(),
+    };
+
+    // The floor first, so that every ratio of this run has its own floor.
+    let floor_p2p = measure_floor(me, Topology::PeerToPeer, dir, None, plan.pings)?;
+    report.push(Row::floor(Topology::PeerToPeer, &floor_p2p));
+
+    if want("lockstep") {
+        for &n in &plan.lockstep_n {
+            let s = spec(
+                n,
+                Clock::Lockstep { steps: plan.steps },
+                Topology::PeerToPeer,
+                AgentProgram::Ours,
+            );
+            tracing::info!(n, "lockstep");
+            let o = scenario::run(&s, bins, dir, None)?;
+            report.push(Row::run("lockstep", &o, Some(&floor_p2p)));
+        }
+    }
+    let realtime = |report: &mut Report, agent: AgentProgram, sizes: &[usize]| -> Result<()> {
+        for &hz in &plan.rates {
+            for &n in sizes {
+                tracing::info!(n, hz, agent = agent.name(), secs = plan.secs, "realtime");
+                let s = spec(
+                    n,
+                    Clock::Realtime {
+                        hz,
+                        secs: plan.secs,
+                    },
+                    Topology::PeerToPeer,
+                    agent.clone(),
+                );
+                let o = scenario::run(&s, bins, dir, None)?;
+                report.push(Row::run("realtime", &o, Some(&floor_p2p)));
+            }
+        }
+        Ok(())
+    };
+    if want("realtime") {
+        realtime(&mut report, AgentProgram::Ours, &plan.realtime_n)?;
+    }
+    if want("python") && !plan.python_n.is_empty() {
+        let script = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/python/agent.py"));
+        check_python(&args.python)?;
+        let program = AgentProgram::Python {
+            python: args.python.clone(),
+            script,
+        };
+        realtime(&mut report, program, &plan.python_n)?;
+    }
+    if want("topology") {
+        let port = procs::free_port()?;
+        let router_ep = format!("tcp/127.0.0.1:{port}");
+        let router_args = ZenohArgs {
+            mode: Some("router".into()),
+            listen: vec![router_ep.clone()],
+            ..ZenohArgs::default()
+        };
+        let router = router_args
+            .open(DefaultRole::Listener, Duration::from_secs(5))
+            .context("opening the bench's router session")?;
+        for topology in [Topology::PeerToPeer, Topology::UnixSocket, Topology::Router] {
+            let ep = (topology == Topology::Router).then_some(router_ep.as_str());
+            let f = measure_floor(me, topology, dir, ep, plan.pings)?;
+            report.push(Row::floor(topology, &f));
+            let s = spec(
+                plan.topology_n,
+                Clock::Lockstep { steps: plan.steps },
+                topology,
+                AgentProgram::Ours,
+            );
+            tracing::info!(topology = topology.name(), n = plan.topology_n, "lockstep");
+            let o = scenario::run(&s, bins, dir, ep)?;
+            report.push(Row::run("topology", &o, Some(&f)));
+        }
+        if let Err(e) = router.close().wait() {
+            tracing::debug!("closing the router: {e}");
+        }
+    }
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/results")));
+    let (md, csv) = report.write(&out)?;
+    #[allow(clippy::print_stdout)]
+    {
+        println!("{}", report.markdown());
+    }
+    tracing::info!("wrote {} and {}", md.display(), csv.display());
+    Ok(())
+}
+
+/// The floor over `topology`: a pong child process, the ping side here.
+fn measure_floor(
+    me: &std::path::Path,
+    topology: Topology,
+    dir: &std::path::Path,
+    router: Option<&str>,
+    pings: usize,
+) -> Result<Dist> {
+    static FLOOR: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    let i = FLOOR.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let tag = format!("floor-{}-{i}", std::process::id());
+    let fdir = dir.join(&tag);
+    std::fs::create_dir_all(&fdir)?;
+    let ep = Endpoints::new(topology, &fdir, router)?;
+    let session = ep
+        .world
+        .open(DefaultRole::Listener, Duration::from_secs(10))
+        .context("opening the ping session")?;
+    let mut procs = procs::Procs::new(&fdir)?;
+    let mut pong = Command::new(me);
+    pong.args(["pong", "--tag", &tag])
+        .args(scenario::zenoh_flags(&ep.client));
+    procs.spawn("pong", procs::Kind::Agent, pong)?;
+    tracing::info!(topology = topology.name(), pings, "floor");
+    let (d, _) = floor::ping(&session, &tag, pings)?;
+    if let Err(e) = session.close().wait() {
+        tracing::debug!("closing the ping session: {e}");
+    }
+    procs.wait_all(Duration::from_secs(20))?;
+    Ok(d)
+}
+
+fn check_python(python: &std::path::Path) -> Result<()> {
+    let out = Command::new(python)
+        .args(["-c", "import zenoh, numpy"])
+        .output()
+        .with_context(|| format!("running {}", python.display()))?;
+    if !out.status.success() {
+        bail!(
+            "{} cannot import zenoh and numpy: `pip install -r bench/python/requirements.txt` (or pass --python, or leave out the python section with --only): {}",
+            python.display(),
+            String::from_utf8_lossy(&out.stderr).trim()
+        );
+    }
+    Ok(())
+}

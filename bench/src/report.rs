@@ -1,0 +1,424 @@
+//! The tables: one row per measurement, printed as markdown and written as
+//! `<date>[-label].md` and `.csv` with a description of the machine.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use anyhow::{Context, Result};
+
+use crate::scenario::{Clock, KindStats, Outcome, Topology};
+use crate::stats::Dist;
+
+/// One measurement.
+#[derive(Debug, Clone)]
+pub struct Row {
+    /// `floor`, `lockstep`, `realtime`, `topology`.
+    pub section: &'static str,
+    /// Transport.
+    pub topology: Topology,
+    /// `enclose-agent`, `python`, or `zenoh` for the floor.
+    pub agent: &'static str,
+    /// Agents (0 for the floor).
+    pub n: usize,
+    /// Target rate, Hz (realtime).
+    pub rate_hz: Option<f64>,
+    /// Ticks run.
+    pub ticks: u64,
+    /// Achieved ticks per second.
+    pub ticks_per_sec: f64,
+    /// Tick time (lockstep), latency (realtime) or round trip (floor), µs.
+    pub time_us: Option<Dist>,
+    /// The floor's p50 this row is compared with, µs.
+    pub floor_p50_us: Option<f64>,
+    /// Late or missing commands, and the slots counted.
+    pub late: (u64, u64),
+    /// World ticks started late by more than a period (realtime).
+    pub overruns: u64,
+    /// World, agent, monitor process stats.
+    pub procs: Option<[KindStats; 3]>,
+}
+
+impl Row {
+    /// A floor measurement.
+    pub fn floor(topology: Topology, d: &Dist) -> Self {
+        Self {
+            section: "floor",
+            topology,
+            agent: "zenoh",
+            n: 0,
+            rate_hz: None,
+            ticks: d.count as u64,
+            ticks_per_sec: 1e6 / d.mean,
+            time_us: Some(*d),
+            floor_p50_us: Some(d.p50),
+            late: (0, 0),
+            overruns: 0,
+            procs: None,
+        }
+    }
+
+    /// A run of the swarm.
+    pub fn run(section: &'static str, o: &Outcome, floor: Option<&Dist>) -> Self {
+        let rate_hz = match o.spec.clock {
+            Clock::Realtime { hz, .. } => Some(hz),
+            Clock::Lockstep { .. } => None,
+        };
+        Self {
+            section,
+            topology: o.spec.topology,
+            agent: o.spec.agent.name(),
+            n: o.spec.n,
+            rate_hz,
+            ticks: o.world.ticks,
+            ticks_per_sec: o.world.ticks_per_sec,
+            time_us: o.tick_us.or(o.latency_us),
+            floor_p50_us: floor.map(|f| f.p50),
+            late: (o.late, o.slots),
+            overruns: o.world.overruns,
+            procs: Some([o.world_proc, o.agent_proc, o.monitor_proc]),
+        }
+    }
+
+    fn ratio(&self) -> Option<f64> {
+        Some(self.time_us?.p50 / self.floor_p50_us?)
+    }
+
+    fn late_pct(&self) -> f64 {
+        if self.late.1 == 0 {
+            0.0
+        } else {
+            100.0 * self.late.0 as f64 / self.late.1 as f64
+        }
+    }
+}
+
+/// Every row of a suite, with what the run was.
+pub struct Report {
+    rows: Vec<Row>,
+    quick: bool,
+    label: Option<String>,
+    agent_runtime: Option<String>,
+    machine: Vec<(String, String)>,
+    stamp: String,
+}
+
+fn command_line(cmd: &str, args: &[&str]) -> String {
+    Command::new(cmd)
+        .args(args)
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+fn machine() -> Vec<(String, String)> {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|c| {
+            c.lines()
+                .find_map(|l| l.strip_prefix("model name"))
+                .map(|r| r.trim_start_matches([' ', '\t', ':']).to_string())
+        })
+        .unwrap_or_else(|| "unknown".into());
+    let nproc = std::thread::available_parallelism()
+        .map(|n| n.get().to_string())
+        .unwrap_or_else(|_| "unknown".into());
+    let kernel = std::fs::read_to_string("/proc/sys/kernel/osrelease")
+        .map(|s| s.trim().to_string())
+        .unwrap_or_else(|_| "unknown".into());
+    let mem = std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|m| {
+            m.lines()
+                .find_map(|l| l.strip_prefix("MemTotal:"))
+                .map(|r| r.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown".into());
+    vec![
+        ("nproc".into(), nproc),
+        ("cpu".into(), cpu),
+        ("memory".into(), mem),
+        ("kernel".into(), kernel),
+        ("rustc".into(), command_line("rustc", &["--version"])),
+        ("zenoh".into(), "1.10.2".into()),
+        (
+            "commit".into(),
+            command_line("git", &["rev-parse", "--short", "HEAD"]),
+        ),
+        ("load average at start".into(), {
+            std::fs::read_to_string("/proc/loadavg")
+                .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+                .unwrap_or_else(|_| "unknown".into())
+        }),
+    ]
+}
+
+fn us(v: f64) -> String {
+    if v >= 10_000.0 {
+        format!("{:.1} ms", v / 1000.0)
+    } else {
+        format!("{v:.0} µs")
+    }
+}
+
+fn opt<T>(v: Option<T>, f: impl Fn(T) -> String) -> String {
+    v.map(f).unwrap_or_else(|| "-".into())
+}
+
+impl Report {
+    /// An empty report; the machine is described now.
+    pub fn new(quick: bool, label: Option<String>, agent_runtime: &Option<String>) -> Self {
+        let stamp = humantime_stamp();
+        Self {
+            rows: Vec::new(),
+            quick,
+            label,
+            agent_runtime: agent_runtime.clone(),
+            machine: machine(),
+            stamp,
+        }
+    }
+
+    /// Add a row (and log it).
+    pub fn push(&mut self, row: Row) {
+        tracing::info!(
+            section = row.section,
+            topology = row.topology.name(),
+            agent = row.agent,
+            n = row.n,
+            p50_us = row.time_us.map(|d| d.p50),
+            p99_us = row.time_us.map(|d| d.p99),
+            ratio = row.ratio(),
+            late = row.late.0,
+            "measured"
+        );
+        self.rows.push(row);
+    }
+
+    fn section(&self, name: &str) -> impl Iterator<Item = &Row> {
+        let name = name.to_string();
+        self.rows.iter().filter(move |r| r.section == name)
+    }
+
+    /// The whole report as markdown.
+    pub fn markdown(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "## enclose-bench {}{}{}\n",
+            self.stamp,
+            if self.quick { " (quick)" } else { "" },
+            self.label
+                .as_ref()
+                .map(|l| format!(" — {l}"))
+                .unwrap_or_default()
+        );
+        for (k, v) in &self.machine {
+            let _ = writeln!(s, "- {k}: {v}");
+        }
+        if let Some(r) = &self.agent_runtime {
+            let _ = writeln!(s, "- agents' ZENOH_RUNTIME: `{r}`");
+        }
+        let p50 = |r: &Row| opt(r.time_us, |d| us(d.p50));
+        let p99 = |r: &Row| opt(r.time_us, |d| us(d.p99));
+        let max = |r: &Row| opt(r.time_us, |d| us(d.max));
+        let ratio = |r: &Row| opt(r.ratio(), |x| format!("{x:.2}x"));
+        table(
+            &mut s,
+            "Floor: Zenoh round trip, two processes, 64 B",
+            &["topology", "round trips", "p50", "p99", "max"],
+            self.section("floor").map(|r| {
+                vec![
+                    r.topology.name().into(),
+                    r.ticks.to_string(),
+                    p50(r),
+                    p99(r),
+                    max(r),
+                ]
+            }),
+        );
+        table(
+            &mut s,
+            "Lockstep (peer-to-peer tcp): tick time = gap between consecutive states",
+            &[
+                "agents",
+                "ticks",
+                "ticks/s",
+                "tick p50",
+                "p99",
+                "max",
+                "p50 / floor p50",
+                "missed",
+            ],
+            self.section("lockstep").map(|r| {
+                vec![
+                    r.n.to_string(),
+                    r.ticks.to_string(),
+                    format!("{:.0}", r.ticks_per_sec),
+                    p50(r),
+                    p99(r),
+                    max(r),
+                    ratio(r),
+                    r.late.0.to_string(),
+                ]
+            }),
+        );
+        table(
+            &mut s,
+            "Realtime (peer-to-peer tcp): observation-to-command latency, missed deadlines",
+            &[
+                "agent",
+                "rate",
+                "agents",
+                "ticks",
+                "achieved Hz",
+                "latency p50",
+                "p99",
+                "max",
+                "missed deadlines",
+                "world overruns",
+            ],
+            self.section("realtime").map(|r| {
+                vec![
+                    r.agent.into(),
+                    format!("{:.0} Hz", r.rate_hz.unwrap_or(0.0)),
+                    r.n.to_string(),
+                    r.ticks.to_string(),
+                    format!("{:.1}", r.ticks_per_sec),
+                    p50(r),
+                    p99(r),
+                    max(r),
+                    format!("{} of {} ({:.3} %)", r.late.0, r.late.1, r.late_pct()),
+                    r.overruns.to_string(),
+                ]
+            }),
+        );
+        table(
+            &mut s,
+            "Topologies: lockstep against each one's own floor",
+            &[
+                "topology",
+                "agents",
+                "floor p50",
+                "tick p50",
+                "tick p99",
+                "ticks/s",
+                "p50 / floor p50",
+            ],
+            self.section("topology").map(|r| {
+                vec![
+                    r.topology.name().into(),
+                    r.n.to_string(),
+                    opt(r.floor_p50_us, us),
+                    p50(r),
+                    p99(r),
+                    format!("{:.0}", r.ticks_per_sec),
+                    ratio(r),
+                ]
+            }),
+        );
+        let k = |k: KindStats| format!("{:.1} MiB / {} / {:.2}", k.rss_mib, k.threads, k.cpu_share);
+        table(
+            &mut s,
+            "Processes: peak RSS (VmHWM), most threads, CPU share of lifetime (1.0 = one core)",
+            &[
+                "run",
+                "agents",
+                "world RSS / threads / CPU",
+                "agent RSS / threads / CPU (max, max, mean)",
+                "monitor RSS / threads / CPU",
+            ],
+            self.rows.iter().filter_map(|r| {
+                let [w, a, m] = r.procs?;
+                let what = match r.rate_hz {
+                    Some(hz) => format!("{} {} {:.0} Hz", r.section, r.agent, hz),
+                    None => format!("{} {}", r.section, r.topology.name()),
+                };
+                Some(vec![what, r.n.to_string(), k(w), k(a), k(m)])
+            }),
+        );
+        s
+    }
+
+    /// Every row as CSV.
+    pub fn csv(&self) -> String {
+        let mut s = String::from(
+            "section,topology,agent,n,rate_hz,ticks,ticks_per_sec,count,p50_us,p99_us,max_us,mean_us,floor_p50_us,ratio_p50,late,slots,overruns,world_rss_mib,world_threads,world_cpu,agent_rss_mib,agent_threads,agent_cpu,monitor_rss_mib,monitor_threads,monitor_cpu\n",
+        );
+        let f = |v: Option<f64>| v.map(|x| format!("{x:.3}")).unwrap_or_default();
+        for r in &self.rows {
+            let d = r.time_us;
+            let _ = write!(
+                s,
+                "{},{},{},{},{},{},{:.3},{},{},{},{},{},{},{},{},{},{}",
+                r.section,
+                r.topology.name(),
+                r.agent,
+                r.n,
+                f(r.rate_hz),
+                r.ticks,
+                r.ticks_per_sec,
+                d.map(|d| d.count).unwrap_or(0),
+                f(d.map(|d| d.p50)),
+                f(d.map(|d| d.p99)),
+                f(d.map(|d| d.max)),
+                f(d.map(|d| d.mean)),
+                f(r.floor_p50_us),
+                f(r.ratio()),
+                r.late.0,
+                r.late.1,
+                r.overruns
+            );
+            match r.procs {
+                Some(ps) => {
+                    for k in ps {
+                        let _ = write!(s, ",{:.2},{},{:.3}", k.rss_mib, k.threads, k.cpu_share);
+                    }
+                }
+                None => s.push_str(",,,,,,,,,"),
+            }
+            s.push('\n');
+        }
+        s
+    }
+
+    /// Write `<date>[-quick][-label].md` and `.csv` into `dir`.
+    pub fn write(&self, dir: &Path) -> Result<(PathBuf, PathBuf)> {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let mut stem = self.stamp[..10].to_string();
+        if self.quick {
+            stem.push_str("-quick");
+        }
+        if let Some(l) = &self.label {
+            stem.push('-');
+            stem.push_str(l);
+        }
+        let md = dir.join(format!("{stem}.md"));
+        let csv = dir.join(format!("{stem}.csv"));
+        std::fs::write(&md, self.markdown())
+            .with_context(|| format!("writing {}", md.display()))?;
+        std::fs::write(&csv, self.csv()).with_context(|| format!("writing {}", csv.display()))?;
+        Ok((md, csv))
+    }
+}
+
+/// A markdown table under a heading; nothing when there are no rows.
+fn table(out: &mut String, title: &str, headers: &[&str], rows: impl Iterator<Item = Vec<String>>) {
+    let rows: Vec<Vec<String>> = rows.collect();
+    if rows.is_empty() {
+        return;
+    }
+    let _ = writeln!(out, "\n### {title}\n");
+    let _ = writeln!(out, "| {} |", headers.join(" | "));
+    let _ = writeln!(out, "|{}", "---|".repeat(headers.len()));
+    for r in rows {
+        let _ = writeln!(out, "| {} |", r.join(" | "));
+    }
+}
+
+/// UTC time now, `2026-12-13T06:00:00Z`.
+fn humantime_stamp() -> String {
+    humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string()
+}

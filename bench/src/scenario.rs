@@ -1,0 +1,410 @@
+//! One run of the swarm as real processes: a generated config, the world, the monitor and
+//! n agents (ours or the Python reference agent), measured by the probe and `/proc`.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use enclose_core::session::ZenohArgs;
+use serde::Deserialize;
+
+use crate::probe::{self, Probe};
+use crate::procs::{clock_ticks_per_sec, free_port, Kind, ProcStats, Procs};
+use crate::stats::{dist, Dist};
+
+/// How the processes reach each other.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Topology {
+    /// The default: the world is a peer listening on TCP loopback, the rest are its clients.
+    PeerToPeer,
+    /// The same over a unix socket.
+    UnixSocket,
+    /// Every process a client of a Zenoh router (opened in the bench process).
+    Router,
+}
+
+impl Topology {
+    /// Name in the tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            Topology::PeerToPeer => "peer-to-peer tcp",
+            Topology::UnixSocket => "unix socket",
+            Topology::Router => "router tcp",
+        }
+    }
+}
+
+/// Where a run listens and connects: the world's flags, everyone else's flags.
+#[derive(Debug, Clone)]
+pub struct Endpoints {
+    /// The world's (or the ping side's) Zenoh flags.
+    pub world: ZenohArgs,
+    /// Agents', the monitor's, the probe's (and the pong side's) flags.
+    pub client: ZenohArgs,
+}
+
+impl Endpoints {
+    /// Fresh endpoints for `topology`. `router`: the endpoint a router already listens on.
+    pub fn new(topology: Topology, dir: &Path, router: Option<&str>) -> Result<Self> {
+        let listen = |ep: String| ZenohArgs {
+            listen: vec![ep],
+            ..ZenohArgs::default()
+        };
+        let connect = |ep: String| ZenohArgs {
+            connect: vec![ep],
+            ..ZenohArgs::default()
+        };
+        Ok(match topology {
+            Topology::PeerToPeer => {
+                let ep = format!("tcp/127.0.0.1:{}", free_port()?);
+                Self {
+                    world: listen(ep.clone()),
+                    client: connect(ep),
+                }
+            }
+            Topology::UnixSocket => {
+                let ep = format!("unixsock-stream/{}", dir.join("zenoh.sock").display());
+                Self {
+                    world: listen(ep.clone()),
+                    client: connect(ep),
+                }
+            }
+            Topology::Router => {
+                let ep = router
+                    .context("the router topology needs a router")?
+                    .to_string();
+                Self {
+                    world: ZenohArgs {
+                        mode: Some("client".into()),
+                        ..connect(ep.clone())
+                    },
+                    client: connect(ep),
+                }
+            }
+        })
+    }
+}
+
+/// The flags of `ZenohArgs`, for a child's command line.
+pub fn zenoh_flags(args: &ZenohArgs) -> Vec<String> {
+    let mut v = Vec::new();
+    if let Some(m) = &args.mode {
+        v.extend(["--mode".to_string(), m.clone()]);
+    }
+    for c in &args.connect {
+        v.extend(["--connect".to_string(), c.clone()]);
+    }
+    for l in &args.listen {
+        v.extend(["--listen".to_string(), l.clone()]);
+    }
+    v
+}
+
+/// The clock of a run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Clock {
+    /// Lockstep for this many steps.
+    Lockstep {
+        /// Steps (the run has steps + 1 ticks).
+        steps: u64,
+    },
+    /// Realtime at `hz` for `secs`.
+    Realtime {
+        /// Target rate.
+        hz: f64,
+        /// Duration.
+        secs: f64,
+    },
+}
+
+/// Which agent program.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum AgentProgram {
+    /// enclose-agent.
+    Ours,
+    /// `python agent.py` (bench/python).
+    Python {
+        /// Interpreter.
+        python: PathBuf,
+        /// The script.
+        script: PathBuf,
+    },
+}
+
+impl AgentProgram {
+    /// Name in the tables.
+    pub fn name(&self) -> &'static str {
+        match self {
+            AgentProgram::Ours => "enclose-agent",
+            AgentProgram::Python { .. } => "python",
+        }
+    }
+}
+
+/// One run to measure.
+#[derive(Debug, Clone)]
+pub struct Spec {
+    /// Agents.
+    pub n: usize,
+    /// Clock.
+    pub clock: Clock,
+    /// Transport.
+    pub topology: Topology,
+    /// Agent program.
+    pub agent: AgentProgram,
+    /// Extra environment for agent processes (e.g. `ZENOH_RUNTIME`).
+    pub agent_env: Vec<(String, String)>,
+}
+
+/// The binaries to start.
+#[derive(Debug, Clone)]
+pub struct Bins {
+    /// enclose-world.
+    pub world: PathBuf,
+    /// enclose-agent.
+    pub agent: PathBuf,
+    /// enclose-monitor.
+    pub monitor: PathBuf,
+}
+
+/// `world.json`, the fields we read.
+#[derive(Debug, Clone, Deserialize)]
+pub struct WorldJson {
+    /// Ticks run.
+    pub ticks: u64,
+    /// Wall time of the tick loop, s.
+    pub wall_secs: f64,
+    /// Ticks per second.
+    pub ticks_per_sec: f64,
+    /// Missed commands per agent.
+    pub missed: Vec<u64>,
+    /// Realtime: ticks started late by more than a period.
+    pub overruns: u64,
+}
+
+/// Per process kind: the largest peak RSS, the most threads, and the CPU share.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct KindStats {
+    /// Peak RSS, MiB (largest over the processes of the kind).
+    pub rss_mib: f64,
+    /// Threads (most at once, largest over the processes of the kind).
+    pub threads: u64,
+    /// CPU time over lifetime, averaged over the processes of the kind (1.0 = one core).
+    pub cpu_share: f64,
+}
+
+/// What one run measured.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    /// The spec.
+    pub spec: Spec,
+    /// The world's own account.
+    pub world: WorldJson,
+    /// Lockstep: tick times, µs.
+    pub tick_us: Option<Dist>,
+    /// Realtime: observation-to-command latency, µs.
+    pub latency_us: Option<Dist>,
+    /// Commands that missed their deadline (realtime) or never came (lockstep).
+    pub late: u64,
+    /// Command slots counted for `late`.
+    pub slots: u64,
+    /// World, agent, monitor.
+    pub world_proc: KindStats,
+    /// Agents.
+    pub agent_proc: KindStats,
+    /// Monitor.
+    pub monitor_proc: KindStats,
+}
+
+/// A ring of `n` agents (radius 1) starting rotated, scaled and perturbed, around a target
+/// on a slow sinusoid; every agent in its own random frame.
+pub fn config_toml(name: &str, n: usize, clock: Clock) -> String {
+    let mut pattern = String::new();
+    let mut initial = String::new();
+    for i in 0..n {
+        let a = std::f64::consts::TAU * i as f64 / n as f64;
+        let wobble = ((i as f64 * 12.9898).sin() * 43758.5453).fract() * 0.1;
+        let sep = if i == 0 { "" } else { ", " };
+        let _ = write!(pattern, "{sep}[{:.6}, {:.6}]", a.cos(), a.sin());
+        let b = a + 0.3;
+        let _ = write!(
+            initial,
+            "{sep}[{:.6}, {:.6}]",
+            1.2 * b.cos() + 0.5 + wobble,
+            1.2 * b.sin() - 0.2 - wobble
+        );
+    }
+    let (mode, dt, steps) = match clock {
+        Clock::Lockstep { steps } => ("lockstep", 0.01, steps),
+        Clock::Realtime { hz, secs } => ("realtime", 1.0 / hz, (hz * secs).round() as u64),
+    };
+    format!(
+        r#"name = "{name}"
+
+[swarm]
+law = "fixed"
+gain = 1.0
+pattern = [{pattern}]
+initial = [{initial}]
+
+[target]
+motion = "sinusoid"
+start = [0.0, 0.0]
+velocity = [0.0, 0.0]
+amplitude = [0.2, 0.1]
+omega = [0.5, 0.8]
+
+[sensing]
+frames = "random"
+seed = 1
+
+[clock]
+mode = "{mode}"
+dt = {dt}
+steps = {steps}
+startup_timeout_s = 60.0
+
+[monitor]
+record = "none"
+"#
+    )
+}
+
+/// Sum of the stats of the processes of one kind.
+fn kind_stats(procs: &Procs, kind: Kind, ticks_per_sec: f64) -> KindStats {
+    let of_kind: Vec<ProcStats> = procs
+        .list
+        .iter()
+        .filter(|p| p.kind == kind)
+        .map(|p| p.stats())
+        .collect();
+    let mut k = KindStats::default();
+    for s in &of_kind {
+        k.rss_mib = k.rss_mib.max(s.hwm_kib as f64 / 1024.0);
+        k.threads = k.threads.max(s.threads_max);
+        if s.alive_secs > 0.0 {
+            k.cpu_share += s.cpu_ticks as f64 / ticks_per_sec / s.alive_secs;
+        }
+    }
+    if !of_kind.is_empty() {
+        k.cpu_share /= of_kind.len() as f64;
+    }
+    k
+}
+
+/// Run `spec` once in `dir` and measure it.
+pub fn run(spec: &Spec, bins: &Bins, dir: &Path, router: Option<&str>) -> Result<Outcome> {
+    static RUN: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    let run_id = RUN.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let swarm = format!("bench-{}-{run_id}", std::process::id());
+    let run_dir = dir.join(&swarm);
+    std::fs::create_dir_all(&run_dir)?;
+    let config_path = run_dir.join("config.toml");
+    std::fs::write(&config_path, config_toml(&swarm, spec.n, spec.clock))?;
+    let endpoints = Endpoints::new(spec.topology, &run_dir, router)?;
+    let (realtime, expect_ticks, run_secs) = match spec.clock {
+        Clock::Lockstep { steps } => (false, steps as usize + 1, steps as f64 * 0.05),
+        Clock::Realtime { hz, secs } => (true, (hz * secs) as usize + 1, secs),
+    };
+    let out = run_dir.join("out");
+    let mut procs = Procs::new(&run_dir.join("logs"))?;
+
+    let mut world = Command::new(&bins.world);
+    world
+        .arg(&config_path)
+        .args(["--swarm", &swarm])
+        .args(zenoh_flags(&endpoints.world))
+        .arg("--out")
+        .arg(&out);
+    procs.spawn("world", Kind::World, world)?;
+    let probe = Probe::open(
+        &endpoints.client,
+        &swarm,
+        spec.n,
+        realtime,
+        realtime,
+        expect_ticks,
+    )?;
+    let mut monitor = Command::new(&bins.monitor);
+    monitor
+        .args([
+            "--swarm",
+            &swarm,
+            "--record",
+            "none",
+            "--progress-secs",
+            "3600",
+        ])
+        .args(zenoh_flags(&endpoints.client))
+        .arg("--out")
+        .arg(&out);
+    procs.spawn("monitor", Kind::Monitor, monitor)?;
+    for k in 0..spec.n {
+        let mut agent = match &spec.agent {
+            AgentProgram::Ours => Command::new(&bins.agent),
+            AgentProgram::Python { python, script } => {
+                let mut c = Command::new(python);
+                c.arg(script);
+                c
+            }
+        };
+        agent
+            .args(["--id", &k.to_string(), "--swarm", &swarm])
+            .args(zenoh_flags(&endpoints.client))
+            .envs(spec.agent_env.iter().map(|(k, v)| (k, v)));
+        procs.spawn(&format!("agent-{k}"), Kind::Agent, agent)?;
+    }
+    let started = Instant::now();
+    // Generous: start-up of 64 processes on 2 cores, the run, the monitor's report.
+    let timeout = Duration::from_secs_f64(120.0 + 3.0 * run_secs);
+    let world_done = procs
+        .get_mut("world")
+        .context("world")?
+        .wait(timeout)
+        .and_then(|s| {
+            anyhow::ensure!(s.success(), "the world exited with {s}");
+            Ok(())
+        });
+    let heard = probe.finish();
+    // The Python agent may miss the last observation (realtime drops) and wait forever:
+    // it is stopped once the world is gone.
+    if matches!(spec.agent, AgentProgram::Python { .. }) {
+        std::thread::sleep(Duration::from_millis(500));
+        for p in procs.list.iter_mut().filter(|p| p.kind == Kind::Agent) {
+            p.kill();
+        }
+    }
+    let rest = procs.wait_all(Duration::from_secs(60));
+    procs.stop_sampling();
+    world_done.with_context(|| format!("run {swarm}: logs in {}", run_dir.display()))?;
+    if !matches!(spec.agent, AgentProgram::Python { .. }) {
+        rest?;
+    }
+    tracing::debug!(secs = started.elapsed().as_secs_f64(), "run done");
+    let world_json: WorldJson = serde_json::from_str(
+        &std::fs::read_to_string(out.join("world.json")).context("reading world.json")?,
+    )?;
+    let (late, slots) = probe::deadlines(&heard, spec.n);
+    let hz = clock_ticks_per_sec();
+    Ok(Outcome {
+        spec: spec.clone(),
+        tick_us: if realtime {
+            None
+        } else {
+            dist(probe::tick_times(&heard, 5))
+        },
+        latency_us: if realtime {
+            dist(probe::latencies(&heard))
+        } else {
+            None
+        },
+        late,
+        slots,
+        world: world_json,
+        world_proc: kind_stats(&procs, Kind::World, hz),
+        agent_proc: kind_stats(&procs, Kind::Agent, hz),
+        monitor_proc: kind_stats(&procs, Kind::Monitor, hz),
+    })
+}
