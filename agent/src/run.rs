@@ -1,6 +1,6 @@
 //! The agent's process loop: join, then observation in, command out, until the world goes.
 
-use std::sync::mpsc;
+use std::sync::{mpsc, Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
@@ -9,6 +9,7 @@ use enclose_core::control::Controller;
 use enclose_core::keys::{Keys, Role};
 use enclose_core::session::{join_run, watch_world, wire_encoding, DefaultRole, Joined};
 use enclose_core::wire::{self, Command, Header, Limits, NodeId, Observation, Telemetry};
+use zenoh::pubsub::Publisher;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::Wait;
 
@@ -24,17 +25,99 @@ pub struct AgentSummary {
     pub rejected: u64,
     /// Observations with no command (degenerate configuration).
     pub degenerate: u64,
-    /// Realtime: observations skipped because a newer one was already waiting.
-    pub skipped: u64,
 }
 
 enum Event {
-    Obs(Vec<u8>),
     World(bool),
+    Failed(anyhow::Error),
 }
 
 fn z(e: zenoh::Error) -> anyhow::Error {
     anyhow::anyhow!("{e}")
+}
+
+/// Everything one observation needs, owned by the observation subscriber's callback: the
+/// observation is answered on the thread that received it, with buffers reused from tick
+/// to tick (no hand-over to another thread, no allocation per tick).
+struct Responder {
+    agent_id: usize,
+    brain: Brain,
+    limits: Limits,
+    cmd_pub: Publisher<'static>,
+    telemetry_pub: Publisher<'static>,
+    summary: AgentSummary,
+    last_tick: Option<u64>,
+    seq: u64,
+    scratch: Vec<enclose_core::Vec2>,
+    buf: Vec<u8>,
+}
+
+impl Responder {
+    /// Answer one observation: decode, check it is newer than the last one answered, fit,
+    /// publish the command and the telemetry. Only a failure to publish is an error.
+    fn on_observation(&mut self, bytes: &[u8]) -> Result<()> {
+        let k = self.agent_id;
+        let obs: Observation = match wire::decode(bytes, &self.limits) {
+            Ok(o) => o,
+            Err(e) => {
+                self.summary.rejected += 1;
+                tracing::warn!(
+                    agent_id = k,
+                    rejected = self.summary.rejected,
+                    "dropped an observation: {e}"
+                );
+                return Ok(());
+            }
+        };
+        if self.last_tick.is_some_and(|t| obs.header.tick <= t) {
+            self.summary.rejected += 1;
+            tracing::warn!(
+                agent_id = k,
+                tick = obs.header.tick,
+                "dropped an observation older than one already answered"
+            );
+            return Ok(());
+        }
+        self.last_tick = Some(obs.header.tick);
+        let response = match self.brain.respond(&obs, &mut self.scratch) {
+            Ok(r) => r,
+            Err(e) => {
+                self.summary.degenerate += 1;
+                tracing::warn!(
+                    agent_id = k,
+                    tick = obs.header.tick,
+                    "no command this tick: {e}"
+                );
+                return Ok(());
+            }
+        };
+        let command = Command {
+            header: Header::new(NodeId::Agent(k as u32), obs.header.tick, self.seq),
+            velocity: [response.velocity.x, response.velocity.y],
+        };
+        wire::encode_into(&command, &mut self.buf)?;
+        self.cmd_pub
+            .put(self.buf.as_slice())
+            .wait()
+            .map_err(z)
+            .context("publishing a command")?;
+        let telemetry = Telemetry {
+            header: Header::new(NodeId::Agent(k as u32), obs.header.tick, self.seq),
+            alpha_o: response.alpha_o,
+            s_o: response.s_o,
+            rejected: self.summary.rejected,
+            degenerate: self.summary.degenerate,
+        };
+        wire::encode_into(&telemetry, &mut self.buf)?;
+        self.telemetry_pub
+            .put(self.buf.as_slice())
+            .wait()
+            .map_err(z)
+            .context("publishing telemetry")?;
+        self.seq += 1;
+        self.summary.commands += 1;
+        Ok(())
+    }
 }
 
 /// Run one agent until the world leaves.
@@ -99,11 +182,29 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
         .congestion_control(CongestionControl::Drop)
         .wait()
         .map_err(z)?;
-    let obs_tx = tx;
+    let responder = Arc::new(Mutex::new(Responder {
+        agent_id: k,
+        brain,
+        limits: Limits { n_agents: n },
+        cmd_pub,
+        telemetry_pub,
+        summary: AgentSummary::default(),
+        last_tick: None,
+        seq: 0,
+        scratch: Vec::with_capacity(n),
+        buf: Vec::with_capacity(64),
+    }));
+    let in_callback = responder.clone();
+    let fail_tx = tx;
+    // Observations are answered in the subscriber's callback, one at a time in arrival
+    // order; in realtime a late one is answered too (the world keeps the newest command).
     let _obs_sub = session
         .declare_subscriber(keys.obs(k))
         .callback(move |s| {
-            let _ = obs_tx.send(Event::Obs(s.payload().to_bytes().into_owned()));
+            let mut r = in_callback.lock().unwrap_or_else(|p| p.into_inner());
+            if let Err(e) = r.on_observation(&s.payload().to_bytes()) {
+                let _ = fail_tx.send(Event::Failed(e));
+            }
         })
         .wait()
         .map_err(z)?;
@@ -114,95 +215,28 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
         .map_err(z)?;
     tracing::info!(agent_id = k, swarm = %args.swarm, law = %controller.law(), "agent joined");
 
-    let limits = Limits { n_agents: n };
-    let mut summary = AgentSummary::default();
-    let mut last_tick: Option<u64> = None;
-    let mut seq = 0u64;
-    let mut scratch = Vec::with_capacity(n);
-    let mut buf = Vec::with_capacity(64);
-    while let Ok(mut event) = rx.recv() {
-        if realtime {
-            // Only the newest observation matters: skip to it.
-            while let Ok(newer) = rx.try_recv() {
-                match newer {
-                    Event::Obs(_) if matches!(event, Event::Obs(_)) => {
-                        summary.skipped += 1;
-                        event = newer;
-                    }
-                    other => {
-                        event = other;
-                        break;
-                    }
-                }
-            }
-        }
-        let bytes = match event {
+    let mut failure = None;
+    while let Ok(event) = rx.recv() {
+        match event {
             Event::World(false) => break,
-            Event::World(true) => continue,
-            Event::Obs(bytes) => bytes,
-        };
-        let obs: Observation = match wire::decode(&bytes, &limits) {
-            Ok(o) => o,
-            Err(e) => {
-                summary.rejected += 1;
-                tracing::warn!(
-                    agent_id = k,
-                    rejected = summary.rejected,
-                    "dropped an observation: {e}"
-                );
-                continue;
+            Event::World(true) => {}
+            Event::Failed(e) => {
+                failure = Some(e);
+                break;
             }
-        };
-        if last_tick.is_some_and(|t| obs.header.tick <= t) {
-            summary.rejected += 1;
-            tracing::warn!(
-                agent_id = k,
-                tick = obs.header.tick,
-                "dropped an observation older than one already answered"
-            );
-            continue;
         }
-        last_tick = Some(obs.header.tick);
-        let response = match brain.respond(&obs, &mut scratch) {
-            Ok(r) => r,
-            Err(e) => {
-                summary.degenerate += 1;
-                tracing::warn!(
-                    agent_id = k,
-                    tick = obs.header.tick,
-                    "no command this tick: {e}"
-                );
-                continue;
-            }
-        };
-        let command = Command {
-            header: Header::new(NodeId::Agent(k as u32), obs.header.tick, seq),
-            velocity: [response.velocity.x, response.velocity.y],
-        };
-        wire::encode_into(&command, &mut buf)?;
-        cmd_pub
-            .put(buf.as_slice())
-            .wait()
-            .map_err(z)
-            .context("publishing a command")?;
-        let telemetry = Telemetry {
-            header: Header::new(NodeId::Agent(k as u32), obs.header.tick, seq),
-            alpha_o: response.alpha_o,
-            s_o: response.s_o,
-            rejected: summary.rejected,
-            degenerate: summary.degenerate,
-        };
-        wire::encode_into(&telemetry, &mut buf)?;
-        telemetry_pub
-            .put(buf.as_slice())
-            .wait()
-            .map_err(z)
-            .context("publishing telemetry")?;
-        seq += 1;
-        summary.commands += 1;
     }
+    drop(_obs_sub);
     if let Err(e) = session.close().wait() {
         tracing::debug!("closing the session: {e}");
     }
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    let summary = responder
+        .lock()
+        .unwrap_or_else(|p| p.into_inner())
+        .summary
+        .clone();
     Ok(summary)
 }
