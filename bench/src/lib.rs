@@ -73,6 +73,9 @@ pub struct Args {
     /// `ZENOH_RUNTIME` for every agent process (unset: Zenoh's defaults).
     #[arg(long, value_name = "RON")]
     pub agent_runtime: Option<String>,
+    /// `ZENOH_RUNTIME` for the world process (unset: Zenoh's defaults).
+    #[arg(long, value_name = "RON")]
+    pub world_runtime: Option<String>,
     /// Folder for `<date>[-label].md` and `.csv` [default: bench/results].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -191,9 +194,19 @@ fn suite(
     dir: &std::path::Path,
 ) -> Result<()> {
     let want = |s: &str| args.only.is_empty() || args.only.iter().any(|o| o == s);
-    let mut report = Report::new(args.quick, args.label.clone(), &args.agent_runtime);
+    let mut report = Report::new(
+        args.quick,
+        args.label.clone(),
+        &args.agent_runtime,
+        &args.world_runtime,
+    );
     let agent_env: Vec<(String, String)> = args
         .agent_runtime
+        .iter()
+        .map(|r| ("ZENOH_RUNTIME".to_string(), r.clone()))
+        .collect();
+    let world_env: Vec<(String, String)> = args
+        .world_runtime
         .iter()
         .map(|r| ("ZENOH_RUNTIME".to_string(), r.clone()))
         .collect();
@@ -203,6 +216,7 @@ fn suite(
         topology,
         agent,
         agent_env: agent_env.clone(),
+        world_env: world_env.clone(),
     };
 
     // The floor first, so that every ratio of this run has its own floor.

@@ -34,6 +34,13 @@ pub struct ProcStats {
     pub alive_secs: f64,
 }
 
+/// A process's stats and its CPU time over time (sampled every [`SAMPLE_EVERY`]).
+#[derive(Debug, Default)]
+struct Sampled {
+    stats: ProcStats,
+    cpu_history: Vec<(Instant, u64)>,
+}
+
 /// One running child.
 pub struct Proc {
     /// Name for logs (`world`, `agent-3`, `monitor`).
@@ -42,13 +49,26 @@ pub struct Proc {
     pub kind: Kind,
     child: Option<Child>,
     status: Option<ExitStatus>,
-    stats: Arc<Mutex<ProcStats>>,
+    sampled: Arc<Mutex<Sampled>>,
 }
 
 impl Proc {
     /// Its stats so far.
     pub fn stats(&self) -> ProcStats {
-        *self.stats.lock().expect("stats lock")
+        self.sampled.lock().expect("stats lock").stats
+    }
+
+    /// CPU time (clock ticks) spent between the last sample at or before `from` and the
+    /// first at or after `to` (so slightly more than the window, never less).
+    pub fn cpu_ticks_between(&self, from: Instant, to: Instant) -> u64 {
+        let s = self.sampled.lock().expect("stats lock");
+        let h = &s.cpu_history;
+        let start = h.iter().rev().find(|(t, _)| *t <= from).or(h.first());
+        let end = h.iter().find(|(t, _)| *t >= to).or(h.last());
+        match (start, end) {
+            (Some(a), Some(b)) => b.1.saturating_sub(a.1),
+            _ => 0,
+        }
     }
 
     /// Wait for it to exit, at most `timeout`; kill it past that and say so.
@@ -89,7 +109,7 @@ impl Drop for Proc {
 }
 
 /// What the sampler reads: (pid, start, where its stats go).
-type Watched = Arc<Mutex<Vec<(u32, Instant, Arc<Mutex<ProcStats>>)>>>;
+type Watched = Arc<Mutex<Vec<(u32, Instant, Arc<Mutex<Sampled>>)>>>;
 
 /// Every process of a run, with the thread that samples them.
 pub struct Procs {
@@ -116,13 +136,16 @@ impl Procs {
             .spawn(move || {
                 while !s.load(Ordering::Relaxed) {
                     let list = w.lock().expect("watch lock").clone();
-                    for (pid, started, stats) in list {
+                    for (pid, started, sampled) in list {
                         if let Some(read) = read_proc(pid) {
-                            let mut st = stats.lock().expect("stats lock");
+                            let mut s = sampled.lock().expect("stats lock");
+                            let st = &mut s.stats;
                             st.hwm_kib = st.hwm_kib.max(read.hwm_kib);
                             st.threads_max = st.threads_max.max(read.threads_max);
                             st.cpu_ticks = st.cpu_ticks.max(read.cpu_ticks);
                             st.alive_secs = started.elapsed().as_secs_f64();
+                            let cpu = st.cpu_ticks;
+                            s.cpu_history.push((Instant::now(), cpu));
                         }
                     }
                     std::thread::sleep(SAMPLE_EVERY);
@@ -149,17 +172,18 @@ impl Procs {
             .stderr(log)
             .spawn()
             .with_context(|| format!("starting {name}: {cmd:?}"))?;
-        let stats = Arc::new(Mutex::new(ProcStats::default()));
-        self.watched
-            .lock()
-            .expect("watch lock")
-            .push((child.id(), Instant::now(), stats.clone()));
+        let sampled = Arc::new(Mutex::new(Sampled::default()));
+        self.watched.lock().expect("watch lock").push((
+            child.id(),
+            Instant::now(),
+            sampled.clone(),
+        ));
         self.list.push(Proc {
             name: name.to_string(),
             kind,
             child: Some(child),
             status: None,
-            stats,
+            sampled,
         });
         Ok(())
     }

@@ -37,6 +37,8 @@ pub struct Row {
     pub overruns: u64,
     /// World, agent, monitor process stats.
     pub procs: Option<[KindStats; 3]>,
+    /// CPU of all the run's processes per tick, µs.
+    pub cpu_per_tick_us: Option<f64>,
 }
 
 impl Row {
@@ -55,6 +57,7 @@ impl Row {
             late: (0, 0),
             overruns: 0,
             procs: None,
+            cpu_per_tick_us: None,
         }
     }
 
@@ -77,6 +80,7 @@ impl Row {
             late: (o.late, o.slots),
             overruns: o.world.overruns,
             procs: Some([o.world_proc, o.agent_proc, o.monitor_proc]),
+            cpu_per_tick_us: o.cpu_per_tick_us,
         }
     }
 
@@ -99,7 +103,9 @@ pub struct Report {
     quick: bool,
     label: Option<String>,
     agent_runtime: Option<String>,
+    world_runtime: Option<String>,
     machine: Vec<(String, String)>,
+    nproc: f64,
     stamp: String,
 }
 
@@ -169,14 +175,21 @@ fn opt<T>(v: Option<T>, f: impl Fn(T) -> String) -> String {
 
 impl Report {
     /// An empty report; the machine is described now.
-    pub fn new(quick: bool, label: Option<String>, agent_runtime: &Option<String>) -> Self {
+    pub fn new(
+        quick: bool,
+        label: Option<String>,
+        agent_runtime: &Option<String>,
+        world_runtime: &Option<String>,
+    ) -> Self {
         let stamp = humantime_stamp();
         Self {
             rows: Vec::new(),
             quick,
             label,
             agent_runtime: agent_runtime.clone(),
+            world_runtime: world_runtime.clone(),
             machine: machine(),
+            nproc: std::thread::available_parallelism().map_or(1.0, |n| n.get() as f64),
             stamp,
         }
     }
@@ -221,6 +234,9 @@ impl Report {
         if let Some(r) = &self.agent_runtime {
             let _ = writeln!(s, "- agents' ZENOH_RUNTIME: `{r}`");
         }
+        if let Some(r) = &self.world_runtime {
+            let _ = writeln!(s, "- world's ZENOH_RUNTIME: `{r}`");
+        }
         let p50 = |r: &Row| opt(r.time_us, |d| us(d.p50));
         let p99 = |r: &Row| opt(r.time_us, |d| us(d.p99));
         let max = |r: &Row| opt(r.time_us, |d| us(d.max));
@@ -250,6 +266,8 @@ impl Report {
                 "p99",
                 "max",
                 "p50 / floor p50",
+                "CPU per tick (all processes)",
+                "CPU per tick / nproc",
                 "missed",
             ],
             self.section("lockstep").map(|r| {
@@ -261,6 +279,8 @@ impl Report {
                     p99(r),
                     max(r),
                     ratio(r),
+                    opt(r.cpu_per_tick_us, us),
+                    opt(r.cpu_per_tick_us, |c| us(c / self.nproc)),
                     r.late.0.to_string(),
                 ]
             }),
@@ -279,6 +299,7 @@ impl Report {
                 "max",
                 "missed deadlines",
                 "world overruns",
+                "CPU per tick (all processes)",
             ],
             self.section("realtime").map(|r| {
                 vec![
@@ -292,6 +313,7 @@ impl Report {
                     max(r),
                     format!("{} of {} ({:.3} %)", r.late.0, r.late.1, r.late_pct()),
                     r.overruns.to_string(),
+                    opt(r.cpu_per_tick_us, us),
                 ]
             }),
         );
@@ -306,6 +328,7 @@ impl Report {
                 "tick p99",
                 "ticks/s",
                 "p50 / floor p50",
+                "CPU per tick (all processes)",
             ],
             self.section("topology").map(|r| {
                 vec![
@@ -316,6 +339,7 @@ impl Report {
                     p99(r),
                     format!("{:.0}", r.ticks_per_sec),
                     ratio(r),
+                    opt(r.cpu_per_tick_us, us),
                 ]
             }),
         );
@@ -345,14 +369,14 @@ impl Report {
     /// Every row as CSV.
     pub fn csv(&self) -> String {
         let mut s = String::from(
-            "section,topology,agent,n,rate_hz,ticks,ticks_per_sec,count,p50_us,p99_us,max_us,mean_us,floor_p50_us,ratio_p50,late,slots,overruns,world_rss_mib,world_threads,world_cpu,agent_rss_mib,agent_threads,agent_cpu,monitor_rss_mib,monitor_threads,monitor_cpu\n",
+            "section,topology,agent,n,rate_hz,ticks,ticks_per_sec,count,p50_us,p99_us,max_us,mean_us,floor_p50_us,ratio_p50,cpu_per_tick_us,late,slots,overruns,world_rss_mib,world_threads,world_cpu,agent_rss_mib,agent_threads,agent_cpu,monitor_rss_mib,monitor_threads,monitor_cpu\n",
         );
         let f = |v: Option<f64>| v.map(|x| format!("{x:.3}")).unwrap_or_default();
         for r in &self.rows {
             let d = r.time_us;
             let _ = write!(
                 s,
-                "{},{},{},{},{},{},{:.3},{},{},{},{},{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{:.3},{},{},{},{},{},{},{},{},{},{},{}",
                 r.section,
                 r.topology.name(),
                 r.agent,
@@ -367,6 +391,7 @@ impl Report {
                 f(d.map(|d| d.mean)),
                 f(r.floor_p50_us),
                 f(r.ratio()),
+                f(r.cpu_per_tick_us),
                 r.late.0,
                 r.late.1,
                 r.overruns

@@ -156,6 +156,8 @@ pub struct Spec {
     pub agent: AgentProgram,
     /// Extra environment for agent processes (e.g. `ZENOH_RUNTIME`).
     pub agent_env: Vec<(String, String)>,
+    /// Extra environment for the world process.
+    pub world_env: Vec<(String, String)>,
 }
 
 /// The binaries to start.
@@ -216,6 +218,9 @@ pub struct Outcome {
     pub agent_proc: KindStats,
     /// Monitor.
     pub monitor_proc: KindStats,
+    /// CPU time of every process of the run (world, agents, monitor) per tick, over the
+    /// ticks the probe timed, µs.
+    pub cpu_per_tick_us: Option<f64>,
 }
 
 /// A ring of `n` agents (radius 1) starting rotated, scaled and perturbed, around a target
@@ -317,7 +322,8 @@ pub fn run(spec: &Spec, bins: &Bins, dir: &Path, router: Option<&str>) -> Result
         .args(["--swarm", &swarm])
         .args(zenoh_flags(&endpoints.world))
         .arg("--out")
-        .arg(&out);
+        .arg(&out)
+        .envs(spec.world_env.iter().map(|(k, v)| (k, v)));
     procs.spawn("world", Kind::World, world)?;
     let probe = Probe::open(
         &endpoints.client,
@@ -388,6 +394,20 @@ pub fn run(spec: &Spec, bins: &Bins, dir: &Path, router: Option<&str>) -> Result
     )?;
     let (late, slots) = probe::deadlines(&heard, spec.n);
     let hz = clock_ticks_per_sec();
+    // CPU per tick over the timed window (from the 6th state to the last), at least a
+    // second long so that the 10 ms granularity of /proc does not dominate.
+    let timed: Vec<_> = heard.states.iter().filter(|s| s.0 >= 5).collect();
+    let cpu_per_tick_us = match (timed.first(), timed.last()) {
+        (Some(a), Some(b)) if (b.1 - a.1) >= Duration::from_secs(1) && b.0 > a.0 => {
+            let ticks: u64 = procs
+                .list
+                .iter()
+                .map(|p| p.cpu_ticks_between(a.1, b.1))
+                .sum();
+            Some(ticks as f64 / hz * 1e6 / (b.0 - a.0) as f64)
+        }
+        _ => None,
+    };
     Ok(Outcome {
         spec: spec.clone(),
         tick_us: if realtime {
@@ -406,5 +426,6 @@ pub fn run(spec: &Spec, bins: &Bins, dir: &Path, router: Option<&str>) -> Result
         world_proc: kind_stats(&procs, Kind::World, hz),
         agent_proc: kind_stats(&procs, Kind::Agent, hz),
         monitor_proc: kind_stats(&procs, Kind::Monitor, hz),
+        cpu_per_tick_us,
     })
 }
