@@ -25,9 +25,13 @@ pub struct AgentSummary {
     pub rejected: u64,
     /// Observations with no command (degenerate configuration).
     pub degenerate: u64,
+    /// Realtime: observations skipped because a newer one was already waiting.
+    pub skipped: u64,
 }
 
 enum Event {
+    /// Realtime: an observation for the main thread.
+    Obs(Vec<u8>),
     World(bool),
     Failed(anyhow::Error),
 }
@@ -36,9 +40,11 @@ fn z(e: zenoh::Error) -> anyhow::Error {
     anyhow::anyhow!("{e}")
 }
 
-/// Everything one observation needs, owned by the observation subscriber's callback: the
-/// observation is answered on the thread that received it, with buffers reused from tick
-/// to tick (no hand-over to another thread, no allocation per tick).
+/// Everything one observation needs, with buffers reused from tick to tick. In lockstep the
+/// observation subscriber's callback answers on the thread that received it (no hand-over
+/// to another thread, no allocation per tick); in realtime the main thread does, after
+/// skipping to the newest observation waiting, so that an agent that fell behind does not
+/// work through a backlog of stale ones.
 struct Responder {
     agent_id: usize,
     brain: Brain,
@@ -195,15 +201,17 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
         buf: Vec::with_capacity(64),
     }));
     let in_callback = responder.clone();
-    let fail_tx = tx;
-    // Observations are answered in the subscriber's callback, one at a time in arrival
-    // order; in realtime a late one is answered too (the world keeps the newest command).
+    let obs_tx = tx;
     let _obs_sub = session
         .declare_subscriber(keys.obs(k))
         .callback(move |s| {
+            if realtime {
+                let _ = obs_tx.send(Event::Obs(s.payload().to_bytes().into_owned()));
+                return;
+            }
             let mut r = in_callback.lock().unwrap_or_else(|p| p.into_inner());
             if let Err(e) = r.on_observation(&s.payload().to_bytes()) {
-                let _ = fail_tx.send(Event::Failed(e));
+                let _ = obs_tx.send(Event::Failed(e));
             }
         })
         .wait()
@@ -216,8 +224,29 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
     tracing::info!(agent_id = k, swarm = %args.swarm, law = %controller.law(), "agent joined");
 
     let mut failure = None;
-    while let Ok(event) = rx.recv() {
+    while let Ok(mut event) = rx.recv() {
+        // Realtime: only the newest observation matters, skip to it.
+        let mut skipped = 0;
+        while matches!(event, Event::Obs(_)) {
+            match rx.try_recv() {
+                Ok(newer) => {
+                    if matches!(newer, Event::Obs(_)) {
+                        skipped += 1;
+                    }
+                    event = newer;
+                }
+                Err(_) => break,
+            }
+        }
         match event {
+            Event::Obs(bytes) => {
+                let mut r = responder.lock().unwrap_or_else(|p| p.into_inner());
+                r.summary.skipped += skipped;
+                if let Err(e) = r.on_observation(&bytes) {
+                    failure = Some(e);
+                    break;
+                }
+            }
             Event::World(false) => break,
             Event::World(true) => {}
             Event::Failed(e) => {
