@@ -6,6 +6,7 @@ use clap::Parser;
 use enclose_agent::{run_agent, AgentArgs};
 
 fn main() -> ExitCode {
+    enclose_agent::default_zenoh_runtime();
     enclose_core::logging::init("info");
     let args = AgentArgs::parse();
     match run_agent(&args) {
