@@ -188,17 +188,29 @@ impl Procs {
         Ok(())
     }
 
+    /// The monitor's verdict from its exit code, once it has exited: pass (0), fail (1).
+    pub fn verdict(&self) -> &'static str {
+        let monitor = self.list.iter().find(|p| p.kind == Kind::Monitor);
+        match monitor.and_then(|m| m.status).and_then(|s| s.code()) {
+            Some(0) => "pass",
+            Some(1) => "fail",
+            _ => "-",
+        }
+    }
+
     /// The process called `name`.
     pub fn get_mut(&mut self, name: &str) -> Option<&mut Proc> {
         self.list.iter_mut().find(|p| p.name == name)
     }
 
-    /// Wait for every process to exit, in start order, each within `timeout`.
+    /// Wait for every process to exit, in start order, each within `timeout`. The
+    /// monitor's exit code 1 is its verdict (fail), not a failure to run.
     pub fn wait_all(&mut self, timeout: Duration) -> Result<()> {
         let mut failed = Vec::new();
         for p in &mut self.list {
             match p.wait(timeout) {
                 Ok(s) if s.success() => {}
+                Ok(s) if p.kind == Kind::Monitor && s.code() == Some(1) => {}
                 Ok(s) => failed.push(format!("{} exited with {s}", p.name)),
                 Err(e) => failed.push(format!("{e:#}")),
             }

@@ -39,6 +39,8 @@ pub struct Row {
     pub procs: Option<[KindStats; 3]>,
     /// CPU of all the run's processes per tick, µs.
     pub cpu_per_tick_us: Option<f64>,
+    /// The monitor's verdict.
+    pub verdict: &'static str,
 }
 
 impl Row {
@@ -58,6 +60,7 @@ impl Row {
             overruns: 0,
             procs: None,
             cpu_per_tick_us: None,
+            verdict: "-",
         }
     }
 
@@ -81,6 +84,7 @@ impl Row {
             overruns: o.world.overruns,
             procs: Some([o.world_proc, o.agent_proc, o.monitor_proc]),
             cpu_per_tick_us: o.cpu_per_tick_us,
+            verdict: o.verdict,
         }
     }
 
@@ -269,6 +273,7 @@ impl Report {
                 "CPU per tick (all processes)",
                 "CPU per tick / nproc",
                 "missed",
+                "verdict",
             ],
             self.section("lockstep").map(|r| {
                 vec![
@@ -282,6 +287,7 @@ impl Report {
                     opt(r.cpu_per_tick_us, us),
                     opt(r.cpu_per_tick_us, |c| us(c / self.nproc)),
                     r.late.0.to_string(),
+                    r.verdict.into(),
                 ]
             }),
         );
@@ -300,6 +306,7 @@ impl Report {
                 "missed deadlines",
                 "world overruns",
                 "CPU per tick (all processes)",
+                "verdict",
             ],
             self.section("realtime").map(|r| {
                 vec![
@@ -314,6 +321,7 @@ impl Report {
                     format!("{} of {} ({:.3} %)", r.late.0, r.late.1, r.late_pct()),
                     r.overruns.to_string(),
                     opt(r.cpu_per_tick_us, us),
+                    r.verdict.into(),
                 ]
             }),
         );
@@ -369,14 +377,14 @@ impl Report {
     /// Every row as CSV.
     pub fn csv(&self) -> String {
         let mut s = String::from(
-            "section,topology,agent,n,rate_hz,ticks,ticks_per_sec,count,p50_us,p99_us,max_us,mean_us,floor_p50_us,ratio_p50,cpu_per_tick_us,late,slots,overruns,world_rss_mib,world_threads,world_cpu,agent_rss_mib,agent_threads,agent_cpu,monitor_rss_mib,monitor_threads,monitor_cpu\n",
+            "section,topology,agent,n,rate_hz,ticks,ticks_per_sec,count,p50_us,p99_us,max_us,mean_us,floor_p50_us,ratio_p50,cpu_per_tick_us,late,slots,overruns,verdict,world_rss_mib,world_threads,world_cpu,agent_rss_mib,agent_threads,agent_cpu,monitor_rss_mib,monitor_threads,monitor_cpu\n",
         );
         let f = |v: Option<f64>| v.map(|x| format!("{x:.3}")).unwrap_or_default();
         for r in &self.rows {
             let d = r.time_us;
             let _ = write!(
                 s,
-                "{},{},{},{},{},{},{:.3},{},{},{},{},{},{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{:.3},{},{},{},{},{},{},{},{},{},{},{},{}",
                 r.section,
                 r.topology.name(),
                 r.agent,
@@ -394,7 +402,8 @@ impl Report {
                 f(r.cpu_per_tick_us),
                 r.late.0,
                 r.late.1,
-                r.overruns
+                r.overruns,
+                r.verdict
             );
             match r.procs {
                 Some(ps) => {

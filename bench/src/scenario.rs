@@ -221,6 +221,8 @@ pub struct Outcome {
     /// CPU time of every process of the run (world, agents, monitor) per tick, over the
     /// ticks the probe timed, µs.
     pub cpu_per_tick_us: Option<f64>,
+    /// The monitor's verdict (`pass`, `fail`): under load, realtime runs miss commands.
+    pub verdict: &'static str,
 }
 
 /// A ring of `n` agents (radius 1) starting rotated, scaled and perturbed, around a target
@@ -427,5 +429,6 @@ pub fn run(spec: &Spec, bins: &Bins, dir: &Path, router: Option<&str>) -> Result
         agent_proc: kind_stats(&procs, Kind::Agent, hz),
         monitor_proc: kind_stats(&procs, Kind::Monitor, hz),
         cpu_per_tick_us,
+        verdict: procs.verdict(),
     })
 }
