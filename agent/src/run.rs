@@ -9,6 +9,7 @@ use enclose_core::control::Controller;
 use enclose_core::keys::{Keys, Role};
 use enclose_core::session::{join_run, watch_world, wire_encoding, DefaultRole, Joined};
 use enclose_core::wire::{self, Command, Header, Limits, NodeId, Observation, Telemetry};
+use zenoh::pubsub::Publisher;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::Wait;
 
@@ -29,12 +30,142 @@ pub struct AgentSummary {
 }
 
 enum Event {
+    /// An observation for the main thread.
     Obs(Vec<u8>),
     World(bool),
 }
 
 fn z(e: zenoh::Error) -> anyhow::Error {
     anyhow::anyhow!("{e}")
+}
+
+/// Everything one observation needs, with buffers reused from tick to tick. The main thread
+/// answers, after taking every observation waiting and skipping to the newest, so that an
+/// agent that fell behind does not work through a backlog of stale ones.
+struct Responder {
+    agent_id: usize,
+    brain: Brain,
+    limits: Limits,
+    cmd_pub: Publisher<'static>,
+    telemetry_pub: Publisher<'static>,
+    summary: AgentSummary,
+    last_tick: Option<u64>,
+    seq: u64,
+    scratch: Vec<enclose_core::Vec2>,
+    buf: Vec<u8>,
+    /// The run's last observation was answered: the agent may leave with the world.
+    answered_last: bool,
+}
+
+/// How often a stream of rejections is logged: the first few, then every hundredth.
+fn worth_logging(count: u64) -> bool {
+    count <= 5 || count % 100 == 0
+}
+
+impl Responder {
+    /// Decode one observation and check it is newer than the last one answered (and than
+    /// `newer_than`, one already taken from the same batch); a bad or stale one is counted
+    /// as rejected and `None`.
+    fn accept(&mut self, bytes: &[u8], newer_than: Option<u64>) -> Option<Observation> {
+        let k = self.agent_id;
+        let obs: Observation = match wire::decode(bytes, &self.limits) {
+            Ok(o) => o,
+            Err(e) => {
+                self.summary.rejected += 1;
+                if worth_logging(self.summary.rejected) {
+                    tracing::warn!(
+                        agent_id = k,
+                        rejected = self.summary.rejected,
+                        "dropped an observation: {e}"
+                    );
+                }
+                return None;
+            }
+        };
+        let tick = obs.header.tick;
+        if self.last_tick.is_some_and(|t| tick <= t) || newer_than == Some(tick) {
+            self.summary.rejected += 1;
+            if worth_logging(self.summary.rejected) {
+                tracing::warn!(
+                    agent_id = k,
+                    tick,
+                    rejected = self.summary.rejected,
+                    "dropped an observation not newer than one already answered (a replay, duplicate or reordered message)"
+                );
+            }
+            return None;
+        }
+        Some(obs)
+    }
+
+    /// Decode every observation waiting (so that every bad or stale one is counted) and
+    /// answer only the newest fresh one; older fresh ones are skipped (realtime, or a
+    /// paused agent catching up).
+    fn on_batch(&mut self, batch: &[Vec<u8>]) -> Result<()> {
+        let mut best: Option<Observation> = None;
+        for bytes in batch {
+            let Some(obs) = self.accept(bytes, best.as_ref().map(|b| b.header.tick)) else {
+                continue;
+            };
+            match &best {
+                Some(b) if b.header.tick > obs.header.tick => self.summary.skipped += 1,
+                Some(_) => {
+                    self.summary.skipped += 1;
+                    best = Some(obs);
+                }
+                None => best = Some(obs),
+            }
+        }
+        match best {
+            Some(obs) => self.answer(&obs),
+            None => Ok(()),
+        }
+    }
+
+    /// Fit, command, publish.
+    fn answer(&mut self, obs: &Observation) -> Result<()> {
+        let k = self.agent_id;
+        self.last_tick = Some(obs.header.tick);
+        self.answered_last |= obs.last;
+        let response = match self.brain.respond(obs, &mut self.scratch) {
+            Ok(r) => r,
+            Err(e) => {
+                self.summary.degenerate += 1;
+                tracing::warn!(
+                    agent_id = k,
+                    tick = obs.header.tick,
+                    "no command this tick: {e}"
+                );
+                return Ok(());
+            }
+        };
+        let command = Command {
+            header: Header::new(NodeId::Agent(k as u32), obs.header.tick, self.seq),
+            velocity: [response.velocity.x, response.velocity.y],
+        };
+        wire::encode_into(&command, &mut self.buf)?;
+        self.cmd_pub
+            .put(self.buf.as_slice())
+            .wait()
+            .map_err(z)
+            .context("publishing a command")?;
+        let telemetry = Telemetry {
+            header: Header::new(NodeId::Agent(k as u32), obs.header.tick, self.seq),
+            alpha_o: response.alpha_o,
+            s_o: response.s_o,
+            rejected: self.summary.rejected,
+            degenerate: self.summary.degenerate,
+        };
+        wire::encode_into(&telemetry, &mut self.buf)?;
+        self.telemetry_pub
+            .put(self.buf.as_slice())
+            .wait()
+            .map_err(z)
+            .context("publishing telemetry")?;
+        self.seq += 1;
+        self.summary.commands += 1;
+        Ok(())
+    }
 }
 
 /// Run one agent until the world leaves.
@@ -99,9 +230,25 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
         .congestion_control(CongestionControl::Drop)
         .wait()
         .map_err(z)?;
+    let mut responder = Responder {
+        agent_id: k,
+        brain,
+        limits: Limits { n_agents: n },
+        cmd_pub,
+        telemetry_pub,
+        summary: AgentSummary::default(),
+        last_tick: None,
+        seq: 0,
+        scratch: Vec::with_capacity(n),
+        buf: Vec::with_capacity(64),
+        answered_last: false,
+    };
     let obs_tx = tx;
     let _obs_sub = session
         .declare_subscriber(keys.obs(k))
+        // Answered on the main thread, never in Zenoh's callback: with the one-worker runtime
+        // a blocking put from the callback starves Zenoh's own transmit task, and after a
+        // stall (a paused process catching up) Zenoh closes the transport.
         .callback(move |s| {
             let _ = obs_tx.send(Event::Obs(s.payload().to_bytes().into_owned()));
         })
@@ -114,12 +261,6 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
         .map_err(z)?;
     tracing::info!(agent_id = k, swarm = %args.swarm, law = %controller.law(), "agent joined");
 
-    let limits = Limits { n_agents: n };
-    let mut summary = AgentSummary::default();
-    let mut last_tick: Option<u64> = None;
-    let mut seq = 0u64;
-    let mut scratch = Vec::with_capacity(n);
-    let mut buf = Vec::with_capacity(64);
     // Across a declared router restart the world's token vanishes for a while: wait for it
     // that long before leaving (unless the run's last tick was answered).
     let grace = Duration::from_secs_f64(enclose_core::faults::world_grace_secs(
@@ -127,7 +268,7 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
         config.clock.dt_secs,
     ));
     let mut world_gone: Option<Instant> = None;
-    let mut answered_last = false;
+    let mut failure = None;
     'run: loop {
         let first = match world_gone {
             Some(since) => {
@@ -147,113 +288,45 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
                 Err(_) => break 'run,
             },
         };
-        // Take everything that has arrived and answer only the newest observation: in
-        // realtime the older ones are superseded; in lockstep several are only queued
-        // after a stall (a paused process) or a reorder or duplicate. Every message is
-        // decoded, so every bad or stale one is counted.
-        let mut batch = vec![first];
-        batch.extend(rx.try_iter());
-        let mut best: Option<Observation> = None;
-        for event in batch {
-            let bytes = match event {
-                Event::World(false) if answered_last || grace.is_zero() => break 'run,
-                Event::World(false) => {
-                    tracing::warn!(
-                        agent_id = k,
-                        "the world's token is gone: waiting up to {grace:?} for it"
-                    );
-                    world_gone = Some(Instant::now());
-                    continue;
+        // Realtime: take every observation waiting and answer only the newest.
+        let mut batch = Vec::new();
+        let mut next = Some(first);
+        while let Some(event) = next.take() {
+            match event {
+                Event::Obs(bytes) => {
+                    batch.push(bytes);
+                    next = rx.try_recv().ok();
                 }
-                Event::World(true) => {
-                    if world_gone.take().is_some() {
-                        tracing::info!(agent_id = k, "the world is back");
+                Event::World(present) => {
+                    if !present && (responder.answered_last || grace.is_zero()) {
+                        break 'run;
                     }
-                    continue;
-                }
-                Event::Obs(bytes) => bytes,
-            };
-            let obs: Observation = match wire::decode(&bytes, &limits) {
-                Ok(o) => o,
-                Err(e) => {
-                    summary.rejected += 1;
-                    if summary.rejected <= 5 || summary.rejected % 100 == 0 {
+                    if !present {
                         tracing::warn!(
                             agent_id = k,
-                            rejected = summary.rejected,
-                            "dropped an observation: {e}"
+                            "the world's token is gone: waiting up to {grace:?} for it"
                         );
+                        world_gone = Some(Instant::now());
+                    } else if world_gone.take().is_some() {
+                        tracing::info!(agent_id = k, "the world is back");
                     }
-                    continue;
                 }
-            };
-            let tick = obs.header.tick;
-            if last_tick.is_some_and(|t| tick <= t)
-                || best.as_ref().is_some_and(|b| b.header.tick == tick)
-            {
-                summary.rejected += 1;
-                if summary.rejected <= 5 || summary.rejected % 100 == 0 {
-                    tracing::warn!(
-                        agent_id = k,
-                        tick,
-                        rejected = summary.rejected,
-                        "dropped an observation not newer than one already answered (a replay, duplicate or reordered message)"
-                    );
-                }
-                continue;
-            }
-            match &best {
-                Some(b) if b.header.tick > tick => summary.skipped += 1,
-                Some(_) => {
-                    summary.skipped += 1;
-                    best = Some(obs);
-                }
-                None => best = Some(obs),
             }
         }
-        let Some(obs) = best else { continue };
-        last_tick = Some(obs.header.tick);
-        answered_last |= obs.last;
-        let response = match brain.respond(&obs, &mut scratch) {
-            Ok(r) => r,
-            Err(e) => {
-                summary.degenerate += 1;
-                tracing::warn!(
-                    agent_id = k,
-                    tick = obs.header.tick,
-                    "no command this tick: {e}"
-                );
-                continue;
+        if !batch.is_empty() {
+            if let Err(e) = responder.on_batch(&batch) {
+                failure = Some(e);
+                break;
             }
-        };
-        let command = Command {
-            header: Header::new(NodeId::Agent(k as u32), obs.header.tick, seq),
-            velocity: [response.velocity.x, response.velocity.y],
-        };
-        wire::encode_into(&command, &mut buf)?;
-        cmd_pub
-            .put(buf.as_slice())
-            .wait()
-            .map_err(z)
-            .context("publishing a command")?;
-        let telemetry = Telemetry {
-            header: Header::new(NodeId::Agent(k as u32), obs.header.tick, seq),
-            alpha_o: response.alpha_o,
-            s_o: response.s_o,
-            rejected: summary.rejected,
-            degenerate: summary.degenerate,
-        };
-        wire::encode_into(&telemetry, &mut buf)?;
-        telemetry_pub
-            .put(buf.as_slice())
-            .wait()
-            .map_err(z)
-            .context("publishing telemetry")?;
-        seq += 1;
-        summary.commands += 1;
+        }
     }
+    drop(_obs_sub);
     if let Err(e) = session.close().wait() {
         tracing::debug!("closing the session: {e}");
     }
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    let summary = responder.summary.clone();
     Ok(summary)
 }
