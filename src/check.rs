@@ -84,7 +84,13 @@ pub fn check(path: &Path) -> ExitCode {
                 }
                 println!("  (the theorem then does not rule collisions out; the monitor still checks them)");
             }
-            let verdict = if s.speed_holds(max_speed) {
+            let external = matches!(
+                c.target,
+                enclose_core::target::TargetMotion::External { .. }
+            );
+            let verdict = if external {
+                "unknown before the run (an external target)"
+            } else if s.speed_holds(max_speed) {
                 "HOLDS"
             } else {
                 "FAILS"

@@ -218,3 +218,97 @@ fn python_mcap_reads_the_recording_and_replay_reproduces_the_report() {
     );
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// An external target driven by the Python `eclipse-zenoh` client: the world takes the
+/// newest published JSON position each tick, rejects malformed ones and keeps the last good
+/// one, and the monitor's invariants hold while the target moves as the client says.
+#[test]
+fn python_zenoh_drives_an_external_target() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = three_agents(
+        "ext",
+        "fixed",
+        0.0,
+        300,
+        "mode = \"realtime\"",
+        "frames = \"random\"\nseed = 2",
+    )
+    .replace(
+        "motion = \"sinusoid\"\nstart = [0.5, 0.3]\nvelocity = [0.0, 0.0]\namplitude = [0.5, 0.5]\nomega = [0.5, 1.0]\nphase = [0.0, 0.0]",
+        "motion = \"external\"\nstart = [0.5, 0.3]",
+    );
+    assert!(text.contains("external"));
+    let config = write_config(dir.path(), "ext.toml", &text);
+    let out = dir.path().join("run");
+    let port = free_port();
+    let name = swarm("ext");
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let mut driver = Command::new(python())
+        .arg(repo().join("tests/python/drive_target.py"))
+        .args([&endpoint, &name])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .unwrap();
+    let mut cmd = enclose();
+    cmd.arg("run").arg(&config).arg("--out").arg(&out).args([
+        "--swarm",
+        &name,
+        "--port",
+        &port.to_string(),
+    ]);
+    let o = run_with_timeout(cmd, Duration::from_secs(120));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let line = std::io::BufReader::new(driver.stdout.take().unwrap())
+        .lines()
+        .next()
+        .expect("the driver reports what it sent")
+        .unwrap();
+    assert!(driver.wait().unwrap().success());
+    let sent: serde_json::Value = serde_json::from_str(&line).unwrap();
+    let positions: Vec<(f64, f64)> = sent["sent"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| (p[0].as_f64().unwrap(), p[1].as_f64().unwrap()))
+        .collect();
+    let (header, rows) = trajectory(&out);
+    let (tx, ty) = (column(&header, "target_x"), column(&header, "target_y"));
+    let mut seen = std::collections::BTreeSet::new();
+    for row in &rows {
+        let p = (row[tx], row[ty]);
+        assert!(
+            p == (0.5, 0.3) || positions.contains(&p),
+            "tick {}: target at {p:?}, never published",
+            row[0]
+        );
+        seen.insert(format!("{:.6}", p.0));
+    }
+    // The target moved as the client said: many distinct published positions, in order.
+    assert!(
+        seen.len() > 50,
+        "only {} distinct target positions",
+        seen.len()
+    );
+    let xs: Vec<f64> = rows.iter().map(|r| r[tx]).collect();
+    assert!(
+        xs.windows(2).all(|w| w[1] >= w[0]),
+        "the target went backwards"
+    );
+    let world: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("world.json")).unwrap()).unwrap();
+    let malformed = sent["malformed"].as_u64().unwrap();
+    assert!(malformed > 0);
+    // Those sent while the world listened were all rejected (a few may predate it).
+    let rejected = world["target_rejected"].as_u64().unwrap();
+    assert!(
+        rejected > 0 && rejected <= malformed,
+        "{rejected} of {malformed}"
+    );
+}

@@ -114,6 +114,11 @@ impl Keys {
         format!("{}/alive/{}/*", self.prefix, role.segment())
     }
 
+    /// Where an `external` target's position comes from (anyone may publish it).
+    pub fn target(&self) -> String {
+        format!("{}/target", self.prefix)
+    }
+
     /// The monitor's JSON status stream.
     pub fn monitor_status(&self) -> String {
         format!("{}/monitor/status", self.prefix)

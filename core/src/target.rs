@@ -75,6 +75,13 @@ pub enum TargetMotion {
         #[serde(default = "default_turn_std")]
         turn_std: f64,
     },
+    /// Driven from outside: the newest position published on `enclose/<swarm>/target`
+    /// (JSON `[x, y]` or `{"x": .., "y": ..}`), `start` until the first one arrives. Not
+    /// reproducible: where the target is at a tick depends on when the positions arrive.
+    External {
+        /// Position until the first external one.
+        start: [f64; 2],
+    },
 }
 
 fn default_turn_std() -> f64 {
@@ -106,7 +113,9 @@ impl TargetMotion {
     /// Check the parameters: finite numbers, positive speeds, at least two waypoints.
     pub fn validate(&self) -> Result<(), MotionError> {
         match self {
-            TargetMotion::Static { start } => finite("start", start),
+            TargetMotion::Static { start } | TargetMotion::External { start } => {
+                finite("start", start)
+            }
             TargetMotion::Linear { start, velocity } => {
                 finite("start", start)?;
                 finite("velocity", velocity)
@@ -196,6 +205,7 @@ pub struct TargetPath {
     motion: TargetMotion,
     dt_secs: f64,
     walk: Option<Walk>,
+    external: Option<Vec2>,
 }
 
 #[derive(Debug, Clone)]
@@ -230,7 +240,13 @@ impl TargetPath {
             motion,
             dt_secs,
             walk,
+            external: None,
         }
+    }
+
+    /// An `external` target's newest position (ignored by the other motions).
+    pub fn set_external(&mut self, position: Vec2) {
+        self.external = Some(position);
     }
 
     /// Position at tick `k` (t = k dt).
@@ -239,6 +255,7 @@ impl TargetPath {
         let v = |a: [f64; 2]| Vec2::new(a[0], a[1]);
         match &self.motion {
             TargetMotion::Static { start } => v(*start),
+            TargetMotion::External { start } => self.external.unwrap_or_else(|| v(*start)),
             TargetMotion::Linear { start, velocity } => v(*start) + v(*velocity) * t,
             TargetMotion::Sinusoid {
                 start,

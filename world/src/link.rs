@@ -4,13 +4,14 @@
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use enclose_core::keys::{Keys, Role};
 use enclose_core::session::wire_encoding;
 use enclose_core::wire::{self, Command, Header, Limits, Manifest, NodeId};
+use enclose_core::Vec2;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::{CongestionControl, Priority};
@@ -70,6 +71,8 @@ pub struct WorldLink {
     _agents: Subscriber<()>,
     _monitors: Subscriber<()>,
     _injectors: Subscriber<()>,
+    _target: Option<Subscriber<()>>,
+    external: Arc<ExternalTarget>,
     _token: LivelinessToken,
     buf: Vec<u8>,
 }
@@ -100,10 +103,52 @@ fn liveliness_watcher(
         })
 }
 
+/// The newest position an outside program published for an `external` target.
+#[derive(Debug, Default)]
+struct ExternalTarget {
+    newest: Mutex<Option<Vec2>>,
+    rejected: AtomicU64,
+}
+
+impl ExternalTarget {
+    /// Take a JSON `[x, y]` or `{"x": .., "y": ..}` of finite numbers; count anything else.
+    fn offer(&self, bytes: &[u8]) {
+        match parse_target(bytes) {
+            Some(p) => *self.newest.lock().unwrap_or_else(|e| e.into_inner()) = Some(p),
+            None => {
+                let n = self.rejected.fetch_add(1, Ordering::Relaxed) + 1;
+                if n <= 5 || n % 100 == 0 {
+                    tracing::warn!(rejected = n, "rejected an external target position: expected JSON [x, y] or {{\"x\": .., \"y\": ..}} of finite numbers");
+                }
+            }
+        }
+    }
+}
+
+/// A target position from JSON: `[x, y]` or `{"x": x, "y": y}`, finite.
+pub fn parse_target(bytes: &[u8]) -> Option<Vec2> {
+    #[derive(serde::Deserialize)]
+    #[serde(untagged)]
+    enum Json {
+        Pair([f64; 2]),
+        Named { x: f64, y: f64 },
+    }
+    let p = match serde_json::from_slice::<Json>(bytes).ok()? {
+        Json::Pair([x, y]) | Json::Named { x, y } => Vec2::new(x, y),
+    };
+    (p.x.is_finite() && p.y.is_finite()).then_some(p)
+}
+
 impl WorldLink {
     /// Declare everything. The liveliness token comes last, so that whoever sees it can
     /// already query the manifest and reach our subscribers.
-    pub fn open(session: &Session, keys: &Keys, manifest: Manifest, qos: Qos) -> Result<Self> {
+    pub fn open(
+        session: &Session,
+        keys: &Keys,
+        manifest: Manifest,
+        qos: Qos,
+        external_target: bool,
+    ) -> Result<Self> {
         let n = manifest.n_agents as usize;
         let z = |e: zenoh::Error| anyhow::anyhow!("{e}");
         let (tx, events) = mpsc::channel();
@@ -188,6 +233,20 @@ impl WorldLink {
             .wait()
             .map_err(z)
             .context("declaring the command subscriber")?;
+        let external = Arc::new(ExternalTarget::default());
+        let target = if external_target {
+            let sink = external.clone();
+            Some(
+                session
+                    .declare_subscriber(keys.target())
+                    .callback(move |sample| sink.offer(&sample.payload().to_bytes()))
+                    .wait()
+                    .map_err(z)
+                    .context("declaring the external target's subscriber")?,
+            )
+        } else {
+            None
+        };
         let agents = liveliness_watcher(session, keys, Role::Agent, tx.clone())?;
         let monitors = liveliness_watcher(session, keys, Role::Monitor, tx.clone())?;
         let injectors = liveliness_watcher(session, keys, Role::Injector, tx)?;
@@ -208,6 +267,8 @@ impl WorldLink {
             _agents: agents,
             _monitors: monitors,
             _injectors: injectors,
+            _target: target,
+            external,
             _token: token,
             buf: Vec::with_capacity(256),
         })
@@ -226,6 +287,16 @@ impl WorldLink {
     /// An event if one is already waiting.
     pub fn try_event(&self) -> Option<Event> {
         self.events.try_recv().ok()
+    }
+
+    /// The newest external target position, and how many were rejected so far.
+    pub fn external_target(&self) -> (Option<Vec2>, u64) {
+        let newest = *self
+            .external
+            .newest
+            .lock()
+            .unwrap_or_else(|p| p.into_inner());
+        (newest, self.external.rejected.load(Ordering::Relaxed))
     }
 
     /// Whether the session is connected to a Zenoh router now.

@@ -49,6 +49,8 @@ pub struct WorldSummary {
     pub non_finite: u64,
     /// The world-side faults and how often each acted.
     pub faults: Vec<FaultTally>,
+    /// External target positions rejected (not JSON `[x, y]` of finite numbers).
+    pub target_rejected: u64,
     /// Times the world lost its Zenoh router (lockstep waits for it and for every agent to
     /// come back): (tick, seconds until the swarm was whole again).
     pub router_outages: Vec<(u64, f64)>,
@@ -142,7 +144,17 @@ pub fn run_world(args: &WorldArgs, config: &Config, config_text: &str) -> Result
         n_agents: n as u32,
         config_toml: config_text.to_string(),
     };
-    let mut link = WorldLink::open(&session, &keys, manifest, qos)?;
+    let external = matches!(
+        config.target,
+        enclose_core::target::TargetMotion::External { .. }
+    );
+    let mut link = WorldLink::open(&session, &keys, manifest, qos, external)?;
+    if external {
+        tracing::info!(
+            "the target is external: publish its position as JSON [x, y] on {}",
+            keys.target()
+        );
+    }
     let wait_monitor = config.clock.wait_for_monitor && !args.no_monitor;
     tracing::info!(swarm = %args.swarm, agents = n, mode = ?config.clock.mode, "world up, waiting for {n} agents{}", if wait_monitor { " and a monitor" } else { "" });
 
@@ -215,6 +227,7 @@ pub fn run_world(args: &WorldArgs, config: &Config, config_text: &str) -> Result
         non_finite: 0,
         faults: Vec::new(),
         router_outages: Vec::new(),
+        target_rejected: 0,
     };
     // Runs through a router (the world a client of it) ride out a router restart.
     let via_router = link.has_router();
@@ -258,6 +271,7 @@ pub fn run_world(args: &WorldArgs, config: &Config, config_text: &str) -> Result
         )?,
     }
     summary.non_finite = sim.non_finite();
+    summary.target_rejected = link.external_target().1;
     summary.faults = plan.tallies().to_vec();
     summary.wall_secs = started.elapsed().as_secs_f64();
     summary.ticks_per_sec = summary.ticks as f64 / summary.wall_secs.max(1e-9);
@@ -357,6 +371,14 @@ fn publish_observations(
         }
     }
     Ok(outgoing)
+}
+
+/// Take an external target's newest position for this tick (its observations and its state
+/// must see the same target).
+fn refresh_target(link: &WorldLink, sim: &mut Simulation) {
+    if let (Some(p), _) = link.external_target() {
+        sim.set_external_target(p);
+    }
 }
 
 /// One agent's answer to a tick: velocity in its frame, the age of the observation it
@@ -483,6 +505,7 @@ fn lockstep(
                 await_reconnect(config, link, presence, summary, tick, with_monitor);
             }
         }
+        refresh_target(link, sim);
         let (answers, expected) = exchange(config, link, sim, plan, presence, summary, tick, last)?;
         for (k, a) in answers.iter().enumerate() {
             if a.is_none() && expected[k] {
@@ -600,6 +623,7 @@ fn realtime(
                 }
             }
         }
+        refresh_target(link, sim);
         let now = Instant::now();
         for (k, held) in pending.iter_mut().enumerate() {
             held.retain(|p| {

@@ -59,6 +59,11 @@ impl Simulation {
         self.target.position(tick) + self.target_offset
     }
 
+    /// An `external` target's newest position (ignored by the other motions).
+    pub fn set_external_target(&mut self, position: Vec2) {
+        self.target.set_external(position);
+    }
+
     /// Displace the target by `offset` from now on (a `target-jump` fault; zero otherwise).
     pub fn set_target_offset(&mut self, offset: Vec2) {
         self.target_offset = offset;
