@@ -325,9 +325,10 @@ fn markdown(name: &str, rows: &[Row]) -> String {
     md
 }
 
-#[allow(clippy::print_stdout)]
 fn say(line: &str) {
-    println!("{line}");
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(out, "{line}");
 }
 
 /// Run the campaign; the exit code is 0 when every run could be carried out (whatever

@@ -76,9 +76,11 @@ fn sibling(name: &str) -> Result<PathBuf> {
     Ok(path)
 }
 
-#[allow(clippy::print_stdout)]
+/// A line for the user on stdout; a closed pipe (`enclose run ... | head`) is not an error.
 fn say(line: &str) {
-    println!("{line}");
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(out, "{line}");
 }
 
 /// Run and map the outcome to the exit code.

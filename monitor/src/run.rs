@@ -42,11 +42,12 @@ fn z(e: zenoh::Error) -> anyhow::Error {
     anyhow::anyhow!("{e}")
 }
 
-/// A progress line for people and for the launcher (stdout, not a log).
-#[allow(clippy::print_stdout)]
+/// A progress line for people and for the launcher (stdout, not a log). Whoever reads it
+/// may go away (a closed pipe): the monitor goes on, it never dies of its own progress.
 fn progress(line: &str) {
-    println!("{line}");
-    let _ = std::io::stdout().flush();
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(out, "{line}");
+    let _ = out.flush();
 }
 
 fn progress_line(analyzer: &Analyzer, elapsed_secs: f64) -> Option<String> {
