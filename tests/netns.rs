@@ -7,7 +7,6 @@
 
 mod common;
 
-use std::io::BufRead;
 use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
