@@ -12,6 +12,7 @@ mod inject;
 mod launch;
 mod process_faults;
 mod router;
+mod secure;
 mod watch;
 
 use std::path::PathBuf;
@@ -52,6 +53,9 @@ enum Command {
     Inject(inject::InjectArgs),
     /// A Zenoh router (router mode, Zenoh's own routing) for runs across machines.
     Router(router::RouterArgs),
+    /// Write a secure deployment for N agents: router config with user/password
+    /// authentication and a default-deny ACL, credentials, one client config per process.
+    SecureConfig(secure::SecureArgs),
     /// Follow a run live in a terminal view (the monitor's JSON status over Zenoh).
     Watch(watch::WatchArgs),
     /// Run the monitor's analysis again over a run's recording.mcap and write its report.
@@ -72,6 +76,18 @@ fn main() -> ExitCode {
         Command::Check { config } => check::check(&config),
         Command::Replay { recording, out } => replay(&recording, out),
         Command::Campaign(args) => campaign::run(&args),
+        Command::SecureConfig(args) => match secure::write(&args) {
+            Ok(files) => {
+                for f in files {
+                    tracing::info!("wrote {}", f.display());
+                }
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                ExitCode::from(EXIT_RUN_ERROR)
+            }
+        },
         Command::Router(args) => match router::run(&args) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {

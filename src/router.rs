@@ -10,8 +10,9 @@ use zenoh::Wait;
 /// Arguments of `enclose router`.
 #[derive(Debug, clap::Args)]
 pub struct RouterArgs {
-    /// Endpoint to listen on (repeatable), e.g. `tcp/0.0.0.0:7447`.
-    #[arg(long, value_name = "ENDPOINT", default_value = enclose_core::session::DEFAULT_ENDPOINT)]
+    /// Endpoint to listen on (repeatable), e.g. `tcp/0.0.0.0:7447` [default: the config
+    /// file's, else tcp/127.0.0.1:7447].
+    #[arg(long, value_name = "ENDPOINT")]
     pub listen: Vec<String>,
     /// A stock Zenoh JSON5 configuration file (ACLs, TLS...); `--listen` applies on top.
     #[arg(long, value_name = "FILE")]
@@ -21,9 +22,13 @@ pub struct RouterArgs {
 /// Run a router until Ctrl-C or SIGTERM.
 #[allow(clippy::print_stdout)]
 pub fn run(args: &RouterArgs) -> Result<()> {
+    let mut listen = args.listen.clone();
+    if listen.is_empty() && args.zenoh_config.is_none() {
+        listen.push(enclose_core::session::DEFAULT_ENDPOINT.to_string());
+    }
     let zenoh = ZenohArgs {
         mode: Some("router".into()),
-        listen: args.listen.clone(),
+        listen: listen.clone(),
         zenoh_config: args.zenoh_config.clone(),
         ..Default::default()
     };
@@ -38,7 +43,11 @@ pub fn run(args: &RouterArgs) -> Result<()> {
     // The line a launcher or a test waits for.
     println!(
         "enclose router: listening on {} (zid {})",
-        args.listen.join(", "),
+        if listen.is_empty() {
+            "the config file's endpoints".to_string()
+        } else {
+            listen.join(", ")
+        },
         session.zid()
     );
     let _ = rx.recv();

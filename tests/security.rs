@@ -1,0 +1,207 @@
+//! The secure deployment (`enclose secure-config`): clients only, user/password
+//! authentication, a default-deny ACL on the router. A real client we did not write (Python
+//! `eclipse-zenoh`) attacks it; each test asserts what reached the world.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use common::*;
+
+const CONFIG: &str = r#"name = "secure"
+[swarm]
+law = "fixed"
+gain = 1.0
+pattern = [[0.0, 0.0], [1.0, 0.0], [0.5, 1.0]]
+initial = [[0.1, 0.2], [1.3, -0.1], [0.4, 1.5]]
+[target]
+motion = "static"
+start = [0.5, 0.3]
+[clock]
+mode = "realtime"
+steps = 350
+"#;
+
+/// The secure files for `swarm` on a free port, a router started from them, and the
+/// endpoint.
+fn deploy(dir: &Path, swarm: &str) -> (Proc, String) {
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let o = enclose()
+        .args([
+            "secure-config",
+            "--agents",
+            "3",
+            "--swarm",
+            swarm,
+            "--endpoint",
+            &endpoint,
+        ])
+        .arg("--out")
+        .arg(dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut c = enclose();
+    c.args(["router", "--zenoh-config", "router.json5"])
+        .current_dir(dir);
+    let mut router = Proc::start("router", c, &dir.join("router.log"));
+    let line = router.lines().next().unwrap().unwrap();
+    assert!(line.contains("listening"), "{line}");
+    (router, endpoint)
+}
+
+fn credentials(dir: &Path, user: &str) -> String {
+    std::fs::read_to_string(dir.join("users.txt"))
+        .unwrap()
+        .lines()
+        .find_map(|l| l.strip_prefix(&format!("{user}:")).map(str::to_string))
+        .unwrap()
+}
+
+#[test]
+fn a_client_without_credentials_cannot_connect() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut router, endpoint) = deploy(dir.path(), "sec-none");
+    let o = Command::new(python())
+        .arg(repo().join("tests/python/rogue_client.py"))
+        .args([&endpoint, "sec-none", "no-credentials"])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    let v: serde_json::Value =
+        serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("{e}: {out}"));
+    assert_eq!(v["connected"], false, "{v}");
+    // And with credentials the same client does connect: the refusal is the authentication.
+    let o = Command::new(python())
+        .arg("-c")
+        .arg(format!(
+            "import json,zenoh\nc=zenoh.Config()\nc.insert_json5('mode','\"client\"')\nc.insert_json5('connect/endpoints',json.dumps(['{endpoint}']))\nc.insert_json5('connect/exit_on_failure','true')\nc.insert_json5('connect/timeout_ms','3000')\nc.insert_json5('transport/auth/usrpwd/user','\"monitor\"')\nc.insert_json5('transport/auth/usrpwd/password',json.dumps('{}'))\ns=zenoh.open(c)\nprint('ok')\ns.close()",
+            credentials(dir.path(), "monitor")
+        ))
+        .output()
+        .unwrap();
+    assert_eq!(
+        String::from_utf8_lossy(&o.stdout).trim(),
+        "ok",
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    router.kill();
+}
+
+/// With agent 2's credentials a client cannot get a command onto agent 1's key: a probe
+/// with the monitor's rights hears none of them, the world applies none (agent 1 never
+/// jumps) and the run passes; its replay on its own key reaches the world and is rejected
+/// as stale.
+#[test]
+fn agent_credentials_cannot_spoof_another_agent_and_replays_are_rejected() {
+    let dir = tempfile::tempdir().unwrap();
+    let swarm = "sec-spoof";
+    let (mut router, _endpoint) = deploy(dir.path(), swarm);
+    let config = write_config(dir.path(), "run.toml", CONFIG);
+    let out = dir.path().join("out");
+    let cfg = |name: &str| {
+        dir.path()
+            .join(format!("{name}.json5"))
+            .to_str()
+            .unwrap()
+            .to_string()
+    };
+    let mut world = Proc::start(
+        "world",
+        {
+            let mut c = world();
+            c.arg(&config)
+                .args(["--swarm", swarm, "--zenoh-config", &cfg("world"), "--out"])
+                .arg(&out);
+            c
+        },
+        &dir.path().join("world.log"),
+    );
+    let mut agents: Vec<Proc> = (0..3)
+        .map(|k| {
+            let mut c = agent();
+            c.args([
+                "--id",
+                &k.to_string(),
+                "--swarm",
+                swarm,
+                "--zenoh-config",
+                &cfg(&format!("agent-{k}")),
+            ]);
+            Proc::start(
+                &format!("agent-{k}"),
+                c,
+                &dir.path().join(format!("agent-{k}.log")),
+            )
+        })
+        .collect();
+    let mut monitor = Proc::start(
+        "monitor",
+        {
+            let mut c = monitor();
+            c.args(["--swarm", swarm, "--zenoh-config", &cfg("monitor"), "--out"])
+                .arg(&out);
+            c
+        },
+        &dir.path().join("monitor.log"),
+    );
+    let endpoint = {
+        let text = std::fs::read_to_string(dir.path().join("agent-2.json5")).unwrap();
+        let start = text.find("tcp/").unwrap();
+        text[start..start + text[start..].find('"').unwrap()].to_string()
+    };
+    let rogue = Command::new(python())
+        .arg(repo().join("tests/python/rogue_client.py"))
+        .args([
+            &endpoint,
+            swarm,
+            "spoof",
+            "agent-2",
+            &credentials(dir.path(), "agent-2"),
+            "monitor",
+            &credentials(dir.path(), "monitor"),
+        ])
+        .stderr(Stdio::inherit())
+        .output()
+        .unwrap();
+    let out_text = String::from_utf8_lossy(&rogue.stdout);
+    let v: serde_json::Value =
+        serde_json::from_str(out_text.trim()).unwrap_or_else(|e| panic!("{e}: {out_text}"));
+    assert_eq!(v["sent_forged"], 200);
+    assert_eq!(
+        v["probe_forged"], 0,
+        "forged commands reached a subscriber: {v}"
+    );
+    assert_eq!(
+        monitor.wait(Duration::from_secs(120)).code(),
+        Some(0),
+        "the run failed"
+    );
+    world.wait(Duration::from_secs(60));
+    for a in agents.iter_mut() {
+        a.wait(Duration::from_secs(60));
+    }
+    let w: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("world.json")).unwrap()).unwrap();
+    // Nothing forged arrived (it would have been applied: future ticks), nothing was
+    // rejected; the replays on agent 2's own key did arrive and were stale.
+    assert_eq!(w["rejected"], 0, "{w}");
+    assert!(
+        w["stale"].as_u64().unwrap() >= v["sent_replays"].as_u64().unwrap(),
+        "{w}"
+    );
+    let (header, rows) = trajectory(&out);
+    let x = column(&header, "agent1_x");
+    let biggest = rows
+        .windows(2)
+        .map(|w| (w[1][x] - w[0][x]).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        biggest < 0.1,
+        "agent 1 jumped by {biggest}: a forged command was applied"
+    );
+    router.kill();
+}
