@@ -41,6 +41,16 @@ pub struct Row {
     pub cpu_per_tick_us: Option<f64>,
     /// The monitor's verdict.
     pub verdict: &'static str,
+    /// The machine's 1-minute load average when the row was measured (shared machines).
+    pub load: f64,
+}
+
+/// The 1-minute load average now.
+fn load_now() -> f64 {
+    std::fs::read_to_string("/proc/loadavg")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse().ok())
+        .unwrap_or(f64::NAN)
 }
 
 impl Row {
@@ -61,6 +71,7 @@ impl Row {
             procs: None,
             cpu_per_tick_us: None,
             verdict: "-",
+            load: load_now(),
         }
     }
 
@@ -85,6 +96,7 @@ impl Row {
             procs: Some([o.world_proc, o.agent_proc, o.monitor_proc]),
             cpu_per_tick_us: o.cpu_per_tick_us,
             verdict: o.verdict,
+            load: load_now(),
         }
     }
 
@@ -245,10 +257,11 @@ impl Report {
         let p99 = |r: &Row| opt(r.time_us, |d| us(d.p99));
         let max = |r: &Row| opt(r.time_us, |d| us(d.max));
         let ratio = |r: &Row| opt(r.ratio(), |x| format!("{x:.2}x"));
+        let load = |r: &Row| format!("{:.1}", r.load);
         table(
             &mut s,
             "Floor: Zenoh round trip, two processes, 64 B",
-            &["topology", "round trips", "p50", "p99", "max"],
+            &["topology", "round trips", "p50", "p99", "max", "load"],
             self.section("floor").map(|r| {
                 vec![
                     r.topology.name().into(),
@@ -256,6 +269,7 @@ impl Report {
                     p50(r),
                     p99(r),
                     max(r),
+                    load(r),
                 ]
             }),
         );
@@ -274,6 +288,7 @@ impl Report {
                 "CPU per tick / nproc",
                 "missed",
                 "verdict",
+                "load",
             ],
             self.section("lockstep").map(|r| {
                 vec![
@@ -288,6 +303,7 @@ impl Report {
                     opt(r.cpu_per_tick_us, |c| us(c / self.nproc)),
                     r.late.0.to_string(),
                     r.verdict.into(),
+                    load(r),
                 ]
             }),
         );
@@ -307,6 +323,7 @@ impl Report {
                 "world overruns",
                 "CPU per tick (all processes)",
                 "verdict",
+                "load",
             ],
             self.section("realtime").map(|r| {
                 vec![
@@ -322,6 +339,7 @@ impl Report {
                     r.overruns.to_string(),
                     opt(r.cpu_per_tick_us, us),
                     r.verdict.into(),
+                    load(r),
                 ]
             }),
         );
@@ -337,6 +355,7 @@ impl Report {
                 "ticks/s",
                 "p50 / floor p50",
                 "CPU per tick (all processes)",
+                "load",
             ],
             self.section("topology").map(|r| {
                 vec![
@@ -348,6 +367,7 @@ impl Report {
                     format!("{:.0}", r.ticks_per_sec),
                     ratio(r),
                     opt(r.cpu_per_tick_us, us),
+                    load(r),
                 ]
             }),
         );
@@ -377,14 +397,14 @@ impl Report {
     /// Every row as CSV.
     pub fn csv(&self) -> String {
         let mut s = String::from(
-            "section,topology,agent,n,rate_hz,ticks,ticks_per_sec,count,p50_us,p99_us,max_us,mean_us,floor_p50_us,ratio_p50,cpu_per_tick_us,late,slots,overruns,verdict,world_rss_mib,world_threads,world_cpu,agent_rss_mib,agent_threads,agent_cpu,monitor_rss_mib,monitor_threads,monitor_cpu\n",
+            "section,topology,agent,n,rate_hz,ticks,ticks_per_sec,count,p50_us,p99_us,max_us,mean_us,floor_p50_us,ratio_p50,cpu_per_tick_us,late,slots,overruns,verdict,load,world_rss_mib,world_threads,world_cpu,agent_rss_mib,agent_threads,agent_cpu,monitor_rss_mib,monitor_threads,monitor_cpu\n",
         );
         let f = |v: Option<f64>| v.map(|x| format!("{x:.3}")).unwrap_or_default();
         for r in &self.rows {
             let d = r.time_us;
             let _ = write!(
                 s,
-                "{},{},{},{},{},{},{:.3},{},{},{},{},{},{},{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{:.3},{},{},{},{},{},{},{},{},{},{},{},{},{:.2}",
                 r.section,
                 r.topology.name(),
                 r.agent,
@@ -403,7 +423,8 @@ impl Report {
                 r.late.0,
                 r.late.1,
                 r.overruns,
-                r.verdict
+                r.verdict,
+                r.load
             );
             match r.procs {
                 Some(ps) => {
