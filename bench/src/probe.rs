@@ -1,5 +1,6 @@
 //! The bench's own view of a run, from outside: a Zenoh client of the run that subscribes
-//! to the truth (`state`) and, in realtime, to every command, and notes when each arrives.
+//! to the truth (`state`) and, in realtime, to the commands of up to 4 agents
+//! ([`latency_sample`]), and notes when each arrives.
 //!
 //! Lockstep tick time = the time between consecutive states (the world publishes tick k's
 //! state once it has every command of tick k). Realtime observation-to-command latency =
@@ -89,11 +90,19 @@ impl Probe {
             })
             .wait()
             .map_err(z)?];
-        if commands {
+        // The world forwards every command the probe subscribes to, one express message
+        // each: in realtime at 1 kHz with 16 agents, all of them would add a third to the
+        // world's sends. A sample of agents (the first and last the world publishes to,
+        // and two between) keeps the probe's share small.
+        for k in if commands {
+            latency_sample(n_agents)
+        } else {
+            Vec::new()
+        } {
             let h = heard.clone();
             subs.push(
                 session
-                    .declare_subscriber(keys.cmd_all())
+                    .declare_subscriber(keys.cmd(k))
                     .callback(move |sample| {
                         let at = Instant::now();
                         let decoded =
@@ -135,6 +144,21 @@ impl Probe {
         let heard = std::mem::take(&mut *heard.lock().expect("probe lock"));
         heard
     }
+}
+
+/// The agents whose commands the probe times: at most 4, the first and the last included.
+pub fn latency_sample(n_agents: usize) -> Vec<usize> {
+    let mut v: Vec<usize> = [
+        0,
+        n_agents / 3,
+        2 * n_agents / 3,
+        n_agents.saturating_sub(1),
+    ]
+    .into_iter()
+    .filter(|&k| k < n_agents)
+    .collect();
+    v.dedup();
+    v
 }
 
 /// Lockstep tick times, µs: gaps between consecutive states, after `skip` warm-up ticks.

@@ -225,22 +225,29 @@ pub struct Outcome {
     pub verdict: &'static str,
 }
 
-/// A ring of `n` agents (radius 1) starting rotated, scaled and perturbed, around a target
-/// on a slow sinusoid; every agent in its own random frame.
+/// A ring of `n` agents starting rotated, scaled and perturbed, around a target on a slow
+/// sinusoid; every agent in its own random frame. The ring's radius grows with n (at least
+/// 1) so that neighbours stay over 4 agent radii apart and the collision checks hold.
 pub fn config_toml(name: &str, n: usize, clock: Clock) -> String {
     let mut pattern = String::new();
     let mut initial = String::new();
+    let radius = (0.04 * n as f64).max(1.0);
     for i in 0..n {
         let a = std::f64::consts::TAU * i as f64 / n as f64;
-        let wobble = ((i as f64 * 12.9898).sin() * 43758.5453).fract() * 0.1;
+        let wobble = ((i as f64 * 12.9898).sin() * 43758.5453).fract() * 0.03;
         let sep = if i == 0 { "" } else { ", " };
-        let _ = write!(pattern, "{sep}[{:.6}, {:.6}]", a.cos(), a.sin());
+        let _ = write!(
+            pattern,
+            "{sep}[{:.6}, {:.6}]",
+            radius * a.cos(),
+            radius * a.sin()
+        );
         let b = a + 0.3;
         let _ = write!(
             initial,
             "{sep}[{:.6}, {:.6}]",
-            1.2 * b.cos() + 0.5 + wobble,
-            1.2 * b.sin() - 0.2 - wobble
+            1.2 * radius * b.cos() + 0.5 + wobble,
+            1.2 * radius * b.sin() - 0.2 - wobble
         );
     }
     let (mode, dt, steps) = match clock {
