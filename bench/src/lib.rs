@@ -219,6 +219,10 @@ fn suite(
         world_env: world_env.clone(),
     };
 
+    // Fail now rather than after the other sections if the Python agent cannot run.
+    if want("python") && !plan.python_n.is_empty() {
+        check_python(&args.python)?;
+    }
     // The floor first, so that every ratio of this run has its own floor.
     let floor_p2p = measure_floor(me, Topology::PeerToPeer, dir, None, plan.pings)?;
     report.push(Row::floor(Topology::PeerToPeer, &floor_p2p));
@@ -260,7 +264,6 @@ fn suite(
     }
     if want("python") && !plan.python_n.is_empty() {
         let script = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/python/agent.py"));
-        check_python(&args.python)?;
         let program = AgentProgram::Python {
             python: args.python.clone(),
             script,
