@@ -5,6 +5,7 @@
 //! monitor's progress, and exits with the monitor's verdict: 0 pass, 1 fail, 2 bad config
 //! or usage, 3 when the run could not be carried out.
 
+mod agents;
 mod campaign;
 mod check;
 mod children;
@@ -51,6 +52,8 @@ enum Command {
     /// Publish bad bytes on a run's keys during its `garbage` fault windows (`enclose run`
     /// starts it when the config declares one; it can also be started by hand).
     Inject(inject::InjectArgs),
+    /// Start a batch of agents on this machine for a run whose world is elsewhere.
+    Agents(agents::AgentsArgs),
     /// A Zenoh router (router mode, Zenoh's own routing) for runs across machines.
     Router(router::RouterArgs),
     /// Write a secure deployment for N agents: router config with user/password
@@ -76,6 +79,7 @@ fn main() -> ExitCode {
         Command::Check { config } => check::check(&config),
         Command::Replay { recording, out } => replay(&recording, out),
         Command::Campaign(args) => campaign::run(&args),
+        Command::Agents(args) => agents::run(&args),
         Command::SecureConfig(args) => match secure::write(&args) {
             Ok(files) => {
                 for f in files {

@@ -284,3 +284,57 @@ fn a_monitor_that_joins_late_reports_from_where_it_joined() {
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(md.contains(&format!("it joined at tick {first}")), "{md}");
 }
+
+/// `enclose agents --ids ..` starts a batch of agents for a world started elsewhere (here:
+/// by hand, after them); they join, the run passes, and the batch exits 0 with the world.
+#[test]
+fn a_batch_of_agents_joins_a_world_started_later() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = write_config(
+        dir.path(),
+        "batch.toml",
+        &three_agents(
+            "batch",
+            "fixed",
+            0.0,
+            300,
+            "",
+            "frames = \"random\"\nseed = 4",
+        ),
+    );
+    let run = ByHand::new(dir.path(), "batch");
+    let out = dir.path().join("out");
+    let out_arg = out.to_str().unwrap();
+    let mut batch = {
+        let mut c = enclose();
+        c.args([
+            "agents",
+            "--ids",
+            "0..2",
+            "--swarm",
+            &run.swarm,
+            "--connect",
+            &run.listen,
+        ])
+        .arg("--logs")
+        .arg(dir.path().join("batch-logs"));
+        Proc::start("agents", c, &dir.path().join("agents.log"))
+    };
+    let mut mon = run.monitor(&["--out", out_arg]);
+    let mut wor = run.world(&config, &["--out", out_arg]);
+    assert_eq!(mon.wait(Duration::from_secs(120)).code(), Some(0));
+    assert_eq!(wor.wait(Duration::from_secs(60)).code(), Some(0));
+    assert_eq!(batch.wait(Duration::from_secs(60)).code(), Some(0));
+    for k in 0..3 {
+        let log =
+            std::fs::read_to_string(dir.path().join(format!("batch-logs/agent-{k}.log"))).unwrap();
+        assert!(log.contains("agent joined"), "{log}");
+    }
+    // A bad id list is refused before anything starts.
+    let o = enclose()
+        .args(["agents", "--ids", "5..2"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("empty range"));
+}

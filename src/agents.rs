@@ -1,0 +1,161 @@
+//! `enclose agents --ids 3..7`: a batch of agent processes on this machine, for a run whose
+//! world is elsewhere. Each is a real `enclose-agent`; they wait for the world (they may be
+//! started before it) and leave with it.
+
+use std::path::PathBuf;
+use std::process::{Command, ExitCode};
+
+use anyhow::{bail, Context, Result};
+use enclose_core::session::ZenohArgs;
+
+use crate::children::{Children, Event};
+use crate::EXIT_USAGE;
+
+/// Arguments of `enclose agents`.
+#[derive(Debug, clap::Args)]
+pub struct AgentsArgs {
+    /// Agent ids: `3..7` (3 to 7), `0,2,5`, or a mix (`0..2,6`).
+    #[arg(long)]
+    pub ids: String,
+    /// Swarm name of the run.
+    #[arg(long, env = "ENCLOSE_SWARM", default_value = "default")]
+    pub swarm: String,
+    /// Folder for one log per agent [default: logs-agents/].
+    #[arg(long, value_name = "DIR")]
+    pub logs: Option<PathBuf>,
+    /// How long each agent waits for the world at start, s.
+    #[arg(long, default_value_t = 60.0)]
+    pub wait_world: f64,
+    /// Zenoh session settings, passed to every agent.
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
+}
+
+/// `3..7`, `0,2,5`, `0..2,6` into ids (ranges inclusive), sorted, without repeats.
+pub fn parse_ids(text: &str) -> Result<Vec<usize>, String> {
+    let mut ids = Vec::new();
+    for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let num = |s: &str| {
+            s.trim()
+                .parse::<usize>()
+                .map_err(|_| format!("`{s}` in --ids is not an agent id"))
+        };
+        match part.split_once("..") {
+            Some((a, b)) => {
+                let (a, b) = (num(a)?, num(b)?);
+                if b < a {
+                    return Err(format!("`{part}` in --ids is an empty range"));
+                }
+                ids.extend(a..=b);
+            }
+            None => ids.push(num(part)?),
+        }
+    }
+    ids.sort_unstable();
+    ids.dedup();
+    if ids.is_empty() {
+        return Err("--ids names no agent: give e.g. `0..3` or `1,4`".into());
+    }
+    Ok(ids)
+}
+
+fn forward(cmd: &mut Command, z: &ZenohArgs) {
+    if let Some(m) = &z.mode {
+        cmd.args(["--mode", m]);
+    }
+    for c in &z.connect {
+        cmd.args(["--connect", c]);
+    }
+    for l in &z.listen {
+        cmd.args(["--listen", l]);
+    }
+    if let Some(f) = &z.zenoh_config {
+        cmd.arg("--zenoh-config").arg(f);
+    }
+    if z.multicast_scouting {
+        cmd.arg("--multicast-scouting");
+    }
+}
+
+/// Start the agents and wait for them; exit 0 when every one ended well.
+pub fn run(args: &AgentsArgs) -> ExitCode {
+    let ids = match parse_ids(&args.ids) {
+        Ok(ids) => ids,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_USAGE);
+        }
+    };
+    match batch(args, &ids) {
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::from(1),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(crate::EXIT_RUN_ERROR)
+        }
+    }
+}
+
+fn batch(args: &AgentsArgs, ids: &[usize]) -> Result<bool> {
+    let me = std::env::current_exe().context("locating the enclose executable")?;
+    let agent = me.with_file_name("enclose-agent");
+    if !agent.exists() {
+        bail!("{} not found next to {}", agent.display(), me.display());
+    }
+    let logs = args
+        .logs
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("logs-agents"));
+    std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
+    let mut children = Children::new()?;
+    for &k in ids {
+        let mut c = Command::new(&agent);
+        c.args(["--id", &k.to_string(), "--swarm", &args.swarm])
+            .args(["--wait-world", &args.wait_world.to_string()]);
+        forward(&mut c, &args.zenoh);
+        children.spawn(
+            &format!("agent-{k}"),
+            c,
+            &logs.join(format!("agent-{k}.log")),
+            false,
+        )?;
+    }
+    tracing::info!(
+        "started agents {ids:?} of swarm {}; logs in {}",
+        args.swarm,
+        logs.display()
+    );
+    let mut all_well = true;
+    while !children.alive().is_empty() {
+        match children.next(None) {
+            Some(Event::Exited { name, code, signal }) => {
+                if code != Some(0) {
+                    all_well = false;
+                    tracing::warn!("{name} ended with {code:?} (signal {signal:?})");
+                }
+            }
+            Some(Event::Interrupt) => {
+                let _ = children.stop_all(std::time::Duration::from_secs(3), &mut |_| {});
+                return Ok(false);
+            }
+            Some(_) => {}
+            None => break,
+        }
+    }
+    Ok(all_well)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ids_are_ranges_and_lists() {
+        assert_eq!(parse_ids("3..7").unwrap(), vec![3, 4, 5, 6, 7]);
+        assert_eq!(parse_ids("0, 2,5").unwrap(), vec![0, 2, 5]);
+        assert_eq!(parse_ids("0..2,6,1").unwrap(), vec![0, 1, 2, 6]);
+        assert!(parse_ids("7..3").unwrap_err().contains("empty range"));
+        assert!(parse_ids("a").unwrap_err().contains("`a`"));
+        assert!(parse_ids("").is_err());
+    }
+}
