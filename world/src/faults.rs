@@ -230,6 +230,17 @@ impl FaultPlan {
     /// agent by agent). In realtime, delayed observations of earlier ticks that are due now
     /// go out too, after the fresh ones.
     pub fn outgoing(&mut self, tick: u64, observations: Vec<Observation>) -> Vec<Outgoing> {
+        if self.faults.is_empty() {
+            // No fault declared: no history to keep, nothing to draw.
+            return observations
+                .into_iter()
+                .map(|obs| Outgoing {
+                    messages: vec![obs],
+                    answer_expected: true,
+                    age: 0,
+                })
+                .collect();
+        }
         let mut out = Vec::with_capacity(self.n);
         for (k, mut obs) in observations.into_iter().enumerate() {
             self.corrupt(tick, k, &mut obs);
@@ -333,6 +344,15 @@ impl FaultPlan {
             suppressed: vec![false; self.n],
             duplicates: 0,
         };
+        if self.faults.is_empty() {
+            for (k, answer) in answers.into_iter().enumerate() {
+                if let Some((u, age)) = answer {
+                    applied.commands[k] = Some(u);
+                    applied.ages[k] = age;
+                }
+            }
+            return applied;
+        }
         for (k, answer) in answers.into_iter().enumerate() {
             let history = &mut self.answered[k];
             if history.len() > MAX_DELAY_TICKS as usize {
