@@ -218,13 +218,7 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
     }
     let mut schedule = Schedule::new(config);
     if !schedule.is_empty() {
-        follow_ticks(
-            &children,
-            &swarm,
-            &endpoint,
-            n,
-            config.clock.startup_timeout,
-        );
+        follow_ticks(&children, &swarm, &endpoint, config.clock.startup_timeout);
     }
     let mut monitor_name = "monitor".to_string();
     let mut expected_exits: HashSet<String> = HashSet::new();
@@ -508,13 +502,7 @@ fn describe(code: Option<i32>, signal: Option<i32>) -> String {
 
 /// Follow the world's ticks from a thread of our own, as [`Event::Tick`]s: the process
 /// faults act on them. The session lives as long as the launcher.
-fn follow_ticks(
-    children: &Children,
-    swarm: &str,
-    endpoint: &str,
-    n_agents: usize,
-    connect_wait: Duration,
-) {
+fn follow_ticks(children: &Children, swarm: &str, endpoint: &str, connect_wait: Duration) {
     let tx = children.sender();
     let zenoh = ZenohArgs {
         connect: vec![endpoint.to_string()],
@@ -530,8 +518,14 @@ fn follow_ticks(
             Ok(s) => s,
             Err(e) => return tracing::error!("the fault plan cannot follow the run: {e}"),
         };
+        // The world's key is in its manifest: join the run like any process.
+        let joined =
+            match enclose_core::session::join_run(&session, &keys, Instant::now() + connect_wait) {
+                Ok(j) => j,
+                Err(e) => return tracing::error!("the fault plan cannot follow the run: {e}"),
+            };
         let _sub =
-            match enclose_core::session::follow_ticks(&session, &keys, n_agents, move |t, _| {
+            match enclose_core::session::follow_ticks(&session, &keys, &joined, move |t, _| {
                 let _ = tx.send(Event::Tick(t));
             }) {
                 Ok(s) => s,

@@ -388,15 +388,27 @@ fn garbage_on_the_wire_is_rejected_and_counted_exactly() {
     let world = json(&out.join("world.json"));
     let sent = json(&out.join("inject.json"));
     assert_eq!(sent["rounds"], 4, "{sent}");
-    assert_eq!(sent["replays_skipped"], 0, "{sent}");
-    assert_eq!(sent["cmd_invalid"], 2 * 4 * 8, "{sent}");
+    assert_eq!(sent["skipped"], 0, "{sent}");
+    // 2 agents x 4 rounds x (8 generated varieties + 1 mutated) on the command keys, a
+    // mutated one sometimes moved to another agent's key.
+    assert_eq!(sent["cmd_invalid"], 2 * 4 * 9, "{sent}");
+    assert_eq!(sent["cmd_replays"], 2 * 4, "{sent}");
     assert_eq!(world["rejected"], sent["cmd_invalid"], "{world}");
     assert_eq!(world["stale"], sent["cmd_replays"], "{world}");
     assert_eq!(world["non_finite"], 0);
     let rejected = &r["transport"]["rejected_observations_per_agent"];
-    assert_eq!(rejected[0], sent["obs_per_agent"]["0"], "{r}");
-    assert_eq!(rejected[2], sent["obs_per_agent"]["2"], "{r}");
-    assert_eq!(rejected[1], 0);
+    for k in 0..4 {
+        let sent_k = sent["obs_per_agent"][k.to_string()].as_u64().unwrap_or(0);
+        assert_eq!(rejected[k].as_u64(), Some(sent_k), "agent {k}: {r}");
+    }
+    // The monitor rejected every mutated state and telemetry message.
+    let by_topic = &r["transport"]["rejected_by_monitor_per_topic"];
+    assert_eq!(by_topic["state"], sent["state"], "{by_topic} {sent}");
+    assert_eq!(
+        by_topic["telemetry"], sent["telemetry"],
+        "{by_topic} {sent}"
+    );
+    assert_eq!(sent["state"], 4, "{sent}");
     // Nothing got through: the invariants held, unsuspended, right through the window.
     for i in r["invariants"].as_array().unwrap() {
         assert_eq!(i["excused"], 0, "{i}");

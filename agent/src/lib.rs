@@ -2,6 +2,7 @@
 //! its command with enclose-core in its own frame and scale, and publishes the command and
 //! its own estimate of the optimal rotation and scale. It never talks to another agent.
 
+pub mod intake;
 pub mod respond;
 
 mod run;

@@ -1,6 +1,6 @@
 //! The agent's process loop: join, then observation in, command out, until the world goes.
 
-use std::sync::mpsc;
+use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
@@ -8,11 +8,12 @@ use enclose_core::config::ClockMode;
 use enclose_core::control::Controller;
 use enclose_core::keys::{Keys, Role};
 use enclose_core::session::{join_run, watch_world, wire_encoding, DefaultRole, Joined};
-use enclose_core::wire::{self, Command, Header, Limits, NodeId, Observation, Telemetry};
+use enclose_core::wire::{self, Command, Header, NodeId, Observation, RunKey, Telemetry};
 use zenoh::pubsub::Publisher;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::Wait;
 
+use crate::intake::ObservationIntake;
 use crate::respond::Brain;
 use crate::AgentArgs;
 
@@ -30,8 +31,8 @@ pub struct AgentSummary {
 }
 
 enum Event {
-    /// An observation for the main thread.
-    Obs(Vec<u8>),
+    /// A genuine observation the intake let in, for the main thread.
+    Obs(Observation),
     World(bool),
 }
 
@@ -45,11 +46,13 @@ fn z(e: zenoh::Error) -> anyhow::Error {
 struct Responder {
     agent_id: usize,
     brain: Brain,
-    limits: Limits,
+    key: RunKey,
+    cmd_key: String,
+    telemetry_key: String,
+    intake: Arc<ObservationIntake>,
     cmd_pub: Publisher<'static>,
     telemetry_pub: Publisher<'static>,
     summary: AgentSummary,
-    last_tick: Option<u64>,
     seq: u64,
     scratch: Vec<enclose_core::Vec2>,
     buf: Vec<u8>,
@@ -57,57 +60,18 @@ struct Responder {
     answered_last: bool,
 }
 
-/// How often a stream of rejections is logged: the first few, then every hundredth.
-fn worth_logging(count: u64) -> bool {
-    count <= 5 || count % 100 == 0
-}
-
 impl Responder {
-    /// Decode one observation and check it is newer than the last one answered (and than
-    /// `newer_than`, one already taken from the same batch); a bad or stale one is counted
-    /// as rejected and `None`.
-    fn accept(&mut self, bytes: &[u8], newer_than: Option<u64>) -> Option<Observation> {
-        let k = self.agent_id;
-        let obs: Observation = match wire::decode(bytes, &self.limits) {
-            Ok(o) => o,
-            Err(e) => {
-                self.summary.rejected += 1;
-                if worth_logging(self.summary.rejected) {
-                    tracing::warn!(
-                        agent_id = k,
-                        rejected = self.summary.rejected,
-                        "dropped an observation: {e}"
-                    );
-                }
-                return None;
-            }
-        };
-        let tick = obs.header.tick;
-        if self.last_tick.is_some_and(|t| tick <= t) || newer_than == Some(tick) {
-            self.summary.rejected += 1;
-            if worth_logging(self.summary.rejected) {
-                tracing::warn!(
-                    agent_id = k,
-                    tick,
-                    rejected = self.summary.rejected,
-                    "dropped an observation not newer than one already answered (a replay, duplicate or reordered message)"
-                );
-            }
-            return None;
-        }
-        Some(obs)
-    }
-
-    /// Decode every observation waiting (so that every bad or stale one is counted) and
-    /// answer only the newest fresh one; older fresh ones are skipped (realtime, or a
-    /// paused agent catching up).
-    fn on_batch(&mut self, batch: &[Vec<u8>]) -> Result<()> {
+    /// Answer only the newest fresh observation of a batch the intake let in; older ones
+    /// are skipped (realtime, or a paused agent catching up), and one that an answer
+    /// overtook meanwhile is rejected as stale.
+    fn on_batch(&mut self, batch: Vec<Observation>) -> Result<()> {
         let mut best: Option<Observation> = None;
-        for bytes in batch {
-            let Some(obs) = self.accept(bytes, best.as_ref().map(|b| b.header.tick)) else {
-                continue;
-            };
+        for obs in batch {
             match &best {
+                Some(b) if b.header.tick == obs.header.tick => {
+                    self.intake
+                        .reject::<()>(Some(obs.header.tick), "dropped a duplicate observation");
+                }
                 Some(b) if b.header.tick > obs.header.tick => self.summary.skipped += 1,
                 Some(_) => {
                     self.summary.skipped += 1;
@@ -117,7 +81,14 @@ impl Responder {
             }
         }
         match best {
-            Some(obs) => self.answer(&obs),
+            Some(obs) if self.intake.is_fresh(obs.header.tick) => self.answer(&obs),
+            Some(obs) => {
+                self.intake.reject::<()>(
+                    Some(obs.header.tick),
+                    "dropped an observation not newer than one already answered",
+                );
+                Ok(())
+            }
             None => Ok(()),
         }
     }
@@ -125,7 +96,7 @@ impl Responder {
     /// Fit, command, publish.
     fn answer(&mut self, obs: &Observation) -> Result<()> {
         let k = self.agent_id;
-        self.last_tick = Some(obs.header.tick);
+        self.intake.answered(obs.header.tick);
         self.answered_last |= obs.last;
         let response = match self.brain.respond(obs, &mut self.scratch) {
             Ok(r) => r,
@@ -143,12 +114,13 @@ impl Responder {
             header: Header::new(NodeId::Agent(k as u32), obs.header.tick, self.seq),
             velocity: [response.velocity.x, response.velocity.y],
         };
-        wire::encode_into(&command, &mut self.buf)?;
+        wire::encode_into(&command, &self.key, &self.cmd_key, &mut self.buf)?;
         self.cmd_pub
             .put(self.buf.as_slice())
             .wait()
             .map_err(z)
             .context("publishing a command")?;
+        self.summary.rejected = self.intake.rejected();
         let telemetry = Telemetry {
             header: Header::new(NodeId::Agent(k as u32), obs.header.tick, self.seq),
             alpha_o: response.alpha_o,
@@ -156,7 +128,7 @@ impl Responder {
             rejected: self.summary.rejected,
             degenerate: self.summary.degenerate,
         };
-        wire::encode_into(&telemetry, &mut self.buf)?;
+        wire::encode_into(&telemetry, &self.key, &self.telemetry_key, &mut self.buf)?;
         self.telemetry_pub
             .put(self.buf.as_slice())
             .wait()
@@ -167,6 +139,11 @@ impl Responder {
         Ok(())
     }
 }
+
+/// The shortest wait for a vanished world token before an agent that has not answered the
+/// run's last tick leaves: a genuine observation in the meantime proves the world is
+/// still there (a liveliness token is not authenticated, see ARCHITECTURE.md).
+const MIN_WORLD_GRACE: Duration = Duration::from_secs(1);
 
 /// Run one agent until the world leaves.
 pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
@@ -185,7 +162,9 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
         let _ = world_tx.send(Event::World(present));
     })
     .map_err(z)?;
-    let Joined { config, .. } = join_run(&session, &keys, deadline)?;
+    let joined = join_run(&session, &keys, deadline)?;
+    let (key, limits) = (joined.run_key(), joined.limits());
+    let Joined { config, .. } = joined;
     let n = config.n_agents();
     if k >= n {
         bail!(
@@ -230,14 +209,17 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
         .congestion_control(CongestionControl::Drop)
         .wait()
         .map_err(z)?;
+    let intake = Arc::new(ObservationIntake::new(k, key, keys.obs(k), limits));
     let mut responder = Responder {
         agent_id: k,
         brain,
-        limits: Limits { n_agents: n },
+        key,
+        cmd_key: keys.cmd(k),
+        telemetry_key: keys.telemetry(k),
+        intake: intake.clone(),
         cmd_pub,
         telemetry_pub,
         summary: AgentSummary::default(),
-        last_tick: None,
         seq: 0,
         scratch: Vec::with_capacity(n),
         buf: Vec::with_capacity(64),
@@ -250,7 +232,9 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
         // a blocking put from the callback starves Zenoh's own transmit task, and after a
         // stall (a paused process catching up) Zenoh closes the transport.
         .callback(move |s| {
-            let _ = obs_tx.send(Event::Obs(s.payload().to_bytes().into_owned()));
+            if let Some(obs) = intake.admit(&s.payload().to_bytes()) {
+                let _ = obs_tx.send(Event::Obs(obs));
+            }
         })
         .wait()
         .map_err(z)?;
@@ -262,11 +246,13 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
     tracing::info!(agent_id = k, swarm = %args.swarm, law = %controller.law(), "agent joined");
 
     // Across a declared router restart the world's token vanishes for a while: wait for it
-    // that long before leaving (unless the run's last tick was answered).
+    // that long before leaving (unless the run's last tick was answered), and never less
+    // than MIN_WORLD_GRACE.
     let grace = Duration::from_secs_f64(enclose_core::faults::world_grace_secs(
         &config.faults,
         config.clock.dt_secs,
-    ));
+    ))
+    .max(MIN_WORLD_GRACE);
     let mut world_gone: Option<Instant> = None;
     let mut failure = None;
     'run: loop {
@@ -277,7 +263,7 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
                     Err(_) => {
                         tracing::warn!(
                             agent_id = k,
-                            "the world did not come back within {grace:?}: leaving"
+                            "the world's token is gone and nothing came from it for {grace:?}: leaving"
                         );
                         break 'run;
                     }
@@ -293,12 +279,17 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
         let mut next = Some(first);
         while let Some(event) = next.take() {
             match event {
-                Event::Obs(bytes) => {
-                    batch.push(bytes);
+                Event::Obs(obs) => {
+                    // A genuine observation while the token is gone: the world is alive,
+                    // whatever the liveliness says; wait the grace from this sign of life.
+                    if let Some(since) = world_gone.as_mut() {
+                        *since = Instant::now();
+                    }
+                    batch.push(obs);
                     next = rx.try_recv().ok();
                 }
                 Event::World(present) => {
-                    if !present && (responder.answered_last || grace.is_zero()) {
+                    if !present && responder.answered_last {
                         break 'run;
                     }
                     if !present {
@@ -314,9 +305,12 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
             }
         }
         if !batch.is_empty() {
-            if let Err(e) = responder.on_batch(&batch) {
+            if let Err(e) = responder.on_batch(batch) {
                 failure = Some(e);
                 break;
+            }
+            if responder.answered_last && world_gone.is_some() {
+                break 'run;
             }
         }
     }
@@ -327,6 +321,7 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
     if let Some(e) = failure {
         return Err(e);
     }
-    let summary = responder.summary.clone();
+    let mut summary = responder.summary.clone();
+    summary.rejected = responder.intake.rejected();
     Ok(summary)
 }

@@ -2,7 +2,8 @@
 
 usage: agent.py --id K --swarm NAME --connect ENDPOINT
 
-Speaks enclose's wire format (postcard, core/src/wire/, decoded and encoded by hand below) and
+Speaks enclose's wire format (postcard, core/src/wire/, decoded and encoded by hand below, each
+message sealed with the run's key from the manifest) and
 runs the same law as enclose-agent's `fixed` law (Controller 1, eq. 17) with numpy. It joins
 like enclose-agent does (subscribe to its observation key, fetch the manifest, declare its
 liveliness token), answers every observation with a command and a telemetry message, and
@@ -11,6 +12,8 @@ sensing) and runs only the `fixed` law. Benchmark only, not part of the product.
 """
 
 import argparse
+import hashlib
+import hmac
 import json
 import math
 import struct
@@ -21,9 +24,30 @@ import tomllib
 import numpy as np
 import zenoh
 
-SCHEMA_VERSION = 1
-SCHEMA_NAME = "enclose.postcard.v1"
+SCHEMA_VERSION = 2
+SCHEMA_NAME = "enclose.postcard.v2"
 WORLD, AGENT = 0, 1  # NodeId variants
+TAG_BYTES = 16
+
+
+# --- The seal: every message but the manifest ends with a keyed BLAKE2b tag over the key
+# expression it is published on and its body (core/src/wire/seal.rs).
+
+def tag(run_key, key_expr, body):
+    return hashlib.blake2b(key_expr.encode() + b"\0" + body, key=run_key, digest_size=TAG_BYTES).digest()
+
+
+def open_sealed(run_key, key_expr, buf):
+    if len(buf) < TAG_BYTES:
+        raise ValueError("too short for a sealed message")
+    body, t = buf[:-TAG_BYTES], buf[-TAG_BYTES:]
+    if not hmac.compare_digest(tag(run_key, key_expr, body), t):
+        raise ValueError("the tag does not match")
+    return body
+
+
+def seal(run_key, key_expr, body):
+    return bytes(body) + tag(run_key, key_expr, bytes(body))
 
 
 # --- postcard, by hand: varints for integers, f64 little-endian, length-prefixed sequences.
@@ -97,7 +121,10 @@ def decode_manifest(buf):
     _swarm, i = read_string(buf, i)
     n_agents, i = read_varint(buf, i)
     config, i = read_string(buf, i)
-    return n_agents, tomllib.loads(config)
+    run_key = bytes(buf[i:i + 16])
+    if len(run_key) != 16 or i + 16 != len(buf):
+        raise ValueError("bad manifest")
+    return n_agents, tomllib.loads(config), run_key
 
 
 # --- The law: pattern fit in O(N) (eq. 8, 9, 11) and Controller 1 (eq. 17).
@@ -144,7 +171,8 @@ def main():
     conf.insert_json5("connect/timeout_ms", "30000")
     with zenoh.open(conf) as session:
         # The newest observation is the only one that matters.
-        obs_sub = session.declare_subscriber(f"{prefix}/obs/{k}", zenoh.handlers.RingChannel(1))
+        obs_key, cmd_key, tel_key = f"{prefix}/obs/{k}", f"{prefix}/cmd/{k}", f"{prefix}/telemetry/{k}"
+        obs_sub = session.declare_subscriber(obs_key, zenoh.handlers.RingChannel(1))
         deadline = time.monotonic() + 60
         manifest = None
         while manifest is None:
@@ -155,7 +183,7 @@ def main():
                 if time.monotonic() > deadline:
                     raise SystemExit("no manifest within 60 s")
                 time.sleep(0.1)
-        n, config = manifest
+        n, config, run_key = manifest
         brain = Brain(k, config)
         realtime = config.get("clock", {}).get("mode", "lockstep") == "realtime"
         encoding = zenoh.Encoding.APPLICATION_OCTET_STREAM.with_schema(SCHEMA_NAME)
@@ -176,7 +204,8 @@ def main():
         while True:
             sample = obs_sub.recv()
             try:
-                tick, agents, target, last = decode_observation(sample.payload.to_bytes(), n)
+                body = open_sealed(run_key, obs_key, sample.payload.to_bytes())
+                tick, agents, target, last = decode_observation(body, n)
             except (ValueError, IndexError) as e:
                 rejected += 1
                 print(f"agent {k}: dropped an observation: {e}", file=sys.stderr)
@@ -189,13 +218,13 @@ def main():
             out = bytearray()
             write_header(out, k, tick, seq)
             out += struct.pack("<dd", ux, uy)
-            cmd_pub.put(bytes(out))
+            cmd_pub.put(seal(run_key, cmd_key, out))
             tel = bytearray()
             write_header(tel, k, tick, seq)
             tel += struct.pack("<dd", alpha, s_o)
             write_varint(tel, rejected)
             write_varint(tel, 0)
-            tel_pub.put(bytes(tel))
+            tel_pub.put(seal(run_key, tel_key, tel))
             seq += 1
             if last:
                 break

@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 use anyhow::{anyhow, Result};
 use enclose_core::keys::Keys;
 use enclose_core::session::{DefaultRole, ZenohArgs};
-use enclose_core::wire::{self, Command, Limits, State};
+use enclose_core::wire::{self, Command, State};
 use zenoh::pubsub::Subscriber;
 use zenoh::Wait;
 
@@ -25,14 +25,24 @@ pub struct Heard {
     pub states: Vec<(u64, Instant, u32)>,
     /// Per command: (agent, tick answered, arrival).
     pub commands: Vec<(u32, u64, Instant)>,
-    /// Messages that did not decode.
+    /// Messages that did not decode (or were heard before the probe could join).
     pub undecodable: u64,
+}
+
+/// A message as it arrived, decoded once the run's key is known.
+struct Raw {
+    key_expr: String,
+    bytes: Vec<u8>,
+    at: Instant,
+    is_state: bool,
 }
 
 /// An open probe.
 pub struct Probe {
     session: zenoh::Session,
-    heard: Arc<Mutex<Heard>>,
+    raw: Arc<Mutex<Vec<Raw>>>,
+    joined: std::thread::JoinHandle<Result<enclose_core::session::Joined>>,
+    realtime: bool,
     _subs: Vec<Subscriber<()>>,
 }
 
@@ -52,6 +62,8 @@ fn late_agents(state: &State, realtime: bool) -> u32 {
 
 impl Probe {
     /// Connect to the run at `zenoh` and subscribe. `commands`: also time every command.
+    /// Messages are noted raw as they arrive (the probe subscribes before the world is up)
+    /// and decoded, with the key of the run it joins meanwhile, when the probe finishes.
     pub fn open(
         zenoh: &ZenohArgs,
         swarm: &str,
@@ -64,85 +76,91 @@ impl Probe {
         let session = zenoh
             .open(DefaultRole::Connector, Duration::from_secs(30))
             .map_err(|e| anyhow!("opening the probe's session: {e}"))?;
-        let heard = Arc::new(Mutex::new(Heard {
-            states: Vec::with_capacity(expect_ticks + 1),
-            commands: Vec::with_capacity(if commands {
-                (expect_ticks + 1) * n_agents
-            } else {
-                0
-            }),
-            undecodable: 0,
-        }));
-        let limits = Limits { n_agents };
-        let h = heard.clone();
-        let mut subs = vec![session
-            .declare_subscriber(keys.state())
-            .callback(move |sample| {
-                let at = Instant::now();
-                let decoded = wire::decode::<State>(&sample.payload().to_bytes(), &limits);
-                let mut heard = h.lock().expect("probe lock");
-                match decoded {
-                    Ok(s) => heard
-                        .states
-                        .push((s.header.tick, at, late_agents(&s, realtime))),
-                    Err(_) => heard.undecodable += 1,
-                }
-            })
-            .wait()
-            .map_err(z)?];
+        let capacity = (expect_ticks + 1) * (1 + if commands { n_agents.min(4) } else { 0 });
+        let raw = Arc::new(Mutex::new(Vec::with_capacity(capacity)));
+        let note = |key: String, is_state: bool| {
+            let raw = raw.clone();
+            session
+                .declare_subscriber(key)
+                .callback(move |sample| {
+                    let at = Instant::now();
+                    let r = Raw {
+                        key_expr: sample.key_expr().to_string(),
+                        bytes: sample.payload().to_bytes().into_owned(),
+                        at,
+                        is_state,
+                    };
+                    raw.lock().expect("probe lock").push(r);
+                })
+                .wait()
+                .map_err(z)
+        };
+        let mut subs = vec![note(keys.state(), true)?];
         // The world forwards every command the probe subscribes to, one express message
         // each: in realtime at 1 kHz with 16 agents, all of them would add a third to the
         // world's sends. A sample of agents (the first and last the world publishes to,
         // and two between) keeps the probe's share small.
-        for k in if commands {
-            latency_sample(n_agents)
-        } else {
-            Vec::new()
-        } {
-            let h = heard.clone();
-            subs.push(
-                session
-                    .declare_subscriber(keys.cmd(k))
-                    .callback(move |sample| {
-                        let at = Instant::now();
-                        let decoded =
-                            wire::decode::<Command>(&sample.payload().to_bytes(), &limits);
-                        let mut heard = h.lock().expect("probe lock");
-                        match decoded {
-                            Ok(c) => {
-                                let k = match c.header.sender {
-                                    wire::NodeId::Agent(k) => k,
-                                    _ => u32::MAX,
-                                };
-                                heard.commands.push((k, c.header.tick, at))
-                            }
-                            Err(_) => heard.undecodable += 1,
-                        }
-                    })
-                    .wait()
-                    .map_err(z)?,
-            );
+        if commands {
+            for k in latency_sample(n_agents) {
+                subs.push(note(keys.cmd(k), false)?);
+            }
         }
+        let joiner = session.clone();
+        let joined = std::thread::spawn(move || {
+            let deadline = Instant::now() + Duration::from_secs(60);
+            enclose_core::session::join_run(&joiner, &keys, deadline)
+                .map_err(|e| anyhow!("the probe could not join the run: {e}"))
+        });
         Ok(Self {
             session,
-            heard,
+            raw,
+            joined,
+            realtime,
             _subs: subs,
         })
     }
 
-    /// Close the session and hand over what was heard.
-    pub fn finish(self) -> Heard {
+    /// Close the session and hand over what was heard, decoded.
+    pub fn finish(self) -> Result<Heard> {
         let Probe {
             session,
-            heard,
+            raw,
+            joined,
+            realtime,
             _subs,
         } = self;
         drop(_subs);
+        let joined = joined
+            .join()
+            .map_err(|_| anyhow!("the probe's join thread panicked"))??;
         if let Err(e) = session.close().wait() {
             tracing::debug!("closing the probe: {e}");
         }
-        let heard = std::mem::take(&mut *heard.lock().expect("probe lock"));
-        heard
+        let (key, limits) = (joined.run_key(), joined.limits());
+        let raw = std::mem::take(&mut *raw.lock().expect("probe lock"));
+        let mut heard = Heard::default();
+        for r in raw {
+            if r.is_state {
+                match wire::decode::<State>(&r.bytes, &key, &r.key_expr, &limits) {
+                    Ok(s) => heard
+                        .states
+                        .push((s.header.tick, r.at, late_agents(&s, realtime))),
+                    Err(_) => heard.undecodable += 1,
+                }
+            } else {
+                match wire::decode::<Command>(&r.bytes, &key, &r.key_expr, &limits) {
+                    Ok(c) => {
+                        let k = match c.header.sender {
+                            wire::NodeId::Agent(k) => k,
+                            _ => u32::MAX,
+                        };
+                        heard.commands.push((k, c.header.tick, r.at))
+                    }
+                    Err(_) => heard.undecodable += 1,
+                }
+            }
+        }
+        Ok(heard)
     }
 }
 

@@ -382,7 +382,7 @@ pub fn run(spec: &Spec, bins: &Bins, dir: &Path, router: Option<&str>) -> Result
             anyhow::ensure!(s.success(), "the world exited with {s}");
             Ok(())
         });
-    let heard = probe.finish();
+    let heard = probe.finish()?;
     // The Python agent may miss the last observation (realtime drops) and wait forever:
     // it is stopped once the world is gone.
     if matches!(spec.agent, AgentProgram::Python { .. }) {

@@ -66,11 +66,18 @@ pub enum Garbage {
     WrongSender,
     /// A genuine message of an earlier tick, sent again.
     Replay,
+    /// A genuine message of every type (observation, command, telemetry, state) captured
+    /// off the wire and mutated: bits flipped, bytes set, cut, extended, huge varints
+    /// spliced in, fields changed (a future tick, `u64::MAX`, the `last` flag flipped,
+    /// another sender) under the original tag, moved to another agent's key, or sealed
+    /// with another run's key. Never re-sealed with this run's key: that would be a
+    /// malicious insider, which only the secure profile keeps out.
+    Mutated,
 }
 
 impl Garbage {
     /// Every variety.
-    pub const ALL: [Garbage; 9] = [
+    pub const ALL: [Garbage; 10] = [
         Garbage::RandomBytes,
         Garbage::Truncated,
         Garbage::WrongSchema,
@@ -80,6 +87,7 @@ impl Garbage {
         Garbage::OutOfRangeId,
         Garbage::WrongSender,
         Garbage::Replay,
+        Garbage::Mutated,
     ];
 
     /// Kebab-case name, as in the config and the injector's counts.
@@ -94,6 +102,7 @@ impl Garbage {
             Garbage::OutOfRangeId => "out-of-range-id",
             Garbage::WrongSender => "wrong-sender",
             Garbage::Replay => "replay",
+            Garbage::Mutated => "mutated",
         }
     }
 }

@@ -14,7 +14,7 @@
 use crate::config::valid_name;
 
 /// Roles that hold a liveliness token.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Role {
     /// The world (one per run, id 0).
     World,
@@ -128,6 +128,54 @@ impl Keys {
     pub fn trailing_id(key: &str) -> Option<usize> {
         key.rsplit('/').next()?.parse().ok()
     }
+
+    /// What a key of this swarm carries, or `None` for a key that is not one of ours (or
+    /// names an id in a non-canonical way such as `cmd/01`).
+    pub fn topic(&self, key: &str) -> Option<Topic> {
+        let rest = key.strip_prefix(self.prefix.as_str())?.strip_prefix('/')?;
+        let id = |s: &str| -> Option<usize> {
+            let k: usize = s.parse().ok()?;
+            (k.to_string() == s).then_some(k)
+        };
+        let parts: Vec<&str> = rest.split('/').collect();
+        Some(match parts.as_slice() {
+            ["obs", k] => Topic::Obs(id(k)?),
+            ["cmd", k] => Topic::Cmd(id(k)?),
+            ["telemetry", k] => Topic::Telemetry(id(k)?),
+            ["state"] => Topic::State,
+            ["manifest"] => Topic::Manifest,
+            ["target"] => Topic::Target,
+            ["monitor", "status"] => Topic::MonitorStatus,
+            ["alive", role, k] => {
+                let role = [Role::World, Role::Agent, Role::Monitor, Role::Injector]
+                    .into_iter()
+                    .find(|r| r.segment() == *role)?;
+                Topic::Alive(role, id(k)?)
+            }
+            _ => return None,
+        })
+    }
+}
+
+/// What one key of a swarm carries (the table at the top of this module).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Topic {
+    /// `obs/<k>`: agent k's observations.
+    Obs(usize),
+    /// `cmd/<k>`: agent k's commands.
+    Cmd(usize),
+    /// `telemetry/<k>`: agent k's telemetry.
+    Telemetry(usize),
+    /// `state`: the truth.
+    State,
+    /// `manifest`: the run (queryable).
+    Manifest,
+    /// `target`: an external target's position.
+    Target,
+    /// `monitor/status`: the monitor's JSON status.
+    MonitorStatus,
+    /// `alive/<role>/<k>`: a liveliness token.
+    Alive(Role, usize),
 }
 
 #[cfg(test)]
@@ -142,6 +190,18 @@ mod tests {
         assert_eq!(k.alive(Role::Agent, 2), "enclose/run-1/alive/agent/2");
         assert_eq!(Keys::trailing_id(&k.cmd(17)), Some(17));
         assert_eq!(Keys::trailing_id(&k.state()), None);
+        assert_eq!(k.topic(&k.obs(3)), Some(Topic::Obs(3)));
+        assert_eq!(k.topic(&k.cmd(0)), Some(Topic::Cmd(0)));
+        assert_eq!(k.topic(&k.telemetry(12)), Some(Topic::Telemetry(12)));
+        assert_eq!(k.topic(&k.state()), Some(Topic::State));
+        assert_eq!(k.topic(&k.monitor_status()), Some(Topic::MonitorStatus));
+        assert_eq!(
+            k.topic(&k.alive(Role::Monitor, 0)),
+            Some(Topic::Alive(Role::Monitor, 0))
+        );
+        assert_eq!(k.topic("enclose/run-1/cmd/01"), None);
+        assert_eq!(k.topic("enclose/run-2/cmd/1"), None);
+        assert_eq!(k.topic("enclose/run-1/cmd/1/x"), None);
         assert!(Keys::new("bad/name").is_err());
         assert!(Keys::new("**").is_err());
     }

@@ -292,26 +292,39 @@ where
         .wait()
 }
 
-/// Call `on_tick(tick, last)` for every state the world publishes (undecodable ones are
-/// skipped), for as long as the returned subscriber lives. For processes that act at given
-/// ticks (the launcher's process faults, the injector).
+/// Call `on_tick(tick, last)` for every genuine state the world publishes, in increasing
+/// tick order (anything not sealed by this run's world, or not newer than the last state
+/// seen, is skipped), for as long as the returned subscriber lives. For processes that act
+/// at given ticks (the launcher's process faults, the injector); `joined` gives the key.
 pub fn follow_ticks<F>(
     session: &zenoh::Session,
     keys: &crate::keys::Keys,
-    n_agents: usize,
+    joined: &Joined,
     on_tick: F,
 ) -> zenoh::Result<zenoh::pubsub::Subscriber<()>>
 where
     F: Fn(u64, bool) + Send + Sync + 'static,
 {
     use zenoh::Wait;
-    let limits = crate::wire::Limits { n_agents };
+    let limits = joined.limits();
+    let key = joined.manifest.run_key;
+    let newest = std::sync::Mutex::new(crate::wire::Newest::default());
     session
         .declare_subscriber(keys.state())
         .callback(move |s| {
-            if let Ok(state) =
-                crate::wire::decode::<crate::wire::State>(&s.payload().to_bytes(), &limits)
-            {
+            let Ok(state) = crate::wire::decode::<crate::wire::State>(
+                &s.payload().to_bytes(),
+                &key,
+                s.key_expr().as_str(),
+                &limits,
+            ) else {
+                return;
+            };
+            let fresh = newest
+                .lock()
+                .map(|mut n| n.admit(state.header.tick) == crate::wire::Fresh::New)
+                .unwrap_or(false);
+            if fresh {
                 on_tick(state.header.tick, state.last);
             }
         })
@@ -325,6 +338,18 @@ pub struct Joined {
     pub manifest: crate::wire::Manifest,
     /// Its config, parsed and validated by the same code as the world's.
     pub config: crate::config::Config,
+}
+
+impl Joined {
+    /// What every message of this run is validated against.
+    pub fn limits(&self) -> crate::wire::Limits {
+        crate::wire::Limits::of(&self.config)
+    }
+
+    /// The key that seals every message of this run.
+    pub fn run_key(&self) -> crate::wire::RunKey {
+        self.manifest.run_key
+    }
 }
 
 /// Join a run: wait for the world's liveliness token (an event, with history, so a world
@@ -361,13 +386,15 @@ pub fn join_run(
 }
 
 /// Fetch the run's manifest from the world's queryable, retrying until `deadline` (the
-/// world may not be up yet). Each attempt waits at most one second for a reply.
+/// world may not be up yet). Each attempt waits at most one second for the replies; if two
+/// processes answer with different manifests (two worlds on one swarm name, or an
+/// impostor), that is an error rather than a guess.
 pub fn fetch_manifest(
     session: &zenoh::Session,
     keys: &crate::keys::Keys,
     deadline: std::time::Instant,
 ) -> Result<crate::wire::Manifest, ManifestError> {
-    use crate::wire::{decode, Limits, Manifest};
+    use zenoh::query::{ConsolidationMode, QueryTarget};
     use zenoh::Wait;
     let mut last_problem = String::from("no reply");
     loop {
@@ -380,22 +407,32 @@ pub fn fetch_manifest(
         }
         let replies = session
             .get(keys.manifest())
+            .target(QueryTarget::All)
+            .consolidation(ConsolidationMode::None)
             .timeout(remaining.min(Duration::from_secs(1)))
             .wait()
             .map_err(|e| ManifestError::Query(e.to_string()))?;
         let started = std::time::Instant::now();
+        let mut found: Option<crate::wire::Manifest> = None;
         while let Ok(reply) = replies.recv() {
             match reply.result() {
-                // The agent count is not known yet: check the header only, then the count.
-                Ok(sample) => {
-                    match decode::<Manifest>(&sample.payload().to_bytes(), &Limits { n_agents: 0 })
-                    {
-                        Ok(m) => return Ok(m),
-                        Err(e) => last_problem = format!("bad manifest: {e}"),
-                    }
-                }
+                Ok(sample) => match crate::wire::decode_manifest(&sample.payload().to_bytes()) {
+                    Ok(m) => match &found {
+                        Some(f) if !same_run(f, &m) => {
+                            return Err(ManifestError::TwoWorlds {
+                                key: keys.manifest(),
+                            })
+                        }
+                        Some(_) => {}
+                        None => found = Some(m),
+                    },
+                    Err(e) => last_problem = format!("bad manifest: {e}"),
+                },
                 Err(e) => last_problem = format!("error reply: {:?}", e.payload().to_bytes()),
             }
+        }
+        if let Some(m) = found {
+            return Ok(m);
         }
         // No queryable yet: the query returned at once. Do not spin.
         if started.elapsed() < Duration::from_millis(100) {
@@ -405,6 +442,14 @@ pub fn fetch_manifest(
             );
         }
     }
+}
+
+/// Two manifest replies describe the same run (the tick they were served at may differ).
+fn same_run(a: &crate::wire::Manifest, b: &crate::wire::Manifest) -> bool {
+    a.run_key == b.run_key
+        && a.swarm == b.swarm
+        && a.n_agents == b.n_agents
+        && a.config_toml == b.config_toml
 }
 
 /// Why the manifest could not be had.
@@ -421,6 +466,12 @@ pub enum ManifestError {
     /// The query itself failed.
     #[error("querying the manifest: {0}")]
     Query(String),
+    /// Two different manifests answered.
+    #[error("two processes answer {key} with different runs: two worlds share this swarm name (give each run its own --swarm)")]
+    TwoWorlds {
+        /// Key queried.
+        key: String,
+    },
     /// The manifest's config does not validate (a world of another version?).
     #[error("the world's manifest holds an invalid config: {0}")]
     BadConfig(crate::config::ConfigError),

@@ -57,8 +57,11 @@ pub struct Health {
     pub agents: Vec<AgentHealth>,
     /// Commands the world rejected (its newest count).
     pub world_rejected_commands: u64,
-    /// Messages the monitor itself could not decode or validate.
+    /// Messages the monitor itself rejected (not sealed by this run, invalid, or not newer
+    /// than the last of their kind).
     pub rejected_by_monitor: u64,
+    /// The same, per topic.
+    pub monitor_rejected: crate::intake::Rejected,
     /// Ticks with at least one missed command.
     pub ticks_with_missed: u64,
     /// Telemetry that could not be matched with the truth of its tick (too old).
@@ -77,6 +80,7 @@ impl Health {
                 .collect(),
             world_rejected_commands: 0,
             rejected_by_monitor: 0,
+            monitor_rejected: Default::default(),
             ticks_with_missed: 0,
             telemetry_unmatched: 0,
         }

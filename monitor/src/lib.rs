@@ -10,6 +10,7 @@
 pub mod analysis;
 pub mod check;
 pub mod health;
+pub mod intake;
 pub mod plots;
 pub mod recording;
 pub mod replay;

@@ -51,9 +51,7 @@ pub fn replay(recording: &Path, out: &Path) -> Result<Outcome> {
         )
     };
     let config = Config::from_toml_str(&toml).context("the recording's config")?;
-    let limits = Limits {
-        n_agents: config.n_agents(),
-    };
+    let limits = Limits::of(&config);
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let csv_path = out.join("trajectory.csv");
     let mut csv = BufWriter::new(

@@ -93,6 +93,7 @@ pub fn report_json(analyzer: &Analyzer, swarm: &str, config_toml: &str, wall_sec
             "ticks_with_missed": analyzer.health.ticks_with_missed,
             "rejected_commands": analyzer.health.world_rejected_commands,
             "rejected_by_monitor": analyzer.health.rejected_by_monitor,
+            "rejected_by_monitor_per_topic": analyzer.health.monitor_rejected,
             "telemetry_per_agent": analyzer.health.agents.iter().map(|a| a.telemetry).collect::<Vec<_>>(),
             "rejected_observations_per_agent": analyzer.health.agents.iter().map(|a| a.rejected_observations).collect::<Vec<_>>(),
             "telemetry_unmatched": analyzer.health.telemetry_unmatched,

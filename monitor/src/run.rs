@@ -1,14 +1,14 @@
 //! The monitor's process loop.
 
 use std::io::{BufWriter, Write};
-use std::sync::mpsc;
+use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use enclose_core::config::{default_run_dir, Record};
 use enclose_core::keys::{Keys, Role};
 use enclose_core::session::{join_run, watch_world, DefaultRole, Joined};
-use enclose_core::wire::{self, Limits, NodeId, State, Telemetry};
+use enclose_core::wire::NodeId;
 use zenoh::bytes::Encoding;
 use zenoh::qos::CongestionControl;
 use zenoh::sample::SampleKind;
@@ -16,6 +16,7 @@ use zenoh::Wait;
 
 use crate::analysis::Analyzer;
 use crate::check::Status;
+use crate::intake::{Heard, Intake};
 use crate::recording::{LivelinessRecord, Recorder};
 use crate::report::{status, write_outputs};
 use crate::{trajectory, MonitorArgs};
@@ -29,11 +30,11 @@ pub enum Outcome {
     Fail,
 }
 
+// Most events are `Heard`: the small ones gain nothing from boxing the large one.
+#[allow(clippy::large_enum_variant)]
 enum Event {
-    State(Vec<u8>),
-    Telemetry(Vec<u8>),
-    /// An observation or a command, to record: key and payload.
-    Wire(String, Vec<u8>),
+    /// What the intake let in.
+    Heard(Heard),
     World(bool),
     Agent(usize, bool),
 }
@@ -85,7 +86,7 @@ fn own_cpu_secs() -> Option<f64> {
 /// What the monitor holds while it watches.
 struct Watch {
     analyzer: Analyzer,
-    limits: Limits,
+    intake: Arc<Intake<Event>>,
     keys: Keys,
     csv: BufWriter<std::fs::File>,
     recorder: Option<Recorder>,
@@ -104,36 +105,29 @@ impl Watch {
         }
     }
 
-    fn rejected(&mut self, what: &str, e: wire::WireError) {
-        self.analyzer.health.rejected_by_monitor += 1;
-        tracing::warn!(
-            rejected = self.analyzer.health.rejected_by_monitor,
-            "dropped {what}: {e}"
-        );
+    /// Bring the monitor's own rejection counts up to date.
+    fn count_rejected(&mut self) {
+        let rejected = self.intake.rejected();
+        self.analyzer.health.rejected_by_monitor = rejected.total();
+        self.analyzer.health.monitor_rejected = rejected;
     }
 
     /// Take one event; true once the last tick has been seen.
     fn handle(&mut self, event: Event) -> Result<bool> {
         match event {
-            Event::State(bytes) => match wire::decode::<State>(&bytes, &self.limits) {
-                Ok(state) => {
-                    self.record(&self.keys.state(), &state)?;
-                    let row = self.analyzer.push(&state);
-                    trajectory::write_row(&mut self.csv, &row)?;
-                    return Ok(state.last);
+            Event::Heard(Heard::State(state)) => {
+                self.record(&self.keys.state(), &state)?;
+                let row = self.analyzer.push(&state);
+                trajectory::write_row(&mut self.csv, &row)?;
+                return Ok(state.last);
+            }
+            Event::Heard(Heard::Telemetry(t)) => {
+                if let NodeId::Agent(k) = t.header.sender {
+                    self.record(&self.keys.telemetry(k as usize), &t)?;
                 }
-                Err(e) => self.rejected("a state message", e),
-            },
-            Event::Telemetry(bytes) => match wire::decode::<Telemetry>(&bytes, &self.limits) {
-                Ok(t) => {
-                    if let NodeId::Agent(k) = t.header.sender {
-                        self.record(&self.keys.telemetry(k as usize), &t)?;
-                    }
-                    self.analyzer.telemetry(&t);
-                }
-                Err(e) => self.rejected("a telemetry message", e),
-            },
-            Event::Wire(key, bytes) => {
+                self.analyzer.telemetry(&t);
+            }
+            Event::Heard(Heard::Wire(key, bytes)) => {
                 if let Some(r) = self.recorder.as_mut() {
                     r.record_raw(&key, &bytes)
                         .context("writing recording.mcap")?;
@@ -167,24 +161,20 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
         .open(DefaultRole::Connector, wait)
         .context("opening the monitor's Zenoh session")?;
     let (tx, rx) = mpsc::channel();
-    let (state_tx, telemetry_tx, world_tx, agent_tx, wire_tx) =
-        (tx.clone(), tx.clone(), tx.clone(), tx.clone(), tx);
+    let (world_tx, agent_tx) = (tx.clone(), tx.clone());
+    let intake = Arc::new(Intake::new(keys.clone(), tx, Event::Heard));
     // Subscribe first, so that nothing published after the world sees our token is lost;
-    // states that arrive before we know the config wait in the channel.
-    let _state = session
-        .declare_subscriber(keys.state())
-        .callback(move |s| {
-            let _ = state_tx.send(Event::State(s.payload().to_bytes().into_owned()));
-        })
-        .wait()
-        .map_err(z)?;
-    let _telemetry = session
-        .declare_subscriber(keys.telemetry_all())
-        .callback(move |s| {
-            let _ = telemetry_tx.send(Event::Telemetry(s.payload().to_bytes().into_owned()));
-        })
-        .wait()
-        .map_err(z)?;
+    // states that arrive before we know the run's key wait in the intake.
+    let feed = |key: String| {
+        let intake = intake.clone();
+        session
+            .declare_subscriber(key)
+            .callback(move |s| intake.offer(s.key_expr().as_str(), &s.payload().to_bytes()))
+            .wait()
+            .map_err(z)
+    };
+    let _state = feed(keys.state())?;
+    let _telemetry = feed(keys.telemetry_all())?;
     let _world = watch_world(&session, &keys, move |present| {
         let _ = world_tx.send(Event::World(present));
     })
@@ -206,35 +196,16 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
         .congestion_control(CongestionControl::Drop)
         .wait()
         .map_err(z)?;
-    let Joined { manifest, config } = join_run(&session, &keys, deadline)?;
+    let joined = join_run(&session, &keys, deadline)?;
+    intake.open(joined.run_key(), joined.limits());
+    let Joined { manifest, config } = joined;
     let n = config.n_agents();
     let record = args.record.unwrap_or(config.monitor.record);
     // Observations and commands only go into the recording.
     let _wire = if record != Record::All {
         None
     } else {
-        let (obs_tx, cmd_tx) = (wire_tx.clone(), wire_tx);
-        let obs = session
-            .declare_subscriber(keys.obs_all())
-            .callback(move |s| {
-                let _ = obs_tx.send(Event::Wire(
-                    s.key_expr().to_string(),
-                    s.payload().to_bytes().into_owned(),
-                ));
-            })
-            .wait()
-            .map_err(z)?;
-        let cmd = session
-            .declare_subscriber(keys.cmd_all())
-            .callback(move |s| {
-                let _ = cmd_tx.send(Event::Wire(
-                    s.key_expr().to_string(),
-                    s.payload().to_bytes().into_owned(),
-                ));
-            })
-            .wait()
-            .map_err(z)?;
-        Some((obs, cmd))
+        Some((feed(keys.obs_all())?, feed(keys.cmd_all())?))
     };
     let out = args
         .out
@@ -268,7 +239,7 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
     let started = Instant::now();
     let mut watch = Watch {
         analyzer: Analyzer::new(config.clone()),
-        limits: Limits { n_agents: n },
+        intake: intake.clone(),
         keys: keys.clone(),
         csv,
         recorder,
@@ -342,6 +313,7 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
         if next_status.is_some_and(|s| now >= s) {
             let every = status_every.expect("a status period exists when a status deadline does");
             next_status = Some(now + every);
+            watch.count_rejected();
             let json = status(
                 &watch.analyzer,
                 &args.swarm,
@@ -360,6 +332,7 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
             }
         }
     }
+    watch.count_rejected();
     let Watch {
         mut analyzer,
         mut csv,

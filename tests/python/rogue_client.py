@@ -5,12 +5,16 @@ usage: rogue_client.py ENDPOINT SWARM no-credentials
        rogue_client.py ENDPOINT SWARM spoof USER PASSWORD PROBE_USER PROBE_PASSWORD
 
 no-credentials: try to open a session without credentials; prints {"connected": bool, ...}.
-spoof: as USER (agent 2), put forged commands on agent 1's key claiming to be agent 1
-(velocity [123, 456], future ticks) and replay an old command on its own key (tick 0);
-a probe session as PROBE_USER (the monitor, which may hear every command) counts the forged
-ones that reach subscribers. Prints {"sent_forged": N, "sent_replays": M, "probe_forged": K}.
+spoof: as USER (agent 2), a malicious insider: fetch the manifest like any agent (so it has
+the run's key), then put forged commands on agent 1's key claiming to be agent 1, sealed
+with the run's key (velocity [123, 456], ticks 1..200: a world that heard them would apply
+them), and replay an old sealed command on its own key (tick 0); a probe session as
+PROBE_USER (the monitor, which may hear every command) counts the forged ones that reach
+subscribers. Prints {"sent_forged": N, "sent_replays": M, "probe_forged": K}.
+Only the router's ACL stands between this client and agent 1's key.
 """
 
+import hashlib
 import json
 import struct
 import sys
@@ -18,6 +22,9 @@ import threading
 import time
 
 import zenoh
+
+SCHEMA_VERSION = 2
+TAG_BYTES = 16
 
 
 def varint(n):
@@ -32,11 +39,38 @@ def varint(n):
             return bytes(out)
 
 
-def command(sender, tick, seq, vx, vy):
+def read_varint(buf, i):
+    shift, value = 0, 0
+    while True:
+        b = buf[i]
+        i += 1
+        value |= (b & 0x7F) << shift
+        if b < 0x80:
+            return value, i
+        shift += 7
+
+
+def run_key_of(manifest):
+    """The manifest (postcard, not sealed): header, swarm (string), n_agents (varint),
+    config_toml (string), run_key (16 bytes), in that order."""
+    i = 0
+    for _ in range(4):  # schema, sender (World = 0, no payload), tick, seq
+        _, i = read_varint(manifest, i)
+    for field in ("swarm", "n_agents", "config_toml"):
+        value, i = read_varint(manifest, i)
+        if field != "n_agents":
+            i += value
+    return bytes(manifest[i:i + 16])
+
+
+def command(run_key, key_expr, sender, tick, seq, vx, vy):
     """Our wire format (postcard): header {schema u16, sender NodeId, tick u64, seq u64},
-    velocity [f64; 2] little-endian. NodeId::Agent(k) is variant 1."""
-    header = varint(1) + varint(1) + varint(sender) + varint(tick) + varint(seq)
-    return header + struct.pack("<dd", vx, vy)
+    velocity [f64; 2] little-endian (NodeId::Agent(k) is variant 1), then the seal: keyed
+    BLAKE2b-128 over the key expression, a zero byte and the body."""
+    header = varint(SCHEMA_VERSION) + varint(1) + varint(sender) + varint(tick) + varint(seq)
+    body = header + struct.pack("<dd", vx, vy)
+    tag = hashlib.blake2b(key_expr.encode() + b"\0" + body, key=run_key, digest_size=TAG_BYTES)
+    return body + tag.digest()
 
 
 def config(endpoint, user=None, password=None):
@@ -73,16 +107,26 @@ def main() -> int:
 
     probe.declare_subscriber(f"enclose/{swarm}/cmd/1", on_cmd)
     rogue = zenoh.open(config(endpoint, user, password))
+    run_key = None
+    deadline = time.monotonic() + 30
+    while run_key is None and time.monotonic() < deadline:
+        for reply in rogue.get(f"enclose/{swarm}/manifest", timeout=1.0):
+            if reply.ok is not None:
+                run_key = run_key_of(reply.ok.payload.to_bytes())
+        if run_key is None:
+            time.sleep(0.1)
+    if run_key is None:
+        print(json.dumps({"error": "the rogue could not read the manifest"}))
+        return 1
     time.sleep(1.0)  # let the run get under way
     sent_forged = 0
-    # Future ticks: a realtime world would take them as agent 1's newest command.
-    for i in range(200):
-        tick = 1_000_000 + i
-        rogue.put(f"enclose/{swarm}/cmd/1", command(1, tick, tick, 123.0, 456.0))
+    on1, on2 = f"enclose/{swarm}/cmd/1", f"enclose/{swarm}/cmd/2"
+    for tick in range(1, 201):
+        rogue.put(on1, command(run_key, on1, 1, tick, tick, 123.0, 456.0))
         sent_forged += 1
     sent_replays = 0
     for i in range(5):
-        rogue.put(f"enclose/{swarm}/cmd/2", command(2, 0, 0, 0.0, 0.0))
+        rogue.put(on2, command(run_key, on2, 2, 0, 0, 0.0, 0.0))
         sent_replays += 1
     time.sleep(0.5)
     rogue.close()

@@ -9,6 +9,7 @@
 //! wall clock with the newest command of each agent.
 
 pub mod faults;
+pub mod intake;
 pub mod link;
 pub mod sim;
 

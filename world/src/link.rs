@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result};
 use enclose_core::keys::{Keys, Role};
 use enclose_core::session::wire_encoding;
-use enclose_core::wire::{self, Command, Header, Limits, Manifest, NodeId};
+use enclose_core::wire::{self, Command, Header, Limits, Manifest, NodeId, RunKey};
 use enclose_core::Vec2;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
@@ -19,10 +19,13 @@ use zenoh::query::Queryable;
 use zenoh::sample::SampleKind;
 use zenoh::{Session, Wait};
 
-/// Something the world heard.
+use crate::intake::{CommandIntake, Dropped};
+
+/// Something the world heard. Bad and replayed commands never become events: the
+/// [`CommandIntake`] counts and drops them in Zenoh's callback.
 #[derive(Debug)]
 pub enum Event {
-    /// A valid command on `cmd/<agent_id>` from that agent.
+    /// A sealed command on `cmd/<agent_id>` from that agent, newer than any it sent before.
     Command {
         /// The key's (and sender's) agent id.
         agent_id: usize,
@@ -30,13 +33,6 @@ pub enum Event {
         command: Command,
         /// When it arrived.
         received: Instant,
-    },
-    /// A message on a command key that was rejected.
-    Rejected {
-        /// Key it arrived on.
-        key: String,
-        /// Why.
-        reason: String,
     },
     /// A liveliness token appeared (`present`) or vanished.
     Liveliness {
@@ -62,7 +58,11 @@ pub struct Qos {
 /// The world's open Zenoh declarations.
 pub struct WorldLink {
     session: Session,
+    key: RunKey,
     obs: Vec<Publisher<'static>>,
+    obs_keys: Vec<String>,
+    state_key: String,
+    intake: Arc<CommandIntake>,
     state: Publisher<'static>,
     events: Receiver<Event>,
     tick: Arc<AtomicU64>,
@@ -141,15 +141,18 @@ pub fn parse_target(bytes: &[u8]) -> Option<Vec2> {
 
 impl WorldLink {
     /// Declare everything. The liveliness token comes last, so that whoever sees it can
-    /// already query the manifest and reach our subscribers.
+    /// already query the manifest and reach our subscribers. Every message is sealed with
+    /// the manifest's run key; `limits` bounds what the command keys let in.
     pub fn open(
         session: &Session,
         keys: &Keys,
         manifest: Manifest,
         qos: Qos,
         external_target: bool,
+        limits: Limits,
     ) -> Result<Self> {
         let n = manifest.n_agents as usize;
+        let key = manifest.run_key;
         let z = |e: zenoh::Error| anyhow::anyhow!("{e}");
         let (tx, events) = mpsc::channel();
         let mut obs = Vec::with_capacity(n);
@@ -183,7 +186,7 @@ impl WorldLink {
             .callback(move |query| {
                 let mut m = manifest.clone();
                 m.header = Header::new(NodeId::World, served_tick.load(Ordering::Relaxed), 0);
-                match wire::encode(&m) {
+                match wire::encode_manifest(&m) {
                     Ok(bytes) => {
                         if let Err(e) = query
                             .reply(manifest_key.clone(), bytes)
@@ -200,35 +203,22 @@ impl WorldLink {
             .map_err(z)
             .context("declaring the manifest queryable")?;
 
-        let limits = Limits { n_agents: n };
+        let intake = Arc::new(CommandIntake::new(key, limits));
+        let gate = intake.clone();
         let cmd_tx = tx.clone();
         let commands = session
             .declare_subscriber(keys.cmd_all())
             .callback(move |sample| {
-                let key = sample.key_expr().as_str();
-                let event = match (
-                    Keys::trailing_id(key),
-                    wire::decode::<Command>(&sample.payload().to_bytes(), &limits),
-                ) {
-                    (Some(agent_id), Ok(command))
-                        if command.header.sender == NodeId::Agent(agent_id as u32) =>
-                    {
-                        Event::Command {
-                            agent_id,
-                            command,
-                            received: Instant::now(),
-                        }
-                    }
-                    (_, Ok(command)) => Event::Rejected {
-                        key: key.to_string(),
-                        reason: format!("sender {} does not own this key", command.header.sender),
-                    },
-                    (_, Err(e)) => Event::Rejected {
-                        key: key.to_string(),
-                        reason: e.to_string(),
-                    },
-                };
-                let _ = cmd_tx.send(event);
+                let received = Instant::now();
+                let payload = sample.payload().to_bytes();
+                if let Some((agent_id, command)) = gate.admit(sample.key_expr().as_str(), &payload)
+                {
+                    let _ = cmd_tx.send(Event::Command {
+                        agent_id,
+                        command,
+                        received,
+                    });
+                }
             })
             .wait()
             .map_err(z)
@@ -258,6 +248,10 @@ impl WorldLink {
             .context("declaring the world's liveliness token")?;
         Ok(Self {
             session: session.clone(),
+            key,
+            obs_keys: (0..n).map(|k| keys.obs(k)).collect(),
+            state_key: keys.state(),
+            intake,
             obs,
             state,
             events,
@@ -299,6 +293,11 @@ impl WorldLink {
         (newest, self.external.rejected.load(Ordering::Relaxed))
     }
 
+    /// The bad, replayed and duplicated commands the intake dropped so far.
+    pub fn dropped(&self) -> Dropped {
+        self.intake.dropped()
+    }
+
     /// Whether the session is connected to a Zenoh router now.
     pub fn has_router(&self) -> bool {
         self.session.info().routers_zid().wait().next().is_some()
@@ -311,7 +310,7 @@ impl WorldLink {
 
     /// Publish agent k's observation.
     pub fn publish_obs(&mut self, agent_id: usize, obs: &wire::Observation) -> Result<()> {
-        wire::encode_into(obs, &mut self.buf)?;
+        wire::encode_into(obs, &self.key, &self.obs_keys[agent_id], &mut self.buf)?;
         self.obs[agent_id]
             .put(self.buf.as_slice())
             .wait()
@@ -321,7 +320,7 @@ impl WorldLink {
 
     /// Publish the truth.
     pub fn publish_state(&mut self, state: &wire::State) -> Result<()> {
-        wire::encode_into(state, &mut self.buf)?;
+        wire::encode_into(state, &self.key, &self.state_key, &mut self.buf)?;
         if state.last {
             // The last state ends the monitor's watch: it is never dropped, in any mode.
             return self

@@ -8,12 +8,13 @@ use enclose_core::config::{ClockMode, Config};
 use enclose_core::faults::Actor;
 use enclose_core::keys::{Keys, Role};
 use enclose_core::session::DefaultRole;
-use enclose_core::wire::{Header, Manifest, NodeId};
+use enclose_core::wire::{Header, Limits, Manifest, NodeId, RunKey};
 use enclose_core::Vec2;
 use serde::Serialize;
 use zenoh::qos::{CongestionControl, Priority};
 
 use crate::faults::{Arrival, FaultPlan, FaultTally, Outgoing, Pending};
+use crate::intake::worth_logging;
 use crate::link::{Event, Qos, WorldLink};
 use crate::sim::Simulation;
 use crate::WorldArgs;
@@ -115,11 +116,6 @@ fn toggle(set: &mut BTreeSet<usize>, id: usize, present: bool) -> bool {
     }
 }
 
-/// How often a stream of rejections is logged: the first few, then every hundredth.
-fn worth_logging(count: u64) -> bool {
-    count <= 5 || count % 100 == 0
-}
-
 /// Run the world for `config` until the last tick, then wait for the monitor to finish.
 pub fn run_world(args: &WorldArgs, config: &Config, config_text: &str) -> Result<WorldSummary> {
     let keys = Keys::new(&args.swarm)?;
@@ -138,17 +134,20 @@ pub fn run_world(args: &WorldArgs, config: &Config, config_text: &str) -> Result
             priority: Priority::RealTime,
         },
     };
+    let run_key = RunKey::random();
+    tracing::info!(key = run_key.fingerprint(), "this run's key");
     let manifest = Manifest {
         header: Header::new(NodeId::World, 0, 0),
         swarm: args.swarm.clone(),
         n_agents: n as u32,
         config_toml: config_text.to_string(),
+        run_key,
     };
     let external = matches!(
         config.target,
         enclose_core::target::TargetMotion::External { .. }
     );
-    let mut link = WorldLink::open(&session, &keys, manifest, qos, external)?;
+    let mut link = WorldLink::open(&session, &keys, manifest, qos, external, Limits::of(config))?;
     if external {
         tracing::info!(
             "the target is external: publish its position as JSON [x, y] on {}",
@@ -270,6 +269,10 @@ pub fn run_world(args: &WorldArgs, config: &Config, config_text: &str) -> Result
             &mut summary,
         )?,
     }
+    let dropped = link.dropped();
+    summary.rejected = dropped.rejected;
+    summary.stale += dropped.stale;
+    summary.duplicates += dropped.duplicates;
     summary.non_finite = sim.non_finite();
     summary.target_rejected = link.external_target().1;
     summary.faults = plan.tallies().to_vec();
@@ -313,17 +316,6 @@ pub fn run_world(args: &WorldArgs, config: &Config, config_text: &str) -> Result
         tracing::warn!("closing the session: {e}");
     }
     Ok(summary)
-}
-
-fn note_rejected(summary: &mut WorldSummary, key: &str, reason: &str) {
-    summary.rejected += 1;
-    if worth_logging(summary.rejected) {
-        tracing::warn!(
-            key,
-            rejected = summary.rejected,
-            "rejected a command: {reason}"
-        );
-    }
 }
 
 fn note_liveliness(
@@ -430,7 +422,6 @@ fn exchange(
                     ));
                 }
             }
-            Some(Event::Rejected { key, reason }) => note_rejected(summary, &key, &reason),
             Some(Event::Liveliness { role, id, present }) => {
                 note_liveliness(summary, presence, tick, role, id, present)
             }
@@ -476,7 +467,6 @@ fn await_reconnect(
             Some(Event::Liveliness { role, id, present }) => {
                 note_liveliness(summary, presence, tick, role, id, present)
             }
-            Some(Event::Rejected { key, reason }) => note_rejected(summary, &key, &reason),
             Some(Event::Command { .. }) => summary.stale += 1,
             None => {}
         }
@@ -539,7 +529,7 @@ fn lockstep(
             &velocities,
             missed,
             applied.ages,
-            summary.rejected,
+            link.dropped().rejected,
             last,
         );
         link.publish_state(&state)?;
@@ -617,7 +607,6 @@ fn realtime(
                         }
                     }
                 }
-                Event::Rejected { key, reason } => note_rejected(summary, &key, &reason),
                 Event::Liveliness { role, id, present } => {
                     note_liveliness(summary, presence, tick, role, id, present)
                 }
@@ -662,7 +651,7 @@ fn realtime(
             &velocities,
             missed,
             ages,
-            summary.rejected,
+            link.dropped().rejected,
             last,
         );
         link.set_tick(tick);

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{check_world_sender, Header, Limits, Message, WireError};
+use super::{check_world_sender, Header, RunKey, WireError};
 
 /// The run as the world runs it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -18,14 +18,18 @@ pub struct Manifest {
     /// The run's configuration file, verbatim: every process parses and validates it with
     /// the same code, so that pattern, law, gain, dalpha and dt cannot disagree.
     pub config_toml: String,
+    /// The key that seals every other message of the run ([`super::seal`]): whoever joins
+    /// learns it here. Not a secret from anyone who can query the manifest; see
+    /// ARCHITECTURE.md, "Threat model".
+    pub run_key: RunKey,
 }
 
-impl Message for Manifest {
-    const KIND: &'static str = "manifest";
-    fn header(&self) -> &Header {
-        &self.header
-    }
-    fn check(&self, _limits: &Limits) -> Result<(), WireError> {
+impl Manifest {
+    /// Name for errors and logs.
+    pub const KIND: &'static str = "manifest";
+
+    /// The manifest comes from the world.
+    pub fn check(&self) -> Result<(), WireError> {
         check_world_sender(&self.header)
     }
 }

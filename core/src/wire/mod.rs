@@ -1,20 +1,28 @@
 //! Message types and the one codec. postcard is named here and nowhere else.
 //!
 //! Every message starts with a [`Header`]: schema version, sender, tick, sequence number.
-//! [`decode`] is bounded and validating: it rejects messages over [`MAX_MESSAGE_BYTES`], a
-//! schema version other than [`SCHEMA_VERSION`], trailing bytes, non-finite numbers, wrong
-//! vector lengths and ids out of range. A caller counts and drops what it rejects.
+//! Every message but the [`Manifest`] is *sealed*: its postcard body is followed by a
+//! 16-byte tag ([`seal`]) over the key expression it is published on and the body, keyed
+//! by the run's [`RunKey`]. [`decode`] is bounded and validating, in this order: at most
+//! [`MAX_MESSAGE_BYTES`]; the schema version (the first field) is [`SCHEMA_VERSION`]; the
+//! tag matches (so nothing a process outside the run built or altered is ever parsed);
+//! the body decodes with no trailing bytes; numbers are finite, lengths right, ids and
+//! ticks in range ([`Limits`]). A caller counts and drops what it rejects.
 //!
 //! One file per direction: [`world_to_agent`], [`agent_to_world`] (commands and the
 //! telemetry agents publish for the monitor), [`world_to_monitor`], and the [`manifest`].
 
 pub mod agent_to_world;
+pub mod fresh;
 pub mod manifest;
+pub mod seal;
 pub mod world_to_agent;
 pub mod world_to_monitor;
 
 pub use agent_to_world::{Command, Telemetry};
+pub use fresh::{Fresh, Newest};
 pub use manifest::Manifest;
+pub use seal::{RunKey, TAG_BYTES};
 pub use world_to_agent::Observation;
 pub use world_to_monitor::State;
 
@@ -22,10 +30,12 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 /// Version of the wire format; bump on any change of a message's layout.
-pub const SCHEMA_VERSION: u16 = 1;
+///
+/// 2: every message but the manifest is sealed with a tag; the manifest carries the run key.
+pub const SCHEMA_VERSION: u16 = 2;
 
 /// Name of the format, for the Zenoh encoding's schema field.
-pub const SCHEMA_NAME: &str = "enclose.postcard.v1";
+pub const SCHEMA_NAME: &str = "enclose.postcard.v2";
 
 /// Largest message [`decode`] accepts, bytes.
 pub const MAX_MESSAGE_BYTES: usize = 1 << 20;
@@ -97,7 +107,9 @@ pub enum WireError {
     #[error("{0} trailing bytes after the message")]
     TrailingBytes(usize),
     /// Another schema version.
-    #[error("schema version {got}, expected {SCHEMA_VERSION}")]
+    #[error(
+        "schema version {got}, expected {SCHEMA_VERSION} (a peer of another enclose version?)"
+    )]
     WrongSchema {
         /// The version found.
         got: u16,
@@ -123,6 +135,28 @@ pub enum WireError {
         /// Sender found.
         got: NodeId,
     },
+    /// The tag does not match: altered in transit, moved from another key, or not sealed
+    /// with this run's key.
+    #[error("the tag does not match: the message was altered, moved from another key, or does not come from this run")]
+    BadTag,
+    /// A tick after the run's last.
+    #[error("tick {tick} is after the run's last tick {steps}")]
+    TickOutOfRange {
+        /// Tick found.
+        tick: u64,
+        /// The run's last tick.
+        steps: u64,
+    },
+    /// `last` set on a tick other than the run's last, or missing on it.
+    #[error("`last` is {last} on tick {tick}, but the run's last tick is {steps}")]
+    LastFlag {
+        /// The flag found.
+        last: bool,
+        /// Tick found.
+        tick: u64,
+        /// The run's last tick.
+        steps: u64,
+    },
     /// Could not encode (should not happen for well-formed values).
     #[error("could not encode: {0}")]
     Encode(String),
@@ -133,54 +167,146 @@ pub enum WireError {
 pub struct Limits {
     /// Number of agents in the run.
     pub n_agents: usize,
+    /// The run's last tick: no message belongs to a later one.
+    pub steps: u64,
 }
 
-/// A message type of the wire.
+impl Limits {
+    /// The limits of the run `config` describes.
+    pub fn of(config: &crate::config::Config) -> Self {
+        Self {
+            n_agents: config.n_agents(),
+            steps: config.clock.steps,
+        }
+    }
+}
+
+/// A sealed message type of the wire.
 pub trait Message: Serialize + DeserializeOwned {
     /// Name for errors and logs.
     const KIND: &'static str;
     /// The header.
     fn header(&self) -> &Header;
-    /// Check the contents against the run's limits (lengths, finiteness, ids).
+    /// Check the contents against the run's limits (lengths, finiteness, ids, ticks).
     fn check(&self, limits: &Limits) -> Result<(), WireError>;
 }
 
-/// Encode into `buf` (cleared first), so that a loop can reuse one buffer.
-pub fn encode_into<M: Message>(msg: &M, buf: &mut Vec<u8>) -> Result<(), WireError> {
+fn encode_body<T: Serialize>(msg: &T, buf: &mut Vec<u8>) -> Result<(), WireError> {
     buf.clear();
     let out = std::mem::take(buf);
     *buf = postcard::to_extend(msg, out).map_err(|e| WireError::Encode(e.to_string()))?;
     Ok(())
 }
 
-/// Encode into a new buffer.
-pub fn encode<M: Message>(msg: &M) -> Result<Vec<u8>, WireError> {
+/// Encode `msg` for `key_expr` and seal it with `key`, into `buf` (cleared first), so that
+/// a loop can reuse one buffer.
+pub fn encode_into<M: Message>(
+    msg: &M,
+    key: &RunKey,
+    key_expr: &str,
+    buf: &mut Vec<u8>,
+) -> Result<(), WireError> {
+    encode_body(msg, buf)?;
+    let tag = key.tag(key_expr, buf);
+    buf.extend_from_slice(&tag);
+    Ok(())
+}
+
+/// Encode and seal into a new buffer.
+pub fn encode<M: Message>(msg: &M, key: &RunKey, key_expr: &str) -> Result<Vec<u8>, WireError> {
     let mut buf = Vec::new();
-    encode_into(msg, &mut buf)?;
+    encode_into(msg, key, key_expr, &mut buf)?;
     Ok(buf)
 }
 
-/// Decode and validate one message of type `M`.
-pub fn decode<M: Message>(bytes: &[u8], limits: &Limits) -> Result<M, WireError> {
+/// Size and schema version, the checks every message gets first.
+fn check_frame(kind: &'static str, bytes: &[u8]) -> Result<(), WireError> {
     if bytes.len() > MAX_MESSAGE_BYTES {
         return Err(WireError::TooLarge(bytes.len()));
     }
-    let malformed = |e: postcard::Error| WireError::Malformed {
-        kind: M::KIND,
-        detail: e.to_string(),
-    };
     // The schema version is the first field of the header, which is the first field of
     // every message: read it alone first, so that another version is named as such.
-    let (schema, _) = postcard::take_from_bytes::<u16>(bytes).map_err(malformed)?;
+    let (schema, _) =
+        postcard::take_from_bytes::<u16>(bytes).map_err(|e| WireError::Malformed {
+            kind,
+            detail: e.to_string(),
+        })?;
     if schema != SCHEMA_VERSION {
         return Err(WireError::WrongSchema { got: schema });
     }
-    let (msg, rest) = postcard::take_from_bytes::<M>(bytes).map_err(malformed)?;
+    Ok(())
+}
+
+fn decode_body<T: DeserializeOwned>(kind: &'static str, body: &[u8]) -> Result<T, WireError> {
+    let (msg, rest) = postcard::take_from_bytes::<T>(body).map_err(|e| WireError::Malformed {
+        kind,
+        detail: e.to_string(),
+    })?;
     if !rest.is_empty() {
         return Err(WireError::TrailingBytes(rest.len()));
     }
+    Ok(msg)
+}
+
+/// Decode and validate one message of type `M` heard on `key_expr`.
+pub fn decode<M: Message>(
+    bytes: &[u8],
+    key: &RunKey,
+    key_expr: &str,
+    limits: &Limits,
+) -> Result<M, WireError> {
+    check_frame(M::KIND, bytes)?;
+    let Some(split) = bytes.len().checked_sub(TAG_BYTES) else {
+        return Err(WireError::Malformed {
+            kind: M::KIND,
+            detail: format!("{} bytes is too short for a sealed message", bytes.len()),
+        });
+    };
+    let (body, tag) = bytes.split_at(split);
+    if !key.verify(key_expr, body, tag) {
+        return Err(WireError::BadTag);
+    }
+    let msg: M = decode_body(M::KIND, body)?;
+    check_tick(msg.header(), limits)?;
     msg.check(limits)?;
     Ok(msg)
+}
+
+/// Encode the manifest (not sealed: it carries the key).
+pub fn encode_manifest(m: &Manifest) -> Result<Vec<u8>, WireError> {
+    let mut buf = Vec::new();
+    encode_body(m, &mut buf)?;
+    Ok(buf)
+}
+
+/// Decode and validate a manifest.
+pub fn decode_manifest(bytes: &[u8]) -> Result<Manifest, WireError> {
+    check_frame(Manifest::KIND, bytes)?;
+    let m: Manifest = decode_body(Manifest::KIND, bytes)?;
+    m.check()?;
+    Ok(m)
+}
+
+fn check_tick(header: &Header, limits: &Limits) -> Result<(), WireError> {
+    if header.tick > limits.steps {
+        return Err(WireError::TickOutOfRange {
+            tick: header.tick,
+            steps: limits.steps,
+        });
+    }
+    Ok(())
+}
+
+/// `last` is set exactly on the run's last tick.
+pub(crate) fn check_last(header: &Header, last: bool, limits: &Limits) -> Result<(), WireError> {
+    if last != (header.tick == limits.steps) {
+        return Err(WireError::LastFlag {
+            last,
+            tick: header.tick,
+            steps: limits.steps,
+        });
+    }
+    Ok(())
 }
 
 pub(crate) fn check_finite(
@@ -238,15 +364,29 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
-    const LIMITS: Limits = Limits { n_agents: 3 };
+    const LIMITS: Limits = Limits {
+        n_agents: 3,
+        steps: 100,
+    };
+    const KEY: RunKey = RunKey([0x5a; 16]);
+    const OBS_1: &str = "enclose/t/obs/1";
+    const CMD_2: &str = "enclose/t/cmd/2";
 
     fn obs(tick: u64) -> Observation {
         Observation {
             header: Header::new(NodeId::World, tick, tick),
             agents: vec![[0.0, 0.0], [1.0, -2.0], [0.5, 0.25]],
             target: [0.1, 0.2],
-            last: false,
+            last: tick == LIMITS.steps,
         }
+    }
+
+    fn sealed(o: &Observation) -> Vec<u8> {
+        encode(o, &KEY, OBS_1).unwrap()
+    }
+
+    fn open(bytes: &[u8]) -> Result<Observation, WireError> {
+        decode::<Observation>(bytes, &KEY, OBS_1, &LIMITS)
     }
 
     #[test]
@@ -256,49 +396,64 @@ mod tests {
             header: Header::new(NodeId::Agent(2), 5, 7),
             velocity: [1.0, -0.5],
         };
-        let bytes = encode(&c).unwrap();
-        let mut expect = vec![1u8, 1, 2, 5, 7];
-        expect.extend_from_slice(&1.0f64.to_le_bytes());
-        expect.extend_from_slice(&(-0.5f64).to_le_bytes());
-        assert_eq!(bytes, expect);
+        let bytes = encode(&c, &KEY, CMD_2).unwrap();
+        let mut body = vec![2u8, 1, 2, 5, 7];
+        body.extend_from_slice(&1.0f64.to_le_bytes());
+        body.extend_from_slice(&(-0.5f64).to_le_bytes());
+        assert_eq!(&bytes[..body.len()], &body[..]);
+        assert_eq!(&bytes[body.len()..], &KEY.tag(CMD_2, &body)[..]);
+        assert_eq!(bytes.len(), body.len() + TAG_BYTES);
+    }
+
+    #[test]
+    fn a_sealed_message_opens_only_with_its_key_on_its_key_expression() {
+        let good = sealed(&obs(3));
+        assert_eq!(open(&good).unwrap(), obs(3));
+        assert_eq!(
+            decode::<Observation>(&good, &KEY, "enclose/t/obs/2", &LIMITS),
+            Err(WireError::BadTag)
+        );
+        assert_eq!(
+            decode::<Observation>(&good, &RunKey([1; 16]), OBS_1, &LIMITS),
+            Err(WireError::BadTag)
+        );
+        // Every single bit flip is caught (the schema byte by the version check).
+        for i in 0..good.len() {
+            for bit in 0..8 {
+                let mut b = good.clone();
+                b[i] ^= 1 << bit;
+                assert!(open(&b).is_err(), "flip of bit {bit} of byte {i} accepted");
+            }
+        }
     }
 
     #[test]
     fn bad_bytes_are_errors() {
-        let good = encode(&obs(3)).unwrap();
-        assert_eq!(decode::<Observation>(&good, &LIMITS).unwrap(), obs(3));
-        assert!(matches!(
-            decode::<Observation>(&good[..good.len() - 3], &LIMITS),
-            Err(WireError::Malformed { .. })
-        ));
+        let good = sealed(&obs(3));
+        assert_eq!(open(&good[..good.len() - 3]), Err(WireError::BadTag));
+        assert!(matches!(open(&good[..5]), Err(WireError::Malformed { .. })));
         let mut trailing = good.clone();
         trailing.push(0);
-        assert_eq!(
-            decode::<Observation>(&trailing, &LIMITS),
-            Err(WireError::TrailingBytes(1))
-        );
+        assert_eq!(open(&trailing), Err(WireError::BadTag));
         let mut other_schema = good.clone();
         other_schema[0] = 9;
-        assert_eq!(
-            decode::<Observation>(&other_schema, &LIMITS),
-            Err(WireError::WrongSchema { got: 9 })
-        );
+        assert_eq!(open(&other_schema), Err(WireError::WrongSchema { got: 9 }));
+        assert!(WireError::WrongSchema { got: 9 }
+            .to_string()
+            .contains(&format!("expected {SCHEMA_VERSION}")));
         assert!(matches!(
-            decode::<Observation>(&vec![0u8; MAX_MESSAGE_BYTES + 1], &LIMITS),
+            open(&vec![0u8; MAX_MESSAGE_BYTES + 1]),
             Err(WireError::TooLarge(_))
         ));
         let mut nan = obs(1);
         nan.agents[1][0] = f64::NAN;
-        assert_eq!(
-            decode::<Observation>(&encode(&nan).unwrap(), &LIMITS),
-            Err(WireError::NotFinite("agents"))
-        );
+        assert_eq!(open(&sealed(&nan)), Err(WireError::NotFinite("agents")));
         let short = Observation {
             agents: vec![[0.0, 0.0]],
             ..obs(1)
         };
         assert!(matches!(
-            decode::<Observation>(&encode(&short).unwrap(), &LIMITS),
+            open(&sealed(&short)),
             Err(WireError::WrongLength { .. })
         ));
         let from_agent = Observation {
@@ -306,7 +461,7 @@ mod tests {
             ..obs(1)
         };
         assert!(matches!(
-            decode::<Observation>(&encode(&from_agent).unwrap(), &LIMITS),
+            open(&sealed(&from_agent)),
             Err(WireError::WrongSender { .. })
         ));
         let out_of_range = Command {
@@ -314,28 +469,86 @@ mod tests {
             velocity: [0.0, 0.0],
         };
         assert!(matches!(
-            decode::<Command>(&encode(&out_of_range).unwrap(), &LIMITS),
+            decode::<Command>(
+                &encode(&out_of_range, &KEY, CMD_2).unwrap(),
+                &KEY,
+                CMD_2,
+                &LIMITS
+            ),
             Err(WireError::WrongSender { .. })
         ));
-        // A huge length prefix for the agents vector: an error, not an allocation.
-        let mut huge = encode(&obs(1)).unwrap();
+        // Sealed, but with a tick after the run's end or a `last` flag on the wrong tick.
+        assert_eq!(
+            open(&sealed(&obs(101))),
+            Err(WireError::TickOutOfRange {
+                tick: 101,
+                steps: 100
+            })
+        );
+        let early_last = Observation {
+            last: true,
+            ..obs(7)
+        };
+        assert!(matches!(
+            open(&sealed(&early_last)),
+            Err(WireError::LastFlag { .. })
+        ));
+        assert_eq!(open(&sealed(&obs(100))).unwrap(), obs(100));
+        // A huge length prefix for the agents vector, sealed: an error, not an allocation.
+        let mut body = encode_body_for_test(&obs(1));
         let at = 4; // schema, sender, tick, seq are one byte each here
-        huge.splice(at..at + 1, [0xff, 0xff, 0xff, 0xff, 0x0f]);
-        assert!(decode::<Observation>(&huge, &LIMITS).is_err());
+        body.splice(at..at + 1, [0xff, 0xff, 0xff, 0xff, 0x0f]);
+        let tag = KEY.tag(OBS_1, &body);
+        body.extend_from_slice(&tag);
+        assert!(matches!(open(&body), Err(WireError::Malformed { .. })));
+    }
+
+    fn encode_body_for_test<T: Serialize>(m: &T) -> Vec<u8> {
+        let mut b = Vec::new();
+        encode_body(m, &mut b).unwrap();
+        b
+    }
+
+    #[test]
+    fn the_manifest_round_trips_unsealed() {
+        let m = Manifest {
+            header: Header::new(NodeId::World, 4, 0),
+            swarm: "t".into(),
+            n_agents: 3,
+            config_toml: "name = \"t\"".into(),
+            run_key: KEY,
+        };
+        let bytes = encode_manifest(&m).unwrap();
+        assert_eq!(decode_manifest(&bytes).unwrap(), m);
+        let mut other = bytes.clone();
+        other[0] = 1;
+        assert_eq!(
+            decode_manifest(&other),
+            Err(WireError::WrongSchema { got: 1 })
+        );
     }
 
     proptest! {
         #[test]
         fn any_bytes_decode_to_an_error_or_a_valid_message(bytes in prop::collection::vec(any::<u8>(), 0..200)) {
-            if let Ok(o) = decode::<Observation>(&bytes, &LIMITS) { prop_assert!(o.check(&LIMITS).is_ok()) }
-            if let Ok(c) = decode::<Command>(&bytes, &LIMITS) { prop_assert!(c.check(&LIMITS).is_ok()) }
-            if let Ok(s) = decode::<State>(&bytes, &LIMITS) { prop_assert!(s.check(&LIMITS).is_ok()) }
+            if let Ok(o) = open(&bytes) { prop_assert!(o.check(&LIMITS).is_ok()) }
+            if let Ok(c) = decode::<Command>(&bytes, &KEY, CMD_2, &LIMITS) { prop_assert!(c.check(&LIMITS).is_ok()) }
+            if let Ok(s) = decode::<State>(&bytes, &KEY, "enclose/t/state", &LIMITS) { prop_assert!(s.check(&LIMITS).is_ok()) }
+            let _ = decode_manifest(&bytes);
         }
 
         #[test]
-        fn commands_round_trip(k in 0u32..3, tick in any::<u64>(), seq in any::<u64>(), vx in -1e9..1e9f64, vy in -1e9..1e9f64) {
+        fn any_body_with_a_valid_tag_decodes_to_an_error_or_a_valid_message(body in prop::collection::vec(any::<u8>(), 0..200)) {
+            // Sealed garbage: the tag passes, the body must still be validated.
+            let mut bytes = body.clone();
+            bytes.extend_from_slice(&KEY.tag(OBS_1, &body));
+            if let Ok(o) = open(&bytes) { prop_assert!(o.check(&LIMITS).is_ok() && o.header.tick <= LIMITS.steps) }
+        }
+
+        #[test]
+        fn commands_round_trip(k in 0u32..3, tick in 0u64..=100, seq in any::<u64>(), vx in -1e9..1e9f64, vy in -1e9..1e9f64) {
             let c = Command { header: Header::new(NodeId::Agent(k), tick, seq), velocity: [vx, vy] };
-            prop_assert_eq!(decode::<Command>(&encode(&c).unwrap(), &LIMITS).unwrap(), c);
+            prop_assert_eq!(decode::<Command>(&encode(&c, &KEY, CMD_2).unwrap(), &KEY, CMD_2, &LIMITS).unwrap(), c);
         }
     }
 }

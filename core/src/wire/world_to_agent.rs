@@ -3,7 +3,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::{
-    check_finite, check_len, check_world_sender, flat, Header, Limits, Message, Point, WireError,
+    check_finite, check_last, check_len, check_world_sender, flat, Header, Limits, Message, Point,
+    WireError,
 };
 
 /// Agent k's measurements at tick `header.tick`, in its own frame and scale: the relative
@@ -28,6 +29,7 @@ impl Message for Observation {
     }
     fn check(&self, limits: &Limits) -> Result<(), WireError> {
         check_world_sender(&self.header)?;
+        check_last(&self.header, self.last, limits)?;
         check_len("agents", self.agents.len(), limits.n_agents)?;
         check_finite("agents", flat(&self.agents))?;
         check_finite("target", self.target)

@@ -3,7 +3,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::{
-    check_finite, check_len, check_world_sender, flat, Header, Limits, Message, Point, WireError,
+    check_finite, check_last, check_len, check_world_sender, flat, Header, Limits, Message, Point,
+    WireError,
 };
 
 /// The truth at tick `header.tick` (t = tick * dt), with what the world did with the
@@ -43,6 +44,7 @@ impl Message for State {
     }
     fn check(&self, limits: &Limits) -> Result<(), WireError> {
         check_world_sender(&self.header)?;
+        check_last(&self.header, self.last, limits)?;
         let n = limits.n_agents;
         check_len("agents", self.agents.len(), n)?;
         check_len("velocities", self.velocities.len(), n)?;

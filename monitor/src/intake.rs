@@ -1,0 +1,340 @@
+//! What the monitor lets in, decided in Zenoh's callbacks before anything is queued: only
+//! messages sealed by this run on the key they claim, each newer than the last of its kind
+//! (the truth tick by tick, each agent's telemetry tick by tick). Everything else is
+//! counted as rejected, by topic, and never reaches the analysis, the trajectory or the
+//! recording: no message from outside the run changes the truth the monitor records.
+//!
+//! The monitor subscribes before it joins (so that a restarted monitor misses nothing),
+//! but it only knows the run's key once it has joined: until then messages wait, raw, in a
+//! bounded buffer, and are checked in arrival order when the key comes.
+
+use std::collections::BTreeMap;
+use std::sync::mpsc::Sender;
+use std::sync::Mutex;
+
+use enclose_core::keys::{Keys, Topic};
+use enclose_core::wire::{
+    self, Command, Fresh, Limits, Newest, NodeId, Observation, RunKey, State, Telemetry,
+};
+use serde::Serialize;
+
+/// How many messages may wait for the run's key; more are rejected.
+pub const EARLY_LIMIT: usize = 4096;
+
+/// A message the intake let in.
+#[derive(Debug, Clone)]
+pub enum Heard {
+    /// The truth of one tick.
+    State(State),
+    /// One agent's telemetry.
+    Telemetry(Telemetry),
+    /// A genuine observation or command, for the recording only: its key and bytes.
+    Wire(String, Vec<u8>),
+}
+
+/// Messages rejected by the monitor, per topic.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
+pub struct Rejected {
+    /// On `state`.
+    pub state: u64,
+    /// On `telemetry/<k>`.
+    pub telemetry: u64,
+    /// On `obs/<k>` (heard for the recording).
+    pub obs: u64,
+    /// On `cmd/<k>` (heard for the recording).
+    pub cmd: u64,
+    /// Waiting for the run's key when the buffer was full.
+    pub before_join: u64,
+}
+
+impl Rejected {
+    /// All of them.
+    pub fn total(&self) -> u64 {
+        self.state + self.telemetry + self.obs + self.cmd + self.before_join
+    }
+}
+
+struct Gate {
+    key: RunKey,
+    limits: Limits,
+    state: Newest,
+    telemetry: Vec<Newest>,
+}
+
+enum Phase {
+    /// The key is not known yet: `(key expression, bytes)` in arrival order.
+    Early(Vec<(String, Vec<u8>)>),
+    Open(Gate),
+}
+
+struct Inner {
+    phase: Phase,
+    rejected: Rejected,
+    /// The first reason of each kind, for the log.
+    reasons: BTreeMap<&'static str, u64>,
+}
+
+/// The monitor's gate. Admitted messages go, in order, to `sink` as `wrap(heard)`.
+pub struct Intake<E> {
+    keys: Keys,
+    inner: Mutex<Inner>,
+    sink: Sender<E>,
+    wrap: fn(Heard) -> E,
+}
+
+impl<E> Intake<E> {
+    /// A gate for swarm `keys` that sends what it admits to `sink`.
+    pub fn new(keys: Keys, sink: Sender<E>, wrap: fn(Heard) -> E) -> Self {
+        Self {
+            keys,
+            inner: Mutex::new(Inner {
+                phase: Phase::Early(Vec::new()),
+                rejected: Rejected::default(),
+                reasons: BTreeMap::new(),
+            }),
+            sink,
+            wrap,
+        }
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, Inner> {
+        self.inner.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// A message heard on `key_expr` (called from Zenoh's callbacks).
+    pub fn offer(&self, key_expr: &str, bytes: &[u8]) {
+        let mut inner = self.lock();
+        let inner = &mut *inner;
+        match &mut inner.phase {
+            Phase::Early(buf) if buf.len() < EARLY_LIMIT => {
+                buf.push((key_expr.to_string(), bytes.to_vec()))
+            }
+            Phase::Early(_) => {
+                inner.rejected.before_join += 1;
+                note(
+                    &mut inner.reasons,
+                    "before_join",
+                    "the buffer before the join is full",
+                );
+            }
+            Phase::Open(gate) => {
+                if let Some(h) = admit(
+                    &self.keys,
+                    gate,
+                    &mut inner.rejected,
+                    &mut inner.reasons,
+                    key_expr,
+                    bytes,
+                ) {
+                    let _ = self.sink.send((self.wrap)(h));
+                }
+            }
+        }
+    }
+
+    /// The run's key is known: check what waited, in order, and open the gate.
+    pub fn open(&self, key: RunKey, limits: Limits) {
+        let mut inner = self.lock();
+        let inner = &mut *inner;
+        let mut gate = Gate {
+            key,
+            limits,
+            state: Newest::default(),
+            telemetry: vec![Newest::default(); limits.n_agents],
+        };
+        if let Phase::Early(buf) = std::mem::replace(&mut inner.phase, Phase::Early(Vec::new())) {
+            for (key_expr, bytes) in buf {
+                if let Some(h) = admit(
+                    &self.keys,
+                    &mut gate,
+                    &mut inner.rejected,
+                    &mut inner.reasons,
+                    &key_expr,
+                    &bytes,
+                ) {
+                    let _ = self.sink.send((self.wrap)(h));
+                }
+            }
+        }
+        inner.phase = Phase::Open(gate);
+    }
+
+    /// What was rejected so far.
+    pub fn rejected(&self) -> Rejected {
+        self.lock().rejected.clone()
+    }
+}
+
+/// Log the first few rejections of each kind, then every hundredth.
+fn note(reasons: &mut BTreeMap<&'static str, u64>, kind: &'static str, why: &str) {
+    let n = reasons.entry(kind).or_default();
+    *n += 1;
+    if *n <= 5 || *n % 100 == 0 {
+        tracing::warn!(topic = kind, rejected = *n, "dropped a message: {why}");
+    }
+}
+
+fn admit(
+    keys: &Keys,
+    gate: &mut Gate,
+    rejected: &mut Rejected,
+    reasons: &mut BTreeMap<&'static str, u64>,
+    key_expr: &str,
+    bytes: &[u8],
+) -> Option<Heard> {
+    let (key, limits) = (&gate.key, &gate.limits);
+    let (count, kind, result): (&mut u64, &'static str, Result<Option<Heard>, String>) = match keys
+        .topic(key_expr)
+    {
+        Some(Topic::State) => (
+            &mut rejected.state,
+            "state",
+            wire::decode::<State>(bytes, key, key_expr, limits)
+                .map_err(|e| e.to_string())
+                .and_then(|s| match gate.state.admit(s.header.tick) {
+                    Fresh::New => Ok(Some(Heard::State(s))),
+                    _ => Err(format!(
+                        "state of tick {} is not newer than the last",
+                        s.header.tick
+                    )),
+                }),
+        ),
+        Some(Topic::Telemetry(k)) => (
+            &mut rejected.telemetry,
+            "telemetry",
+            wire::decode::<Telemetry>(bytes, key, key_expr, limits)
+                .map_err(|e| e.to_string())
+                .and_then(|t| {
+                    if t.header.sender != NodeId::Agent(k as u32) {
+                        return Err(format!("sender {} does not own this key", t.header.sender));
+                    }
+                    match gate.telemetry[k].admit(t.header.tick) {
+                        Fresh::New => Ok(Some(Heard::Telemetry(t))),
+                        _ => Err(format!(
+                            "telemetry of tick {} is not newer than the last",
+                            t.header.tick
+                        )),
+                    }
+                }),
+        ),
+        Some(Topic::Obs(_)) => (
+            &mut rejected.obs,
+            "obs",
+            wire::decode::<Observation>(bytes, key, key_expr, limits)
+                .map(|_| Some(Heard::Wire(key_expr.to_string(), bytes.to_vec())))
+                .map_err(|e| e.to_string()),
+        ),
+        Some(Topic::Cmd(k)) => (
+            &mut rejected.cmd,
+            "cmd",
+            wire::decode::<Command>(bytes, key, key_expr, limits)
+                .map_err(|e| e.to_string())
+                .and_then(|c| {
+                    if c.header.sender == NodeId::Agent(k as u32) {
+                        Ok(Some(Heard::Wire(key_expr.to_string(), bytes.to_vec())))
+                    } else {
+                        Err(format!("sender {} does not own this key", c.header.sender))
+                    }
+                }),
+        ),
+        // Not a key the monitor reads for the run (an id out of range lands here too).
+        _ => (&mut rejected.state, "other", Ok(None)),
+    };
+    match result {
+        Ok(h) => h,
+        Err(why) => {
+            *count += 1;
+            note(reasons, kind, &why);
+            None
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use enclose_core::wire::Header;
+    use std::sync::mpsc;
+
+    const KEY: RunKey = RunKey([2; 16]);
+    const LIMITS: Limits = Limits {
+        n_agents: 2,
+        steps: 20,
+    };
+
+    fn state(tick: u64) -> State {
+        State {
+            header: Header::new(NodeId::World, tick, tick),
+            t: tick as f64 * 0.01,
+            target: [0.0, 0.0],
+            agents: vec![[0.0, 0.0], [1.0, 0.0]],
+            velocities: vec![[0.0, 0.0]; 2],
+            scales: vec![1.0; 2],
+            frames: vec![0.0; 2],
+            missed: vec![],
+            command_age: vec![0; 2],
+            rejected: 0,
+            last: tick == LIMITS.steps,
+        }
+    }
+
+    fn telemetry(k: u32, tick: u64) -> Telemetry {
+        Telemetry {
+            header: Header::new(NodeId::Agent(k), tick, tick),
+            alpha_o: 0.1,
+            s_o: 1.0,
+            rejected: 0,
+            degenerate: 0,
+        }
+    }
+
+    fn ticks(rx: &mpsc::Receiver<Heard>) -> Vec<String> {
+        rx.try_iter()
+            .map(|h| match h {
+                Heard::State(s) => format!("s{}", s.header.tick),
+                Heard::Telemetry(t) => format!("t{}@{}", t.header.tick, t.header.sender),
+                Heard::Wire(k, _) => k,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn only_fresh_sealed_messages_get_in_in_order_also_before_the_join() {
+        let keys = Keys::new("m").unwrap();
+        let (tx, rx) = mpsc::channel();
+        let intake = Intake::new(keys.clone(), tx, |h| h);
+        let seal = |m: &State| wire::encode(m, &KEY, &keys.state()).unwrap();
+        // Before the join: held, then checked in order.
+        intake.offer(&keys.state(), &seal(&state(1)));
+        intake.offer(&keys.state(), b"junk");
+        intake.offer(&keys.state(), &seal(&state(2)));
+        assert!(ticks(&rx).is_empty());
+        intake.open(KEY, LIMITS);
+        assert_eq!(ticks(&rx), ["s1", "s2"]);
+        // A replay, a future tick, another run's key, a state moved to a telemetry key.
+        intake.offer(&keys.state(), &seal(&state(1)));
+        intake.offer(&keys.state(), &seal(&state(21)));
+        intake.offer(
+            &keys.state(),
+            &wire::encode(&state(9), &RunKey([5; 16]), &keys.state()).unwrap(),
+        );
+        intake.offer(&keys.telemetry(0), &seal(&state(9)));
+        // Telemetry: only from its key's owner, newer each time.
+        let tel = |k: u32, on: usize, tick: u64| {
+            wire::encode(&telemetry(k, tick), &KEY, &keys.telemetry(on)).unwrap()
+        };
+        intake.offer(&keys.telemetry(1), &tel(1, 1, 3));
+        intake.offer(&keys.telemetry(1), &tel(1, 1, 3));
+        intake.offer(&keys.telemetry(0), &tel(1, 0, 4));
+        intake.offer(&keys.state(), &seal(&state(3)));
+        assert_eq!(ticks(&rx), ["t3@agent 1", "s3"]);
+        assert_eq!(
+            intake.rejected(),
+            Rejected {
+                state: 4,
+                telemetry: 3,
+                ..Default::default()
+            }
+        );
+    }
+}

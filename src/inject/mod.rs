@@ -1,0 +1,591 @@
+//! `enclose inject`: the wire-level fault injector. A separate process that joins a run,
+//! follows its ticks, and during each `garbage` fault window publishes bad bytes on the
+//! real keys: on `obs/<k>` (to agent k), on `cmd/<k>` (to the world), and, for the
+//! `mutated` variety, on `telemetry/<k>` and `state` (to the monitor) too. It counts what
+//! it sent by receiver and variety into `inject.json`, so a test can check that each
+//! receiver rejected exactly that many.
+//!
+//! Every message except a replay is decoded with our own codec, as its receiver will,
+//! before it is sent, and must be rejected by it (a generator bug would otherwise be
+//! counted as an attack that got through); a replay is a genuine message of an earlier
+//! tick, which the receivers must reject as not fresh (the agent) or count as stale (the
+//! world).
+
+mod garbage;
+mod mutate;
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::mpsc;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+use enclose_core::faults::{FaultKind, Garbage};
+use enclose_core::keys::{Keys, Topic};
+use enclose_core::session::{wire_encoding, DefaultRole, ZenohArgs};
+use enclose_core::wire::{self, Command, Limits, NodeId, Observation, RunKey, State, Telemetry};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+use zenoh::qos::CongestionControl;
+use zenoh::Wait;
+
+use garbage::{garbage, Run};
+use mutate::{mutate, Kind};
+
+/// Arguments of `enclose inject`.
+#[derive(Debug, clap::Args)]
+pub struct InjectArgs {
+    /// Swarm name of the run to attack.
+    #[arg(long, env = "ENCLOSE_SWARM", default_value = "default")]
+    pub swarm: String,
+    /// Folder for `inject.json` (what was sent) [default: print it only].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Seed of the random bytes [default: the run's seed].
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// How long to wait for the world, s.
+    #[arg(long, default_value_t = 30.0, value_name = "SECS")]
+    pub wait_world: f64,
+    /// Zenoh session settings.
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
+}
+
+/// Which key a message is for, and so which process must reject it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Aim {
+    /// `obs/<k>`, read by agent k.
+    Obs(usize),
+    /// `cmd/<k>`, read by the world.
+    Cmd(usize),
+    /// `telemetry/<k>`, read by the monitor.
+    Telemetry(usize),
+    /// `state`, read by the monitor.
+    State,
+}
+
+impl Aim {
+    /// The agent whose key it is (0 for the state).
+    pub fn agent(self) -> usize {
+        match self {
+            Aim::Obs(k) | Aim::Cmd(k) | Aim::Telemetry(k) => k,
+            Aim::State => 0,
+        }
+    }
+
+    fn kind(self) -> Kind {
+        match self {
+            Aim::Obs(_) => Kind::Obs,
+            Aim::Cmd(_) => Kind::Cmd,
+            Aim::Telemetry(_) => Kind::Telemetry,
+            Aim::State => Kind::State,
+        }
+    }
+
+    fn key(self, keys: &Keys) -> String {
+        match self {
+            Aim::Obs(k) => keys.obs(k),
+            Aim::Cmd(k) => keys.cmd(k),
+            Aim::Telemetry(k) => keys.telemetry(k),
+            Aim::State => keys.state(),
+        }
+    }
+
+    fn of(topic: Topic) -> Option<Self> {
+        match topic {
+            Topic::Obs(k) => Some(Aim::Obs(k)),
+            Topic::Cmd(k) => Some(Aim::Cmd(k)),
+            Topic::Telemetry(k) => Some(Aim::Telemetry(k)),
+            Topic::State => Some(Aim::State),
+            _ => None,
+        }
+    }
+
+    fn label(self) -> &'static str {
+        match self {
+            Aim::Obs(_) => "obs",
+            Aim::Cmd(_) => "cmd",
+            Aim::Telemetry(_) => "telemetry",
+            Aim::State => "state",
+        }
+    }
+}
+
+/// What the injector sent.
+#[derive(Debug, Default, Clone, Serialize)]
+pub struct Sent {
+    /// Messages sent in all.
+    pub messages: u64,
+    /// Per receiver key kind and variety, summed over agents.
+    pub by_variety: BTreeMap<String, BTreeMap<String, u64>>,
+    /// `mutated` messages by how they were mutated.
+    pub by_mutation: BTreeMap<String, u64>,
+    /// Observations sent to each agent (every one must be rejected by it).
+    pub obs_per_agent: BTreeMap<usize, u64>,
+    /// Commands the world must reject (every variety but replays).
+    pub cmd_invalid: u64,
+    /// Replayed genuine commands (the world counts them as stale).
+    pub cmd_replays: u64,
+    /// Messages on `state` (the monitor must reject every one).
+    pub state: u64,
+    /// Messages on `telemetry/<k>` (the monitor must reject every one).
+    pub telemetry: u64,
+    /// Rounds sent.
+    pub rounds: u64,
+    /// Replays and mutations skipped because nothing genuine had been captured yet.
+    pub skipped: u64,
+    /// Wall time from the first message to the last, s.
+    pub sending_secs: f64,
+}
+
+impl Sent {
+    fn count(&mut self, aim: Aim, v: Garbage) {
+        self.messages += 1;
+        let by = self.by_variety.entry(aim.label().to_string()).or_default();
+        *by.entry(v.name().to_string()).or_default() += 1;
+        match aim {
+            Aim::Obs(k) => *self.obs_per_agent.entry(k).or_default() += 1,
+            Aim::Cmd(_) if v == Garbage::Replay => self.cmd_replays += 1,
+            Aim::Cmd(_) => self.cmd_invalid += 1,
+            Aim::State => self.state += 1,
+            Aim::Telemetry(_) => self.telemetry += 1,
+        }
+    }
+}
+
+/// Whether `bytes`, heard on `on` (a key of kind `aim`), is rejected by our own decoder as
+/// its receiver will reject it (including the check that the sender owns the key).
+fn rejected(bytes: &[u8], aim: Aim, on: &str, key: &RunKey, limits: &Limits) -> bool {
+    let owner = |sender: NodeId| sender == NodeId::Agent(aim.agent() as u32);
+    match aim {
+        Aim::Obs(_) => wire::decode::<Observation>(bytes, key, on, limits).is_err(),
+        Aim::State => wire::decode::<State>(bytes, key, on, limits).is_err(),
+        Aim::Cmd(_) => wire::decode::<Command>(bytes, key, on, limits)
+            .map_or(true, |c| !owner(c.header.sender)),
+        Aim::Telemetry(_) => wire::decode::<Telemetry>(bytes, key, on, limits)
+            .map_or(true, |t| !owner(t.header.sender)),
+    }
+}
+
+/// Genuine messages heard on each targeted key: the first (for replays) and the newest
+/// (for mutations).
+#[derive(Debug, Default)]
+struct Captured {
+    first: BTreeMap<Aim, Vec<u8>>,
+    newest: BTreeMap<Aim, Vec<u8>>,
+}
+
+/// One window's plan: rounds at evenly spread ticks.
+struct Window {
+    ticks: std::collections::VecDeque<u64>,
+    agents: Vec<usize>,
+    varieties: Vec<Garbage>,
+}
+
+/// The keys a round of `variety` hits for agent `k`.
+fn aims(variety: Garbage, k: usize) -> Vec<Aim> {
+    if variety == Garbage::Mutated {
+        vec![Aim::Obs(k), Aim::Cmd(k), Aim::Telemetry(k)]
+    } else {
+        vec![Aim::Obs(k), Aim::Cmd(k)]
+    }
+}
+
+/// Everything a round needs.
+struct Injector {
+    session: zenoh::Session,
+    keys: Keys,
+    key: RunKey,
+    limits: Limits,
+    captured: Arc<Mutex<Captured>>,
+    rng: ChaCha8Rng,
+    sent: Sent,
+    first_sent: Option<Instant>,
+}
+
+impl Injector {
+    /// The bytes of one message of `variety` for `aim` at `tick`, and where to send them;
+    /// `None` when nothing genuine was captured yet to replay or mutate.
+    fn make(&mut self, variety: Garbage, aim: Aim, tick: u64) -> Result<Option<(Vec<u8>, String)>> {
+        let on = aim.key(&self.keys);
+        let captured = |first: bool| {
+            self.captured.lock().ok().and_then(|c| {
+                if first {
+                    c.first.get(&aim).cloned()
+                } else {
+                    c.newest.get(&aim).cloned()
+                }
+            })
+        };
+        match variety {
+            Garbage::Replay => Ok(captured(true).map(|b| (b, on))),
+            Garbage::Mutated => {
+                let Some(genuine) = captured(false) else {
+                    return Ok(None);
+                };
+                // Another agent's key of the same kind, for a message moved there.
+                let other = match aim {
+                    Aim::Obs(k) if self.limits.n_agents > 1 => {
+                        Some(Aim::Obs((k + 1) % self.limits.n_agents).key(&self.keys))
+                    }
+                    Aim::Cmd(k) if self.limits.n_agents > 1 => {
+                        Some(Aim::Cmd((k + 1) % self.limits.n_agents).key(&self.keys))
+                    }
+                    _ => None,
+                };
+                for _ in 0..100 {
+                    let m = mutate(
+                        aim.kind(),
+                        &genuine,
+                        &on,
+                        other.as_deref(),
+                        &self.key,
+                        &self.limits,
+                        &mut self.rng,
+                    )?;
+                    let landed = self.keys.topic(&m.on).and_then(Aim::of).unwrap_or(aim);
+                    if rejected(&m.bytes, landed, &m.on, &self.key, &self.limits) {
+                        *self
+                            .sent
+                            .by_mutation
+                            .entry(m.how.name().to_string())
+                            .or_default() += 1;
+                        return Ok(Some((m.bytes, m.on)));
+                    }
+                }
+                bail!("100 mutations of a genuine {} in a row were accepted by our decoder: a bug in the injector", aim.label())
+            }
+            v => {
+                let run = Run {
+                    key: &self.key,
+                    limits: self.limits,
+                };
+                let mut b = garbage(v, &run, aim, &on, tick, &mut self.rng)?;
+                // Random bytes may, very rarely, spell a valid message: draw again.
+                for _ in 0..100 {
+                    if v != Garbage::RandomBytes || rejected(&b, aim, &on, &self.key, &self.limits)
+                    {
+                        break;
+                    }
+                    b = garbage(v, &run, aim, &on, tick, &mut self.rng)?;
+                }
+                if !rejected(&b, aim, &on, &self.key, &self.limits) {
+                    bail!(
+                        "generated {} garbage that our own decoder accepts: a bug in the injector",
+                        v.name()
+                    );
+                }
+                Ok(Some((b, on)))
+            }
+        }
+    }
+
+    /// One round of a window: every variety on every key of every targeted agent (and the
+    /// state, for `mutated`).
+    fn round(&mut self, window: &Window, tick: u64) -> Result<()> {
+        self.sent.rounds += 1;
+        for &v in &window.varieties {
+            let mut targets: Vec<Aim> = window.agents.iter().flat_map(|&k| aims(v, k)).collect();
+            if v == Garbage::Mutated {
+                targets.push(Aim::State);
+            }
+            for aim in targets {
+                let Some((bytes, on)) = self.make(v, aim, tick)? else {
+                    self.sent.skipped += 1;
+                    continue;
+                };
+                // Counted for the key it really lands on (a message moved to another agent's
+                // key is that agent's to reject).
+                let landed = self.keys.topic(&on).and_then(Aim::of).unwrap_or(aim);
+                self.first_sent.get_or_insert_with(Instant::now);
+                self.session
+                    .put(on, bytes)
+                    .encoding(wire_encoding())
+                    .congestion_control(CongestionControl::Block)
+                    .wait()
+                    .map_err(|e| anyhow::anyhow!("{e}"))?;
+                self.sent.count(landed, v);
+            }
+        }
+        if let Some(t) = self.first_sent {
+            self.sent.sending_secs = t.elapsed().as_secs_f64();
+        }
+        Ok(())
+    }
+}
+
+/// The windows of the run's `garbage` faults.
+fn windows(config: &enclose_core::config::Config) -> Vec<Window> {
+    let mut windows = Vec::new();
+    for f in &config.faults {
+        if let FaultKind::Garbage { count, varieties } = &f.kind {
+            let span = f.end_tick - f.start_tick;
+            windows.push(Window {
+                ticks: (0..*count as u64)
+                    .map(|i| f.start_tick + i * span / *count as u64)
+                    .collect(),
+                agents: f.agents.clone(),
+                varieties: varieties.clone(),
+            });
+        }
+    }
+    windows
+}
+
+/// The injector's open subscriptions.
+type Subscribers = Vec<zenoh::pubsub::Subscriber<()>>;
+
+/// Subscribe to every targeted key and keep what is genuine (our own messages come back
+/// to us too, and must not be taken for genuine ones).
+fn capture(
+    session: &zenoh::Session,
+    keys: &Keys,
+    key: RunKey,
+    limits: Limits,
+    targets: &[usize],
+) -> Result<(Arc<Mutex<Captured>>, Subscribers)> {
+    let captured: Arc<Mutex<Captured>> = Arc::default();
+    let mut subscribers = Vec::new();
+    let mut aims: Vec<Aim> = targets
+        .iter()
+        .flat_map(|&k| [Aim::Obs(k), Aim::Cmd(k), Aim::Telemetry(k)])
+        .collect();
+    aims.push(Aim::State);
+    for aim in aims {
+        let store = captured.clone();
+        let on = aim.key(keys);
+        subscribers.push(
+            session
+                .declare_subscriber(on.clone())
+                .callback(move |s| {
+                    let bytes = s.payload().to_bytes();
+                    if rejected(&bytes, aim, &on, &key, &limits) {
+                        return;
+                    }
+                    if let Ok(mut c) = store.lock() {
+                        c.first.entry(aim).or_insert_with(|| bytes.to_vec());
+                        c.newest.insert(aim, bytes.into_owned());
+                    }
+                })
+                .wait()
+                .map_err(|e| anyhow::anyhow!("{e}"))?,
+        );
+    }
+    Ok((captured, subscribers))
+}
+
+/// Run the injector until the run ends.
+pub fn run(args: &InjectArgs) -> Result<Sent> {
+    let keys = Keys::new(&args.swarm)?;
+    let wait = Duration::from_secs_f64(args.wait_world.max(0.1));
+    let session = args
+        .zenoh
+        .open(DefaultRole::Connector, wait)
+        .context("opening the injector's Zenoh session")?;
+    let joined = enclose_core::session::join_run(&session, &keys, Instant::now() + wait)
+        .context("joining the run")?;
+    let (key, limits) = (joined.run_key(), joined.limits());
+    let mut windows = windows(&joined.config);
+    if windows.is_empty() {
+        tracing::warn!("the run declares no `garbage` fault: nothing to inject");
+    }
+    let targets: Vec<usize> = {
+        let mut t: Vec<usize> = windows.iter().flat_map(|w| w.agents.clone()).collect();
+        t.sort_unstable();
+        t.dedup();
+        t
+    };
+    let (captured, subscribers) = capture(&session, &keys, key, limits, &targets)?;
+    let z = |e: zenoh::Error| anyhow::anyhow!("{e}");
+    let (tx, ticks) = mpsc::channel();
+    let _follow = enclose_core::session::follow_ticks(&session, &keys, &joined, move |t, last| {
+        let _ = tx.send((t, last));
+    })
+    .map_err(z)?;
+    let world_gone = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let gone = world_gone.clone();
+    let _watch = enclose_core::session::watch_world(&session, &keys, move |present| {
+        if !present {
+            gone.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+    })
+    .map_err(z)?;
+    // Last, as every process does: whoever sees the token can count on our subscriptions.
+    let _token = session
+        .liveliness()
+        .declare_token(keys.alive(enclose_core::keys::Role::Injector, 0))
+        .wait()
+        .map_err(z)?;
+    tracing::info!(
+        swarm = %args.swarm,
+        windows = windows.len(),
+        "injector ready: {} agents targeted",
+        targets.len()
+    );
+    let seed = args.seed.unwrap_or(joined.config.sensing.seed) ^ 0x6761_7262;
+    let mut injector = Injector {
+        session: session.clone(),
+        keys: keys.clone(),
+        key,
+        limits,
+        captured,
+        rng: ChaCha8Rng::seed_from_u64(seed),
+        sent: Sent::default(),
+        first_sent: None,
+    };
+    let mut newest = 0u64;
+    'run: loop {
+        let (tick, last) = match ticks.recv_timeout(Duration::from_millis(200)) {
+            Ok(t) => t,
+            Err(mpsc::RecvTimeoutError::Timeout) => {
+                if world_gone.load(std::sync::atomic::Ordering::Relaxed) {
+                    break;
+                }
+                continue;
+            }
+            Err(mpsc::RecvTimeoutError::Disconnected) => break,
+        };
+        newest = newest.max(tick);
+        for w in &mut windows {
+            while w.ticks.front().is_some_and(|&t| t <= newest) {
+                w.ticks.pop_front();
+                injector.round(w, newest)?;
+                // A long burst: keep up with the run, and stop with it.
+                if injector.sent.rounds % 64 == 0 {
+                    while let Ok((t, l)) = ticks.try_recv() {
+                        newest = newest.max(t);
+                        if l {
+                            break 'run;
+                        }
+                    }
+                }
+            }
+        }
+        if last {
+            break;
+        }
+    }
+    let sent = injector.sent;
+    let unsent: usize = windows.iter().map(|w| w.ticks.len()).sum();
+    if unsent > 0 {
+        tracing::warn!(
+            unsent,
+            "the run ended before every round of the garbage faults was sent"
+        );
+    }
+    tracing::info!(
+        messages = sent.messages,
+        obs = sent.obs_per_agent.values().sum::<u64>(),
+        cmd_invalid = sent.cmd_invalid,
+        cmd_replays = sent.cmd_replays,
+        state = sent.state,
+        telemetry = sent.telemetry,
+        secs = format!("{:.2}", sent.sending_secs),
+        "injector done"
+    );
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir)?;
+        let path = dir.join("inject.json");
+        std::fs::write(&path, serde_json::to_string_pretty(&sent)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    drop(subscribers);
+    let _ = session.close().wait();
+    Ok(sent)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use enclose_core::wire::Header;
+
+    const KEY: RunKey = RunKey([6; 16]);
+    const LIMITS: Limits = Limits {
+        n_agents: 4,
+        steps: 100,
+    };
+
+    /// Every generated variety is rejected by our decoder on both keys: the injector's
+    /// counts are then exactly what the receivers must reject.
+    #[test]
+    fn every_generated_variety_is_rejected_by_our_decoder() {
+        let keys = Keys::new("t").unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let run = Run {
+            key: &KEY,
+            limits: LIMITS,
+        };
+        for v in Garbage::ALL {
+            if matches!(v, Garbage::Replay | Garbage::Mutated) {
+                continue;
+            }
+            for aim in [Aim::Obs(2), Aim::Cmd(2)] {
+                let on = aim.key(&keys);
+                for _ in 0..200 {
+                    let b = garbage(v, &run, aim, &on, 17, &mut rng).unwrap();
+                    assert!(
+                        rejected(&b, aim, &on, &KEY, &LIMITS),
+                        "{v:?} on {aim:?} decodes"
+                    );
+                }
+            }
+        }
+    }
+
+    /// Every mutation of a genuine message of each kind is rejected, and the genuine one is
+    /// accepted (so the check can fail).
+    #[test]
+    fn mutations_of_genuine_messages_are_rejected() {
+        let keys = Keys::new("t").unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let obs = Observation {
+            header: Header::new(NodeId::World, 40, 40),
+            agents: vec![[0.5, -1.0]; 4],
+            target: [0.1, 0.2],
+            last: false,
+        };
+        let cmd = Command {
+            header: Header::new(NodeId::Agent(2), 40, 39),
+            velocity: [0.3, 0.4],
+        };
+        let genuine = [
+            (Aim::Obs(2), wire::encode(&obs, &KEY, &keys.obs(2)).unwrap()),
+            (Aim::Cmd(2), wire::encode(&cmd, &KEY, &keys.cmd(2)).unwrap()),
+        ];
+        let mut hows = std::collections::BTreeSet::new();
+        for (aim, bytes) in &genuine {
+            let on = aim.key(&keys);
+            assert!(!rejected(bytes, *aim, &on, &KEY, &LIMITS));
+            let other = match aim {
+                Aim::Obs(_) => keys.obs(3),
+                _ => keys.cmd(3),
+            };
+            for _ in 0..2000 {
+                let m = mutate(
+                    aim.kind(),
+                    bytes,
+                    &on,
+                    Some(&other),
+                    &KEY,
+                    &LIMITS,
+                    &mut rng,
+                )
+                .unwrap();
+                let landed = keys.topic(&m.on).and_then(Aim::of).unwrap();
+                hows.insert(m.how);
+                if m.bytes == *bytes && m.on == on {
+                    continue; // an unchanged field (a tick already 0): the injector draws again
+                }
+                assert!(
+                    rejected(&m.bytes, landed, &m.on, &KEY, &LIMITS),
+                    "{:?} accepted",
+                    m.how
+                );
+            }
+        }
+        assert_eq!(hows.len(), 8, "every mutation was drawn: {hows:?}");
+    }
+}
