@@ -203,10 +203,13 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
         .express(true)
         .wait()
         .map_err(z)?;
+    // Droppable (a slow monitor never slows the swarm), but above the default priority, so
+    // that a flood of messages at the default priority cannot push it out of Zenoh's queue.
     let telemetry_pub = session
         .declare_publisher(keys.telemetry(k))
         .encoding(wire_encoding())
         .congestion_control(CongestionControl::Drop)
+        .priority(Priority::DataHigh)
         .wait()
         .map_err(z)?;
     let intake = Arc::new(ObservationIntake::new(k, key, keys.obs(k), limits));

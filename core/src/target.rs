@@ -350,9 +350,57 @@ fn waypoint_at(points: &[[f64; 2]], speed: f64, looping: bool, t: f64) -> Vec2 {
     legs.last().map(|l| l.1).unwrap_or(pts[0])
 }
 
+/// Largest external target message [`parse_external`] reads, bytes.
+pub const MAX_EXTERNAL_BYTES: usize = 4096;
+
+/// An external target's position from JSON: `[x, y]` or `{"x": x, "y": y}`, finite, at most
+/// [`MAX_EXTERNAL_BYTES`] long. Anyone may publish it (`motion = "external"`): anything
+/// else is `None`, to be counted as rejected.
+pub fn parse_external(bytes: &[u8]) -> Option<Vec2> {
+    #[derive(serde::Deserialize)]
+    #[serde(untagged)]
+    enum Json {
+        Pair([f64; 2]),
+        Named { x: f64, y: f64 },
+    }
+    if bytes.len() > MAX_EXTERNAL_BYTES {
+        return None;
+    }
+    let p = match serde_json::from_slice::<Json>(bytes).ok()? {
+        Json::Pair([x, y]) | Json::Named { x, y } => Vec2::new(x, y),
+    };
+    (p.x.is_finite() && p.y.is_finite()).then_some(p)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn external_positions_are_json_pairs_or_points_of_finite_numbers() {
+        assert_eq!(parse_external(b"[1.5, -2]"), Some(Vec2::new(1.5, -2.0)));
+        assert_eq!(
+            parse_external(br#"{"x": 0.25, "y": 3}"#),
+            Some(Vec2::new(0.25, 3.0))
+        );
+        for bad in [
+            &b"[1]"[..],
+            b"[1, 2, 3]",
+            b"{\"x\": 1}",
+            b"[1e999, 0]",
+            b"nope",
+            b"",
+        ] {
+            assert_eq!(
+                parse_external(bad),
+                None,
+                "{}",
+                String::from_utf8_lossy(bad)
+            );
+        }
+        let huge = format!("[1, {}2]", " ".repeat(MAX_EXTERNAL_BYTES));
+        assert_eq!(parse_external(huge.as_bytes()), None);
+    }
 
     #[test]
     fn closed_forms() {

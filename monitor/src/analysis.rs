@@ -279,8 +279,6 @@ pub struct Analyzer {
     ended: bool,
     /// The declared faults, followed.
     faults: Vec<FaultOutcome>,
-    /// Whether any `garbage` fault is declared (rejected commands are then expected).
-    garbage_declared: bool,
     /// Commands not applied at ticks no declared fault explains.
     missed_undeclared: u64,
     /// `sum_ij |c_i - c_j|^2` over agent pairs, the scale of gamma_minus.
@@ -297,10 +295,6 @@ impl Analyzer {
         let n = config.n_agents();
         let steps = config.clock.steps;
         let faults = config.faults.iter().map(FaultOutcome::new).collect();
-        let garbage_declared = config
-            .faults
-            .iter()
-            .any(|f| matches!(f.kind, enclose_core::faults::FaultKind::Garbage { .. }));
         let offsets: Vec<Vec2> = (0..n).map(|i| config.pattern.offset(i)).collect();
         let sum: Vec2 = offsets.iter().sum();
         let gm_scale = 2.0 * n as f64 * offsets.iter().map(|c| c.norm_squared()).sum::<f64>()
@@ -337,7 +331,6 @@ impl Analyzer {
             complete: false,
             ended: false,
             faults,
-            garbage_declared,
             missed_undeclared: 0,
             gm_scale,
         }
@@ -814,23 +807,21 @@ impl Analyzer {
         out.push(checks.target_distance.report(series));
         out.push(checks.agreement_scale.report(series));
         out.push(checks.agreement_angle.report(series));
+        // Messages the world rejected (bad bytes, replays, anything from outside the run)
+        // changed nothing it applied: they are transport health, not a violation. A genuine
+        // command that could not be used shows up here as a missed one.
         let missed = self.missed_undeclared;
-        let rejected = if self.garbage_declared {
-            0
-        } else {
-            self.health.world_rejected_commands
-        };
         let mut commands = Check::at_most(
             "commands",
-            match (self.faults.is_empty(), self.garbage_declared) {
-                (true, _) => "every agent's command arrives for every tick; none is rejected",
-                (false, false) => "every agent's command arrives for every tick outside the declared faults; none is rejected",
-                (false, true) => "every agent's command arrives for every tick outside the declared faults (garbage is declared: rejected messages are expected and counted under transport)",
+            if self.faults.is_empty() {
+                "every agent's command arrives for every tick (rejected messages are counted under transport)"
+            } else {
+                "every agent's command arrives for every tick outside the declared faults (rejected messages are counted under transport)"
             }
             .into(),
             0.0,
         );
-        commands.observe(last.tick, (missed + rejected) as f64);
+        commands.observe(last.tick, missed as f64);
         out.push(commands.report(false));
         // In lockstep nothing may be lost; in realtime the truth is published with
         // congestion control Drop (the monitor never slows the swarm), so a lost state is

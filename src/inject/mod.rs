@@ -135,6 +135,8 @@ pub struct Sent {
     pub telemetry: u64,
     /// Rounds sent.
     pub rounds: u64,
+    /// Rounds not sent because their window was over before the injector got to them.
+    pub unsent: u64,
     /// Replays and mutations skipped because nothing genuine had been captured yet.
     pub skipped: u64,
     /// Wall time from the first message to the last, s.
@@ -178,9 +180,10 @@ struct Captured {
     newest: BTreeMap<Aim, Vec<u8>>,
 }
 
-/// One window's plan: rounds at evenly spread ticks.
+/// One window's plan: rounds at evenly spread ticks, none sent once the window is over.
 struct Window {
     ticks: std::collections::VecDeque<u64>,
+    end: u64,
     agents: Vec<usize>,
     varieties: Vec<Garbage>,
 }
@@ -197,6 +200,8 @@ fn aims(variety: Garbage, k: usize) -> Vec<Aim> {
 /// Everything a round needs.
 struct Injector {
     session: zenoh::Session,
+    /// One publisher per key hit so far (cheaper per message than a session put).
+    publishers: BTreeMap<String, zenoh::pubsub::Publisher<'static>>,
     keys: Keys,
     key: RunKey,
     limits: Limits,
@@ -283,6 +288,22 @@ impl Injector {
         }
     }
 
+    /// The publisher of `on`: blocking (nothing sent may be lost, or the receivers' counts
+    /// could not be checked against ours), batched (not express) for throughput.
+    fn publisher(&mut self, on: &str) -> Result<&zenoh::pubsub::Publisher<'static>> {
+        if !self.publishers.contains_key(on) {
+            let p = self
+                .session
+                .declare_publisher(on.to_string())
+                .encoding(wire_encoding())
+                .congestion_control(CongestionControl::Block)
+                .wait()
+                .map_err(|e| anyhow::anyhow!("{e}"))?;
+            self.publishers.insert(on.to_string(), p);
+        }
+        Ok(&self.publishers[on])
+    }
+
     /// One round of a window: every variety on every key of every targeted agent (and the
     /// state, for `mutated`).
     fn round(&mut self, window: &Window, tick: u64) -> Result<()> {
@@ -301,10 +322,8 @@ impl Injector {
                 // key is that agent's to reject).
                 let landed = self.keys.topic(&on).and_then(Aim::of).unwrap_or(aim);
                 self.first_sent.get_or_insert_with(Instant::now);
-                self.session
-                    .put(on, bytes)
-                    .encoding(wire_encoding())
-                    .congestion_control(CongestionControl::Block)
+                self.publisher(&on)?
+                    .put(bytes)
                     .wait()
                     .map_err(|e| anyhow::anyhow!("{e}"))?;
                 self.sent.count(landed, v);
@@ -327,6 +346,7 @@ fn windows(config: &enclose_core::config::Config) -> Vec<Window> {
                 ticks: (0..*count as u64)
                     .map(|i| f.start_tick + i * span / *count as u64)
                     .collect(),
+                end: f.end_tick,
                 agents: f.agents.clone(),
                 varieties: varieties.clone(),
             });
@@ -428,6 +448,7 @@ pub fn run(args: &InjectArgs) -> Result<Sent> {
     let seed = args.seed.unwrap_or(joined.config.sensing.seed) ^ 0x6761_7262;
     let mut injector = Injector {
         session: session.clone(),
+        publishers: BTreeMap::new(),
         keys: keys.clone(),
         key,
         limits,
@@ -451,6 +472,12 @@ pub fn run(args: &InjectArgs) -> Result<Sent> {
         newest = newest.max(tick);
         for w in &mut windows {
             while w.ticks.front().is_some_and(|&t| t <= newest) {
+                if newest > w.end {
+                    // Behind: what was not sent within the window is not sent at all.
+                    injector.sent.unsent += w.ticks.len() as u64;
+                    w.ticks.clear();
+                    break;
+                }
                 w.ticks.pop_front();
                 injector.round(w, newest)?;
                 // A long burst: keep up with the run, and stop with it.
@@ -468,12 +495,12 @@ pub fn run(args: &InjectArgs) -> Result<Sent> {
             break;
         }
     }
-    let sent = injector.sent;
-    let unsent: usize = windows.iter().map(|w| w.ticks.len()).sum();
-    if unsent > 0 {
+    let mut sent = injector.sent;
+    sent.unsent += windows.iter().map(|w| w.ticks.len() as u64).sum::<u64>();
+    if sent.unsent > 0 {
         tracing::warn!(
-            unsent,
-            "the run ended before every round of the garbage faults was sent"
+            unsent = sent.unsent,
+            "rounds of the garbage faults not sent: the injector fell behind the run"
         );
     }
     tracing::info!(

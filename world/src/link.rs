@@ -113,7 +113,7 @@ struct ExternalTarget {
 impl ExternalTarget {
     /// Take a JSON `[x, y]` or `{"x": .., "y": ..}` of finite numbers; count anything else.
     fn offer(&self, bytes: &[u8]) {
-        match parse_target(bytes) {
+        match enclose_core::target::parse_external(bytes) {
             Some(p) => *self.newest.lock().unwrap_or_else(|e| e.into_inner()) = Some(p),
             None => {
                 let n = self.rejected.fetch_add(1, Ordering::Relaxed) + 1;
@@ -123,20 +123,6 @@ impl ExternalTarget {
             }
         }
     }
-}
-
-/// A target position from JSON: `[x, y]` or `{"x": x, "y": y}`, finite.
-pub fn parse_target(bytes: &[u8]) -> Option<Vec2> {
-    #[derive(serde::Deserialize)]
-    #[serde(untagged)]
-    enum Json {
-        Pair([f64; 2]),
-        Named { x: f64, y: f64 },
-    }
-    let p = match serde_json::from_slice::<Json>(bytes).ok()? {
-        Json::Pair([x, y]) | Json::Named { x, y } => Vec2::new(x, y),
-    };
-    (p.x.is_finite() && p.y.is_finite()).then_some(p)
 }
 
 impl WorldLink {
@@ -169,10 +155,13 @@ impl WorldLink {
                     .with_context(|| format!("declaring publisher {}", keys.obs(k)))?,
             );
         }
+        // Above the default priority, like the observations: a flood of messages at the
+        // default priority shares no queue with the truth.
         let state = session
             .declare_publisher(keys.state())
             .encoding(wire_encoding())
             .congestion_control(qos.congestion)
+            .priority(qos.priority)
             .express(true)
             .wait()
             .map_err(z)
@@ -328,6 +317,7 @@ impl WorldLink {
                 .put(self.state.key_expr().clone(), self.buf.as_slice())
                 .encoding(wire_encoding())
                 .congestion_control(CongestionControl::Block)
+                .priority(self.state.priority())
                 .express(true)
                 .wait()
                 .map_err(|e| anyhow::anyhow!("{e}"))

@@ -103,6 +103,9 @@ pub enum WireError {
         /// The decoder's complaint.
         detail: String,
     },
+    /// Not the shortest encoding of its value (an overlong varint, a bool other than 0/1).
+    #[error("not the canonical encoding of its value (an overlong varint?)")]
+    NotCanonical,
     /// Bytes left over after the message.
     #[error("{0} trailing bytes after the message")]
     TrailingBytes(usize),
@@ -237,13 +240,24 @@ fn check_frame(kind: &'static str, bytes: &[u8]) -> Result<(), WireError> {
     Ok(())
 }
 
-fn decode_body<T: DeserializeOwned>(kind: &'static str, body: &[u8]) -> Result<T, WireError> {
+/// Decode a body that must be the one and only encoding of its value: postcard reads
+/// overlong varints (`0x80 0x00` for 0) too, and a message with two spellings is one a
+/// receiver could be fooled into taking twice, so the value is encoded again and compared.
+fn decode_body<T: Serialize + DeserializeOwned>(
+    kind: &'static str,
+    body: &[u8],
+) -> Result<T, WireError> {
     let (msg, rest) = postcard::take_from_bytes::<T>(body).map_err(|e| WireError::Malformed {
         kind,
         detail: e.to_string(),
     })?;
     if !rest.is_empty() {
         return Err(WireError::TrailingBytes(rest.len()));
+    }
+    let mut again = Vec::with_capacity(body.len());
+    encode_body(&msg, &mut again)?;
+    if again != body {
+        return Err(WireError::NotCanonical);
     }
     Ok(msg)
 }
@@ -494,6 +508,13 @@ mod tests {
             Err(WireError::LastFlag { .. })
         ));
         assert_eq!(open(&sealed(&obs(100))).unwrap(), obs(100));
+        // An overlong varint (seq 7 as 0x87 0x00), sealed: one value, one spelling.
+        let mut body = encode_body_for_test(&obs(1));
+        assert_eq!(body[3], 1);
+        body.splice(3..4, [0x81, 0x00]);
+        let tag = KEY.tag(OBS_1, &body);
+        body.extend_from_slice(&tag);
+        assert_eq!(open(&body), Err(WireError::NotCanonical));
         // A huge length prefix for the agents vector, sealed: an error, not an allocation.
         let mut body = encode_body_for_test(&obs(1));
         let at = 4; // schema, sender, tick, seq are one byte each here

@@ -1,0 +1,254 @@
+//! Structured inputs: valid messages of every type with random contents, and the same
+//! messages with one field made invalid.
+
+use enclose_core::wire::{
+    Command, Header, Limits, Manifest, NodeId, Observation, RunKey, State, Telemetry,
+};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+/// A finite number of any magnitude the wire may carry.
+fn num(rng: &mut ChaCha8Rng) -> f64 {
+    match rng.random_range(0..4) {
+        0 => 0.0,
+        1 => rng.random_range(-1.0..1.0),
+        2 => rng.random_range(-1e6..1e6),
+        _ => {
+            f64::from_bits(rng.random::<u64>() & !(0x7ff << 52))
+                * if rng.random() { 1.0 } else { -1.0 }
+        }
+    }
+}
+
+fn point(rng: &mut ChaCha8Rng) -> [f64; 2] {
+    [num(rng), num(rng)]
+}
+
+fn tick(rng: &mut ChaCha8Rng, limits: &Limits) -> u64 {
+    match rng.random_range(0..4) {
+        0 => 0,
+        1 => limits.steps,
+        _ => rng.random_range(0..=limits.steps),
+    }
+}
+
+fn header(rng: &mut ChaCha8Rng, sender: NodeId, tick: u64) -> Header {
+    let seq = if rng.random() {
+        rng.random()
+    } else {
+        rng.random_range(0..1000)
+    };
+    Header::new(sender, tick, seq)
+}
+
+fn agent(rng: &mut ChaCha8Rng, limits: &Limits) -> NodeId {
+    NodeId::Agent(rng.random_range(0..limits.n_agents as u32))
+}
+
+/// A valid observation.
+pub fn observation(rng: &mut ChaCha8Rng, limits: &Limits) -> Observation {
+    let t = tick(rng, limits);
+    Observation {
+        header: header(rng, NodeId::World, t),
+        agents: (0..limits.n_agents).map(|_| point(rng)).collect(),
+        target: point(rng),
+        last: t == limits.steps,
+    }
+}
+
+/// A valid command from agent `k`.
+pub fn command(rng: &mut ChaCha8Rng, limits: &Limits, k: u32) -> Command {
+    let t = tick(rng, limits);
+    Command {
+        header: header(rng, NodeId::Agent(k), t),
+        velocity: point(rng),
+    }
+}
+
+/// Valid telemetry from agent `k`.
+pub fn telemetry(rng: &mut ChaCha8Rng, limits: &Limits, k: u32) -> Telemetry {
+    let t = tick(rng, limits);
+    Telemetry {
+        header: header(rng, NodeId::Agent(k), t),
+        alpha_o: num(rng),
+        s_o: num(rng),
+        rejected: rng.random(),
+        degenerate: rng.random_range(0..10),
+    }
+}
+
+/// A valid state.
+pub fn state(rng: &mut ChaCha8Rng, limits: &Limits) -> State {
+    let n = limits.n_agents;
+    let t = tick(rng, limits);
+    State {
+        header: header(rng, NodeId::World, t),
+        t: num(rng),
+        target: point(rng),
+        agents: (0..n).map(|_| point(rng)).collect(),
+        velocities: (0..n).map(|_| point(rng)).collect(),
+        scales: (0..n).map(|_| num(rng)).collect(),
+        frames: (0..n).map(|_| num(rng)).collect(),
+        missed: (0..rng.random_range(0..=n))
+            .map(|_| rng.random_range(0..n as u32))
+            .collect(),
+        command_age: (0..n).map(|_| rng.random_range(0..5)).collect(),
+        rejected: rng.random(),
+        last: t == limits.steps,
+    }
+}
+
+/// A valid manifest.
+pub fn manifest(rng: &mut ChaCha8Rng, limits: &Limits) -> Manifest {
+    let text: String = (0..rng.random_range(0..300))
+        .map(|_| char::from(rng.random_range(0x20u8..0x7f)))
+        .collect();
+    let tick = rng.random();
+    Manifest {
+        header: header(rng, NodeId::World, tick),
+        swarm: "fuzz".into(),
+        n_agents: limits.n_agents as u32,
+        config_toml: text,
+        run_key: RunKey(rng.random()),
+    }
+}
+
+/// One field of a message made invalid.
+#[derive(Debug, Clone, Copy)]
+pub enum Invalid {
+    /// A NaN or an infinity somewhere.
+    NotFinite,
+    /// A tick after the run's last.
+    LateTick,
+    /// The `last` flag on the wrong tick.
+    LastFlag,
+    /// Another sender.
+    Sender,
+    /// A vector of the wrong length.
+    Length,
+}
+
+/// Draw a way to make a message invalid.
+pub fn invalid(rng: &mut ChaCha8Rng) -> Invalid {
+    match rng.random_range(0..5) {
+        0 => Invalid::NotFinite,
+        1 => Invalid::LateTick,
+        2 => Invalid::LastFlag,
+        3 => Invalid::Sender,
+        _ => Invalid::Length,
+    }
+}
+
+fn bad_number(rng: &mut ChaCha8Rng) -> f64 {
+    [f64::NAN, f64::INFINITY, f64::NEG_INFINITY][rng.random_range(0..3)]
+}
+
+fn late(h: &mut Header, rng: &mut ChaCha8Rng, limits: &Limits) {
+    h.tick = if rng.random() {
+        u64::MAX
+    } else {
+        limits.steps + rng.random_range(1..1000)
+    };
+}
+
+/// An observation that must be rejected.
+pub fn bad_observation(rng: &mut ChaCha8Rng, limits: &Limits, how: Invalid) -> Observation {
+    let mut m = observation(rng, limits);
+    match how {
+        Invalid::NotFinite => {
+            let i = rng.random_range(0..m.agents.len());
+            m.agents[i][rng.random_range(0..2)] = bad_number(rng);
+        }
+        Invalid::LateTick => late(&mut m.header, rng, limits),
+        Invalid::LastFlag => m.last = !m.last,
+        Invalid::Sender => {
+            m.header.sender = if rng.random() {
+                agent(rng, limits)
+            } else {
+                NodeId::Monitor
+            }
+        }
+        Invalid::Length => {
+            if rng.random() && !m.agents.is_empty() {
+                m.agents.pop();
+            } else {
+                m.agents.push(point(rng));
+            }
+        }
+    }
+    m
+}
+
+/// A command from agent `k` that must be rejected (`Sender`: an id out of range).
+pub fn bad_command(rng: &mut ChaCha8Rng, limits: &Limits, k: u32, how: Invalid) -> Command {
+    let mut m = command(rng, limits, k);
+    match how {
+        Invalid::NotFinite | Invalid::Length | Invalid::LastFlag => {
+            m.velocity[rng.random_range(0..2)] = bad_number(rng)
+        }
+        Invalid::LateTick => late(&mut m.header, rng, limits),
+        Invalid::Sender => {
+            m.header.sender = match rng.random_range(0..3) {
+                0 => NodeId::World,
+                1 => NodeId::Monitor,
+                _ => NodeId::Agent(limits.n_agents as u32 + rng.random_range(0..1000)),
+            }
+        }
+    }
+    m
+}
+
+/// Telemetry from agent `k` that must be rejected.
+pub fn bad_telemetry(rng: &mut ChaCha8Rng, limits: &Limits, k: u32, how: Invalid) -> Telemetry {
+    let mut m = telemetry(rng, limits, k);
+    match how {
+        Invalid::NotFinite | Invalid::Length | Invalid::LastFlag => {
+            if rng.random() {
+                m.alpha_o = bad_number(rng)
+            } else {
+                m.s_o = bad_number(rng)
+            }
+        }
+        Invalid::LateTick => late(&mut m.header, rng, limits),
+        Invalid::Sender => m.header.sender = NodeId::Agent(limits.n_agents as u32 + 1),
+    }
+    m
+}
+
+/// A state that must be rejected.
+pub fn bad_state(rng: &mut ChaCha8Rng, limits: &Limits, how: Invalid) -> State {
+    let mut m = state(rng, limits);
+    let n = limits.n_agents;
+    match how {
+        Invalid::NotFinite => match rng.random_range(0..4) {
+            0 => m.t = bad_number(rng),
+            1 => m.velocities[rng.random_range(0..n)][1] = bad_number(rng),
+            2 => m.scales[rng.random_range(0..n)] = bad_number(rng),
+            _ => m.frames[rng.random_range(0..n)] = bad_number(rng),
+        },
+        Invalid::LateTick => late(&mut m.header, rng, limits),
+        Invalid::LastFlag => m.last = !m.last,
+        Invalid::Sender => m.header.sender = agent(rng, limits),
+        Invalid::Length => match rng.random_range(0..3) {
+            0 => m.scales.push(1.0),
+            1 => {
+                m.command_age.pop();
+            }
+            _ => m.missed.push(n as u32 + rng.random_range(0..10)),
+        },
+    }
+    m
+}
+
+/// A JSON external target position, valid or not: `(text, whether it is valid)`.
+pub fn target_json(rng: &mut ChaCha8Rng) -> (String, bool) {
+    let (x, y) = (num(rng), num(rng));
+    match rng.random_range(0..6) {
+        0 => (format!("[{x:?}, {y:?}]"), true),
+        1 => (format!("{{\"x\": {x:?}, \"y\": {y:?}}}"), true),
+        2 => (format!("[{x:?}]"), false),
+        3 => (format!("[{x:?}, {y:?}, 1]"), false),
+        4 => ("[1e999, 0]".into(), false),
+        _ => (format!("{{\"x\": {x:?}}}"), false),
+    }
+}
