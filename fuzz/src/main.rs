@@ -133,6 +133,8 @@ fn fuzz(target: &mut dyn Target, iterations: u64, rng: &mut ChaCha8Rng) -> Tally
     t
 }
 
+// The table on stdout is this program's output.
+#[allow(clippy::print_stdout)]
 fn main() -> ExitCode {
     let args = Args::parse();
     // A panic is counted, not printed 10 million times.
