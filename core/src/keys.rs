@@ -114,6 +114,11 @@ impl Keys {
         format!("{}/alive/{}/*", self.prefix, role.segment())
     }
 
+    /// Every liveliness token of the swarm, of any role.
+    pub fn alive_all(&self) -> String {
+        format!("{}/alive/*/*", self.prefix)
+    }
+
     /// Where an `external` target's position comes from (anyone may publish it).
     pub fn target(&self) -> String {
         format!("{}/target", self.prefix)
@@ -204,5 +209,14 @@ mod tests {
         assert_eq!(k.topic("enclose/run-1/cmd/1/x"), None);
         assert!(Keys::new("bad/name").is_err());
         assert!(Keys::new("**").is_err());
+    }
+
+    #[test]
+    fn every_liveliness_token_is_under_alive_all() {
+        let k = Keys::new("run-1").unwrap();
+        assert_eq!(k.alive_all(), "enclose/run-1/alive/*/*");
+        for role in [Role::World, Role::Agent, Role::Monitor, Role::Injector] {
+            assert_eq!(k.topic(&k.alive(role, 7)), Some(Topic::Alive(role, 7)));
+        }
     }
 }
