@@ -13,7 +13,10 @@ pub mod intake;
 pub mod link;
 pub mod sim;
 
+mod lockstep;
+mod outage;
 mod run;
+mod summary;
 
 use std::path::PathBuf;
 
@@ -22,7 +25,8 @@ use clap::Parser;
 use enclose_core::config::Config;
 use enclose_core::session::ZenohArgs;
 
-pub use run::{run_world, WorldSummary};
+pub use run::run_world;
+pub use summary::{LivelinessChange, WorldSummary};
 
 /// Command-line arguments of `enclose-world`.
 #[derive(Debug, Parser)]
