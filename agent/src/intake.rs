@@ -66,6 +66,17 @@ impl ObservationIntake {
             .fetch_max(tick.saturating_add(1), Ordering::AcqRel);
     }
 
+    /// Let the last tick answered in once more (the world's token went: our command for it
+    /// may have been lost with the router, and a lockstep world sends that tick's
+    /// observation again when it is back). Answering it closes it again.
+    pub fn reopen_last(&self) {
+        let _ = self
+            .answered
+            .fetch_update(Ordering::AcqRel, Ordering::Acquire, |a| {
+                Some(a.saturating_sub(1))
+            });
+    }
+
     /// Count one rejection the answering thread made (a stale one from the same batch).
     pub fn reject<T>(&self, tick: Option<u64>, what: &str) -> Option<T> {
         let n = self.rejected.fetch_add(1, Ordering::Relaxed) + 1;
@@ -125,5 +136,27 @@ mod tests {
         // The run's last tick is answerable, nothing after it exists.
         gate.answered(10);
         assert!(!gate.is_fresh(10) && !gate.is_fresh(u64::MAX));
+    }
+
+    /// After the world's token went, the last tick answered gets in once more, and only
+    /// once; nothing older does.
+    #[test]
+    fn reopening_lets_the_last_tick_in_once_more() {
+        let gate = ObservationIntake::new(1, KEY, ON.into(), LIMITS);
+        let three = wire::encode(&obs(3), &KEY, ON).unwrap();
+        let four = wire::encode(&obs(4), &KEY, ON).unwrap();
+        gate.answered(3);
+        gate.answered(4);
+        assert!(gate.admit(&four).is_none());
+        gate.reopen_last();
+        assert!(gate.admit(&three).is_none());
+        assert_eq!(gate.admit(&four), Some(obs(4)));
+        gate.answered(4);
+        assert!(gate.admit(&four).is_none());
+        assert_eq!(gate.rejected(), 3);
+        // Before anything was answered there is nothing to reopen.
+        let fresh = ObservationIntake::new(1, KEY, ON.into(), LIMITS);
+        fresh.reopen_last();
+        assert_eq!(fresh.admit(&three), Some(obs(3)));
     }
 }

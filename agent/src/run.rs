@@ -301,6 +301,9 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
                             "the world's token is gone: waiting up to {grace:?} for it"
                         );
                         world_gone = Some(Instant::now());
+                        // Our last command may have been lost with the router: a lockstep
+                        // world sends that tick's observation again once it is back.
+                        responder.intake.reopen_last();
                     } else if world_gone.take().is_some() {
                         tracing::info!(agent_id = k, "the world is back");
                     }
