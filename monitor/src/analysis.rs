@@ -28,6 +28,9 @@ use enclose_core::{wrap_angle, Vec2};
 use nalgebra::Complex;
 use serde::Serialize;
 
+pub use crate::outcome::FaultOutcome;
+use crate::outcome::FaultView;
+
 use crate::check::{Check, InvariantReport};
 use crate::health::Health;
 use crate::series::{Sample, Series};
@@ -91,126 +94,6 @@ struct Past {
     gm_pred: f64,
     /// A declared fault took the motion outside the theory at this tick.
     disturbed: bool,
-}
-
-/// A declared fault as the monitor follows it: when the motion was back inside the theory
-/// and when the formation (or, after a target jump, the tracking) had re-converged.
-#[derive(Debug, Clone, Serialize)]
-pub struct FaultOutcome {
-    /// Index in `[[faults]]`.
-    pub index: usize,
-    /// Kind.
-    pub kind: &'static str,
-    /// Agents hit.
-    pub agents: Vec<usize>,
-    /// Declared window, ticks `[start, end)`.
-    pub start_tick: u64,
-    /// End of the declared window.
-    pub end_tick: u64,
-    /// Whether the liveness checks are suspended while it lasts.
-    pub suspends_checks: bool,
-    /// First tick at or after the end at which every agent's command was applied again
-    /// (the checks resume from the next step).
-    pub recovered_tick: Option<u64>,
-    /// First tick at or after recovery at which the relative formation error was back
-    /// under `converged_error` (target jump: the centroid back near the target).
-    pub reconverged_tick: Option<u64>,
-    /// `(reconverged_tick - end_tick) dt`: re-convergence time after the fault ended (after
-    /// the jump, for a target jump), s.
-    pub reconvergence_secs: Option<f64>,
-    /// Largest relative formation error `sqrt(gamma_minus / (s_o^2 sum_ij |c_i - c_j|^2))`
-    /// from the start until re-convergence.
-    pub peak_formation_error: f64,
-    /// Commands not applied (missed, dropped, frozen) from the start until recovery.
-    pub commands_lost: u64,
-    /// The fault was over before the monitor's first tick (it joined late): nothing of it
-    /// was seen.
-    pub before_monitor: bool,
-    #[serde(skip)]
-    jump: Option<f64>,
-    #[serde(skip)]
-    pre_centroid: Option<f64>,
-}
-
-impl FaultOutcome {
-    fn new(f: &enclose_core::faults::Fault) -> Self {
-        Self {
-            index: f.index,
-            kind: f.kind.name(),
-            agents: f.agents.clone(),
-            start_tick: f.start_tick,
-            end_tick: f.end_tick,
-            suspends_checks: f.kind.disturbs_motion(),
-            recovered_tick: None,
-            reconverged_tick: None,
-            reconvergence_secs: None,
-            peak_formation_error: 0.0,
-            commands_lost: 0,
-            before_monitor: false,
-            jump: match f.kind {
-                enclose_core::faults::FaultKind::TargetJump { offset } => {
-                    Some(Vec2::new(offset[0], offset[1]).norm())
-                }
-                _ => None,
-            },
-            pre_centroid: None,
-        }
-    }
-
-    /// Follow one tick; returns whether the fault disturbs the motion at this tick.
-    fn follow(&mut self, tick: u64, lost: u64, view: FaultView) -> bool {
-        if tick < self.start_tick || self.reconverged_tick.is_some() || self.before_monitor {
-            return false;
-        }
-        if self.pre_centroid.is_none() && view.first_tick > self.start_tick {
-            // Joined after the fault began: what came before is not ours to judge.
-            if view.first_tick >= self.end_tick {
-                self.before_monitor = true;
-                return false;
-            }
-        }
-        if self.pre_centroid.is_none() {
-            self.pre_centroid = Some(view.previous_centroid.unwrap_or(view.centroid));
-        }
-        // A jump is an event: the chase starts at once, however long the offset stays.
-        let end = if self.jump.is_some() {
-            self.start_tick + 1
-        } else {
-            self.end_tick
-        };
-        let inside = tick < end;
-        if self.recovered_tick.is_none() {
-            if !inside && lost == 0 {
-                self.recovered_tick = Some(tick);
-            } else {
-                self.commands_lost += lost;
-            }
-        }
-        self.peak_formation_error = self.peak_formation_error.max(view.formation_error);
-        if let Some(r) = self.recovered_tick {
-            let back = match self.jump {
-                Some(jump) => view.centroid <= self.pre_centroid.unwrap_or(0.0).max(0.01 * jump),
-                None => view.formation_error <= view.converged_error,
-            };
-            if back && tick >= r {
-                self.reconverged_tick = Some(tick);
-                self.reconvergence_secs = Some(tick.saturating_sub(end) as f64 * view.dt_secs);
-            }
-        }
-        self.suspends_checks && self.recovered_tick.is_none()
-    }
-}
-
-/// What a fault's follower needs of one tick.
-#[derive(Debug, Clone, Copy)]
-struct FaultView {
-    formation_error: f64,
-    converged_error: f64,
-    centroid: f64,
-    previous_centroid: Option<f64>,
-    dt_secs: f64,
-    /// The first tick the monitor saw.
-    first_tick: u64,
 }
 
 /// How many past ticks are kept for commands that answer old observations and for
@@ -492,6 +375,9 @@ impl Analyzer {
                     self.ticks_missing_excused += tick - p.tick - 1;
                 } else {
                     self.ticks_missing += tick - p.tick - 1;
+                }
+                for f in &mut self.faults {
+                    f.unseen(p.tick + 1, tick - 1);
                 }
             }
         }

@@ -11,6 +11,7 @@ pub mod analysis;
 pub mod check;
 pub mod health;
 pub mod intake;
+mod outcome;
 pub mod plots;
 pub mod recording;
 pub mod replay;

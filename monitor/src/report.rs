@@ -223,7 +223,7 @@ pub fn report_markdown(analyzer: &Analyzer, swarm: &str) -> String {
             }
             let _ = writeln!(
                 md,
-                "- faults[{}] `{}` on agents {:?}, {} to {}{}: {}; {}; {} commands not applied; peak formation error {:.3e}.",
+                "- faults[{}] `{}` on agents {:?}, {} to {}{}: {}; {}; {} commands not applied{}; peak formation error {:.3e}.",
                 f.index,
                 f.kind,
                 f.agents,
@@ -239,6 +239,10 @@ pub fn report_markdown(analyzer: &Analyzer, swarm: &str) -> String {
                     _ => "did not re-converge before the end".to_string(),
                 },
                 f.commands_lost,
+                match f.ticks_not_seen {
+                    0 => String::new(),
+                    t => format!(" in the ticks this monitor saw, and {t} of its ticks never reached the monitor (their commands are counted only by the world: world.json `missed`)"),
+                },
                 f.peak_formation_error,
             );
         }
