@@ -31,6 +31,9 @@ use crate::{EXIT_RUN_ERROR, EXIT_USAGE};
 
 /// Arguments of `enclose campaign`.
 #[derive(Debug, clap::Args)]
+#[command(
+    after_help = "Exit codes: 0 every run passed its verdict; 1 a run failed its verdict; 2 bad campaign file or usage (nothing is run); 3 a run could not be carried out (a process failed, --run-timeout passed)."
+)]
 pub struct CampaignArgs {
     /// The campaign (TOML); see configs/campaigns/.
     pub campaign: PathBuf,
@@ -331,8 +334,12 @@ fn say(line: &str) {
     let _ = writeln!(out, "{line}");
 }
 
-/// Run the campaign; the exit code is 0 when every run could be carried out (whatever
-/// its verdict: a campaign measures), 3 when one could not, 2 for a bad campaign file.
+/// Exit code when a run failed its verdict.
+const EXIT_VERDICT_FAIL: u8 = 1;
+
+/// Run the campaign; the exit code is 0 when every run passed its verdict, 1 when one
+/// failed it, 3 when one could not be carried out (this wins over 1), 2 for a bad
+/// campaign file (nothing runs then).
 pub fn run(args: &CampaignArgs) -> ExitCode {
     match campaign(args) {
         Ok(code) => ExitCode::from(code),
@@ -401,7 +408,7 @@ fn campaign(args: &CampaignArgs) -> Result<u8> {
         cells.len(),
         out.display()
     ));
-    let mut rows = Vec::new();
+    let mut rows: Vec<Row> = Vec::new();
     let mut failed_to_run = 0;
     for (i, (scenario, law, seed, cfg)) in cells.iter().enumerate() {
         let dir = out.join(format!("{:03}", i + 1));
@@ -441,10 +448,35 @@ fn campaign(args: &CampaignArgs) -> Result<u8> {
     let md = markdown(&c.name, &rows);
     std::fs::write(out.join("campaign.md"), &md)?;
     say(&md);
+    Ok(exit_code(&rows, failed_to_run, &out))
+}
+
+/// Say which runs did not pass, and give the campaign's exit code: 3 if a run could not be
+/// carried out, else 1 if one failed its verdict, else 0.
+fn exit_code(rows: &[Row], failed_to_run: usize, out: &Path) -> u8 {
+    let not_passed: Vec<&Row> = rows.iter().filter(|r| r.verdict != "pass").collect();
     say(&format!(
-        "enclose campaign: {} runs; tables in {}/campaign.md and campaign.csv",
+        "enclose campaign: {} runs, {} failed their verdict, {failed_to_run} could not be carried out; tables in {}/campaign.md and campaign.csv",
         rows.len(),
+        rows.iter().filter(|r| r.verdict == "fail").count(),
         out.display()
     ));
-    Ok(if failed_to_run > 0 { EXIT_RUN_ERROR } else { 0 })
+    for r in &not_passed {
+        say(&format!(
+            "  not passed: {}, {}, seed {}: verdict {} (exit {}); see {}",
+            r.scenario,
+            r.law,
+            r.seed,
+            r.verdict,
+            r.exit.map_or("signal".into(), |c| c.to_string()),
+            r.dir.display()
+        ));
+    }
+    if failed_to_run > 0 {
+        EXIT_RUN_ERROR
+    } else if !not_passed.is_empty() {
+        EXIT_VERDICT_FAIL
+    } else {
+        0
+    }
 }

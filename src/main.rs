@@ -47,7 +47,7 @@ enum Command {
         config: PathBuf,
     },
     /// Run a matrix of fault scenarios x laws x seeds and tabulate what each did to the
-    /// invariants (campaign.md, campaign.csv).
+    /// invariants (campaign.md, campaign.csv); exits 1 if any run fails its verdict.
     Campaign(campaign::CampaignArgs),
     /// Publish bad bytes on a run's keys during its `garbage` fault windows (`enclose run`
     /// starts it when the config declares one; it can also be started by hand).

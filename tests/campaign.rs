@@ -122,3 +122,97 @@ fn a_bad_campaign_is_refused_before_anything_runs() {
     );
     assert!(!out.exists());
 }
+
+/// The exit code is the campaign's verdict: a run that fails its verdict makes it 1 (here
+/// the safety radius is so large that the agents collide from the first tick), and the
+/// failing run is named.
+#[test]
+fn a_campaign_with_a_failing_run_exits_1() {
+    let dir = tempfile::tempdir().unwrap();
+    write_config(
+        dir.path(),
+        "base.toml",
+        &format!("{BASE}[safety]\nagent_radius = 5.0\n"),
+    );
+    let campaign = write_config(
+        dir.path(),
+        "c.toml",
+        "name = \"failing\"\nbase = \"base.toml\"\nlaws = [\"fixed\"]\nseeds = [1]\nsteps = 50\n\
+         [[scenario]]\nname = \"none\"\n",
+    );
+    let out = dir.path().join("out");
+    let mut cmd = enclose();
+    cmd.arg("campaign").arg(&campaign).arg("--out").arg(&out);
+    let o = run_with_timeout(cmd, Duration::from_secs(120));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        stdout.contains("1 runs, 1 failed their verdict, 0 could not be carried out"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("not passed: none, fixed, seed 1: verdict fail (exit 1)"),
+        "{stdout}"
+    );
+    let csv = std::fs::read_to_string(out.join("campaign.csv")).unwrap();
+    let row: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+    assert_eq!((row[3], row[4]), ("1", "fail"), "{csv}");
+    assert!(row[5].contains("agent-collisions"), "{csv}");
+}
+
+/// A campaign file that cannot be read as one exits 2, before anything runs.
+#[test]
+fn a_malformed_campaign_file_exits_2() {
+    let dir = tempfile::tempdir().unwrap();
+    write_config(dir.path(), "base.toml", BASE);
+    let cases = [
+        ("syntax", "name = \"bad\nbase = \"base.toml\"\n", "invalid campaign"),
+        (
+            "unknown-key",
+            "name = \"bad\"\nbase = \"base.toml\"\nlaws = [\"fixed\"]\nseeds = [1]\nsedes = [2]\n\
+             [[scenario]]\nname = \"none\"\n",
+            "sedes",
+        ),
+        (
+            "no-base",
+            "name = \"bad\"\nbase = \"missing.toml\"\nlaws = [\"fixed\"]\nseeds = [1]\n\
+             [[scenario]]\nname = \"none\"\n",
+            "`base`: cannot read",
+        ),
+        (
+            "no-scenario",
+            "name = \"bad\"\nbase = \"base.toml\"\nlaws = [\"fixed\"]\nseeds = [1]\nscenario = []\n",
+            "at least one law, one seed and one [[scenario]]",
+        ),
+    ];
+    for (name, text, says) in cases {
+        let campaign = write_config(dir.path(), &format!("{name}.toml"), text);
+        let out = dir.path().join(name);
+        let mut cmd = enclose();
+        cmd.arg("campaign").arg(&campaign).arg("--out").arg(&out);
+        let o = run_with_timeout(cmd, Duration::from_secs(60));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(says), "{name}: {err}");
+        assert!(!out.exists(), "{name}");
+    }
+}
+
+/// `enclose campaign --help` says what its exit codes mean.
+#[test]
+fn campaign_help_names_the_exit_codes() {
+    let mut cmd = enclose();
+    cmd.args(["campaign", "--help"]);
+    let o = run_with_timeout(cmd, Duration::from_secs(30));
+    let help = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{help}");
+    assert!(
+        help.contains("1 a run failed its verdict") && help.contains("2 bad campaign file"),
+        "{help}"
+    );
+}
