@@ -115,6 +115,33 @@ pub fn run_world(args: &WorldArgs, config: &Config, config_text: &str) -> Result
         }
         ClockMode::Realtime => realtime(&mut parts)?,
     }
+    finish_summary(&mut summary, &link, &sim, &plan, started);
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let path = dir.join("world.json");
+        std::fs::write(&path, serde_json::to_string_pretty(&summary)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+
+    // Let the monitor read the last state and write its report before we go: it leaves
+    // when it is done, and agents leave when we do.
+    await_monitor_leaving(&link, &mut presence);
+    drop(link);
+    if let Err(e) = zenoh::Wait::wait(session.close()) {
+        tracing::warn!("closing the session: {e}");
+    }
+    Ok(summary)
+}
+
+/// After the last tick: what the link dropped, the faults' tallies and the timing go into
+/// the summary.
+fn finish_summary(
+    summary: &mut WorldSummary,
+    link: &WorldLink,
+    sim: &Simulation,
+    plan: &FaultPlan,
+    started: Instant,
+) {
     let dropped = link.dropped();
     summary.rejected = dropped.rejected;
     summary.stale += dropped.stale;
@@ -131,21 +158,6 @@ pub fn run_world(args: &WorldArgs, config: &Config, config_text: &str) -> Result
         rejected = summary.rejected,
         "last tick done"
     );
-    if let Some(dir) = &args.out {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        let path = dir.join("world.json");
-        std::fs::write(&path, serde_json::to_string_pretty(&summary)?)
-            .with_context(|| format!("writing {}", path.display()))?;
-    }
-
-    // Let the monitor read the last state and write its report before we go: it leaves
-    // when it is done, and agents leave when we do.
-    await_monitor_leaving(&link, &mut presence);
-    drop(link);
-    if let Err(e) = zenoh::Wait::wait(session.close()) {
-        tracing::warn!("closing the session: {e}");
-    }
-    Ok(summary)
 }
 
 /// Start-up: wait (up to `clock.startup_timeout`) for every agent's token, a monitor's (if
