@@ -216,3 +216,64 @@ fn campaign_help_names_the_exit_codes() {
         "{help}"
     );
 }
+
+/// A scenario marked `unchanged` runs with its faults and without (a twin): garbage on the
+/// wire changes nothing and every message is accounted for; a fault that does change the run
+/// (a target jump) fails the cell as `unchanged`, so the check can fail.
+#[test]
+fn unchanged_scenarios_are_compared_with_a_twin_run_without_their_faults() {
+    let dir = tempfile::tempdir().unwrap();
+    write_config(dir.path(), "base.toml", BASE);
+    let campaign = write_config(
+        dir.path(),
+        "c.toml",
+        r#"name = "twins"
+base = "base.toml"
+laws = ["fixed"]
+seeds = [2]
+steps = 300
+
+[[scenario]]
+name = "garbage"
+unchanged = true
+faults = [{ kind = "garbage", start = 0.5, duration = 1.0, count = 6 }]
+
+[[scenario]]
+name = "jump"
+unchanged = true
+faults = [{ kind = "target-jump", start = 1.0, offset = [0.3, 0.0] }]
+"#,
+    );
+    let out = dir.path().join("out");
+    let mut cmd = enclose();
+    cmd.arg("campaign").arg(&campaign).arg("--out").arg(&out);
+    let o = run_with_timeout(cmd, Duration::from_secs(300));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(1), "{stdout}");
+    let csv = std::fs::read_to_string(out.join("campaign.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    let garbage = rows.iter().find(|r| r[0] == "garbage").unwrap();
+    let jump = rows.iter().find(|r| r[0] == "jump").unwrap();
+    assert_eq!(garbage[col("verdict")], "pass", "{csv}");
+    assert_eq!(garbage[col("unchanged")], "true", "{csv}");
+    assert!(
+        garbage[col("injected")].parse::<u64>().unwrap() > 100,
+        "{csv}"
+    );
+    assert_eq!(jump[col("verdict")], "fail", "{csv}");
+    assert_eq!(jump[col("unchanged")], "false", "{csv}");
+    assert!(jump[col("violated")].contains("unchanged"), "{csv}");
+    let md = std::fs::read_to_string(out.join("campaign.md")).unwrap();
+    assert!(
+        md.contains("unchanged: same trajectory byte for byte"),
+        "{md}"
+    );
+    assert!(md.contains("CHANGED: the trajectory differs"), "{md}");
+    assert!(out.join("001/twin/trajectory.csv").exists());
+}

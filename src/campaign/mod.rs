@@ -14,10 +14,23 @@
 //! name = "crash+restart"
 //! faults = [{ kind = "crash", start = 2.0, restart_after = 0.5, agents = [1] }]
 //! clock = { startup_timeout_s = 10 }    # [clock] keys for this scenario only
+//!
+//! [[scenario]]
+//! name = "fuzz"
+//! steps = 4000                          # clock.steps of this scenario's runs
+//! unchanged = true                      # its faults must change nothing (see below)
+//! min_injected = 1000000                # and the injector must send at least this many
+//! faults = [{ kind = "garbage", start = 1.0, end = 39.0, count = 60000, varieties = ["mutated"] }]
 //! ```
+//!
+//! A scenario with `unchanged = true` runs each cell twice, without its faults (the twin,
+//! in `NNN/twin/`) and with them, and fails the cell unless the trajectory is the twin's
+//! byte for byte, no command was missed and every injected message was counted as
+//! rejected by its receiver ([`unchanged`]).
 
-use std::collections::BTreeMap;
-use std::fmt::Write as _;
+mod table;
+mod unchanged;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 use std::time::Instant;
@@ -76,6 +89,15 @@ struct Scenario {
     /// `[clock]` keys for this scenario's runs, over the campaign's.
     #[serde(default)]
     clock: toml::Table,
+    /// `clock.steps` of this scenario's runs, over the campaign's.
+    #[serde(default)]
+    steps: Option<u64>,
+    /// Its faults must change nothing: compare each run with a twin run without them.
+    #[serde(default)]
+    unchanged: bool,
+    /// With `unchanged`: the injector must send at least this many messages.
+    #[serde(default)]
+    min_injected: u64,
 }
 
 /// One run of the matrix and what came of it.
@@ -96,6 +118,10 @@ struct Row {
     rejected: u64,
     missed: u64,
     process_actions: usize,
+    /// Messages the injector sent.
+    injected: u64,
+    /// For an `unchanged` scenario, the comparison with its twin.
+    unchanged: Option<unchanged::Unchanged>,
     wall_secs: f64,
     dir: PathBuf,
 }
@@ -143,7 +169,7 @@ fn cell_config(
     sensing.insert("seed".into(), toml::Value::Integer(seed as i64));
     t.insert("sensing".into(), toml::Value::Table(sensing));
     let mut clock = table(&mut t, "clock")?;
-    if let Some(steps) = c.steps {
+    if let Some(steps) = s.steps.or(c.steps) {
         clock.insert("steps".into(), toml::Value::Integer(steps as i64));
     }
     for (k, v) in c.clock.iter().chain(&s.clock) {
@@ -229,103 +255,13 @@ fn row_of(scenario: &str, law: &str, seed: u64, exit: Option<i32>, dir: &Path, w
         rejected,
         missed,
         process_actions: actions,
+        injected: read_json(&dir.join("inject.json"))
+            .and_then(|i| i["messages"].as_u64())
+            .unwrap_or(0),
+        unchanged: None,
         wall_secs: wall,
         dir: dir.to_path_buf(),
     }
-}
-
-fn csv(rows: &[Row]) -> String {
-    let mut s = String::from("scenario,law,seed,exit,verdict,violated,liveness_held_after_recovery,collisions,min_safety_margin,reconvergence_secs,faults_not_reconverged,messages_lost,rejected,missed_ticks,process_actions,wall_secs,dir\n");
-    for r in rows {
-        let _ = writeln!(
-            s,
-            "{},{},{},{},{},{},{},{},{:.6},{},{},{},{},{},{},{:.2},{}",
-            r.scenario,
-            r.law,
-            r.seed,
-            r.exit.map_or("signal".into(), |c| c.to_string()),
-            r.verdict,
-            r.violated.join(" "),
-            r.liveness_held,
-            r.collisions,
-            r.min_safety_margin,
-            r.reconvergence_secs
-                .map_or(String::new(), |t| format!("{t:.2}")),
-            r.not_reconverged,
-            r.lost,
-            r.rejected,
-            r.missed,
-            r.process_actions,
-            r.wall_secs,
-            r.dir.display()
-        );
-    }
-    s
-}
-
-fn markdown(name: &str, rows: &[Row]) -> String {
-    let mut md = format!("# Campaign `{name}`: {} runs\n\n", rows.len());
-    let mut groups: BTreeMap<(String, String), Vec<&Row>> = BTreeMap::new();
-    for r in rows {
-        groups
-            .entry((r.scenario.clone(), r.law.clone()))
-            .or_default()
-            .push(r);
-    }
-    for ((scenario, law), rs) in &groups {
-        let held = rs.iter().filter(|r| r.liveness_held).count();
-        let collided = rs.iter().filter(|r| r.collisions).count();
-        let worst = rs
-            .iter()
-            .filter_map(|r| r.reconvergence_secs)
-            .fold(None, |m: Option<f64>, t| Some(m.map_or(t, |m| m.max(t))));
-        let margin = rs
-            .iter()
-            .map(|r| r.min_safety_margin)
-            .fold(f64::INFINITY, f64::min);
-        let never = rs.iter().filter(|r| r.not_reconverged > 0).count();
-        let _ = writeln!(
-            md,
-            "- {scenario}, {law} law: invariants held after recovery in {held} of {} seeds{}; {collided} with a collision (smallest safety margin {margin:.3}){}.",
-            rs.len(),
-            if never > 0 {
-                format!(" ({never} never re-converged before the end)")
-            } else {
-                String::new()
-            },
-            worst.map_or(String::new(), |t| format!("; re-converged at most {t:.2} s after the fault"))
-        );
-    }
-    md.push_str("\n| scenario | law | seed | verdict | violated | min safety margin | re-convergence (s) | lost | rejected | missed | process actions |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
-    for r in rows {
-        let _ = writeln!(
-            md,
-            "| {} | {} | {} | {} | {} | {:.3} | {} | {} | {} | {} | {} |",
-            r.scenario,
-            r.law,
-            r.seed,
-            r.verdict,
-            if r.violated.is_empty() {
-                "-".to_string()
-            } else {
-                r.violated.join(", ")
-            },
-            r.min_safety_margin,
-            r.reconvergence_secs.map_or(
-                if r.not_reconverged > 0 {
-                    "not".to_string()
-                } else {
-                    "-".to_string()
-                },
-                |t| format!("{t:.2}")
-            ),
-            r.lost,
-            r.rejected,
-            r.missed,
-            r.process_actions
-        );
-    }
-    md
 }
 
 fn say(line: &str) {
@@ -387,7 +323,20 @@ fn campaign(args: &CampaignArgs) -> Result<u8> {
                 Config::from_toml_str(&cfg).with_context(|| {
                     format!("scenario `{}` with law {law}, seed {seed}", s.name)
                 })?;
-                cells.push((s.name.clone(), law.clone(), seed, cfg));
+                let twin = if s.unchanged {
+                    let clean = Scenario {
+                        name: s.name.clone(),
+                        faults: Vec::new(),
+                        clock: s.clock.clone(),
+                        steps: s.steps,
+                        unchanged: false,
+                        min_injected: 0,
+                    };
+                    Some(cell_config(&base, &c, &clean, law, seed)?)
+                } else {
+                    None
+                };
+                cells.push((s.name.clone(), law.clone(), seed, cfg, twin, s.min_injected));
             }
         }
     }
@@ -410,26 +359,24 @@ fn campaign(args: &CampaignArgs) -> Result<u8> {
     ));
     let mut rows: Vec<Row> = Vec::new();
     let mut failed_to_run = 0;
-    for (i, (scenario, law, seed, cfg)) in cells.iter().enumerate() {
+    for (i, (scenario, law, seed, cfg, twin, min_injected)) in cells.iter().enumerate() {
         let dir = out.join(format!("{:03}", i + 1));
-        std::fs::create_dir_all(&dir)?;
-        let path = dir.join("run.toml");
-        std::fs::write(&path, cfg)?;
-        let started = Instant::now();
-        let status = Command::new(&me)
-            .arg("run")
-            .arg(&path)
-            .arg("--out")
-            .arg(&dir)
-            .args(["--quiet", "--timeout", &args.run_timeout.to_string()])
-            .stdout(std::fs::File::create(dir.join("launcher.log"))?)
-            .stderr(std::fs::File::create(dir.join("launcher.err.log"))?)
-            .status()
-            .context("starting `enclose run`")?;
-        let wall = started.elapsed().as_secs_f64();
-        let row = row_of(scenario, law, *seed, status.code(), &dir, wall);
-        if !matches!(status.code(), Some(0) | Some(1)) {
+        let twin_code = match twin {
+            Some(t) => Some(run_one(&me, &dir.join("twin"), t, args.run_timeout)?.0),
+            None => None,
+        };
+        let (code, wall) = run_one(&me, &dir, cfg, args.run_timeout)?;
+        let mut row = row_of(scenario, law, *seed, code, &dir, wall);
+        if !matches!(code, Some(0) | Some(1)) || twin_code.is_some_and(|c| c != Some(0)) {
             failed_to_run += 1;
+        }
+        if twin.is_some() {
+            let u = unchanged::check(&dir.join("twin"), &dir, *min_injected);
+            if !u.holds() && row.verdict == "pass" {
+                row.verdict = "fail".into();
+                row.violated.push("unchanged".into());
+            }
+            row.unchanged = Some(u);
         }
         say(&format!(
             "[{}/{}] {scenario}, {law}, seed {seed}: {}{} ({wall:.1} s)",
@@ -442,13 +389,35 @@ fn campaign(args: &CampaignArgs) -> Result<u8> {
                 format!(" (violated: {})", row.violated.join(", "))
             }
         ));
+        if let Some(u) = &row.unchanged {
+            say(&format!("  {}", u.describe()));
+        }
         rows.push(row);
     }
-    std::fs::write(out.join("campaign.csv"), csv(&rows))?;
-    let md = markdown(&c.name, &rows);
+    std::fs::write(out.join("campaign.csv"), table::csv(&rows))?;
+    let md = table::markdown(&c.name, &rows);
     std::fs::write(out.join("campaign.md"), &md)?;
     say(&md);
     Ok(exit_code(&rows, failed_to_run, &out))
+}
+
+/// One `enclose run` of `cfg` into `dir`: its exit code and wall time.
+fn run_one(me: &Path, dir: &Path, cfg: &str, timeout: f64) -> Result<(Option<i32>, f64)> {
+    std::fs::create_dir_all(dir)?;
+    let path = dir.join("run.toml");
+    std::fs::write(&path, cfg)?;
+    let started = Instant::now();
+    let status = Command::new(me)
+        .arg("run")
+        .arg(&path)
+        .arg("--out")
+        .arg(dir)
+        .args(["--quiet", "--timeout", &timeout.to_string()])
+        .stdout(std::fs::File::create(dir.join("launcher.log"))?)
+        .stderr(std::fs::File::create(dir.join("launcher.err.log"))?)
+        .status()
+        .context("starting `enclose run`")?;
+    Ok((status.code(), started.elapsed().as_secs_f64()))
 }
 
 /// Say which runs did not pass, and give the campaign's exit code: 3 if a run could not be
