@@ -123,6 +123,12 @@ fn a_mutation_fuzzer_we_did_not_write_changes_nothing() {
             "agent {k}"
         );
     }
+    // Nothing genuine was pushed out of a queue: every telemetry message arrived, as in the
+    // clean run.
+    assert_eq!(
+        r["transport"]["telemetry_per_agent"],
+        report(&clean)["transport"]["telemetry_per_agent"]
+    );
     let by_topic = &r["transport"]["rejected_by_monitor_per_topic"];
     assert_eq!(by_topic["state"], sent["by_kind"]["state"], "{by_topic}");
     let telemetry: u64 = per_kind("telemetry").iter().sum();

@@ -203,12 +203,13 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
         .express(true)
         .wait()
         .map_err(z)?;
-    // Droppable (a slow monitor never slows the swarm), but above the default priority, so
-    // that a flood of messages at the default priority cannot push it out of Zenoh's queue.
+    // Like the commands: never dropped in lockstep (a flood that fills the monitor's link
+    // would otherwise push it out of Zenoh's queue), droppable in realtime (a slow monitor
+    // never slows the swarm); above the default priority in both.
     let telemetry_pub = session
         .declare_publisher(keys.telemetry(k))
         .encoding(wire_encoding())
-        .congestion_control(CongestionControl::Drop)
+        .congestion_control(congestion)
         .priority(Priority::DataHigh)
         .wait()
         .map_err(z)?;

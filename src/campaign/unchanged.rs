@@ -14,6 +14,9 @@ pub struct Unchanged {
     pub identical: bool,
     /// Commands missed in the faulted run.
     pub missed: u64,
+    /// Every agent's telemetry reached the monitor as often as in the twin (nothing genuine
+    /// was pushed out of a queue by the faults' messages).
+    pub telemetry_kept: bool,
     /// Messages the injector sent.
     pub injected: u64,
     /// Messages it had to send at least (`min_injected` of the scenario).
@@ -29,6 +32,7 @@ impl Unchanged {
     pub fn holds(&self) -> bool {
         self.identical
             && self.missed == 0
+            && self.telemetry_kept
             && self.accounted.is_ok()
             && self.injected >= self.min_injected
     }
@@ -41,6 +45,9 @@ impl Unchanged {
         }
         if self.missed > 0 {
             what.push(format!("{} commands missed", self.missed));
+        }
+        if !self.telemetry_kept {
+            what.push("telemetry lost that the twin's monitor received".to_string());
         }
         if let Err(e) = &self.accounted {
             what.push(e.clone());
@@ -59,7 +66,7 @@ impl Unchanged {
         );
         if what.is_empty() {
             format!(
-                "unchanged: same trajectory byte for byte, 0 missed, all {} injected messages rejected by their receivers; {rates}",
+                "unchanged: same trajectory byte for byte, 0 missed, every telemetry message kept, all {} injected messages rejected by their receivers; {rates}",
                 self.injected
             )
         } else {
@@ -90,10 +97,14 @@ pub fn check(clean: &Path, faulted: &Path, min_injected: u64) -> Unchanged {
     let world = read(&faulted.join("world.json"));
     let twin = read(&clean.join("world.json"));
     let report = read(&faulted.join("report.json"));
+    let twin_report = read(&clean.join("report.json"));
     let sent = read(&faulted.join("inject.json"));
+    let telemetry = |r: &Value| r["transport"]["telemetry_per_agent"].clone();
     Unchanged {
         identical,
         missed: sum(&world["missed"]),
+        telemetry_kept: !telemetry(&report).is_null()
+            && telemetry(&report) == telemetry(&twin_report),
         injected: sent["messages"].as_u64().unwrap_or(0),
         min_injected,
         accounted: accounted(&sent, &world, &report),
