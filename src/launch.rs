@@ -264,6 +264,7 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
                 router_back = None;
                 restarts += 1;
                 let fresh = format!("router.r{restarts}");
+                let acted_at = unix_now();
                 let ok = spawn_router(&mut children, &fresh).is_ok();
                 tracing::info!("fault {fault}: Restart {fresh} at tick {newest_tick}");
                 router_name = fresh.clone();
@@ -275,7 +276,7 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
                     at_tick: newest_tick,
                     child: fresh,
                     ok,
-                    unix_secs: unix_now(),
+                    unix_secs: acted_at,
                 });
             }
         }
@@ -301,6 +302,9 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
                             action.fault,
                         ));
                     }
+                    // The act's time is taken before it is done: whoever sees its effect
+                    // (the world, the monitor) sees it at this time or later.
+                    let acted_at = unix_now();
                     let ok = match action.act {
                         Act::Kill => {
                             expected_exits.insert(child.clone());
@@ -352,7 +356,7 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
                             _ => child,
                         },
                         ok,
-                        unix_secs: unix_now(),
+                        unix_secs: acted_at,
                     });
                 }
             }
