@@ -252,11 +252,14 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
     let mut next_status = status_every.map(|d| started + d);
     let mut pending: std::collections::VecDeque<Event> = std::collections::VecDeque::new();
     let mut world_gone = false;
-    // Across a declared router restart the world's token vanishes for a while.
+    // Across a declared router restart the world's token vanishes for a while. And a
+    // liveliness token is not authenticated: the world is gone only when its token is and
+    // no genuine state came for the grace (a second at least).
     let grace = Duration::from_secs_f64(enclose_core::faults::world_grace_secs(
         &config.faults,
         config.clock.dt_secs,
-    ));
+    ))
+    .max(Duration::from_secs(1));
     let mut world_missing_since: Option<Instant> = None;
     let mut statuses = 0u64;
     loop {
@@ -272,28 +275,28 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
         if world_missing_since.is_some_and(|t| t.elapsed() > grace) {
             world_missing_since = None;
             world_gone = true;
-            tracing::warn!("the world did not come back within {grace:?}");
+            tracing::warn!(
+                "the world left before the last tick: its token is gone and nothing came from it for {grace:?}"
+            );
             while let Ok(e) = rx.try_recv() {
                 pending.push_back(e);
             }
         }
         match event {
-            Some(Event::World(false)) if !grace.is_zero() => {
+            Some(Event::World(false)) => {
                 tracing::warn!("the world's token is gone: waiting up to {grace:?} for it");
                 world_missing_since = Some(Instant::now());
             }
             Some(Event::World(true)) if world_missing_since.take().is_some() => {
                 tracing::info!("the world is back");
             }
-            Some(Event::World(false)) => {
-                world_gone = true;
-                tracing::warn!("the world left before the last tick");
-                // Take what the world sent before it left, then stop.
-                while let Ok(e) = rx.try_recv() {
-                    pending.push_back(e);
-                }
-            }
             Some(e) => {
+                // A genuine state while the token is gone: the world is there.
+                if let (Event::Heard(Heard::State(_)), Some(since)) =
+                    (&e, world_missing_since.as_mut())
+                {
+                    *since = Instant::now();
+                }
                 let last_tick = watch.handle(e)?;
                 if last_tick {
                     // The last tick: take what else is already here (telemetry of that

@@ -14,6 +14,8 @@ pub struct Unchanged {
     pub identical: bool,
     /// Commands missed in the faulted run.
     pub missed: u64,
+    /// Logs of the faulted run in which a process panicked.
+    pub panicked: Vec<String>,
     /// Every agent's telemetry reached the monitor as often as in the twin (nothing genuine
     /// was pushed out of a queue by the faults' messages).
     pub telemetry_kept: bool,
@@ -32,6 +34,7 @@ impl Unchanged {
     pub fn holds(&self) -> bool {
         self.identical
             && self.missed == 0
+            && self.panicked.is_empty()
             && self.telemetry_kept
             && self.accounted.is_ok()
             && self.injected >= self.min_injected
@@ -45,6 +48,9 @@ impl Unchanged {
         }
         if self.missed > 0 {
             what.push(format!("{} commands missed", self.missed));
+        }
+        if !self.panicked.is_empty() {
+            what.push(format!("a panic in {}", self.panicked.join(", ")));
         }
         if !self.telemetry_kept {
             what.push("telemetry lost that the twin's monitor received".to_string());
@@ -103,6 +109,7 @@ pub fn check(clean: &Path, faulted: &Path, min_injected: u64) -> Unchanged {
     Unchanged {
         identical,
         missed: sum(&world["missed"]),
+        panicked: panicked(&faulted.join("logs")),
         telemetry_kept: !telemetry(&report).is_null()
             && telemetry(&report) == telemetry(&twin_report),
         injected: sent["messages"].as_u64().unwrap_or(0),
@@ -113,6 +120,20 @@ pub fn check(clean: &Path, faulted: &Path, min_injected: u64) -> Unchanged {
             world["ticks_per_sec"].as_f64().unwrap_or(0.0),
         ),
     }
+}
+
+/// The logs in `dir` that record a panic.
+fn panicked(dir: &Path) -> Vec<String> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return vec![format!("{} (no logs)", dir.display())];
+    };
+    let mut found: Vec<String> = entries
+        .flatten()
+        .filter(|e| std::fs::read_to_string(e.path()).is_ok_and(|t| t.contains("panicked")))
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    found.sort();
+    found
 }
 
 /// Every receiver rejected exactly what the injector sent it.
