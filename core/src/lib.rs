@@ -17,6 +17,7 @@
 //! - [`target`]: target motions evaluated at each tick.
 //! - [`sensing`]: what an agent senses: frame rotation, unknown scale, noise.
 //! - [`config`]: the run's TOML configuration, parsed and validated.
+//! - [`contracts`]: the JSON files and streams one process writes and another reads.
 //! - [`faults`]: the declared faults of a run, `[[faults]]`, and who applies each.
 //! - [`wire`]: message types and the one codec (postcard); [`keys`]: every key expression.
 //! - `session` and `logging` (feature `process`): Zenoh session setup and tracing, shared by
@@ -28,6 +29,7 @@
 pub mod closed_loop;
 pub mod collision;
 pub mod config;
+pub mod contracts;
 pub mod control;
 pub mod cost;
 pub mod faults;

@@ -1,0 +1,15 @@
+//! The JSON contracts between processes: what one process writes and another reads, as
+//! serde types both use (never `v["key"]`). No I/O here: writers serialise, readers
+//! deserialise, with `serde_json`.
+//!
+//! - [`world`]: `world.json`, the world's account of a run (written by `enclose-world`,
+//!   read by the launcher's campaign and the benchmark).
+//! - [`status`]: the monitor's live status on `enclose/<swarm>/monitor/status` (written by
+//!   `enclose-monitor`, read by `enclose watch`, the launcher's terminal view and any Zenoh
+//!   client).
+//! - [`report`]: `report.json` (written by `enclose-monitor` and `enclose replay`, read by
+//!   the campaign and the benchmark).
+
+pub mod report;
+pub mod status;
+pub mod world;
