@@ -50,14 +50,15 @@ fn invalid(key: &str, message: impl Into<String>) -> ConfigError {
     }
 }
 
-/// How time advances.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum ClockMode {
-    /// The world waits for every command of tick k before stepping: deterministic.
-    Lockstep,
-    /// The world steps on the wall clock at 1/dt with the newest command of each agent.
-    Realtime,
+pub use crate::clock::ClockMode;
+
+impl From<crate::faults::FaultError> for ConfigError {
+    fn from(e: crate::faults::FaultError) -> Self {
+        ConfigError::Invalid {
+            key: e.key,
+            message: e.message,
+        }
+    }
 }
 
 #[derive(Debug, Deserialize)]

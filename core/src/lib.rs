@@ -26,6 +26,7 @@
 //! Nothing here starts a process, opens a socket or touches a file, except the `process`
 //! modules, which build a Zenoh configuration, open a session and set up logging when asked to.
 
+pub mod clock;
 pub mod closed_loop;
 pub mod collision;
 pub mod config;

@@ -1,0 +1,395 @@
+//! The fault kinds, one row each: the config's name, the option keys it takes, who carries
+//! it out, whether it disturbs the motion, whether it hits agents, and how its options
+//! become a [`FaultKind`]. A new kind is a row here and a variant of `FaultKind`.
+
+use super::raw::{RawFault, RunShape};
+use super::{invalid, Actor, Channel, FaultError, FaultKind, Garbage, Kind, MAX_DELAY_TICKS};
+use crate::clock::ClockMode;
+
+/// One fault kind.
+#[derive(Debug)]
+pub struct KindSpec {
+    /// Which kind.
+    pub kind: Kind,
+    /// The config's name of the kind.
+    pub name: &'static str,
+    /// The option keys it takes, besides `kind`, `start`, `duration`, `end` and `agents`.
+    pub keys: &'static [&'static str],
+    /// Who carries it out.
+    pub actor: Actor,
+    /// Whether it changes the swarm's motion, so that the theory's liveness claims (scale,
+    /// angle, centroid, formation, agreement) are `unknown` while it lasts. Faults our own
+    /// protocol must absorb (duplicates, garbage, a monitor restart) do not: the invariants
+    /// must hold straight through them. Nor does a target jump: the target drops out of
+    /// `s_o`, `alpha_o` and `gamma_minus`, and the centroid law (Theorem 5.4) predicts the
+    /// chase exactly.
+    pub disturbs_motion: bool,
+    /// Whether it hits agents (`agents` selects them); if not, why `agents` is refused.
+    pub hits_agents: bool,
+    /// The message for an `agents` key on a kind that hits none.
+    pub no_agents: &'static str,
+    /// Its options, validated.
+    pub(super) build: fn(&Options) -> Result<Built, FaultError>,
+}
+
+/// What a kind's options are validated with.
+pub(super) struct Options<'a> {
+    pub raw: &'a RawFault,
+    pub i: usize,
+    pub run: &'a RunShape,
+    pub start_tick: u64,
+    /// From `duration` or `end` (the run's end when neither is given).
+    pub end_tick: u64,
+}
+
+/// A kind's options, validated, and its window's end.
+pub(super) struct Built {
+    pub kind: FaultKind,
+    pub end_tick: u64,
+}
+
+impl Options<'_> {
+    fn with(&self, kind: FaultKind) -> Result<Built, FaultError> {
+        Ok(Built {
+            kind,
+            end_tick: self.end_tick,
+        })
+    }
+
+    fn probability(&self) -> Result<f64, FaultError> {
+        let p = self.raw.probability.unwrap_or(1.0);
+        if !(0.0..=1.0).contains(&p) {
+            return Err(invalid(
+                self.i,
+                "probability",
+                format!("must be in [0, 1], got {p}"),
+            ));
+        }
+        Ok(p)
+    }
+
+    fn on(&self) -> Channel {
+        self.raw.on.unwrap_or(Channel::Both)
+    }
+
+    fn positive(&self, key: &str, v: Option<f64>) -> Result<f64, FaultError> {
+        match v {
+            Some(v) if v.is_finite() && v > 0.0 => Ok(v),
+            Some(v) => Err(invalid(self.i, key, format!("must be > 0, got {v}"))),
+            None => Err(invalid(
+                self.i,
+                key,
+                format!("is required by kind `{}`", self.raw.kind),
+            )),
+        }
+    }
+
+    /// A crash's restart: no window, an optional `restart_after` that ends it.
+    fn restart(&self) -> Result<(Option<f64>, u64), FaultError> {
+        let raw = self.raw;
+        if raw.duration.is_some() || raw.end.is_some() {
+            return Err(invalid(
+                self.i,
+                if raw.duration.is_some() {
+                    "duration"
+                } else {
+                    "end"
+                },
+                "a crash has no duration: give `restart_after` (s of run time) for a restart",
+            ));
+        }
+        let restart = match raw.restart_after {
+            Some(r) if r.is_finite() && r > 0.0 => Some(r),
+            Some(r) => {
+                return Err(invalid(
+                    self.i,
+                    "restart_after",
+                    format!("must be > 0 s, got {r}"),
+                ))
+            }
+            None => None,
+        };
+        let end = restart
+            .map(|r| {
+                self.run
+                    .tick_of(raw.start + r)
+                    .max(self.start_tick + 1)
+                    .min(self.run.end())
+            })
+            .unwrap_or(self.run.end());
+        Ok((restart, end))
+    }
+}
+
+/// Every fault kind a config may name.
+pub const KINDS: [KindSpec; 13] = [
+    KindSpec {
+        kind: Kind::Drop,
+        name: "drop",
+        keys: &["on", "probability"],
+        actor: Actor::World,
+        disturbs_motion: true,
+        hits_agents: true,
+        no_agents: "",
+        build: |o| {
+            o.with(FaultKind::Drop {
+                on: o.on(),
+                probability: o.probability()?,
+            })
+        },
+    },
+    KindSpec {
+        kind: Kind::Delay,
+        name: "delay",
+        keys: &["on", "delay", "jitter"],
+        actor: Actor::World,
+        disturbs_motion: true,
+        hits_agents: true,
+        no_agents: "",
+        build: delay,
+    },
+    KindSpec {
+        kind: Kind::Duplicate,
+        name: "duplicate",
+        keys: &["on", "probability"],
+        actor: Actor::World,
+        disturbs_motion: false,
+        hits_agents: true,
+        no_agents: "",
+        build: |o| {
+            o.with(FaultKind::Duplicate {
+                on: o.on(),
+                probability: o.probability()?,
+            })
+        },
+    },
+    KindSpec {
+        kind: Kind::Reorder,
+        name: "reorder",
+        keys: &["probability"],
+        actor: Actor::World,
+        disturbs_motion: true,
+        hits_agents: true,
+        no_agents: "",
+        build: |o| {
+            o.with(FaultKind::Reorder {
+                probability: o.probability()?,
+            })
+        },
+    },
+    KindSpec {
+        kind: Kind::Freeze,
+        name: "freeze",
+        keys: &[],
+        actor: Actor::World,
+        disturbs_motion: true,
+        hits_agents: true,
+        no_agents: "",
+        build: |o| o.with(FaultKind::Freeze),
+    },
+    KindSpec {
+        kind: Kind::NoiseBurst,
+        name: "noise-burst",
+        keys: &["noise_std"],
+        actor: Actor::World,
+        disturbs_motion: true,
+        hits_agents: true,
+        no_agents: "",
+        build: |o| {
+            o.with(FaultKind::NoiseBurst {
+                noise_std: o.positive("noise_std", o.raw.noise_std)?,
+            })
+        },
+    },
+    KindSpec {
+        kind: Kind::Outlier,
+        name: "outlier",
+        keys: &["probability", "magnitude"],
+        actor: Actor::World,
+        disturbs_motion: true,
+        hits_agents: true,
+        no_agents: "",
+        build: |o| {
+            o.with(FaultKind::Outlier {
+                probability: o.probability()?,
+                magnitude: o.positive("magnitude", o.raw.magnitude)?,
+            })
+        },
+    },
+    KindSpec {
+        kind: Kind::TargetJump,
+        name: "target-jump",
+        keys: &["offset"],
+        actor: Actor::World,
+        disturbs_motion: false,
+        hits_agents: true,
+        no_agents: "",
+        build: target_jump,
+    },
+    KindSpec {
+        kind: Kind::Crash,
+        name: "crash",
+        keys: &["restart_after"],
+        actor: Actor::Launcher,
+        disturbs_motion: true,
+        hits_agents: true,
+        no_agents: "",
+        build: |o| {
+            let (restart_after, end_tick) = o.restart()?;
+            Ok(Built {
+                kind: FaultKind::Crash { restart_after },
+                end_tick,
+            })
+        },
+    },
+    KindSpec {
+        kind: Kind::Pause,
+        name: "pause",
+        keys: &[],
+        actor: Actor::Launcher,
+        disturbs_motion: true,
+        hits_agents: true,
+        no_agents: "",
+        build: |o| o.with(FaultKind::Pause),
+    },
+    KindSpec {
+        kind: Kind::MonitorCrash,
+        name: "monitor-crash",
+        keys: &["restart_after"],
+        actor: Actor::Launcher,
+        disturbs_motion: false,
+        hits_agents: false,
+        no_agents: "a monitor crash hits no agent",
+        build: |o| {
+            let (restart, end_tick) = o.restart()?;
+            let restart_after = restart.ok_or_else(|| {
+                invalid(
+                    o.i,
+                    "restart_after",
+                    "is required by kind `monitor-crash` (the run needs a monitor for its verdict)",
+                )
+            })?;
+            Ok(Built {
+                kind: FaultKind::MonitorCrash { restart_after },
+                end_tick,
+            })
+        },
+    },
+    KindSpec {
+        kind: Kind::RouterRestart,
+        name: "router-restart",
+        keys: &[],
+        actor: Actor::Launcher,
+        disturbs_motion: true,
+        hits_agents: false,
+        no_agents: "a router restart hits every process",
+        build: |o| {
+            if o.raw.duration.is_none() && o.raw.end.is_none() {
+                return Err(invalid(
+                    o.i,
+                    "duration",
+                    "is required by kind `router-restart`: how long the router stays down",
+                ));
+            }
+            o.with(FaultKind::RouterRestart)
+        },
+    },
+    KindSpec {
+        kind: Kind::Garbage,
+        name: "garbage",
+        keys: &["count", "varieties"],
+        actor: Actor::Injector,
+        disturbs_motion: false,
+        hits_agents: true,
+        no_agents: "",
+        build: garbage,
+    },
+];
+
+fn delay(o: &Options) -> Result<Built, FaultError> {
+    let unit = match o.run.mode {
+        ClockMode::Lockstep => "ticks",
+        ClockMode::Realtime => "ms",
+    };
+    let delay = o.raw.delay.unwrap_or(0.0);
+    let jitter = o.raw.jitter.unwrap_or(0.0);
+    if !(delay.is_finite() && delay >= 0.0) {
+        return Err(invalid(o.i, "delay", format!("must be >= 0 {unit}")));
+    }
+    if !(jitter.is_finite() && jitter >= 0.0) {
+        return Err(invalid(o.i, "jitter", format!("must be >= 0 {unit}")));
+    }
+    if delay + jitter <= 0.0 {
+        return Err(invalid(
+            o.i,
+            "delay",
+            format!(
+                "give a delay (in {unit} in {:?} mode) or a jitter",
+                o.run.mode
+            ),
+        ));
+    }
+    if o.run.mode == ClockMode::Lockstep && (delay + jitter) > MAX_DELAY_TICKS as f64 {
+        return Err(invalid(
+            o.i,
+            "delay",
+            format!("delay + jitter must be at most {MAX_DELAY_TICKS} ticks"),
+        ));
+    }
+    o.with(FaultKind::Delay {
+        on: o.on(),
+        delay,
+        jitter,
+    })
+}
+
+/// Without an end the target stays where it jumped to (the window lasts to the run's end).
+fn target_jump(o: &Options) -> Result<Built, FaultError> {
+    let offset = o
+        .raw
+        .offset
+        .ok_or_else(|| invalid(o.i, "offset", "is required by kind `target-jump`"))?;
+    if !offset.iter().all(|v| v.is_finite()) {
+        return Err(invalid(o.i, "offset", "must be finite"));
+    }
+    o.with(FaultKind::TargetJump { offset })
+}
+
+fn garbage(o: &Options) -> Result<Built, FaultError> {
+    let count = o.raw.count.unwrap_or(1);
+    if count == 0 {
+        return Err(invalid(o.i, "count", "must be at least 1"));
+    }
+    let mut varieties = o
+        .raw
+        .varieties
+        .clone()
+        .unwrap_or_else(|| Garbage::ALL.to_vec());
+    if varieties.is_empty() {
+        return Err(invalid(
+            o.i,
+            "varieties",
+            "is empty: omit it for every variety",
+        ));
+    }
+    varieties.sort_unstable();
+    varieties.dedup();
+    o.with(FaultKind::Garbage { count, varieties })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_kind_has_one_row_and_the_names_are_unique() {
+        let mut names: Vec<&str> = KINDS.iter().map(|s| s.name).collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), KINDS.len());
+        for s in &KINDS {
+            assert_eq!(s.kind.spec().name, s.name);
+            assert_eq!(s.hits_agents, s.no_agents.is_empty(), "{}", s.name);
+        }
+    }
+}
