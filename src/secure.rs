@@ -50,8 +50,6 @@ fn rule(id: &str, messages: &[&str], flows: &[&str], keys: &[String]) -> Value {
 
 /// The router's access control: default deny, one subject per process.
 fn acl(keys: &Keys, n: usize) -> Value {
-    let p = keys.prefix();
-    let k = |s: &str| format!("{p}/{s}");
     // Everyone: the liveliness tokens (start-up), the manifest (queries and replies).
     let mut rules = vec![
         rule(
@@ -62,19 +60,19 @@ fn acl(keys: &Keys, n: usize) -> Value {
                 "liveliness_query",
             ],
             &["ingress", "egress"],
-            &[k("alive/**")],
+            &[keys.alive_all()],
         ),
         rule(
             "everyone-manifest-query",
             &["query"],
             &["ingress"],
-            &[k("manifest")],
+            &[keys.manifest()],
         ),
         rule(
             "everyone-manifest-reply",
             &["reply"],
             &["egress"],
-            &[k("manifest")],
+            &[keys.manifest()],
         ),
         // The world: publishes observations, the truth; serves the manifest; hears
         // commands and an external target.
@@ -82,32 +80,32 @@ fn acl(keys: &Keys, n: usize) -> Value {
             "world-publish",
             &["put", "declare_queryable", "reply"],
             &["ingress"],
-            &[k("obs/*"), k("state"), k("manifest")],
+            &[keys.obs_all(), keys.state(), keys.manifest()],
         ),
         rule(
             "world-hear",
             &["put", "query"],
             &["egress"],
-            &[k("cmd/*"), k("target"), k("manifest")],
+            &[keys.cmd_all(), keys.target(), keys.manifest()],
         ),
         rule(
             "world-subscribe",
             &["declare_subscriber"],
             &["ingress", "egress"],
-            &[k("cmd/*"), k("target"), k("obs/*"), k("state")],
+            &[keys.cmd_all(), keys.target(), keys.obs_all(), keys.state()],
         ),
         // The monitor: hears everything, publishes only its status.
         rule(
             "monitor-hear",
             &["put", "declare_subscriber"],
             &["egress", "ingress"],
-            &[k("**")],
+            &[keys.all()],
         ),
         rule(
             "monitor-publish",
             &["put"],
             &["ingress"],
-            &[k("monitor/status")],
+            &[keys.monitor_status()],
         ),
     ];
     let mut subjects = vec![
@@ -122,7 +120,12 @@ fn acl(keys: &Keys, n: usize) -> Value {
     if let Some(Value::Object(r)) = rules.iter_mut().find(|r| r["id"] == "monitor-hear") {
         r.insert("messages".into(), json!(["declare_subscriber"]));
     }
-    rules.push(rule("monitor-receive", &["put"], &["egress"], &[k("**")]));
+    rules.push(rule(
+        "monitor-receive",
+        &["put"],
+        &["egress"],
+        &[keys.all()],
+    ));
     if let Some(Value::Object(pol)) = policies.get_mut(1) {
         pol.insert(
             "rules".into(),
@@ -142,23 +145,23 @@ fn acl(keys: &Keys, n: usize) -> Value {
             &format!("{id}-publish"),
             &["put"],
             &["ingress"],
-            &[k(&format!("cmd/{a}")), k(&format!("telemetry/{a}"))],
+            &[keys.cmd(a), keys.telemetry(a)],
         ));
         rules.push(rule(
             &format!("{id}-hear"),
             &["put", "declare_subscriber"],
             &["egress", "ingress"],
-            &[k(&format!("obs/{a}"))],
+            &[keys.obs(a)],
         ));
         rules.push(rule(
             &format!("{id}-matching"),
             &["declare_subscriber"],
             &["egress"],
             &[
-                k(&format!("cmd/{a}")),
-                k("cmd/*"),
-                k(&format!("telemetry/{a}")),
-                k("telemetry/*"),
+                keys.cmd(a),
+                keys.cmd_all(),
+                keys.telemetry(a),
+                keys.telemetry_all(),
             ],
         ));
         subjects.push(json!({"id": id, "usernames": [id]}));

@@ -119,6 +119,11 @@ impl Keys {
         format!("{}/alive/*/*", self.prefix)
     }
 
+    /// Every key of the swarm, `enclose/<swarm>/**` (for ACLs and recorders).
+    pub fn all(&self) -> String {
+        format!("{}/**", self.prefix)
+    }
+
     /// Where an `external` target's position comes from (anyone may publish it).
     pub fn target(&self) -> String {
         format!("{}/target", self.prefix)
