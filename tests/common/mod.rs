@@ -349,7 +349,8 @@ impl ByHand {
     }
 }
 
-/// The Python interpreter with the interop clients of `tests/python/requirements.txt`:
+/// The Python interpreter with the interop clients of `tests/python/requirements.txt` and the
+/// agent kit of `python/` (editable, so it is the checkout's):
 /// `$ENCLOSE_PYTHON` if set (.ci/run sets it), else `target/pyenv`, created on first use.
 /// Fails loudly, with the command to run, when that cannot be done.
 pub fn python() -> PathBuf {
@@ -360,30 +361,39 @@ pub fn python() -> PathBuf {
     let venv = repo().join("target").join("pyenv");
     let py = venv.join("bin").join("python");
     ONCE.call_once(|| {
-        if py.exists() {
+        let ready = || {
+            Command::new(&py)
+                .args(["-c", "import zenoh, mcap, enclose_kit"])
+                .status()
+                .is_ok_and(|s| s.success())
+        };
+        if py.exists() && ready() {
             return;
         }
         let fix = format!(
-            "python3 -m venv {0} && {0}/bin/pip install -r tests/python/requirements.txt",
+            "python3 -m venv {0} && {0}/bin/pip install -r tests/python/requirements.txt -e python",
             venv.display()
         );
-        let ok = Command::new("python3")
-            .args(["-m", "venv"])
-            .arg(&venv)
-            .status()
-            .is_ok_and(|s| s.success());
-        assert!(
-            ok,
-            "cannot create the Python venv for the interop tests; run: {fix}"
-        );
+        if !py.exists() {
+            let ok = Command::new("python3")
+                .args(["-m", "venv"])
+                .arg(&venv)
+                .status()
+                .is_ok_and(|s| s.success());
+            assert!(
+                ok,
+                "cannot create the Python venv for the interop tests; run: {fix}"
+            );
+        }
         let ok = Command::new(&py)
             .args(["-m", "pip", "install", "--quiet", "-r"])
             .arg(repo().join("tests/python/requirements.txt"))
+            .args(["-e"])
+            .arg(repo().join("python"))
             .status()
             .is_ok_and(|s| s.success());
-        if !ok {
-            let _ = std::fs::remove_dir_all(&venv);
-            panic!("cannot install the Python interop clients; run: {fix}");
+        if !ok || !ready() {
+            panic!("cannot install the Python interop clients and the agent kit; run: {fix}");
         }
     });
     py
