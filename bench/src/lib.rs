@@ -67,7 +67,7 @@ pub struct Args {
     /// executable].
     #[arg(long, value_name = "DIR")]
     pub bin_dir: Option<PathBuf>,
-    /// Python interpreter with eclipse-zenoh and numpy (bench/python/requirements.txt).
+    /// Python interpreter with the agent kit (`pip install ./python`, which brings eclipse-zenoh).
     #[arg(long, env = "ENCLOSE_BENCH_PYTHON", default_value = "python3")]
     pub python: PathBuf,
     /// `ZENOH_RUNTIME` for every agent process (unset: Zenoh's defaults).
@@ -263,7 +263,11 @@ fn suite(
         realtime(&mut report, AgentProgram::Ours, &plan.realtime_n)?;
     }
     if want("python") && !plan.python_n.is_empty() {
-        let script = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/python/agent.py"));
+        // The kit's Controller 1 example: what a researcher writing a law in Python runs.
+        let script = PathBuf::from(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../python/examples/controller1.py"
+        ));
         let program = AgentProgram::Python {
             python: args.python.clone(),
             script,
@@ -346,12 +350,12 @@ fn measure_floor(
 
 fn check_python(python: &std::path::Path) -> Result<()> {
     let out = Command::new(python)
-        .args(["-c", "import zenoh, numpy"])
+        .args(["-c", "import zenoh, enclose_kit"])
         .output()
         .with_context(|| format!("running {}", python.display()))?;
     if !out.status.success() {
         bail!(
-            "{} cannot import zenoh and numpy: `pip install -r bench/python/requirements.txt` (or pass --python, or leave out the python section with --only): {}",
+            "{} cannot import zenoh and enclose_kit: `pip install ./python` (or pass --python, or leave out the python section with --only): {}",
             python.display(),
             String::from_utf8_lossy(&out.stderr).trim()
         );

@@ -124,7 +124,7 @@ pub enum Clock {
 pub enum AgentProgram {
     /// enclose-agent.
     Ours,
-    /// `python agent.py` (bench/python).
+    /// A Python agent of the kit (`python/examples/controller1.py`).
     Python {
         /// Interpreter.
         python: PathBuf,
