@@ -28,6 +28,12 @@ steps = 350
 /// endpoint.
 fn deploy(dir: &Path, swarm: &str) -> (Proc, String) {
     let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    secure_config(dir, swarm, &endpoint, &[]);
+    (start_router(dir), endpoint)
+}
+
+/// `enclose secure-config` for 3 agents of `swarm` at `endpoint`, into `dir`.
+fn secure_config(dir: &Path, swarm: &str, endpoint: &str, extra: &[&str]) {
     let o = enclose()
         .args([
             "secure-config",
@@ -36,20 +42,25 @@ fn deploy(dir: &Path, swarm: &str) -> (Proc, String) {
             "--swarm",
             swarm,
             "--endpoint",
-            &endpoint,
+            endpoint,
         ])
+        .args(extra)
         .arg("--out")
         .arg(dir)
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// `enclose router --zenoh-config router.json5`, started in `dir`, once it listens.
+fn start_router(dir: &Path) -> Proc {
     let mut c = enclose();
     c.args(["router", "--zenoh-config", "router.json5"])
         .current_dir(dir);
     let mut router = Proc::start("router", c, &dir.join("router.log"));
     let line = router.lines().next().unwrap().unwrap();
     assert!(line.contains("listening"), "{line}");
-    (router, endpoint)
+    router
 }
 
 fn credentials(dir: &Path, user: &str) -> String {
@@ -203,5 +214,138 @@ fn agent_credentials_cannot_spoof_another_agent_and_replays_are_rejected() {
         biggest < 0.1,
         "agent 1 jumped by {biggest}: a forged command was applied"
     );
+    router.kill();
+}
+
+/// One attempt of the Python client at `endpoint`: whether it got a session.
+fn tls_attempt(endpoint: &str, ca: &Path, identity: Option<(&Path, &str)>) -> serde_json::Value {
+    let (cert, key, user, password) = match identity {
+        Some((dir, user)) => (
+            dir.join(format!("tls/{user}.pem")).display().to_string(),
+            dir.join(format!("tls/{user}-key.pem"))
+                .display()
+                .to_string(),
+            user.to_string(),
+            credentials(dir, user),
+        ),
+        None => ("-".into(), "-".into(), "-".into(), "-".into()),
+    };
+    let o = Command::new(python())
+        .arg(repo().join("tests/python/tls_client.py"))
+        .arg(endpoint)
+        .arg(ca)
+        .args([&cert, &key, &user, &password])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("{e}: {out}"))
+}
+
+/// Mutual TLS (`secure-config --tls`): the router refuses a client with no certificate, one
+/// whose certificate another CA signed, and a plaintext TCP client, all of them with valid
+/// credentials; the same client with its own certificate gets in.
+#[test]
+fn mutual_tls_refuses_a_client_without_the_swarms_certificate_and_plaintext() {
+    let dir = tempfile::tempdir().unwrap();
+    let other = tempfile::tempdir().unwrap();
+    let port = free_port();
+    let endpoint = format!("tls/127.0.0.1:{port}");
+    secure_config(dir.path(), "sec-tls", &endpoint, &["--tls"]);
+    // Another deployment of the same swarm and endpoint: another CA.
+    secure_config(other.path(), "sec-tls", &endpoint, &["--tls"]);
+    let mut router = start_router(dir.path());
+    let ca = dir.path().join("tls/ca.pem");
+    let ok = tls_attempt(&endpoint, &ca, Some((dir.path(), "agent-0")));
+    assert_eq!(ok["connected"], true, "{ok}");
+    // No certificate, but the right password.
+    let none = {
+        let o = Command::new(python())
+            .arg(repo().join("tests/python/tls_client.py"))
+            .arg(&endpoint)
+            .arg(&ca)
+            .args(["-", "-", "agent-0", &credentials(dir.path(), "agent-0")])
+            .output()
+            .unwrap();
+        serde_json::from_str::<serde_json::Value>(String::from_utf8_lossy(&o.stdout).trim())
+            .unwrap()
+    };
+    assert_eq!(none["connected"], false, "{none}");
+    // Signed by another CA (and that deployment's password for agent-0).
+    let foreign = tls_attempt(&endpoint, &ca, Some((other.path(), "agent-0")));
+    assert_eq!(foreign["connected"], false, "{foreign}");
+    // Plaintext TCP to the TLS port, with the right password.
+    let plain = {
+        let o = Command::new(python())
+            .arg(repo().join("tests/python/tls_client.py"))
+            .arg(format!("tcp/127.0.0.1:{port}"))
+            .arg(&ca)
+            .args(["-", "-", "agent-0", &credentials(dir.path(), "agent-0")])
+            .output()
+            .unwrap();
+        serde_json::from_str::<serde_json::Value>(String::from_utf8_lossy(&o.stdout).trim())
+            .unwrap()
+    };
+    assert_eq!(plain["connected"], false, "{plain}");
+    router.kill();
+    // Refused by TLS, for the reason each deserved (the router's log says why).
+    let log = std::fs::read_to_string(dir.path().join("router.log")).unwrap();
+    for why in [
+        "peer sent no certificates",
+        "invalid peer certificate: BadSignature",
+        "received corrupt message of type InvalidContentType",
+    ] {
+        assert!(log.contains(why), "no `{why}` in the router's log:\n{log}");
+    }
+}
+
+/// A whole swarm through the mutual-TLS router: each process with its own generated client
+/// config (certificate, key, credentials inside), and the run passes.
+#[test]
+fn a_swarm_runs_through_mutual_tls() {
+    let dir = tempfile::tempdir().unwrap();
+    let swarm = "sec-tls-run";
+    let endpoint = format!("tls/127.0.0.1:{}", free_port());
+    secure_config(dir.path(), swarm, &endpoint, &["--tls"]);
+    let mut router = start_router(dir.path());
+    let config = write_config(
+        dir.path(),
+        "run.toml",
+        &CONFIG.replace("realtime", "lockstep"),
+    );
+    let out = dir.path().join("out");
+    let cfg = |name: &str| {
+        dir.path()
+            .join(format!("{name}.json5"))
+            .display()
+            .to_string()
+    };
+    let mut w = world();
+    w.arg(&config)
+        .args(["--swarm", swarm, "--zenoh-config", &cfg("world"), "--out"])
+        .arg(&out);
+    let mut world = Proc::start("world", w, &dir.path().join("world.log"));
+    let _agents: Vec<Proc> = (0..3)
+        .map(|k| {
+            let mut c = agent();
+            c.args(["--id", &k.to_string(), "--swarm", swarm])
+                .args(["--zenoh-config", &cfg(&format!("agent-{k}"))]);
+            Proc::start(
+                &format!("agent-{k}"),
+                c,
+                &dir.path().join(format!("agent-{k}.log")),
+            )
+        })
+        .collect();
+    let mut m = monitor();
+    m.args(["--swarm", swarm, "--zenoh-config", &cfg("monitor"), "--out"])
+        .arg(&out);
+    let mut monitor = Proc::start("monitor", m, &dir.path().join("monitor.log"));
+    assert_eq!(
+        monitor.wait(Duration::from_secs(120)).code(),
+        Some(0),
+        "the run failed"
+    );
+    assert_eq!(world.wait(Duration::from_secs(60)).code(), Some(0));
+    assert_eq!(report(&out)["ticks"], 351);
     router.kill();
 }

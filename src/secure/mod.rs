@@ -9,10 +9,12 @@
 //! scouting): peers that found each other would talk around it. Liveliness tokens pass an
 //! ACL unchecked in zenoh 1.x (zenoh issue 1562): they are never used for authorisation.
 
-use std::fmt::Write as _;
-use std::path::PathBuf;
+mod tls;
 
-use anyhow::{Context, Result};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
 use enclose_core::keys::Keys;
 use rand::{Rng, SeedableRng};
 use serde_json::{json, Value};
@@ -35,6 +37,15 @@ pub struct SecureArgs {
     /// Seed for the passwords (default: from the OS; give one only for examples and tests).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Mutual TLS on top: a CA of the swarm's own, a certificate and key per process, the
+    /// router listening on `tls/` and accepting only clients this CA signed (the endpoint
+    /// must be `tls/HOST:PORT`; the default one becomes `tls/127.0.0.1:7447`).
+    #[arg(long)]
+    pub tls: bool,
+    /// With `--tls`: more names (DNS or IP) clients may reach the router by, besides the
+    /// endpoint's host (comma-separated).
+    #[arg(long, value_delimiter = ',', requires = "tls", value_name = "NAMES")]
+    pub tls_names: Vec<String>,
 }
 
 /// One process's identity.
@@ -186,32 +197,103 @@ fn password(rng: &mut rand_chacha::ChaCha8Rng) -> String {
         .collect()
 }
 
+/// Every process's identity: the world, the monitor, each agent.
+fn roles(agents: usize, rng: &mut rand_chacha::ChaCha8Rng) -> Vec<Role> {
+    let mut users = vec!["world".to_string(), "monitor".to_string()];
+    users.extend((0..agents).map(|a| format!("agent-{a}")));
+    users
+        .into_iter()
+        .map(|user| Role {
+            file: format!("{user}.json5"),
+            password: password(rng),
+            user,
+        })
+        .collect()
+}
+
+/// The endpoint clients reach the router at, checked against `--tls`.
+fn endpoint(args: &SecureArgs) -> Result<String> {
+    let default = enclose_core::session::DEFAULT_ENDPOINT;
+    match (args.tls, args.endpoint.starts_with("tls/")) {
+        (true, true) | (false, false) => Ok(args.endpoint.clone()),
+        (true, false) if args.endpoint == default => Ok(default.replacen("tcp/", "tls/", 1)),
+        (true, false) => bail!(
+            "--endpoint {} is not a TLS endpoint: with --tls give `tls/HOST:PORT`",
+            args.endpoint
+        ),
+        (false, true) => bail!(
+            "--endpoint {} is a TLS endpoint: add --tls for the certificates",
+            args.endpoint
+        ),
+    }
+}
+
+/// Write `value` as a JSON5 file with a `//` comment on top.
+fn write_json5(
+    path: &Path,
+    comment: &str,
+    value: &Value,
+    written: &mut Vec<PathBuf>,
+) -> Result<()> {
+    std::fs::write(
+        path,
+        format!("{comment}{}\n", serde_json::to_string_pretty(value)?),
+    )
+    .with_context(|| format!("writing {}", path.display()))?;
+    written.push(path.to_path_buf());
+    Ok(())
+}
+
+/// A secret file, readable by its owner only.
+fn write_secret(path: &Path, text: &str, written: &mut Vec<PathBuf>) -> Result<()> {
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
+    std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o600))?;
+    written.push(path.to_path_buf());
+    Ok(())
+}
+
+/// The certificates, in `tls/`: the CA's, then the router's and each role's with their keys.
+/// Returns the CA's PEM and the router's identity and each role's, in order.
+fn certificates(
+    args: &SecureArgs,
+    endpoint: &str,
+    roles: &[Role],
+    written: &mut Vec<PathBuf>,
+) -> Result<(String, tls::Identity, Vec<tls::Identity>)> {
+    let dir = args.out.join("tls");
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let ca = tls::Authority::new(&args.swarm)?;
+    let ca_pem = ca.cert_pem();
+    std::fs::write(dir.join("ca.pem"), &ca_pem)?;
+    written.push(dir.join("ca.pem"));
+    let mut names: Vec<String> = tls::endpoint_host(endpoint).into_iter().collect();
+    names.extend(args.tls_names.iter().cloned());
+    let router = ca.issue("router", Some(&names))?;
+    let keep = |name: &str, id: &tls::Identity, written: &mut Vec<PathBuf>| -> Result<()> {
+        std::fs::write(dir.join(format!("{name}.pem")), &id.cert_pem)?;
+        written.push(dir.join(format!("{name}.pem")));
+        write_secret(&dir.join(format!("{name}-key.pem")), &id.key_pem, written)
+    };
+    keep("router", &router, written)?;
+    let mut clients = Vec::new();
+    for r in roles {
+        let id = ca.issue(&r.user, None)?;
+        keep(&r.user, &id, written)?;
+        clients.push(id);
+    }
+    Ok((ca_pem, router, clients))
+}
+
 /// Write the deployment; returns the files written.
 pub fn write(args: &SecureArgs) -> Result<Vec<PathBuf>> {
     let keys = Keys::new(&args.swarm)?;
+    let endpoint = endpoint(args)?;
     let mut rng = match args.seed {
         Some(s) => rand_chacha::ChaCha8Rng::seed_from_u64(s),
         None => rand_chacha::ChaCha8Rng::from_os_rng(),
     };
-    let mut roles = vec![
-        Role {
-            user: "world".into(),
-            password: password(&mut rng),
-            file: "world.json5".into(),
-        },
-        Role {
-            user: "monitor".into(),
-            password: password(&mut rng),
-            file: "monitor.json5".into(),
-        },
-    ];
-    for a in 0..args.agents {
-        roles.push(Role {
-            user: format!("agent-{a}"),
-            password: password(&mut rng),
-            file: format!("agent-{a}.json5"),
-        });
-    }
+    let roles = roles(args.agents, &mut rng);
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let mut written = Vec::new();
@@ -219,48 +301,58 @@ pub fn write(args: &SecureArgs) -> Result<Vec<PathBuf>> {
     for r in &roles {
         let _ = writeln!(dictionary, "{}:{}", r.user, r.password);
     }
-    let dict_path = args.out.join("users.txt");
-    std::fs::write(&dict_path, &dictionary)?;
-    written.push(dict_path.clone());
-    let listen = args.endpoint.clone();
-    let router = json!({
+    write_secret(&args.out.join("users.txt"), &dictionary, &mut written)?;
+    let pki = if args.tls {
+        Some(certificates(args, &endpoint, &roles, &mut written)?)
+    } else {
+        None
+    };
+    let mut router = json!({
         "mode": "router",
-        "listen": {"endpoints": [listen]},
+        "listen": {"endpoints": [endpoint]},
         "scouting": {"multicast": {"enabled": false}, "gossip": {"enabled": false}},
         "transport": {"auth": {"usrpwd": {"dictionary_file": "users.txt"}}},
         "access_control": acl(&keys, args.agents),
     });
+    if let Some((ca, id, _)) = &pki {
+        router["transport"]["link"] = json!({"tls": tls::listen_section(ca, id)});
+    }
     let header = format!(
         "// enclose secure deployment for swarm `{}`, {} agents (generated by `enclose secure-config`).\n\
          // The router: user/password authentication from users.txt (a path relative to where the\n\
-         // router is started), default-deny ACL. Start it with `enclose router --zenoh-config router.json5`.\n",
-        args.swarm, args.agents
+         // router is started), default-deny ACL{}. Start it with `enclose router --zenoh-config router.json5`.\n",
+        args.swarm,
+        args.agents,
+        if pki.is_some() { ", mutual TLS (its certificate and the CA are inside)" } else { "" }
     );
-    let path = args.out.join("router.json5");
-    std::fs::write(
-        &path,
-        format!("{header}{}\n", serde_json::to_string_pretty(&router)?),
+    write_json5(
+        &args.out.join("router.json5"),
+        &header,
+        &router,
+        &mut written,
     )?;
-    written.push(path);
-    for r in &roles {
-        let client = json!({
+    for (i, r) in roles.iter().enumerate() {
+        let mut client = json!({
             "mode": "client",
-            "connect": {"endpoints": [args.endpoint], "timeout_ms": 30000},
+            "connect": {"endpoints": [endpoint], "timeout_ms": 30000},
             "scouting": {"multicast": {"enabled": false}, "gossip": {"enabled": false}},
             "transport": {"auth": {"usrpwd": {"user": r.user, "password": r.password}}},
         });
-        let path = args.out.join(&r.file);
-        std::fs::write(
-            &path,
-            format!(
-                "// enclose client `{}` of swarm `{}`: `--zenoh-config {}`.\n{}\n",
-                r.user,
-                args.swarm,
-                r.file,
-                serde_json::to_string_pretty(&client)?
-            ),
-        )?;
-        written.push(path);
+        if let Some((ca, _, ids)) = &pki {
+            client["transport"]["link"] = json!({"tls": tls::connect_section(ca, &ids[i])});
+        }
+        let comment = format!(
+            "// enclose client `{}` of swarm `{}`: `--zenoh-config {}`{}.\n",
+            r.user,
+            args.swarm,
+            r.file,
+            if pki.is_some() {
+                " (holds its TLS key: keep it private)"
+            } else {
+                ""
+            }
+        );
+        write_json5(&args.out.join(&r.file), &comment, &client, &mut written)?;
     }
     Ok(written)
 }
