@@ -43,6 +43,28 @@ pub enum ConfigError {
     },
 }
 
+/// A TOML error as the user should read it. A missing required table or key has no place
+/// in the file to point at (the parser points at the start of the enclosing table, often a
+/// comment on line 1): name the key and what to add instead.
+fn parse_error(e: toml::de::Error) -> ConfigError {
+    let message = e.message();
+    if let Some(rest) = message.strip_prefix("missing field `") {
+        if let Some(field) = rest.split('`').next() {
+            let table = match field {
+                "swarm" | "target" => format!("a `[{field}]` table"),
+                _ => format!("`{field}`"),
+            };
+            return ConfigError::Invalid {
+                key: field.to_string(),
+                message: format!(
+                    "is required: add {table} (README, \"Configuration\", lists every key)"
+                ),
+            };
+        }
+    }
+    ConfigError::Parse(e.to_string())
+}
+
 fn invalid(key: &str, message: impl Into<String>) -> ConfigError {
     ConfigError::Invalid {
         key: key.to_string(),
@@ -358,7 +380,7 @@ pub fn default_run_dir(name: &str, now: std::time::SystemTime) -> std::path::Pat
 impl Config {
     /// Parse and validate a TOML document.
     pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
-        let raw: RawConfig = toml::from_str(text).map_err(|e| ConfigError::Parse(e.to_string()))?;
+        let raw: RawConfig = toml::from_str(text).map_err(parse_error)?;
         Self::validate(raw)
     }
 
@@ -621,6 +643,20 @@ steps = 2000
         let err = Config::from_toml_str(&GOOD.replace("law = \"fixed\"", "law = \"spinning\""))
             .unwrap_err();
         assert!(err.to_string().contains("spinning"), "{err}");
+    }
+
+    #[test]
+    fn a_missing_table_is_named_not_pointed_at() {
+        let start = GOOD.find("[target]").unwrap();
+        let end = GOOD[start + 1..].find("\n[").map_or(GOOD.len(), |e| start + 1 + e);
+        let without = format!("# a comment\n{}{}", &GOOD[..start], &GOOD[end..]);
+        match Config::from_toml_str(&without) {
+            Err(ConfigError::Invalid { key, message }) => {
+                assert_eq!(key, "target");
+                assert!(message.contains("add a `[target]` table"), "{message}");
+            }
+            other => panic!("{other:?}"),
+        }
     }
 
     #[test]
