@@ -648,7 +648,9 @@ steps = 2000
     #[test]
     fn a_missing_table_is_named_not_pointed_at() {
         let start = GOOD.find("[target]").unwrap();
-        let end = GOOD[start + 1..].find("\n[").map_or(GOOD.len(), |e| start + 1 + e);
+        let end = GOOD[start + 1..]
+            .find("\n[")
+            .map_or(GOOD.len(), |e| start + 1 + e);
         let without = format!("# a comment\n{}{}", &GOOD[..start], &GOOD[end..]);
         match Config::from_toml_str(&without) {
             Err(ConfigError::Invalid { key, message }) => {

@@ -7,10 +7,13 @@ pub fn init(default: &str) {
     use tracing_subscriber::EnvFilter;
     let filter = EnvFilter::try_from_default_env()
         // Zenoh warns once per peer session that gossip is off; with scouting off on
-        // purpose and no region gateways, that warning says nothing about our setup.
+        // purpose and no region gateways, that warning says nothing about our setup. A
+        // refused session (a secure router that does not accept our credentials) logs an
+        // error per attempt, several a second, that never says why: the session's own error
+        // says what to check (`session::ZenohArgs::open`).
         .unwrap_or_else(|_| {
             EnvFilter::new(format!(
-                "{default},zenoh=warn,zenoh::net::routing::hat::peer=error"
+                "{default},zenoh=warn,zenoh::net::routing::hat::peer=error,zenoh_transport::unicast::establishment=off"
             ))
         });
     let _ = tracing_subscriber::fmt()

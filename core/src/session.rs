@@ -166,9 +166,41 @@ impl ZenohArgs {
     ) -> Result<zenoh::Session, SessionError> {
         use zenoh::Wait;
         let config = self.to_config(role, connect_wait)?;
+        let hint = open_hint(&config);
         zenoh::open(config)
             .wait()
-            .map_err(|e| SessionError::Open(e.to_string()))
+            .map_err(|e| SessionError::Open(format!("{e}{hint}")))
+    }
+}
+
+/// What to check when a session cannot be opened: a secure router closes every attempt of
+/// a client whose user/password or certificate it does not accept, which looks like a
+/// timeout from here.
+fn open_hint(config: &Config) -> String {
+    let set = |key: &str| {
+        config
+            .get_json(key)
+            .is_ok_and(|v| v != "null" && !v.is_empty())
+    };
+    let mut what = Vec::new();
+    if set("transport/auth/usrpwd/user") {
+        what.push("its user/password (transport.auth.usrpwd)");
+    }
+    if set("transport/link/tls/connect_certificate_base64")
+        || set("transport/link/tls/connect_certificate")
+    {
+        what.push("its TLS certificate (signed by the router's CA?)");
+    }
+    let endpoints = config.get_json("connect/endpoints").unwrap_or_default();
+    if what.is_empty() {
+        format!(
+            " (nothing accepted a session at {endpoints}: is the world or the router up there?)"
+        )
+    } else {
+        format!(
+            " (nothing accepted a session at {endpoints}: is the router up? A secure router refuses a client, attempt after attempt, when it does not accept {}; RUST_LOG=zenoh_transport=debug shows each attempt)",
+            what.join(" or ")
+        )
     }
 }
 
