@@ -8,25 +8,41 @@
 //! command of tick k (bounded by `clock.command_timeout_ms`); in `realtime` it steps on the
 //! wall clock with the newest command of each agent.
 
+//!
+//! The world is one value, [`World`], generic over the [`Link`] its loops talk through:
+//! [`WorldLink`] over Zenoh in the process, a fake in the tests (`world/tests/`). A tick
+//! passes through `World::publish_observations` (`Simulation::observe_all`, then
+//! `FaultPlan::outgoing`, then `Link::publish_observation`), the clock's wait for commands
+//! (`Link::next_event`), `FaultPlan::deliver` and `FaultPlan::apply`, then
+//! `World::publish_truth` (`Simulation::state`, `Link::publish_state`) and `World::step`.
+
+pub mod error;
 pub mod faults;
 pub mod intake;
 pub mod link;
+pub mod presence;
 pub mod sim;
+pub mod zenoh_link;
 
 mod lockstep;
 mod outage;
+mod realtime;
 mod run;
-mod summary;
+mod world;
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
 use clap::Parser;
 use enclose_core::config::Config;
 use enclose_core::session::ZenohArgs;
 
+pub use enclose_core::contracts::world::{LivelinessChange, WorldSummary};
+pub use error::{ConfigFileError, StartupError, WorldError};
+pub use link::{Event, Link, LinkError, Probe, RouterId};
+pub use outage::RouterGone;
 pub use run::run_world;
-pub use summary::{LivelinessChange, WorldSummary};
+pub use world::World;
+pub use zenoh_link::WorldLink;
 
 /// Command-line arguments of `enclose-world`.
 #[derive(Debug, Parser)]
@@ -53,10 +69,14 @@ pub struct WorldArgs {
 }
 
 /// Read and validate the config file named on the command line.
-pub fn load_config(path: &std::path::Path) -> Result<(Config, String)> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read config {}", path.display()))?;
-    let config = Config::from_toml_str(&text)
-        .with_context(|| format!("invalid config {}", path.display()))?;
+pub fn load_config(path: &std::path::Path) -> Result<(Config, String), ConfigFileError> {
+    let text = std::fs::read_to_string(path).map_err(|error| ConfigFileError::Read {
+        path: path.to_path_buf(),
+        error,
+    })?;
+    let config = Config::from_toml_str(&text).map_err(|error| ConfigFileError::Invalid {
+        path: path.to_path_buf(),
+        error,
+    })?;
     Ok((config, text))
 }

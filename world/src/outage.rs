@@ -5,22 +5,22 @@
 //! reports every token it knew through it as gone; `session.info().routers_zid()` still
 //! lists the dead router for a while after that (its transport is removed last). So a
 //! vanished token alone does not say who was lost, and neither does `routers_zid()`. The
-//! world asks: a liveliness query through the session ([`RouterWatch::probe`]). With no
+//! world asks: a liveliness query through the session ([`Link::probe`]). With no
 //! router face it is answered at once by the session alone, which knows only its own token;
 //! through a live router it is answered by the router, authoritatively, with every token of
 //! the swarm it holds. An agent counts as lost only when the router answered and did not
 //! list it. Anything else is a router outage: the world waits until the router and every
-//! agent are back ([`RouterWatch::ride_out`]) and then sends the tick's observations again.
+//! agent are back (`World::ride_out`) and then sends the tick's observations again.
+//!
+//! All of it goes through the [`Link`] trait, so the decisions can be driven in-process.
 
 use std::collections::VecDeque;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use enclose_core::keys::{Keys, Role, Topic};
-use zenoh::session::ZenohId;
-use zenoh::{Session, Wait};
+use enclose_core::keys::Role;
 
-use crate::link::{Event, WorldLink};
-use crate::summary::{Presence, WorldSummary};
+use crate::link::{Event, Link, Probe, RouterId};
+use crate::world::World;
 
 /// How long to wait before asking the router again while the swarm looks whole but the
 /// router has not yet answered for every agent.
@@ -47,29 +47,11 @@ pub(crate) enum Verdict {
     RouterLost,
 }
 
-/// One liveliness query through the session: who answered, and whose tokens came back.
-#[derive(Debug, Default)]
-struct Probe {
-    /// The query was finished (not cut by its timeout).
-    finished: bool,
-    /// Tokens in the answer, other than the world's own.
-    others: Vec<(Role, usize)>,
-    /// The routers the session is connected to, read after the answer.
-    routers: Vec<ZenohId>,
-}
-
-impl Probe {
-    fn has(&self, role: Role, id: usize) -> bool {
-        self.others.contains(&(role, id))
-    }
-}
-
 /// The world's view of its router in a lockstep run through one.
+#[derive(Debug, Clone)]
 pub(crate) struct RouterWatch {
-    session: Session,
-    keys: Keys,
     /// The routers of the session when the swarm was last whole.
-    routers: Vec<ZenohId>,
+    routers: Vec<RouterId>,
     /// How long a liveliness query may take.
     probe_timeout: Duration,
     /// Wait for a monitor after an outage.
@@ -79,69 +61,24 @@ pub(crate) struct RouterWatch {
 }
 
 impl RouterWatch {
-    /// Watch the router of `session` (connected now).
+    /// Watch the router `link` is connected to now.
     pub(crate) fn new(
-        session: &Session,
-        keys: &Keys,
+        link: &impl Link,
         with_monitor: bool,
         probe_timeout: Duration,
         reconnect_timeout: Duration,
     ) -> Self {
-        let mut watch = Self {
-            session: session.clone(),
-            keys: keys.clone(),
-            routers: Vec::new(),
+        Self {
+            routers: link.routers(),
             probe_timeout,
             with_monitor,
             reconnect_timeout,
-        };
-        watch.routers = watch.current_routers();
-        watch
-    }
-
-    fn current_routers(&self) -> Vec<ZenohId> {
-        let mut r: Vec<ZenohId> = self.session.info().routers_zid().wait().collect();
-        r.sort();
-        r
+        }
     }
 
     /// Whether the session lists a router at all (a cheap first check; it lags a loss).
-    pub(crate) fn listed(&self) -> bool {
-        self.session.info().routers_zid().wait().next().is_some()
-    }
-
-    /// Ask through the session for every token of the swarm.
-    fn probe(&self) -> Probe {
-        let replies = match self
-            .session
-            .liveliness()
-            .get(self.keys.alive_all())
-            .timeout(self.probe_timeout)
-            .wait()
-        {
-            Ok(r) => r,
-            Err(e) => {
-                tracing::warn!("could not ask the router who is there: {e}");
-                return Probe::default();
-            }
-        };
-        let mut probe = Probe {
-            finished: true,
-            ..Probe::default()
-        };
-        while let Ok(reply) = replies.recv() {
-            match reply.result() {
-                Ok(sample) => match self.keys.topic(sample.key_expr().as_str()) {
-                    Some(Topic::Alive(Role::World, _)) => {}
-                    Some(Topic::Alive(role, id)) => probe.others.push((role, id)),
-                    _ => {}
-                },
-                // The only error a liveliness query reports is its timeout.
-                Err(_) => probe.finished = false,
-            }
-        }
-        probe.routers = self.current_routers();
-        probe
+    pub(crate) fn listed(&self, link: &impl Link) -> bool {
+        !link.routers().is_empty()
     }
 
     /// Whether `probe` is the answer of the router we know: finished, with a token only a
@@ -152,8 +89,8 @@ impl RouterWatch {
 
     /// Agent `agent`'s token vanished: ask the router whether the agent or the router is
     /// gone.
-    pub(crate) fn agent_vanished(&self, agent: usize) -> Verdict {
-        let probe = self.probe();
+    pub(crate) fn agent_vanished(&self, link: &impl Link, agent: usize) -> Verdict {
+        let probe = link.probe(self.probe_timeout);
         let verdict = if !self.router_answered(&probe) {
             Verdict::RouterLost
         } else if probe.has(Role::Agent, agent) {
@@ -173,8 +110,8 @@ impl RouterWatch {
 
     /// A live agent's command did not come in time: whether the router still answers (the
     /// miss is real) or not (an outage, to be ridden out).
-    pub(crate) fn router_answers(&self) -> bool {
-        let probe = self.probe();
+    pub(crate) fn router_answers(&self, link: &impl Link) -> bool {
+        let probe = link.probe(self.probe_timeout);
         let answered = self.router_answered(&probe);
         if !answered {
             tracing::warn!(
@@ -188,53 +125,53 @@ impl RouterWatch {
 
     /// Whether the router answers and holds every agent's token (and a monitor's, if we
     /// wait for one): the swarm is whole again. `None` when the router does not answer.
-    fn whole(&self, n: usize) -> Option<bool> {
-        let probe = self.probe();
+    fn whole(&self, link: &impl Link, n: usize) -> Option<bool> {
+        let probe = link.probe(self.probe_timeout);
         (probe.finished && !probe.others.is_empty()).then(|| {
             (0..n).all(|k| probe.has(Role::Agent, k))
                 && (!self.with_monitor || probe.others.iter().any(|t| t.0 == Role::Monitor))
         })
     }
+}
 
+impl<L: Link> World<L> {
     /// The router is gone: wait until it answers again with every agent (and the monitor,
     /// if we wait for one) and every route is back, so that no tick runs on a broken
-    /// swarm. Liveliness changes meanwhile go into `presence`; commands that arrive are
+    /// swarm. Liveliness changes meanwhile go into who is there; commands that arrive are
     /// returned for the tick to take. If the router answers but some agents do not come
     /// back within the reconnect timeout, the run goes on without them (they count as
     /// gone); if the router itself does not, the run cannot go on.
-    pub(crate) fn ride_out(
-        &mut self,
-        link: &mut WorldLink,
-        presence: &mut Presence,
-        summary: &mut WorldSummary,
-        tick: u64,
-    ) -> Result<VecDeque<Event>, RouterGone> {
-        let lost = Instant::now();
+    pub(crate) fn ride_out(&mut self, tick: u64) -> Result<VecDeque<Event>, RouterGone> {
+        let mut held = VecDeque::new();
+        let Some(router) = self.router.as_mut() else {
+            return Ok(held);
+        };
+        let lost = self.link.now();
         tracing::warn!(
             tick,
             "lost the Zenoh router: waiting up to {:?} for it and for every agent",
-            self.reconnect_timeout
+            router.reconnect_timeout
         );
-        let deadline = lost + self.reconnect_timeout;
-        let n = presence.agents.len();
-        let mut held = VecDeque::new();
+        let deadline = lost + router.reconnect_timeout;
+        let n = self.presence.agents.len();
         let mut next_probe = lost;
         loop {
+            let presence = &self.presence;
             let looks_whole = presence.missing_agents().is_empty()
-                && (!self.with_monitor || !presence.monitors.is_empty());
-            let now = Instant::now();
+                && (!router.with_monitor || !presence.monitors.is_empty());
+            let now = self.link.now();
             if (looks_whole && now >= next_probe) || now >= deadline {
-                let whole = self.whole(n);
+                let whole = router.whole(&self.link, n);
                 if whole == Some(true) {
                     break;
                 }
                 if now >= deadline {
                     // Long after a loss the session's list of routers is accurate: it
                     // tells a router that answers with nobody else from no router.
-                    if whole.is_none() && !self.listed() {
+                    if whole.is_none() && !router.listed(&self.link) {
                         return Err(RouterGone {
                             tick,
-                            waited: self.reconnect_timeout,
+                            waited: router.reconnect_timeout,
                         });
                     }
                     tracing::warn!(
@@ -242,7 +179,7 @@ impl RouterWatch {
                         missing_agents = ?presence.missing_agents(),
                         monitor = !presence.monitors.is_empty(),
                         "the router is back but not the whole swarm after {:?}: going on without the missing",
-                        self.reconnect_timeout
+                        router.reconnect_timeout
                     );
                     break;
                 }
@@ -253,9 +190,9 @@ impl RouterWatch {
             } else {
                 deadline
             };
-            match link.next_event(wake) {
+            match self.link.next_event(wake) {
                 Some(Event::Liveliness { role, id, present }) => {
-                    summary.note_liveliness(presence, tick, role, id, present)
+                    (self.presence).note(&mut self.summary, tick, role, id, present)
                 }
                 Some(command @ Event::Command { .. }) => held.push_back(command),
                 None => {}
@@ -263,18 +200,18 @@ impl RouterWatch {
         }
         // Tokens come back before routes may: every observation and the state must reach
         // their subscribers again before the tick goes on.
-        match link.wait_matching(self.with_monitor, deadline) {
+        match self.link.wait_matching(router.with_monitor, deadline) {
             Ok(unmatched) if unmatched.is_empty() => {}
             Ok(unmatched) => tracing::warn!(
                 ?unmatched,
                 "after the outage these agents have no route for their observations yet"
             ),
-            Err(e) => tracing::warn!("after the outage: {e:#}"),
+            Err(e) => tracing::warn!("after the outage: {e}"),
         }
-        self.routers = self.current_routers();
-        let secs = lost.elapsed().as_secs_f64();
+        router.routers = self.link.routers();
+        let secs = self.link.now().duration_since(lost).as_secs_f64();
         tracing::info!(tick, "the swarm is whole again after {secs:.3} s");
-        summary.router_outages.push((tick, secs));
+        self.summary.router_outages.push((tick, secs));
         Ok(held)
     }
 }

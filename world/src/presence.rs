@@ -1,84 +1,58 @@
-//! What the world saw over a run (`world.json`), and who is there.
+//! Who is there, as far as the world knows: every agent's, monitor's and injector's
+//! liveliness token, and the agents' comings and goings during the run for `world.json`.
 
 use std::collections::BTreeSet;
 
+use enclose_core::contracts::world::{LivelinessChange, WorldSummary};
 use enclose_core::keys::Role;
-use serde::Serialize;
 
-use crate::faults::FaultTally;
-
-/// What the world saw over a run; written to `world.json`.
-#[derive(Debug, Clone, Serialize)]
-pub struct WorldSummary {
-    /// Swarm name.
-    pub swarm: String,
-    /// Clock mode.
-    pub mode: String,
-    /// Ticks run (steps + 1 when complete).
-    pub ticks: u64,
-    /// Wall time from tick 0 to the last tick, s.
-    pub wall_secs: f64,
-    /// Ticks per wall-clock second.
-    pub ticks_per_sec: f64,
-    /// Missed commands per agent.
-    pub missed: Vec<u64>,
-    /// Commands rejected (undecodable, invalid, wrong sender).
-    pub rejected: u64,
-    /// Commands that arrived for a tick other than the current one (lockstep) or older than
-    /// the newest one held (realtime).
-    pub stale: u64,
-    /// Second commands for a tick already answered.
-    pub duplicates: u64,
-    /// Realtime: ticks the world itself started late by more than one period.
-    pub overruns: u64,
-    /// Liveliness changes of agents during the run.
-    pub liveliness: Vec<LivelinessChange>,
-    /// Velocities refused by the integrator because they were not finite (always 0: the
-    /// wire rejects such commands first).
-    pub non_finite: u64,
-    /// The world-side faults and how often each acted.
-    pub faults: Vec<FaultTally>,
-    /// External target positions rejected (not JSON `[x, y]` of finite numbers).
-    pub target_rejected: u64,
-    /// Times the world lost its Zenoh router (lockstep waits for it and for every agent to
-    /// come back, then sends the tick's observations again): (tick, seconds until the swarm
-    /// was whole again).
-    pub router_outages: Vec<(u64, f64)>,
+/// Who is there, as far as the world knows.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Presence {
+    /// Each agent's token is there.
+    pub agents: Vec<bool>,
+    /// The monitors whose token is there.
+    pub monitors: BTreeSet<usize>,
+    /// The injectors whose token is there.
+    pub injectors: BTreeSet<usize>,
 }
 
-impl WorldSummary {
-    /// An empty summary for a run of `n` agents.
-    pub(crate) fn new(swarm: &str, mode: &str, n: usize) -> Self {
+impl Presence {
+    /// Nobody yet, of a run of `n` agents.
+    pub fn new(n: usize) -> Self {
         Self {
-            swarm: swarm.to_string(),
-            mode: mode.to_string(),
-            ticks: 0,
-            wall_secs: 0.0,
-            ticks_per_sec: 0.0,
-            missed: vec![0; n],
-            rejected: 0,
-            stale: 0,
-            duplicates: 0,
-            overruns: 0,
-            liveliness: Vec::new(),
-            non_finite: 0,
-            faults: Vec::new(),
-            target_rejected: 0,
-            router_outages: Vec::new(),
+            agents: vec![false; n],
+            monitors: BTreeSet::new(),
+            injectors: BTreeSet::new(),
         }
     }
 
-    /// Take a liveliness change into `presence`, and record an agent's.
-    pub(crate) fn note_liveliness(
+    /// Take a token's appearance or disappearance; whether that changed anything.
+    pub fn apply(&mut self, role: Role, id: usize, present: bool) -> bool {
+        match role {
+            Role::Agent if id < self.agents.len() => {
+                let changed = self.agents[id] != present;
+                self.agents[id] = present;
+                changed
+            }
+            Role::Monitor => toggle(&mut self.monitors, id, present),
+            Role::Injector => toggle(&mut self.injectors, id, present),
+            _ => false,
+        }
+    }
+
+    /// During the run (at `tick`): take a liveliness change, and record an agent's in
+    /// `summary`.
+    pub fn note(
         &mut self,
-        presence: &mut Presence,
+        summary: &mut WorldSummary,
         tick: u64,
         role: Role,
         id: usize,
         present: bool,
     ) {
-        if presence.apply(role, id, present) && role == Role::Agent {
-            self.liveliness.push(LivelinessChange {
+        if self.apply(role, id, present) && role == Role::Agent {
+            summary.liveliness.push(LivelinessChange {
                 tick,
                 agent: id,
                 present,
@@ -95,63 +69,9 @@ impl WorldSummary {
             }
         }
     }
-}
-
-/// An agent's liveliness token came or went during the run.
-#[derive(Debug, Clone, Serialize)]
-pub struct LivelinessChange {
-    /// The tick the world was at.
-    pub tick: u64,
-    /// Agent id.
-    pub agent: usize,
-    /// Whether it appeared (true) or vanished.
-    pub present: bool,
-    /// When the world learnt of it, s since the Unix epoch (to compare with the launcher's
-    /// `faults.json`).
-    pub unix_secs: f64,
-}
-
-/// Seconds since the Unix epoch, now.
-fn unix_now() -> f64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0.0, |d| d.as_secs_f64())
-}
-
-/// Who is there, as far as the world knows.
-#[derive(Debug)]
-pub(crate) struct Presence {
-    pub(crate) agents: Vec<bool>,
-    pub(crate) monitors: BTreeSet<usize>,
-    pub(crate) injectors: BTreeSet<usize>,
-}
-
-impl Presence {
-    /// Nobody yet, of a run of `n` agents.
-    pub(crate) fn new(n: usize) -> Self {
-        Self {
-            agents: vec![false; n],
-            monitors: BTreeSet::new(),
-            injectors: BTreeSet::new(),
-        }
-    }
-
-    /// Take a token's appearance or disappearance; whether that changed anything.
-    pub(crate) fn apply(&mut self, role: Role, id: usize, present: bool) -> bool {
-        match role {
-            Role::Agent if id < self.agents.len() => {
-                let changed = self.agents[id] != present;
-                self.agents[id] = present;
-                changed
-            }
-            Role::Monitor => toggle(&mut self.monitors, id, present),
-            Role::Injector => toggle(&mut self.injectors, id, present),
-            _ => false,
-        }
-    }
 
     /// The agents whose token is not there.
-    pub(crate) fn missing_agents(&self) -> Vec<usize> {
+    pub fn missing_agents(&self) -> Vec<usize> {
         (0..self.agents.len())
             .filter(|&k| !self.agents[k])
             .collect()
@@ -165,4 +85,11 @@ fn toggle(set: &mut BTreeSet<usize>, id: usize, present: bool) -> bool {
     } else {
         set.remove(&id)
     }
+}
+
+/// Seconds since the Unix epoch, now.
+fn unix_now() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
 }

@@ -7,6 +7,17 @@ use enclose_core::target::TargetPath;
 use enclose_core::wire::{Header, NodeId, Observation, Point, State};
 use enclose_core::Vec2;
 
+/// What the world did with one tick's commands, as the state reports it.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct CommandAccount {
+    /// Agents with no command applied over `[t_k, t_k+1)`.
+    pub missed: Vec<u32>,
+    /// Age of the observation each applied command answers, ticks (0 where none).
+    pub command_age: Vec<u64>,
+    /// Commands the world rejected so far.
+    pub rejected: u64,
+}
+
 /// The world's state between ticks.
 #[derive(Debug, Clone)]
 pub struct Simulation {
@@ -108,21 +119,18 @@ impl Simulation {
             .collect()
     }
 
-    /// The truth at `tick` with the velocities about to be applied.
-    #[allow(clippy::too_many_arguments)]
+    /// The truth at `tick` with the velocities about to be applied, and the world's
+    /// `account` of the tick's commands.
     pub fn state(
         &mut self,
         tick: u64,
-        seq: u64,
         velocities: &[Vec2],
-        missed: Vec<u32>,
-        command_age: Vec<u64>,
-        rejected: u64,
+        account: CommandAccount,
         last: bool,
     ) -> State {
         let t = tick as f64 * self.dt_secs;
         State {
-            header: Header::new(NodeId::World, tick, seq),
+            header: Header::new(NodeId::World, tick, tick),
             t,
             target: point(self.target_at(tick)),
             agents: self.agents.iter().map(|v| point(*v)).collect(),
@@ -131,9 +139,9 @@ impl Simulation {
                 .map(|k| self.sensing.scale(k, t))
                 .collect(),
             frames: self.sensing.frames_rad().to_vec(),
-            missed,
-            command_age,
-            rejected,
+            missed: account.missed,
+            command_age: account.command_age,
+            rejected: account.rejected,
             last,
         }
     }
