@@ -8,7 +8,6 @@ use enclose_core::keys::SwarmNameError;
 use enclose_core::session::SessionError;
 
 use crate::link::LinkError;
-use crate::outage::RouterGone;
 
 /// The config file named on the command line cannot be used.
 #[derive(Debug, thiserror::Error)]
@@ -83,4 +82,14 @@ pub enum WorldError {
     /// `world.json` could not be serialised.
     #[error("serialising world.json: {0}")]
     Json(#[from] serde_json::Error),
+}
+
+/// The router did not come back.
+#[derive(Debug, thiserror::Error)]
+#[error("lost the Zenoh router at tick {tick} and it did not answer again within {waited:?}: the lockstep run cannot go on")]
+pub struct RouterGone {
+    /// The tick the world was at.
+    pub tick: u64,
+    /// How long the world waited.
+    pub waited: Duration,
 }

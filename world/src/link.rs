@@ -111,7 +111,7 @@ pub trait Link {
     }
 
     /// The routers the session is connected to now, sorted (empty: no router). The list
-    /// lags a router's loss: see [`crate::outage`].
+    /// lags a router's loss (the world's `router` module says how it copes).
     fn routers(&self) -> Vec<RouterId>;
 
     /// Ask through the session for every token of the swarm, waiting at most `timeout`.

@@ -1,7 +1,7 @@
 //! The lockstep clock: publish tick k's observations, wait for every live agent's command
 //! of tick k, step. Through a router, a vanished token is checked with the router before
 //! the tick goes on without an agent, and a router outage is ridden out within the tick
-//! ([`crate::outage`]): the world never advances a tick without its agents.
+//! ([`crate::router`], [`crate::outage`]): the world never advances a tick without its agents.
 
 use std::collections::VecDeque;
 use std::time::Instant;
@@ -14,7 +14,7 @@ use crate::error::WorldError;
 use crate::faults::{Answer, Outgoing, Received};
 use crate::intake::worth_logging;
 use crate::link::{Event, Link, LinkError};
-use crate::outage::Verdict;
+use crate::router::Verdict;
 use crate::world::World;
 
 /// One tick's exchange: what went out to each agent and what came back.

@@ -1,20 +1,57 @@
-//! The world process: open the session and the link, wait for everyone, run the ticks,
-//! write `world.json`, wait for the monitor to finish, leave.
+//! The world process: its arguments and config file; open the session and the link, wait
+//! for everyone, run the ticks, write `world.json`, wait for the monitor to finish, leave.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+use clap::Parser;
 use enclose_core::config::Config;
 use enclose_core::contracts::world::WorldSummary;
 use enclose_core::keys::Keys;
-use enclose_core::session::DefaultRole;
+use enclose_core::session::{DefaultRole, ZenohArgs};
 use enclose_core::target::TargetMotion;
 use enclose_core::wire::{Header, Limits, Manifest, NodeId, RunKey};
 
-use crate::error::WorldError;
+use crate::error::{ConfigFileError, WorldError};
 use crate::world::World;
 use crate::zenoh_link::{Qos, WorldLink};
-use crate::WorldArgs;
+
+/// Command-line arguments of `enclose-world`.
+#[derive(Debug, Parser)]
+#[command(
+    name = "enclose-world",
+    version,
+    about = "The world of an enclose swarm: integrates agents and target, publishes what each agent senses and the ground truth."
+)]
+pub struct WorldArgs {
+    /// The run's configuration (TOML).
+    pub config: PathBuf,
+    /// Swarm name: every key is under `enclose/<swarm>/`. Agents and monitor must use the same.
+    #[arg(long, env = "ENCLOSE_SWARM", default_value = "default")]
+    pub swarm: String,
+    /// Folder for `world.json` (the world's own summary).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Start without waiting for a monitor (overrides `clock.wait_for_monitor`).
+    #[arg(long)]
+    pub no_monitor: bool,
+    /// Zenoh session settings.
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
+}
+
+/// Read and validate the config file named on the command line.
+pub fn load_config(path: &std::path::Path) -> Result<(Config, String), ConfigFileError> {
+    let text = std::fs::read_to_string(path).map_err(|error| ConfigFileError::Read {
+        path: path.to_path_buf(),
+        error,
+    })?;
+    let config = Config::from_toml_str(&text).map_err(|error| ConfigFileError::Invalid {
+        path: path.to_path_buf(),
+        error,
+    })?;
+    Ok((config, text))
+}
 
 /// How long the world waits after its last tick for the monitor to write its report.
 const MONITOR_PATIENCE: Duration = Duration::from_secs(60);

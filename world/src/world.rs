@@ -13,8 +13,8 @@ use enclose_core::Vec2;
 use crate::error::{StartupError, WorldError};
 use crate::faults::{Applied, FaultPlan, Outgoing};
 use crate::link::{Event, Link, LinkError};
-use crate::outage::RouterWatch;
 use crate::presence::Presence;
+use crate::router::RouterWatch;
 use crate::sim::{CommandAccount, Simulation};
 
 /// One run of the world, over any [`Link`].
@@ -25,7 +25,7 @@ pub struct World<L: Link> {
     pub(crate) plan: FaultPlan,
     pub(crate) presence: Presence,
     pub(crate) summary: WorldSummary,
-    /// Lockstep through a router: the router's view ([`crate::outage`]).
+    /// Lockstep through a router: the router's view ([`crate::router`]).
     pub(crate) router: Option<RouterWatch>,
     /// Wait for a monitor at start, after a router outage and at the end.
     pub(crate) with_monitor: bool,
