@@ -164,7 +164,8 @@ impl<L: Link> World<L> {
         if verdict == Some(Verdict::AgentThere) {
             return false;
         }
-        (self.presence).note(&mut self.summary, tick, role, id, present);
+        self.presence
+            .note(&mut self.summary, tick, role, id, present);
         verdict == Some(Verdict::RouterLost)
     }
 

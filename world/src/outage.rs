@@ -72,7 +72,8 @@ impl<L: Link> World<L> {
             };
             match self.link.next_event(wake) {
                 Some(Event::Liveliness { role, id, present }) => {
-                    (self.presence).note(&mut self.summary, tick, role, id, present)
+                    self.presence
+                        .note(&mut self.summary, tick, role, id, present)
                 }
                 Some(command @ Event::Command { .. }) => held.push_back(command),
                 None => {}

@@ -70,7 +70,8 @@ impl<L: Link> World<L> {
                     at: received,
                 }),
                 Event::Liveliness { role, id, present } => {
-                    (self.presence).note(&mut self.summary, tick, role, id, present)
+                    self.presence
+                        .note(&mut self.summary, tick, role, id, present)
                 }
             }
         }

@@ -73,7 +73,11 @@ impl<L: Link> World<L> {
     /// route.
     pub fn await_everyone(&mut self) -> Result<(), StartupError> {
         // A run with `garbage` faults needs its injector before tick 0.
-        let wait_injector = (self.config.faults.iter()).any(|f| f.kind.actor() == Actor::Injector);
+        let wait_injector = self
+            .config
+            .faults
+            .iter()
+            .any(|f| f.kind.actor() == Actor::Injector);
         let waited = self.config.clock.startup_timeout;
         let deadline = self.link.now() + waited;
         while self.still_waiting(wait_injector) {
@@ -195,7 +199,9 @@ impl<L: Link> World<L> {
     ) -> Result<Vec<Outgoing>, LinkError> {
         self.link.set_tick(tick);
         self.sim.set_target_offset(self.plan.target_offset(tick));
-        let outgoing = (self.plan).outgoing(tick, self.sim.observe_all(tick, tick, last));
+        let outgoing = self
+            .plan
+            .outgoing(tick, self.sim.observe_all(tick, tick, last));
         for (k, o) in outgoing.iter().enumerate() {
             for obs in &o.messages {
                 self.link.publish_observation(k, obs)?;

@@ -24,7 +24,8 @@ fn run(config: &Config, fake: Fake) -> (Fake, WorldSummary, Result<(), WorldErro
 
 /// The observations agent k was sent, by tick.
 fn sent_to(fake: &Fake, k: usize) -> Vec<u64> {
-    (fake.observations.iter())
+    fake.observations
+        .iter()
         .filter(|(a, _)| *a == k)
         .map(|(_, o)| o.header.tick)
         .collect()
@@ -118,7 +119,9 @@ fn through_a_router_a_vanished_token_counts_only_once_the_router_confirms_it() {
     // Agent 1 is gone (the router no longer holds its token); agent 2's token flapped but
     // the router still held it, so it was waited for, answered, and never counted gone.
     assert_eq!(summary.missed, [0, 6, 0]);
-    let changes: Vec<(u64, usize, bool)> = (summary.liveliness.iter())
+    let changes: Vec<(u64, usize, bool)> = summary
+        .liveliness
+        .iter()
         .map(|c| (c.tick, c.agent, c.present))
         .collect();
     assert_eq!(changes, [(5, 1, false)]);

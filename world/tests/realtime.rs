@@ -46,7 +46,9 @@ fn each_tick_applies_the_newest_command_which_answers_the_tick_before() {
     }
     // Every tick's observations went out once, tick 0's before the clock started.
     for k in 0..3 {
-        let ticks: Vec<u64> = (fake.observations.iter())
+        let ticks: Vec<u64> = fake
+            .observations
+            .iter()
             .filter(|(a, _)| *a == k)
             .map(|(_, o)| o.header.tick)
             .collect();
