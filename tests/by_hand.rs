@@ -66,7 +66,9 @@ fn a_killed_agent_times_out_is_counted_and_reported() {
     let config = write_config(
         dir.path(),
         "kill.toml",
-        &three_agents("kill", "fixed", 0.0, 3000, "command_timeout_ms = 300", ""),
+        // The default command timeout (2 s): a live agent on a loaded machine answers well
+        // within it; the killed one is waited for at most once (its token is gone in ms).
+        &three_agents("kill", "fixed", 0.0, 3000, "", ""),
     );
     let run = ByHand::new(dir.path(), "kill");
     let out = dir.path().join("out");

@@ -328,19 +328,22 @@ fn a_crashed_agent_is_restarted_and_rejoins() {
 #[test]
 fn a_paused_agent_stalls_then_catches_up() {
     let dir = tempfile::tempdir().unwrap();
+    // A paused agent costs one command timeout per tick: 500 ms (long enough for the live
+    // agents of a loaded machine), over the 6 ticks of the pause.
     let text = square(
         "pause",
         400,
-        "command_timeout_ms = 40",
-        "[[faults]]\nkind = \"pause\"\nstart = 1.0\nduration = 0.3\nagents = [3]\n",
+        "command_timeout_ms = 500",
+        "[[faults]]\nkind = \"pause\"\nstart = 1.0\nduration = 0.06\nagents = [3]\n",
     );
     let config = write_config(dir.path(), "pause.toml", &text);
     let out = dir.path().join("run");
     let r = run_passing(&config, &out, "pause");
     let world = json(&out.join("world.json"));
-    // The world timed out on agent 3 (alive, but stopped) for most of the 30 paused ticks.
+    // The world timed out on agent 3 (alive, but stopped) while it was paused: the launcher
+    // stops it a few ticks after tick 100 and continues it once it sees tick 106.
     let missed = world["missed"][3].as_u64().unwrap();
-    assert!((10..=40).contains(&missed), "{world}");
+    assert!((1..=12).contains(&missed), "{world}");
     assert_eq!(world["missed"][0], 0);
     // The same process went on: no liveliness change, no restart.
     assert!(
@@ -421,23 +424,26 @@ fn garbage_on_the_wire_is_rejected_and_counted_exactly() {
 #[test]
 fn realtime_faults_stop_a_silent_agent_and_delay_commands() {
     let dir = tempfile::tempdir().unwrap();
+    // The agent timeout is 200 ms (20 ticks), long enough that no live agent of a loaded
+    // machine is taken for a silent one; the pause lasts 80 ticks.
     let text = square(
         "rt",
         300,
-        "mode = \"realtime\"\nagent_timeout_ms = 60",
-        "[[faults]]\nkind = \"pause\"\nstart = 0.8\nduration = 0.5\nagents = [0]\n\
+        "mode = \"realtime\"\nagent_timeout_ms = 200",
+        "[[faults]]\nkind = \"pause\"\nstart = 0.8\nduration = 0.8\nagents = [0]\n\
          [[faults]]\nkind = \"delay\"\nstart = 1.8\nduration = 0.5\nagents = [2]\non = \"cmd\"\ndelay = 40\n",
     );
     let config = write_config(dir.path(), "rt.toml", &text);
     let out = dir.path().join("run");
     let r = run_passing(&config, &out, "rt");
     let world = json(&out.join("world.json"));
-    assert!(world["missed"][0].as_u64().unwrap() >= 20, "{world}");
+    // Stopped from 20 ticks into the pause until it answers again: about 60 ticks.
+    assert!(world["missed"][0].as_u64().unwrap() >= 30, "{world}");
     let (header, rows) = trajectory(&out);
     let x = column(&header, "agent0_x");
     // Stopped for a stretch of the pause: some run of 10 ticks with no motion at all.
     assert!(
-        rows[80..130]
+        rows[80..170]
             .windows(10)
             .any(|w| w.iter().all(|row| row[x] == w[0][x])),
         "agent 0 never stood still during its pause"

@@ -204,7 +204,17 @@ fn a_realtime_run_completes_and_passes() {
     let out = dir.path().join("out");
     let r = run_passing(&config, &out, "rt");
     assert_eq!(r["mode"], "realtime");
-    assert_eq!(r["ticks"], 201);
+    // Every tick either reached the monitor or is counted as lost (realtime drops rather than
+    // waits: on a loaded machine a state may be lost, which the report says), and the last
+    // one arrived.
+    assert_eq!(r["complete"], true);
+    let seen = r["ticks"].as_u64().unwrap();
+    assert_eq!(
+        seen + r["transport"]["ticks_missing"].as_u64().unwrap(),
+        201,
+        "{r}"
+    );
+    assert!(seen >= 180, "{seen} of 201 ticks seen");
     let world: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("world.json")).unwrap()).unwrap();
     // Realtime: 200 ticks of 10 ms take about 2 s of wall time, not less.

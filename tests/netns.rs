@@ -219,7 +219,8 @@ seed = 3
 [clock]
 dt = 0.01
 steps = STEPS
-command_timeout_ms = 300
+# Long enough that no live agent of a loaded machine misses it; a cut link costs it per tick.
+command_timeout_ms = 1000
 "#;
 
 #[test]

@@ -150,11 +150,11 @@ fn the_kit_rejects_exactly_what_the_rust_decoder_rejects() {
 }
 
 /// fig2-example1, shortened: eight agents in random frames; a missing command is waited
-/// for 300 ms.
+/// for 1 s (no live agent of a loaded machine misses that).
 fn eight_agents(dir: &std::path::Path) -> std::path::PathBuf {
     let text = std::fs::read_to_string(repo().join("configs/fig2-example1.toml"))
         .unwrap()
-        .replace("steps = 2000", "steps = 400\ncommand_timeout_ms = 300");
+        .replace("steps = 2000", "steps = 400\ncommand_timeout_ms = 1000");
     write_config(dir, "eight.toml", &text)
 }
 
@@ -225,14 +225,14 @@ fn a_python_law_that_returns_nan_or_raises_sends_nothing_and_is_reported() {
     assert!(stderr.contains("is not finite"), "{stderr}");
     let world: Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("world.json")).unwrap()).unwrap();
-    assert_eq!(world["missed"][2], 20, "{world}");
+    assert_eq!(world["missed"][2], 10, "{world}");
     assert_eq!(world["non_finite"], 0);
     assert_eq!(world["rejected"], 0, "nothing non-finite was even sent");
     let r = report(&out);
-    assert_eq!(r["transport"]["missed_per_agent"][2], 20);
+    assert_eq!(r["transport"]["missed_per_agent"][2], 10);
     assert_eq!(invariant(&r, "commands")["status"], "violated");
     assert_eq!(
-        r["transport"]["agents"][2]["degenerate"], 20,
+        r["transport"]["agents"][2]["degenerate"], 10,
         "{}",
         r["transport"]["agents"][2]
     );

@@ -1,5 +1,5 @@
-"""A kit agent whose law goes wrong: Controller 1, except that it returns NaN at ticks 50-59
-and raises at ticks 100-109. The kit must send nothing for those ticks."""
+"""A kit agent whose law goes wrong: Controller 1, except that it returns NaN at ticks 50-54
+and raises at ticks 100-104. The kit must send nothing for those ticks."""
 
 import math
 import sys
@@ -12,14 +12,14 @@ class BadLaw(Agent):
 
     def command(self, obs):
         tick = obs.header.tick
-        if 100 <= tick < 110:
+        if 100 <= tick < 105:
             raise RuntimeError(f"the law broke at tick {tick}")
         alpha, s = self.fit(obs)
         (cx, cy), (tx, ty) = self.offset, obs.target
         ca, sa = math.cos(alpha), math.sin(alpha)
         vx = self.gain * (tx + s * (ca * cx - sa * cy))
         vy = self.gain * (ty + s * (sa * cx + ca * cy))
-        return (math.nan, vy) if 50 <= tick < 60 else (vx, vy)
+        return (math.nan, vy) if 50 <= tick < 55 else (vx, vy)
 
 
 if __name__ == "__main__":
