@@ -3,13 +3,13 @@
 //! started before it) and leave with it.
 
 use std::path::PathBuf;
-use std::process::{Command, ExitCode};
+use std::process::Command;
 
 use anyhow::{bail, Context, Result};
+use enclose_core::exit::{Exit, Usage};
 use enclose_core::session::ZenohArgs;
 
 use crate::children::{Children, Event};
-use crate::EXIT_USAGE;
 
 /// Arguments of `enclose agents`.
 #[derive(Debug, clap::Args)]
@@ -77,23 +77,10 @@ fn forward(cmd: &mut Command, z: &ZenohArgs) {
     }
 }
 
-/// Start the agents and wait for them; exit 0 when every one ended well.
-pub fn run(args: &AgentsArgs) -> ExitCode {
-    let ids = match parse_ids(&args.ids) {
-        Ok(ids) => ids,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(EXIT_USAGE);
-        }
-    };
-    match batch(args, &ids) {
-        Ok(true) => ExitCode::SUCCESS,
-        Ok(false) => ExitCode::from(1),
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::from(crate::EXIT_RUN_ERROR)
-        }
-    }
+/// Start the agents and wait for them: whether every one ended well.
+pub fn run(args: &AgentsArgs) -> Result<bool> {
+    let ids = parse_ids(&args.ids).map_err(Usage)?;
+    batch(args, &ids)
 }
 
 fn batch(args: &AgentsArgs, ids: &[usize]) -> Result<bool> {
@@ -129,7 +116,7 @@ fn batch(args: &AgentsArgs, ids: &[usize]) -> Result<bool> {
     while !children.alive().is_empty() {
         match children.next(None) {
             Some(Event::Exited { name, code, signal }) => {
-                if code != Some(0) {
+                if Exit::of_code(code) != Some(Exit::Success) {
                     all_well = false;
                     tracing::warn!("{name} ended with {code:?} (signal {signal:?})");
                 }

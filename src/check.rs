@@ -1,31 +1,25 @@
 //! `enclose check CONFIG`: validate, then print Theorem 5.5 for the initial configuration.
 
 use std::path::Path;
-use std::process::ExitCode;
 
 use enclose_core::collision::safety_condition;
 use enclose_core::config::Config;
+use enclose_core::exit::Usage;
 use enclose_core::Vec2;
 
-use crate::EXIT_USAGE;
-
-/// Read and validate a config; on failure print why (naming the key) to stderr.
-pub fn load(path: &Path) -> Result<(Config, String), String> {
+/// Read and validate a config; the error says why, naming the key.
+pub fn load(path: &Path) -> Result<(Config, String), Usage> {
     let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let config = Config::from_toml_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+        .map_err(|e| Usage(format!("cannot read {}: {e}", path.display())))?;
+    let config =
+        Config::from_toml_str(&text).map_err(|e| Usage(format!("{}: {e}", path.display())))?;
     Ok((config, text))
 }
 
+/// Validate the config at `path` and print Theorem 5.5 for its initial configuration.
 #[allow(clippy::print_stdout)]
-pub fn check(path: &Path) -> ExitCode {
-    let (config, _) = match load(path) {
-        Ok(c) => c,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(EXIT_USAGE);
-        }
-    };
+pub fn check(path: &Path) -> Result<(), Usage> {
+    let (config, _) = load(path)?;
     let c = &config;
     println!("{}: valid", path.display());
     println!(
@@ -106,5 +100,5 @@ pub fn check(path: &Path) -> ExitCode {
             "Theorem 5.5 cannot be evaluated: the initial configuration is degenerate ({e})"
         ),
     }
-    ExitCode::SUCCESS
+    Ok(())
 }

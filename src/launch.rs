@@ -2,11 +2,12 @@
 
 use std::net::TcpListener;
 use std::path::PathBuf;
-use std::process::{Command, ExitCode};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
 use enclose_core::config::{default_run_dir, valid_name};
+use enclose_core::exit::{Exit, Usage};
 
 use std::collections::HashSet;
 use std::io::IsTerminal;
@@ -18,9 +19,9 @@ use enclose_core::keys::Keys;
 use enclose_core::session::{DefaultRole, ZenohArgs};
 use nix::sys::signal::Signal;
 
+use crate::check;
 use crate::children::{Children, Event};
 use crate::process_faults::{Act, Done, Process, Schedule};
-use crate::{check, EXIT_RUN_ERROR, EXIT_USAGE};
 
 /// Arguments of `enclose run`.
 #[derive(Debug, clap::Args)]
@@ -83,31 +84,21 @@ fn say(line: &str) {
     let _ = writeln!(out, "{line}");
 }
 
-/// Run and map the outcome to the exit code.
-pub fn run(args: &RunArgs) -> ExitCode {
-    let (config, _) = match check::load(&args.config) {
-        Ok(c) => c,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(EXIT_USAGE);
-        }
-    };
+/// Validate the config and the arguments, then run.
+pub fn run(args: &RunArgs) -> Result<Exit> {
+    let (config, _) = check::load(&args.config)?;
     if let Some(s) = &args.swarm {
         if !valid_name(s) {
-            eprintln!("error: --swarm `{s}` must be 1-64 ASCII letters, digits, `-` or `_`");
-            return ExitCode::from(EXIT_USAGE);
+            return Err(Usage(format!(
+                "--swarm `{s}` must be 1-64 ASCII letters, digits, `-` or `_`"
+            ))
+            .into());
         }
     }
-    match launch(args, &config) {
-        Ok(code) => ExitCode::from(code),
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::from(EXIT_RUN_ERROR)
-        }
-    }
+    launch(args, &config)
 }
 
-fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
+fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<Exit> {
     let n = config.n_agents();
     let swarm = args
         .swarm
@@ -368,7 +359,7 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
                     monitor_code = Some(code);
                 } else if name == "world" {
                     world_code = Some(code);
-                    if code != Some(0) {
+                    if Exit::of_code(code) != Some(Exit::Success) {
                         tracing::error!(
                             "the world exited early ({}): see {}",
                             describe(code, signal),
@@ -388,7 +379,7 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
                         }
                         break;
                     }
-                } else if code != Some(0) {
+                } else if Exit::of_code(code) != Some(Exit::Success) {
                     tracing::warn!(
                         "{name} exited ({}): see {}",
                         describe(code, signal),
@@ -462,27 +453,27 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<u8> {
             "enclose: interrupted after {wall:.1} s; every process stopped; partial output in {}",
             out.display()
         ));
-        return Ok(130);
+        return Ok(Exit::Interrupted);
     }
     if timed_out {
         say(&format!(
             "enclose: gave up after --timeout {wall:.1} s; every process stopped; see {}",
             logs.display()
         ));
-        return Ok(EXIT_RUN_ERROR);
+        return Ok(Exit::RunError);
     }
-    let world_failed = matches!(world_code, Some(c) if c != Some(0));
-    let verdict = match monitor_code.flatten() {
-        _ if world_failed => EXIT_RUN_ERROR,
-        Some(0) => 0,
-        Some(1) => 1,
-        _ => EXIT_RUN_ERROR,
+    let world_failed = matches!(world_code, Some(c) if Exit::of_code(c) != Some(Exit::Success));
+    let verdict = match monitor_code.and_then(Exit::of_code) {
+        _ if world_failed => Exit::RunError,
+        Some(Exit::Success) => Exit::Success,
+        Some(Exit::Failure) => Exit::Failure,
+        _ => Exit::RunError,
     };
     say(&format!(
         "enclose: {} in {wall:.1} s; world {}; files: {}/{{report.json,report.md,plots.png,trajectory.csv,world.json,config.toml,logs/}}",
         match verdict {
-            0 => "verdict PASS",
-            1 => "verdict FAIL",
+            Exit::Success => "verdict PASS",
+            Exit::Failure => "verdict FAIL",
             _ if world_failed => "the world failed",
             _ => "the monitor could not finish",
         },

@@ -2,8 +2,8 @@
 //!
 //! `enclose run CONFIG` starts one `enclose-world`, N `enclose-agent` and one
 //! `enclose-monitor` as separate processes talking over Zenoh on loopback, shows the
-//! monitor's progress, and exits with the monitor's verdict: 0 pass, 1 fail, 2 bad config
-//! or usage, 3 when the run could not be carried out.
+//! monitor's progress, and exits with the monitor's verdict. Every subcommand's outcome is
+//! mapped to its exit code here, in [`main`]; the codes are [`Exit`]'s.
 
 mod agents;
 mod campaign;
@@ -19,12 +19,9 @@ mod watch;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use anyhow::Result;
 use clap::{Parser, Subcommand};
-
-/// Exit code for a bad config or bad usage.
-const EXIT_USAGE: u8 = 2;
-/// Exit code for a run that could not be carried out (a process failed to start, ...).
-const EXIT_RUN_ERROR: u8 = 3;
+use enclose_core::exit::{Exit, Usage};
 
 #[derive(Debug, Parser)]
 #[command(
@@ -74,74 +71,64 @@ enum Command {
 fn main() -> ExitCode {
     enclose_core::logging::init("info");
     let cli = Cli::parse();
-    match cli.command {
+    match run(cli.command) {
+        Ok(exit) => exit,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            if e.is::<Usage>() {
+                Exit::Usage
+            } else {
+                Exit::RunError
+            }
+        }
+    }
+    .into()
+}
+
+/// Carry out one subcommand: what it came to, or the error that stopped it (a [`Usage`]
+/// error when the user's to mend).
+fn run(command: Command) -> Result<Exit> {
+    let done = |()| Exit::Success;
+    match command {
         Command::Run(args) => launch::run(&args),
-        Command::Check { config } => check::check(&config),
+        Command::Check { config } => Ok(check::check(&config).map(done)?),
         Command::Replay { recording, out } => replay(&recording, out),
         Command::Campaign(args) => campaign::run(&args),
-        Command::Agents(args) => agents::run(&args),
-        Command::SecureConfig(args) => match secure::write(&args) {
-            Ok(files) => {
-                for f in files {
-                    tracing::info!("wrote {}", f.display());
-                }
-                ExitCode::SUCCESS
+        Command::Agents(args) => Ok(match agents::run(&args)? {
+            true => Exit::Success,
+            false => Exit::Failure,
+        }),
+        Command::SecureConfig(args) => {
+            for f in secure::write(&args)? {
+                tracing::info!("wrote {}", f.display());
             }
-            Err(e) => {
-                eprintln!("error: {e:#}");
-                ExitCode::from(EXIT_RUN_ERROR)
-            }
-        },
-        Command::Router(args) => match router::run(&args) {
-            Ok(()) => ExitCode::SUCCESS,
-            Err(e) => {
-                eprintln!("error: {e:#}");
-                ExitCode::from(EXIT_RUN_ERROR)
-            }
-        },
-        Command::Watch(args) => match watch::watch(&args) {
-            Ok(()) => ExitCode::SUCCESS,
-            Err(e) => {
-                eprintln!("error: {e:#}");
-                ExitCode::from(EXIT_RUN_ERROR)
-            }
-        },
-        Command::Inject(args) => match inject::run(&args) {
-            Ok(_) => ExitCode::SUCCESS,
-            Err(e) => {
-                eprintln!("error: {e:#}");
-                ExitCode::from(EXIT_RUN_ERROR)
-            }
-        },
+            Ok(Exit::Success)
+        }
+        Command::Router(args) => router::run(&args).map(done),
+        Command::Watch(args) => watch::watch(&args).map(done),
+        Command::Inject(args) => inject::run(&args).map(|_| Exit::Success),
     }
 }
 
 #[allow(clippy::print_stdout)]
-fn replay(recording: &std::path::Path, out: Option<PathBuf>) -> ExitCode {
+fn replay(recording: &std::path::Path, out: Option<PathBuf>) -> Result<Exit> {
     if !recording.is_file() {
-        eprintln!(
-            "error: {} is not a file: give a run's recording.mcap",
+        return Err(Usage(format!(
+            "{} is not a file: give a run's recording.mcap",
             recording.display()
-        );
-        return ExitCode::from(EXIT_USAGE);
+        ))
+        .into());
     }
     let out = out.unwrap_or_else(|| recording.with_file_name("replay"));
-    match enclose_monitor::replay::replay(recording, &out) {
-        Ok(outcome) => {
-            let pass = outcome == enclose_monitor::Outcome::Pass;
-            println!(
-                "enclose: replayed {}: verdict {}; report in {}",
-                recording.display(),
-                if pass { "PASS" } else { "FAIL" },
-                out.display()
-            );
-            ExitCode::from(if pass { 0 } else { 1 })
-        }
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::from(EXIT_RUN_ERROR)
-        }
-    }
+    let outcome = enclose_monitor::replay::replay(recording, &out)?;
+    let pass = outcome == enclose_monitor::Outcome::Pass;
+    println!(
+        "enclose: replayed {}: verdict {}; report in {}",
+        recording.display(),
+        if pass { "PASS" } else { "FAIL" },
+        out.display()
+    );
+    Ok(if pass { Exit::Success } else { Exit::Failure })
 }
 
 #[cfg(test)]

@@ -7,15 +7,17 @@
 use std::process::ExitCode;
 
 use clap::Parser;
+use enclose_core::exit::Exit;
 
 fn main() -> ExitCode {
     let args = enclose_bench::Args::parse();
     enclose_core::logging::init("info");
     match enclose_bench::run(&args) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(()) => Exit::Success,
         Err(e) => {
             tracing::error!("{e:#}");
-            ExitCode::FAILURE
+            Exit::Failure
         }
     }
+    .into()
 }

@@ -20,6 +20,7 @@
 //! - [`contracts`]: the JSON files and streams one process writes and another reads.
 //! - [`faults`]: the declared faults of a run, `[[faults]]`, and who applies each.
 //! - [`wire`]: message types and the one codec (postcard); [`keys`]: every key expression.
+//! - [`exit`]: the exit codes of every binary, and how a child's code is read back.
 //! - `session` and `logging` (feature `process`): Zenoh session setup and tracing, shared by
 //!   every binary.
 //!
@@ -32,6 +33,7 @@ pub mod config;
 pub mod contracts;
 pub mod control;
 pub mod cost;
+pub mod exit;
 pub mod faults;
 pub mod keys;
 #[cfg(feature = "process")]

@@ -2,8 +2,8 @@
 //! inputs, in process. For each input it checks that the decoder does not panic, accepts
 //! what is valid (decoding to exactly what was encoded), rejects what is not, accepts
 //! nothing that is not valid and canonical, and allocates no more than [`ALLOC_LIMIT`]
-//! bytes while it decodes (a counting global allocator measures it). Exit code 0 when
-//! every check held, 1 otherwise.
+//! bytes while it decodes (a counting global allocator measures it). Exits
+//! [`Exit::Success`] when every check held, [`Exit::Failure`] otherwise.
 //!
 //! ```sh
 //! cargo run --release -p enclose-fuzz -- --iterations 10000000
@@ -18,6 +18,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::Parser;
+use enclose_core::exit::Exit;
 use enclose_core::keys::Keys;
 use enclose_core::wire::Limits;
 use rand::SeedableRng;
@@ -179,7 +180,7 @@ fn main() -> ExitCode {
     targets.retain(|t| args.only.is_empty() || args.only.iter().any(|o| o == t.name()));
     if targets.is_empty() {
         eprintln!("error: --only names no decoder (observation, command, telemetry, state, manifest, external-target)");
-        return ExitCode::from(2);
+        return Exit::Usage.into();
     }
     println!("| decoder | inputs | accepted | rejected | panics | false accepts | false rejects | max alloc (input) | over limit | s |");
     println!("|---|---|---|---|---|---|---|---|---|---|");
@@ -207,9 +208,5 @@ fn main() -> ExitCode {
             println!("  FAILED, first: {f}");
         }
     }
-    if ok {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::FAILURE
-    }
+    if ok { Exit::Success } else { Exit::Failure }.into()
 }

@@ -1,9 +1,10 @@
-//! `enclose-agent --id K`: see the library docs.
+//! `enclose-agent --id K`: see the library docs; its exit codes are [`Exit`]'s.
 
 use std::process::ExitCode;
 
 use clap::Parser;
 use enclose_agent::{run_agent, AgentArgs};
+use enclose_core::exit::Exit;
 
 fn main() -> ExitCode {
     enclose_agent::default_zenoh_runtime();
@@ -17,11 +18,12 @@ fn main() -> ExitCode {
                 rejected = summary.rejected,
                 "agent done"
             );
-            ExitCode::SUCCESS
+            Exit::Success
         }
         Err(e) => {
             tracing::error!(agent_id = args.id, "{e:#}");
-            ExitCode::from(1)
+            Exit::Failure
         }
     }
+    .into()
 }

@@ -1,8 +1,9 @@
-//! `enclose-world CONFIG`: see the library docs.
+//! `enclose-world CONFIG`: see the library docs; its exit codes are [`Exit`]'s.
 
 use std::process::ExitCode;
 
 use clap::Parser;
+use enclose_core::exit::Exit;
 use enclose_world::{load_config, run_world, WorldArgs};
 
 fn main() -> ExitCode {
@@ -12,7 +13,7 @@ fn main() -> ExitCode {
         Ok(c) => c,
         Err(e) => {
             tracing::error!("{e:#}");
-            return ExitCode::from(2);
+            return Exit::Usage.into();
         }
     };
     match run_world(&args, &config, &text) {
@@ -22,11 +23,12 @@ fn main() -> ExitCode {
                 wall_secs = summary.wall_secs,
                 "run complete"
             );
-            ExitCode::SUCCESS
+            Exit::Success
         }
         Err(e) => {
             tracing::error!("{e:#}");
-            ExitCode::from(1)
+            Exit::Failure
         }
     }
+    .into()
 }

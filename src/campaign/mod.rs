@@ -32,15 +32,14 @@ mod table;
 mod unchanged;
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, ExitCode};
+use std::process::Command;
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use enclose_core::config::{default_run_dir, Config};
+use enclose_core::exit::{Exit, Usage};
 use serde::Deserialize;
 use serde_json::Value;
-
-use crate::{EXIT_RUN_ERROR, EXIT_USAGE};
 
 /// Arguments of `enclose campaign`.
 #[derive(Debug, clap::Args)]
@@ -270,23 +269,35 @@ fn say(line: &str) {
     let _ = writeln!(out, "{line}");
 }
 
-/// Exit code when a run failed its verdict.
-const EXIT_VERDICT_FAIL: u8 = 1;
-
-/// Run the campaign; the exit code is 0 when every run passed its verdict, 1 when one
-/// failed it, 3 when one could not be carried out (this wins over 1), 2 for a bad
-/// campaign file (nothing runs then).
-pub fn run(args: &CampaignArgs) -> ExitCode {
-    match campaign(args) {
-        Ok(code) => ExitCode::from(code),
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::from(EXIT_USAGE)
-        }
-    }
+/// Run the campaign: [`Exit::Success`] when every run passed its verdict,
+/// [`Exit::Failure`] when one failed it, [`Exit::RunError`] when one could not be carried
+/// out (this wins over a failure); a bad campaign file is a [`Usage`] error, and nothing
+/// runs then.
+pub fn run(args: &CampaignArgs) -> Result<Exit> {
+    let plan = plan(args).map_err(|e| Usage(format!("{e:#}")))?;
+    carry_out(args, &plan)
 }
 
-fn campaign(args: &CampaignArgs) -> Result<u8> {
+/// One cell of the matrix: a run's config, and its twin's for an `unchanged` scenario.
+struct Cell {
+    scenario: String,
+    law: String,
+    seed: u64,
+    config: String,
+    twin: Option<String>,
+    min_injected: u64,
+}
+
+/// The campaign read and every cell's config validated, before anything runs.
+struct Plan {
+    name: String,
+    scenarios: usize,
+    laws: usize,
+    seeds: usize,
+    cells: Vec<Cell>,
+}
+
+fn plan(args: &CampaignArgs) -> Result<Plan> {
     let text = std::fs::read_to_string(&args.campaign)
         .with_context(|| format!("cannot read campaign {}", args.campaign.display()))?;
     let c: CampaignFile = toml::from_str(&text)
@@ -314,35 +325,56 @@ fn campaign(args: &CampaignArgs) -> Result<u8> {
     if laws.is_empty() || seeds.is_empty() || c.scenario.is_empty() {
         bail!("the campaign needs at least one law, one seed and one [[scenario]]");
     }
-    // Every cell's config is validated before anything runs.
     let mut cells = Vec::new();
     for s in &c.scenario {
         for law in &laws {
             for &seed in &seeds {
-                let cfg = cell_config(&base, &c, s, law, seed)?;
-                Config::from_toml_str(&cfg).with_context(|| {
-                    format!("scenario `{}` with law {law}, seed {seed}", s.name)
-                })?;
-                let twin = if s.unchanged {
-                    let clean = Scenario {
-                        name: s.name.clone(),
-                        faults: Vec::new(),
-                        clock: s.clock.clone(),
-                        steps: s.steps,
-                        unchanged: false,
-                        min_injected: 0,
-                    };
-                    Some(cell_config(&base, &c, &clean, law, seed)?)
-                } else {
-                    None
-                };
-                cells.push((s.name.clone(), law.clone(), seed, cfg, twin, s.min_injected));
+                cells.push(cell(&base, &c, s, law, seed)?);
             }
         }
     }
+    Ok(Plan {
+        name: c.name.clone(),
+        scenarios: c.scenario.len(),
+        laws: laws.len(),
+        seeds: seeds.len(),
+        cells,
+    })
+}
+
+/// The cell of scenario `s` with `law` and `seed`, its config validated.
+fn cell(base: &toml::Table, c: &CampaignFile, s: &Scenario, law: &str, seed: u64) -> Result<Cell> {
+    let config = cell_config(base, c, s, law, seed)?;
+    Config::from_toml_str(&config)
+        .with_context(|| format!("scenario `{}` with law {law}, seed {seed}", s.name))?;
+    let twin = if s.unchanged {
+        let clean = Scenario {
+            name: s.name.clone(),
+            faults: Vec::new(),
+            clock: s.clock.clone(),
+            steps: s.steps,
+            unchanged: false,
+            min_injected: 0,
+        };
+        Some(cell_config(base, c, &clean, law, seed)?)
+    } else {
+        None
+    };
+    Ok(Cell {
+        scenario: s.name.clone(),
+        law: law.to_string(),
+        seed,
+        config,
+        twin,
+        min_injected: s.min_injected,
+    })
+}
+
+/// Run every cell, write the tables, and say what came of it.
+fn carry_out(args: &CampaignArgs, plan: &Plan) -> Result<Exit> {
     let out = args.out.clone().unwrap_or_else(|| {
         default_run_dir(
-            &format!("campaign-{}", c.name),
+            &format!("campaign-{}", plan.name),
             std::time::SystemTime::now(),
         )
     });
@@ -350,44 +382,35 @@ fn campaign(args: &CampaignArgs) -> Result<u8> {
     let me = std::env::current_exe()?;
     say(&format!(
         "enclose campaign `{}`: {} scenarios x {} laws x {} seeds = {} runs; writing {}",
-        c.name,
-        c.scenario.len(),
-        laws.len(),
-        seeds.len(),
-        cells.len(),
+        plan.name,
+        plan.scenarios,
+        plan.laws,
+        plan.seeds,
+        plan.cells.len(),
         out.display()
     ));
     let mut rows: Vec<Row> = Vec::new();
     let mut failed_to_run = 0;
-    for (i, (scenario, law, seed, cfg, twin, min_injected)) in cells.iter().enumerate() {
+    for (i, cell) in plan.cells.iter().enumerate() {
         let dir = out.join(format!("{:03}", i + 1));
-        let twin_code = match twin {
-            Some(t) => Some(run_one(&me, &dir.join("twin"), t, args.run_timeout)?.0),
-            None => None,
-        };
-        let (code, wall) = run_one(&me, &dir, cfg, args.run_timeout)?;
-        let mut row = row_of(scenario, law, *seed, code, &dir, wall);
-        if !matches!(code, Some(0) | Some(1)) || twin_code.is_some_and(|c| c != Some(0)) {
+        let (row, carried_out) = run_cell(&me, &dir, cell, args.run_timeout)?;
+        if !carried_out {
             failed_to_run += 1;
         }
-        if twin.is_some() {
-            let u = unchanged::check(&dir.join("twin"), &dir, *min_injected);
-            if !u.holds() && row.verdict == "pass" {
-                row.verdict = "fail".into();
-                row.violated.push("unchanged".into());
-            }
-            row.unchanged = Some(u);
-        }
         say(&format!(
-            "[{}/{}] {scenario}, {law}, seed {seed}: {}{} ({wall:.1} s)",
+            "[{}/{}] {}, {}, seed {}: {}{} ({:.1} s)",
             i + 1,
-            cells.len(),
+            plan.cells.len(),
+            cell.scenario,
+            cell.law,
+            cell.seed,
             row.verdict.to_uppercase(),
             if row.violated.is_empty() {
                 String::new()
             } else {
                 format!(" (violated: {})", row.violated.join(", "))
-            }
+            },
+            row.wall_secs
         ));
         if let Some(u) = &row.unchanged {
             say(&format!("  {}", u.describe()));
@@ -395,10 +418,32 @@ fn campaign(args: &CampaignArgs) -> Result<u8> {
         rows.push(row);
     }
     std::fs::write(out.join("campaign.csv"), table::csv(&rows))?;
-    let md = table::markdown(&c.name, &rows);
+    let md = table::markdown(&plan.name, &rows);
     std::fs::write(out.join("campaign.md"), &md)?;
     say(&md);
     Ok(exit_code(&rows, failed_to_run, &out))
+}
+
+/// One cell run into `dir` (after its twin, if it has one): its row, and whether it (and
+/// its twin) was carried out, with a verdict.
+fn run_cell(me: &Path, dir: &Path, cell: &Cell, timeout: f64) -> Result<(Row, bool)> {
+    let twin_code = match &cell.twin {
+        Some(t) => Some(run_one(me, &dir.join("twin"), t, timeout)?.0),
+        None => None,
+    };
+    let (code, wall) = run_one(me, dir, &cell.config, timeout)?;
+    let mut row = row_of(&cell.scenario, &cell.law, cell.seed, code, dir, wall);
+    let carried_out = matches!(Exit::of_code(code), Some(Exit::Success | Exit::Failure))
+        && twin_code.is_none_or(|c| Exit::of_code(c) == Some(Exit::Success));
+    if cell.twin.is_some() {
+        let u = unchanged::check(&dir.join("twin"), dir, cell.min_injected);
+        if !u.holds() && row.verdict == "pass" {
+            row.verdict = "fail".into();
+            row.violated.push("unchanged".into());
+        }
+        row.unchanged = Some(u);
+    }
+    Ok((row, carried_out))
 }
 
 /// One `enclose run` of `cfg` into `dir`: its exit code and wall time.
@@ -420,9 +465,9 @@ fn run_one(me: &Path, dir: &Path, cfg: &str, timeout: f64) -> Result<(Option<i32
     Ok((status.code(), started.elapsed().as_secs_f64()))
 }
 
-/// Say which runs did not pass, and give the campaign's exit code: 3 if a run could not be
-/// carried out, else 1 if one failed its verdict, else 0.
-fn exit_code(rows: &[Row], failed_to_run: usize, out: &Path) -> u8 {
+/// Say which runs did not pass, and give the campaign's exit: a run not carried out wins
+/// over a run that failed its verdict.
+fn exit_code(rows: &[Row], failed_to_run: usize, out: &Path) -> Exit {
     let not_passed: Vec<&Row> = rows.iter().filter(|r| r.verdict != "pass").collect();
     say(&format!(
         "enclose campaign: {} runs, {} failed their verdict, {failed_to_run} could not be carried out; tables in {}/campaign.md and campaign.csv",
@@ -442,10 +487,10 @@ fn exit_code(rows: &[Row], failed_to_run: usize, out: &Path) -> u8 {
         ));
     }
     if failed_to_run > 0 {
-        EXIT_RUN_ERROR
+        Exit::RunError
     } else if !not_passed.is_empty() {
-        EXIT_VERDICT_FAIL
+        Exit::Failure
     } else {
-        0
+        Exit::Success
     }
 }
