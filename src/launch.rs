@@ -1,27 +1,28 @@
 //! `enclose run CONFIG`: one world, N agents and a monitor as separate processes.
+//!
+//! [`launch`] reads as the run goes: [`plan`] who takes part and how, [`start`] them under
+//! a [`Supervisor`], [`wait`] for the monitor's verdict while the supervisor carries out
+//! the process faults, [`shut_down`] what is left, and give the [`verdict`].
 
+use std::io::IsTerminal;
 use std::net::TcpListener;
 use std::path::PathBuf;
-use std::process::Command;
+use std::sync::atomic::AtomicBool;
+use std::sync::mpsc::Sender;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
-use enclose_core::config::{default_run_dir, valid_name};
+use enclose_core::config::{default_run_dir, valid_name, Config};
 use enclose_core::exit::{Exit, Usage};
-
-use std::collections::HashSet;
-use std::io::IsTerminal;
-use std::sync::atomic::AtomicBool;
-use std::sync::Arc;
-
 use enclose_core::faults::FaultKind;
 use enclose_core::keys::Keys;
 use enclose_core::session::{DefaultRole, ZenohArgs};
-use nix::sys::signal::Signal;
 
 use crate::check;
-use crate::children::{Children, Event};
-use crate::process_faults::{Act, Done, Process, Schedule};
+use crate::children;
+use crate::process_faults::{Process, Schedule};
+use crate::supervisor::{Binaries, Event, Lineup, Status, Supervisor};
 
 /// Arguments of `enclose run`.
 #[derive(Debug, clap::Args)]
@@ -98,7 +99,21 @@ pub fn run(args: &RunArgs) -> Result<Exit> {
     launch(args, &config)
 }
 
-fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<Exit> {
+/// One run, from plan to verdict.
+fn launch(args: &RunArgs, config: &Config) -> Result<Exit> {
+    let lineup = plan(args, config)?;
+    let started = Instant::now();
+    let deadline = args
+        .timeout
+        .map(|s| started + Duration::from_secs_f64(s.max(0.0)));
+    let mut run = start(args, config, lineup)?;
+    let mut waited = wait(&mut run, deadline);
+    shut_down(&mut run, &mut waited)?;
+    Ok(verdict(&waited, started.elapsed(), run.sup.lineup()))
+}
+
+/// Who takes part in the run and how each is started; says so, and makes the run's folder.
+fn plan(args: &RunArgs, config: &Config) -> Result<Lineup> {
     let n = config.n_agents();
     let swarm = args
         .swarm
@@ -110,10 +125,8 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<Exit>
         .unwrap_or_else(|| default_run_dir(&config.name, std::time::SystemTime::now()));
     let logs = out.join("logs");
     std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
-    let restarts_router = config
-        .faults
-        .iter()
-        .any(|f| matches!(f.kind, FaultKind::RouterRestart));
+    let declares = |kind: fn(&FaultKind) -> bool| config.faults.iter().any(|f| kind(&f.kind));
+    let restarts_router = declares(|k| matches!(k, FaultKind::RouterRestart));
     if restarts_router && args.router.is_some() {
         bail!("the config declares a `router-restart` fault, which needs a router of the launcher's own: drop --router (--local-router is implied)");
     }
@@ -128,13 +141,12 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<Exit>
             }
         ),
     };
-    let via_router = local_router || args.router.is_some();
-    let (world_bin, agent_bin, monitor_bin) = (
-        sibling("enclose-world")?,
-        sibling("enclose-agent")?,
-        sibling("enclose-monitor")?,
-    );
-
+    let binaries = Binaries {
+        world: sibling("enclose-world")?,
+        agent: sibling("enclose-agent")?,
+        monitor: sibling("enclose-monitor")?,
+        enclose: std::env::current_exe().context("locating the enclose executable")?,
+    };
     say(&format!(
         "enclose: run `{}`: {n} agents, law {}, {:?}, {} steps of {} s; swarm {swarm} on {endpoint}{}; writing {}",
         config.name,
@@ -149,80 +161,57 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<Exit>
         },
         out.display()
     ));
-    let started = Instant::now();
-    let mut children = Children::new()?;
-    let me = std::env::current_exe().context("locating the enclose executable")?;
-    let spawn_router = |children: &mut Children, name: &str| -> Result<()> {
-        let mut router = Command::new(&me);
-        router.args(["router", "--listen", &endpoint]);
-        children.spawn(name, router, &logs.join(format!("{name}.log")), false)
-    };
-    let mut router_name = "router".to_string();
-    if local_router {
-        spawn_router(&mut children, &router_name)?;
-    }
-    let mut world = Command::new(&world_bin);
-    world.arg(&args.config).args(["--swarm", &swarm]);
-    if via_router {
-        world.args(["--mode", "client", "--connect", &endpoint]);
-    } else {
-        world.args(["--listen", &endpoint]);
-    }
-    world.arg("--out").arg(&out);
-    children.spawn("world", world, &logs.join("world.log"), false)?;
-    let spawn_monitor = |children: &mut Children, name: &str| -> Result<()> {
-        let mut monitor = Command::new(&monitor_bin);
-        monitor
-            .args(["--swarm", &swarm, "--connect", &endpoint])
-            .arg("--out")
-            .arg(&out);
-        children.spawn(name, monitor, &logs.join(format!("{name}.log")), true)
-    };
-    let spawn_agent = |children: &mut Children, k: usize, name: &str| -> Result<()> {
-        let mut agent = Command::new(&agent_bin);
-        agent.args([
-            "--id",
-            &k.to_string(),
-            "--swarm",
-            &swarm,
-            "--connect",
-            &endpoint,
-        ]);
-        children.spawn(name, agent, &logs.join(format!("{name}.log")), false)
-    };
-    spawn_monitor(&mut children, "monitor")?;
-    if config
-        .faults
-        .iter()
-        .any(|f| matches!(f.kind, FaultKind::Garbage { .. }))
-    {
-        let mut inject = Command::new(std::env::current_exe()?);
-        inject
-            .args(["inject", "--swarm", &swarm, "--connect", &endpoint])
-            .arg("--out")
-            .arg(&out);
-        children.spawn("injector", inject, &logs.join("injector.log"), false)?;
-    }
-    let mut agent_names: Vec<String> = (0..n).map(|k| format!("agent-{k}")).collect();
-    for (k, name) in agent_names.iter().enumerate() {
-        spawn_agent(&mut children, k, name)?;
-    }
-    let mut schedule = Schedule::new(config);
-    if !schedule.is_empty() {
-        follow_ticks(&children, &swarm, &endpoint, config.clock.startup_timeout);
-    }
-    let mut monitor_name = "monitor".to_string();
-    let mut expected_exits: HashSet<String> = HashSet::new();
-    let mut done: Vec<Done> = Vec::new();
-    let mut restarts = 0usize;
-    let mut newest_tick = 0u64;
-    // A killed router comes back after its fault's duration of wall time (in lockstep the
-    // world waits for it, so the ticks stop): (when, fault index).
-    let mut router_back: Option<(Instant, usize)> = None;
+    Ok(Lineup {
+        binaries,
+        config: args.config.clone(),
+        n_agents: n,
+        local_router,
+        injector: declares(|k| matches!(k, FaultKind::Garbage { .. })),
+        via_router: local_router || args.router.is_some(),
+        swarm,
+        endpoint,
+        out,
+        logs,
+    })
+}
 
+/// A run under way.
+struct Running {
+    sup: Supervisor,
+    schedule: Schedule,
+    /// The terminal view, if shown: its stop flag and its thread.
+    tui: Option<(Arc<AtomicBool>, std::thread::JoinHandle<()>)>,
+    progress: Progress,
+}
+
+/// Where the monitor's progress lines go.
+#[derive(Debug, Clone, Copy)]
+struct Progress {
+    /// Nowhere (`--quiet`, or the terminal view shows the run).
+    quiet: bool,
+}
+
+impl Progress {
+    /// Forward one of the monitor's progress lines.
+    fn line(self, line: String) {
+        if !self.quiet {
+            say(&format!("  {line}"));
+        }
+    }
+}
+
+/// Start every process, follow the ticks if the fault plan acts on them, and show the
+/// terminal view if asked.
+fn start(args: &RunArgs, config: &Config, lineup: Lineup) -> Result<Running> {
+    let sup = Supervisor::start(lineup)?;
+    let (swarm, endpoint) = (&sup.lineup().swarm, &sup.lineup().endpoint);
+    let schedule = Schedule::new(config);
+    if !schedule.is_empty() {
+        follow_ticks(sup.sender(), swarm, endpoint, config.clock.startup_timeout);
+    }
     let tui = if args.tui {
         if std::io::stdout().is_terminal() {
-            Some(start_tui(&children, &swarm, &endpoint)?)
+            Some(start_tui(sup.sender(), swarm, endpoint)?)
         } else {
             tracing::warn!("--tui needs a terminal on stdout: showing plain progress lines");
             None
@@ -230,185 +219,133 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<Exit>
     } else {
         None
     };
-    let quiet = args.quiet || tui.is_some();
-    let mut on_line = |line: String| {
-        if !quiet {
-            say(&format!("  {line}"));
-        }
+    let progress = Progress {
+        quiet: args.quiet || tui.is_some(),
     };
-    let deadline = args
-        .timeout
-        .map(|s| started + Duration::from_secs_f64(s.max(0.0)));
-    let mut monitor_code: Option<Option<i32>> = None;
-    let mut world_code: Option<Option<i32>> = None;
-    let mut interrupted = false;
-    let mut timed_out = false;
-    // Wait for the monitor's verdict; the world and the agents end on their own after it.
-    while monitor_code.is_none() {
-        let wake = match (deadline, router_back) {
-            (Some(d), Some((r, _))) => Some(d.min(r)),
-            (d, r) => d.or(r.map(|(r, _)| r)),
-        };
-        let event = children.next(wake);
-        if let Some((at, fault)) = router_back {
-            if Instant::now() >= at {
-                router_back = None;
-                restarts += 1;
-                let fresh = format!("router.r{restarts}");
-                let acted_at = unix_now();
-                let ok = spawn_router(&mut children, &fresh).is_ok();
-                tracing::info!("fault {fault}: Restart {fresh} at tick {newest_tick}");
-                router_name = fresh.clone();
-                done.push(Done {
-                    fault,
-                    process: Process::Router,
-                    act: Act::Restart,
-                    planned_tick: newest_tick,
-                    at_tick: newest_tick,
-                    child: fresh,
-                    ok,
-                    unix_secs: acted_at,
-                });
-            }
-        }
-        if event.is_none() && deadline.is_none_or(|d| Instant::now() < d) {
-            continue;
-        }
+    Ok(Running {
+        sup,
+        schedule,
+        tui,
+        progress,
+    })
+}
+
+/// Why the wait for the verdict was cut short.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Cut {
+    /// Ctrl-C, SIGTERM or `q`.
+    Interrupted,
+    /// `--timeout` passed.
+    TimedOut,
+}
+
+/// What the wait for the verdict saw.
+#[derive(Debug, Default)]
+struct Waited {
+    /// How the monitor ended, once it did by itself.
+    monitor: Option<Status>,
+    /// How the world ended, once it did.
+    world: Option<Status>,
+    /// Why the wait was cut short, if it was.
+    cut: Option<Cut>,
+}
+
+/// Wait for the monitor's verdict (the world and the agents end on their own after it),
+/// carrying out the process faults as they come due.
+fn wait(run: &mut Running, deadline: Option<Instant>) -> Waited {
+    let mut waited = Waited::default();
+    let mut newest_tick = 0u64;
+    while waited.monitor.is_none() {
+        let wake = [deadline, run.schedule.next_wake()]
+            .into_iter()
+            .flatten()
+            .min();
+        let event = run.sup.next(wake);
+        let now = Instant::now();
         match event {
-            Some(Event::Line(line)) => on_line(line),
-            Some(Event::Tick(tick)) => {
-                newest_tick = newest_tick.max(tick);
-                for action in schedule.due(newest_tick) {
-                    let child = match action.process {
-                        Process::Agent(k) => agent_names[k].clone(),
-                        Process::Monitor => monitor_name.clone(),
-                        Process::Router => router_name.clone(),
-                    };
-                    if action.process == Process::Router && action.act == Act::Kill {
-                        let down = config.faults[action.fault].end_tick
-                            - config.faults[action.fault].start_tick;
-                        router_back = Some((
-                            Instant::now()
-                                + Duration::from_secs_f64(down as f64 * config.clock.dt_secs),
-                            action.fault,
-                        ));
-                    }
-                    // The act's time is taken before it is done: whoever sees its effect
-                    // (the world, the monitor) sees it at this time or later.
-                    let acted_at = unix_now();
-                    let ok = match action.act {
-                        Act::Kill => {
-                            expected_exits.insert(child.clone());
-                            children.signal(&child, Signal::SIGKILL)
-                        }
-                        Act::Stop => children.signal(&child, Signal::SIGSTOP),
-                        Act::Continue => children.signal(&child, Signal::SIGCONT),
-                        Act::Restart => {
-                            restarts += 1;
-                            let base = child.split('.').next().unwrap_or(&child).to_string();
-                            let fresh = format!("{base}.r{restarts}");
-                            let started = match action.process {
-                                Process::Agent(k) => spawn_agent(&mut children, k, &fresh),
-                                Process::Monitor => spawn_monitor(&mut children, &fresh),
-                                Process::Router => spawn_router(&mut children, &fresh),
-                            };
-                            if let Err(e) = &started {
-                                tracing::error!("could not restart {base}: {e:#}");
-                            }
-                            match action.process {
-                                Process::Agent(k) => agent_names[k] = fresh.clone(),
-                                Process::Monitor => monitor_name = fresh.clone(),
-                                Process::Router => router_name = fresh.clone(),
-                            }
-                            started.is_ok()
-                        }
-                    };
-                    let line = format!(
-                        "fault {}: {:?} {} at tick {} (planned {})",
-                        action.fault, action.act, child, newest_tick, action.tick
+            // Woken for a follow-up of the fault plan.
+            None if deadline.is_none_or(|d| now < d) => {}
+            None => {
+                waited.cut = Some(Cut::TimedOut);
+                break;
+            }
+            Some(Event::Line(line)) => run.progress.line(line),
+            Some(Event::Tick(tick)) => newest_tick = newest_tick.max(tick),
+            Some(Event::Exited {
+                process: Process::Monitor,
+                status,
+                ..
+            }) => waited.monitor = Some(status),
+            Some(Event::Exited {
+                process: Process::World,
+                status,
+                ..
+            }) => {
+                waited.world = Some(status);
+                if !status.ok() {
+                    tracing::error!(
+                        "the world exited early ({}): see {}",
+                        status.describe(),
+                        run.sup.lineup().logs.join("world.log").display()
                     );
-                    if ok {
-                        tracing::info!("{line}");
-                    } else {
-                        tracing::warn!("{line}: the process was not there");
-                    }
-                    done.push(Done {
-                        fault: action.fault,
-                        process: action.process,
-                        act: action.act,
-                        planned_tick: action.tick,
-                        at_tick: newest_tick,
-                        child: match action.act {
-                            Act::Restart => match action.process {
-                                Process::Agent(k) => agent_names[k].clone(),
-                                Process::Monitor => monitor_name.clone(),
-                                Process::Router => router_name.clone(),
-                            },
-                            _ => child,
-                        },
-                        ok,
-                        unix_secs: acted_at,
-                    });
+                    // The monitor notices that the world is gone and writes what it has.
+                    waited.monitor = monitor_after_world(run);
+                    break;
                 }
             }
-            Some(Event::Exited { name, .. }) if expected_exits.contains(&name) => {
-                tracing::debug!("{name} exited as the fault plan said");
-            }
-            Some(Event::Exited { name, code, signal }) => {
-                if name == monitor_name {
-                    monitor_code = Some(code);
-                } else if name == "world" {
-                    world_code = Some(code);
-                    if Exit::of_code(code) != Some(Exit::Success) {
-                        tracing::error!(
-                            "the world exited early ({}): see {}",
-                            describe(code, signal),
-                            logs.join("world.log").display()
-                        );
-                        // The monitor notices that the world is gone and writes what it has.
-                        let grace = Instant::now() + Duration::from_secs(10);
-                        while monitor_code.is_none() {
-                            match children.next(Some(grace)) {
-                                Some(Event::Line(l)) => on_line(l),
-                                Some(Event::Exited { name, code, .. }) if name == monitor_name => {
-                                    monitor_code = Some(code)
-                                }
-                                Some(_) => {}
-                                None => break,
-                            }
-                        }
-                        break;
-                    }
-                } else if Exit::of_code(code) != Some(Exit::Success) {
+            Some(Event::Exited { name, status, .. }) => {
+                if !status.ok() {
                     tracing::warn!(
                         "{name} exited ({}): see {}",
-                        describe(code, signal),
-                        logs.join(format!("{name}.log")).display()
+                        status.describe(),
+                        run.sup.lineup().logs.join(format!("{name}.log")).display()
                     );
                 }
             }
             Some(Event::Interrupt) => {
-                interrupted = true;
-                break;
-            }
-            None => {
-                timed_out = true;
+                waited.cut = Some(Cut::Interrupted);
                 break;
             }
         }
+        for action in run.schedule.due(newest_tick, now) {
+            run.sup.carry_out(action, newest_tick);
+        }
     }
-    // Let the world and the agents finish by themselves for a moment, then stop them.
-    if !interrupted && !timed_out {
+    waited
+}
+
+/// How the monitor ended within 10 s of the world's failure, if it did.
+fn monitor_after_world(run: &mut Running) -> Option<Status> {
+    let grace = Instant::now() + Duration::from_secs(10);
+    loop {
+        match run.sup.next(Some(grace))? {
+            Event::Line(l) => run.progress.line(l),
+            Event::Exited {
+                process: Process::Monitor,
+                status,
+                ..
+            } => return Some(status),
+            _ => {}
+        }
+    }
+}
+
+/// Let the world and the agents finish by themselves for a moment (unless the wait was
+/// cut short), close the terminal view, write `faults.json`, then stop every process left.
+fn shut_down(run: &mut Running, waited: &mut Waited) -> Result<()> {
+    if waited.cut.is_none() {
         let grace = Instant::now() + Duration::from_secs(15);
         // Our router never leaves by itself: it is stopped with the rest below.
-        while children.alive().iter().any(|c| !c.starts_with("router")) {
-            match children.next(Some(grace)) {
-                Some(Event::Line(l)) => on_line(l),
-                Some(Event::Exited { name, code, .. }) if name == "world" => {
-                    world_code = Some(code)
-                }
+        while !run.sup.alive_but_router().is_empty() {
+            match run.sup.next(Some(grace)) {
+                Some(Event::Line(l)) => run.progress.line(l),
+                Some(Event::Exited {
+                    process: Process::World,
+                    status,
+                    ..
+                }) => waited.world = Some(status),
                 Some(Event::Interrupt) => {
-                    interrupted = true;
+                    waited.cut = Some(Cut::Interrupted);
                     break;
                 }
                 Some(_) => {}
@@ -416,29 +353,19 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<Exit>
             }
         }
     }
-    if let Some((stop, view)) = tui {
+    if let Some((stop, view)) = run.tui.take() {
         stop.store(true, std::sync::atomic::Ordering::Relaxed);
         let _ = view.join();
     }
-    // No process is left stopped by a pause.
-    children.signal_all(Signal::SIGCONT);
-    if !done.is_empty() {
-        let path = out.join("faults.json");
-        let text = serde_json::to_string_pretty(&serde_json::json!({
-            "done": done,
-            "not_done": schedule.remaining().iter().map(|a| serde_json::json!({
-                "fault": a.fault, "process": a.process, "act": a.act, "planned_tick": a.tick
-            })).collect::<Vec<_>>(),
-        }))?;
-        std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
-    }
-    let lingering: Vec<String> = children
-        .alive()
-        .into_iter()
-        .filter(|c| !c.starts_with("router"))
-        .collect();
-    let killed = children.stop_all(Duration::from_secs(3), &mut on_line);
-    if !lingering.is_empty() && !interrupted && !timed_out {
+    run.sup.resume_all();
+    let faults = run.sup.lineup().out.join("faults.json");
+    run.sup.write_faults(&faults, run.schedule.remaining())?;
+    let lingering = run.sup.alive_but_router();
+    let progress = run.progress;
+    let killed = run
+        .sup
+        .stop_all(Duration::from_secs(3), &mut |line| progress.line(line));
+    if !lingering.is_empty() && waited.cut.is_none() {
         tracing::warn!(
             "stopped processes that did not exit by themselves: {}",
             lingering.join(", ")
@@ -447,23 +374,32 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<Exit>
     if !killed.is_empty() {
         tracing::warn!("needed SIGKILL: {}", killed.join(", "));
     }
-    let wall = started.elapsed().as_secs_f64();
-    if interrupted {
-        say(&format!(
-            "enclose: interrupted after {wall:.1} s; every process stopped; partial output in {}",
-            out.display()
-        ));
-        return Ok(Exit::Interrupted);
+    Ok(())
+}
+
+/// The run's exit, said in one line: the monitor's verdict if the world and the monitor
+/// ended well, else why not.
+fn verdict(waited: &Waited, wall: Duration, lineup: &Lineup) -> Exit {
+    let wall = wall.as_secs_f64();
+    match waited.cut {
+        Some(Cut::Interrupted) => {
+            say(&format!(
+                "enclose: interrupted after {wall:.1} s; every process stopped; partial output in {}",
+                lineup.out.display()
+            ));
+            return Exit::Interrupted;
+        }
+        Some(Cut::TimedOut) => {
+            say(&format!(
+                "enclose: gave up after --timeout {wall:.1} s; every process stopped; see {}",
+                lineup.logs.display()
+            ));
+            return Exit::RunError;
+        }
+        None => {}
     }
-    if timed_out {
-        say(&format!(
-            "enclose: gave up after --timeout {wall:.1} s; every process stopped; see {}",
-            logs.display()
-        ));
-        return Ok(Exit::RunError);
-    }
-    let world_failed = matches!(world_code, Some(c) if Exit::of_code(c) != Some(Exit::Success));
-    let verdict = match monitor_code.and_then(Exit::of_code) {
+    let world_failed = waited.world.is_some_and(|s| !s.ok());
+    let exit = match waited.monitor.and_then(Status::exit) {
         _ if world_failed => Exit::RunError,
         Some(Exit::Success) => Exit::Success,
         Some(Exit::Failure) => Exit::Failure,
@@ -471,34 +407,25 @@ fn launch(args: &RunArgs, config: &enclose_core::config::Config) -> Result<Exit>
     };
     say(&format!(
         "enclose: {} in {wall:.1} s; world {}; files: {}/{{report.json,report.md,plots.png,trajectory.csv,world.json,config.toml,logs/}}",
-        match verdict {
+        match exit {
             Exit::Success => "verdict PASS",
             Exit::Failure => "verdict FAIL",
             _ if world_failed => "the world failed",
             _ => "the monitor could not finish",
         },
-        match world_code {
-            Some(Some(0)) => "ok".to_string(),
-            Some(c) => describe(c, None),
+        match waited.world {
+            Some(s) if s.ok() => "ok".to_string(),
+            Some(s) => s.describe(),
             None => "stopped".to_string(),
         },
-        out.display()
+        lineup.out.display()
     ));
-    Ok(verdict)
-}
-
-fn describe(code: Option<i32>, signal: Option<i32>) -> String {
-    match (code, signal) {
-        (Some(c), _) => format!("exit code {c}"),
-        (None, Some(s)) => format!("signal {s}"),
-        _ => "unknown status".to_string(),
-    }
+    exit
 }
 
 /// Follow the world's ticks from a thread of our own, as [`Event::Tick`]s: the process
 /// faults act on them. The session lives as long as the launcher.
-fn follow_ticks(children: &Children, swarm: &str, endpoint: &str, connect_wait: Duration) {
-    let tx = children.sender();
+fn follow_ticks(tx: Sender<children::Event>, swarm: &str, endpoint: &str, connect_wait: Duration) {
     let zenoh = ZenohArgs {
         connect: vec![endpoint.to_string()],
         ..Default::default()
@@ -521,7 +448,7 @@ fn follow_ticks(children: &Children, swarm: &str, endpoint: &str, connect_wait: 
             };
         let _sub =
             match enclose_core::session::follow_ticks(&session, &keys, &joined, move |t, _| {
-                let _ = tx.send(Event::Tick(t));
+                let _ = tx.send(children::Event::Tick(t));
             }) {
                 Ok(s) => s,
                 Err(e) => return tracing::error!("the fault plan cannot follow the run: {e}"),
@@ -535,7 +462,7 @@ fn follow_ticks(children: &Children, swarm: &str, endpoint: &str, connect_wait: 
 /// The terminal view in a thread of its own, following the monitor's status; `q` in it
 /// interrupts the run like Ctrl-C. Set the flag to close it.
 fn start_tui(
-    children: &Children,
+    tx: Sender<children::Event>,
     swarm: &str,
     endpoint: &str,
 ) -> Result<(Arc<AtomicBool>, std::thread::JoinHandle<()>)> {
@@ -546,11 +473,10 @@ fn start_tui(
     let (session, statuses) = crate::watch::follow(&zenoh, swarm)?;
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
-    let tx = children.sender();
     let view = std::thread::spawn(move || {
         match crate::watch::show(&statuses, &flag) {
             Ok(true) => {
-                let _ = tx.send(Event::Interrupt);
+                let _ = tx.send(children::Event::Interrupt);
             }
             Ok(false) => {}
             Err(e) => tracing::warn!("the terminal view failed: {e:#}"),
@@ -558,11 +484,4 @@ fn start_tui(
         drop(session);
     });
     Ok((stop, view))
-}
-
-/// Seconds since the Unix epoch, now.
-fn unix_now() -> f64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0.0, |d| d.as_secs_f64())
 }

@@ -14,6 +14,7 @@ mod launch;
 mod process_faults;
 mod router;
 mod secure;
+mod supervisor;
 mod watch;
 
 use std::path::PathBuf;

@@ -1,17 +1,21 @@
-//! The launcher's part of fault injection: `crash`, `pause`, `monitor-crash` and
-//! `router-restart` act on the
-//! real OS processes (SIGKILL, SIGSTOP/SIGCONT, a fresh process started in place of a killed
-//! one) at the ticks the config names, as the world publishes them.
+//! The processes of a run, and the launcher's part of fault injection: `crash`, `pause`,
+//! `monitor-crash` and `router-restart` act on the real OS processes (SIGKILL,
+//! SIGSTOP/SIGCONT, a fresh process started in place of a killed one) at the ticks the
+//! config names, as the world publishes them. Pure: the supervisor carries the actions out.
 //!
 //! The launcher follows the ticks through a Zenoh subscription to the world's state, so an
 //! action lands a few ticks after its planned tick (the log in `faults.json` says which).
+//! A router's restart is timed on the wall clock instead: while the router is down a
+//! lockstep world waits, and the ticks stop.
+
+use std::time::{Duration, Instant};
 
 use enclose_core::config::Config;
 use enclose_core::faults::FaultKind;
 use serde::Serialize;
 
-/// A process a fault acts on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+/// A process of a run; the faults act on agents, the monitor and the router.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Process {
     /// Agent k.
@@ -20,6 +24,23 @@ pub enum Process {
     Monitor,
     /// The launcher's Zenoh router.
     Router,
+    /// The world.
+    World,
+    /// The wire-level injector (`enclose inject`).
+    Injector,
+}
+
+impl Process {
+    /// Its name before any restart: `world`, `agent-3`, `monitor`, `router`, `injector`.
+    pub fn base_name(self) -> String {
+        match self {
+            Process::Agent(k) => format!("agent-{k}"),
+            Process::Monitor => "monitor".into(),
+            Process::Router => "router".into(),
+            Process::World => "world".into(),
+            Process::Injector => "injector".into(),
+        }
+    }
 }
 
 /// What the launcher does to it.
@@ -70,11 +91,21 @@ pub struct Done {
     pub unix_secs: f64,
 }
 
+/// One planned action, and what follows it on the wall clock.
+#[derive(Debug, Clone, Copy)]
+struct Planned {
+    action: Action,
+    /// After this long, act so on the same process (the router's restart).
+    then: Option<(Duration, Act)>,
+}
+
 /// Every process action of a run, in tick order.
 #[derive(Debug, Clone, Default)]
 pub struct Schedule {
-    actions: Vec<Action>,
+    actions: Vec<Planned>,
     next: usize,
+    /// Follow-ups armed by an action that came due: when, and what.
+    armed: Vec<(Instant, Action)>,
 }
 
 impl Schedule {
@@ -84,42 +115,52 @@ impl Schedule {
         let last = config.clock.steps;
         let mut actions = Vec::new();
         for f in &config.faults {
-            let mut push = |tick: u64, process: Process, act: Act| {
-                actions.push(Action {
-                    tick: tick.min(last),
+            let mut push = |tick: u64, process: Process, act: Act, then| {
+                let tick = tick.min(last);
+                let action = Action {
+                    tick,
                     fault: f.index,
                     process,
                     act,
-                })
+                };
+                actions.push(Planned { action, then });
             };
             match f.kind {
                 FaultKind::Crash { restart_after } => {
                     for &k in &f.agents {
-                        push(f.start_tick, Process::Agent(k), Act::Kill);
+                        push(f.start_tick, Process::Agent(k), Act::Kill, None);
                         if restart_after.is_some() {
-                            push(f.end_tick, Process::Agent(k), Act::Restart);
+                            push(f.end_tick, Process::Agent(k), Act::Restart, None);
                         }
                     }
                 }
                 FaultKind::Pause => {
                     for &k in &f.agents {
-                        push(f.start_tick, Process::Agent(k), Act::Stop);
-                        push(f.end_tick, Process::Agent(k), Act::Continue);
+                        push(f.start_tick, Process::Agent(k), Act::Stop, None);
+                        push(f.end_tick, Process::Agent(k), Act::Continue, None);
                     }
                 }
                 FaultKind::MonitorCrash { .. } => {
-                    push(f.start_tick, Process::Monitor, Act::Kill);
-                    push(f.end_tick, Process::Monitor, Act::Restart);
+                    push(f.start_tick, Process::Monitor, Act::Kill, None);
+                    push(f.end_tick, Process::Monitor, Act::Restart, None);
                 }
-                // The restart is timed on the wall clock by the launcher: while the
-                // router is down a lockstep world waits, and the ticks stop.
-                FaultKind::RouterRestart => push(f.start_tick, Process::Router, Act::Kill),
+                // The restart is timed on the wall clock: while the router is down a
+                // lockstep world waits, and the ticks stop.
+                FaultKind::RouterRestart => {
+                    let down = (f.end_tick - f.start_tick) as f64 * config.clock.dt_secs;
+                    let then = (Duration::from_secs_f64(down), Act::Restart);
+                    push(f.start_tick, Process::Router, Act::Kill, Some(then));
+                }
                 _ => {}
             }
         }
         // Stable: a kill and a restart planned for one tick keep their order.
-        actions.sort_by_key(|a| a.tick);
-        Self { actions, next: 0 }
+        actions.sort_by_key(|p| p.action.tick);
+        Self {
+            actions,
+            next: 0,
+            armed: Vec::new(),
+        }
     }
 
     /// Whether there is nothing to do.
@@ -127,18 +168,37 @@ impl Schedule {
         self.actions.is_empty()
     }
 
-    /// The actions due once `tick` has been seen, each once.
-    pub fn due(&mut self, tick: u64) -> Vec<Action> {
-        let start = self.next;
-        while self.next < self.actions.len() && self.actions[self.next].tick <= tick {
+    /// The actions due at `now` once `tick` has been seen, each once: first the follow-ups
+    /// whose time has come (planned for `tick`), then the actions planned up to `tick`. An
+    /// action with a follow-up arms it from `now`.
+    pub fn due(&mut self, tick: u64, now: Instant) -> Vec<Action> {
+        let mut due = Vec::new();
+        self.armed.retain(|&(at, action)| {
+            let ready = at <= now;
+            if ready {
+                due.push(Action { tick, ..action });
+            }
+            !ready
+        });
+        while self.next < self.actions.len() && self.actions[self.next].action.tick <= tick {
+            let Planned { action, then } = self.actions[self.next];
+            if let Some((after, act)) = then {
+                self.armed.push((now + after, Action { act, ..action }));
+            }
+            due.push(action);
             self.next += 1;
         }
-        self.actions[start..self.next].to_vec()
+        due
     }
 
-    /// Actions not yet due.
-    pub fn remaining(&self) -> &[Action] {
-        &self.actions[self.next..]
+    /// When the next armed follow-up is due.
+    pub fn next_wake(&self) -> Option<Instant> {
+        self.armed.iter().map(|&(at, _)| at).min()
+    }
+
+    /// Actions planned at a tick not yet seen.
+    pub fn remaining(&self) -> impl Iterator<Item = &Action> {
+        self.actions[self.next..].iter().map(|p| &p.action)
     }
 }
 
@@ -178,11 +238,12 @@ restart_after = 0.2
         )
         .unwrap();
         let mut s = Schedule::new(&config);
-        assert!(s.due(99).is_empty());
-        let a = s.due(120);
+        let now = Instant::now();
+        assert!(s.due(99, now).is_empty());
+        let a = s.due(120, now);
         assert_eq!(a.len(), 1);
         assert_eq!((a[0].process, a[0].act), (Process::Agent(0), Act::Kill));
-        let b = s.due(1000);
+        let b = s.due(1000, now);
         let acts: Vec<(Process, Act, u64)> = b.iter().map(|a| (a.process, a.act, a.tick)).collect();
         assert_eq!(
             acts,
@@ -195,6 +256,53 @@ restart_after = 0.2
                 (Process::Agent(1), Act::Continue, 500),
             ]
         );
-        assert!(s.due(2000).is_empty() && s.remaining().is_empty());
+        assert!(s.due(2000, now).is_empty() && s.remaining().next().is_none());
+        assert_eq!(s.next_wake(), None);
+    }
+
+    /// The router's restart follows its kill after the fault's duration of wall time,
+    /// whatever the ticks do meanwhile, and is planned for the newest tick seen then.
+    #[test]
+    fn the_router_comes_back_on_the_wall_clock() {
+        let config = Config::from_toml_str(
+            r#"
+name = "r"
+[swarm]
+law = "fixed"
+gain = 1.0
+pattern = [[0.0, 0.0], [1.0, 0.0], [0.5, 1.0]]
+initial = [[0.1, 0.2], [1.3, -0.1], [0.4, 1.5]]
+[target]
+motion = "static"
+start = [0.5, 0.3]
+[clock]
+steps = 500
+[[faults]]
+kind = "router-restart"
+start = 1.0
+duration = 0.5
+"#,
+        )
+        .unwrap();
+        let mut s = Schedule::new(&config);
+        let t0 = Instant::now();
+        assert_eq!(s.next_wake(), None);
+        let kill = s.due(101, t0);
+        assert_eq!(kill.len(), 1);
+        assert_eq!(
+            (kill[0].process, kill[0].act, kill[0].tick),
+            (Process::Router, Act::Kill, 100)
+        );
+        let back = t0 + Duration::from_millis(500);
+        assert_eq!(s.next_wake(), Some(back));
+        assert!(s.due(101, back - Duration::from_millis(1)).is_empty());
+        let restart = s.due(102, back);
+        assert_eq!(restart.len(), 1);
+        assert_eq!(
+            (restart[0].process, restart[0].act, restart[0].tick),
+            (Process::Router, Act::Restart, 102)
+        );
+        assert_eq!(s.next_wake(), None);
+        assert!(s.due(500, back).is_empty() && s.remaining().next().is_none());
     }
 }

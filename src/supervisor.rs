@@ -1,0 +1,353 @@
+//! The processes of one run, owned by one [`Supervisor`]: who they are and how each is
+//! started ([`Lineup`]), their current names (a restarted agent is `agent-K.rN`, the
+//! monitor `monitor.rN`, the router `router.rN`), the one path by which any of them is
+//! started again, and the process faults carried out on them, which `faults.json` records.
+
+use std::collections::{BTreeMap, HashMap, HashSet};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::mpsc::Sender;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use enclose_core::exit::Exit;
+use nix::sys::signal::Signal;
+
+use crate::children::{self, Children};
+use crate::process_faults::{Act, Action, Done, Process};
+
+/// The binaries a run starts.
+#[derive(Debug, Clone)]
+pub struct Binaries {
+    /// `enclose` itself (for `enclose router` and `enclose inject`).
+    pub enclose: PathBuf,
+    /// `enclose-world`.
+    pub world: PathBuf,
+    /// `enclose-agent`.
+    pub agent: PathBuf,
+    /// `enclose-monitor`.
+    pub monitor: PathBuf,
+}
+
+/// Who takes part in a run and how each process is started.
+#[derive(Debug, Clone)]
+pub struct Lineup {
+    /// What to start.
+    pub binaries: Binaries,
+    /// The run's config file, for the world.
+    pub config: PathBuf,
+    /// Agents 0..n_agents.
+    pub n_agents: usize,
+    /// Whether the run has a router of the launcher's own.
+    pub local_router: bool,
+    /// Whether the run has an injector (it declares `garbage` faults).
+    pub injector: bool,
+    /// Whether the world is a client of a router (ours or one there) instead of listening.
+    pub via_router: bool,
+    /// The swarm name of the keys.
+    pub swarm: String,
+    /// Where the world (or the router) listens and everyone else connects.
+    pub endpoint: String,
+    /// The run's folder.
+    pub out: PathBuf,
+    /// Its `logs/`, one log per process.
+    pub logs: PathBuf,
+}
+
+impl Lineup {
+    /// Every process of the run in the order it starts: the router (ours), the world, the
+    /// monitor, the injector, then the agents.
+    fn processes(&self) -> Vec<Process> {
+        let mut all = Vec::new();
+        if self.local_router {
+            all.push(Process::Router);
+        }
+        all.extend([Process::World, Process::Monitor]);
+        if self.injector {
+            all.push(Process::Injector);
+        }
+        all.extend((0..self.n_agents).map(Process::Agent));
+        all
+    }
+
+    /// The command that starts `process`, and whether its stdout is forwarded (the
+    /// monitor's progress lines).
+    fn command(&self, process: Process) -> (Command, bool) {
+        let b = &self.binaries;
+        let (swarm, endpoint) = (self.swarm.as_str(), self.endpoint.as_str());
+        match process {
+            Process::Router => {
+                let mut c = Command::new(&b.enclose);
+                c.args(["router", "--listen", endpoint]);
+                (c, false)
+            }
+            Process::World => {
+                let mut c = Command::new(&b.world);
+                c.arg(&self.config).args(["--swarm", swarm]);
+                if self.via_router {
+                    c.args(["--mode", "client", "--connect", endpoint]);
+                } else {
+                    c.args(["--listen", endpoint]);
+                }
+                c.arg("--out").arg(&self.out);
+                (c, false)
+            }
+            Process::Monitor => {
+                let mut c = Command::new(&b.monitor);
+                c.args(["--swarm", swarm, "--connect", endpoint])
+                    .arg("--out")
+                    .arg(&self.out);
+                (c, true)
+            }
+            Process::Injector => {
+                let mut c = Command::new(&b.enclose);
+                c.args(["inject", "--swarm", swarm, "--connect", endpoint])
+                    .arg("--out")
+                    .arg(&self.out);
+                (c, false)
+            }
+            Process::Agent(k) => {
+                let mut c = Command::new(&b.agent);
+                c.args([
+                    "--id",
+                    &k.to_string(),
+                    "--swarm",
+                    swarm,
+                    "--connect",
+                    endpoint,
+                ]);
+                (c, false)
+            }
+        }
+    }
+}
+
+/// How a process ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Status {
+    /// Its exit code, if it exited normally.
+    pub code: Option<i32>,
+    /// The signal, if one killed it.
+    pub signal: Option<i32>,
+}
+
+impl Status {
+    /// Its code read as ours.
+    pub fn exit(self) -> Option<Exit> {
+        Exit::of_code(self.code)
+    }
+
+    /// Whether it ended well.
+    pub fn ok(self) -> bool {
+        self.exit() == Some(Exit::Success)
+    }
+
+    /// `exit code 3`, `signal 9`.
+    pub fn describe(self) -> String {
+        match (self.code, self.signal) {
+            (Some(c), _) => format!("exit code {c}"),
+            (None, Some(s)) => format!("signal {s}"),
+            _ => "unknown status".to_string(),
+        }
+    }
+}
+
+/// Something that happened to the run.
+#[derive(Debug)]
+pub enum Event {
+    /// A process exited that the fault plan did not kill.
+    Exited {
+        /// Which.
+        process: Process,
+        /// Under which name (`agent-3.r1`).
+        name: String,
+        /// How.
+        status: Status,
+    },
+    /// A line on the monitor's stdout.
+    Line(String),
+    /// Ctrl-C or SIGTERM reached the launcher, or `q` in the terminal view.
+    Interrupt,
+    /// The world published this tick (only when someone follows the ticks).
+    Tick(u64),
+}
+
+/// Every process of one run.
+pub struct Supervisor {
+    lineup: Lineup,
+    children: Children,
+    /// The current name of each process.
+    names: BTreeMap<Process, String>,
+    /// Every name ever started, and whose it is.
+    whose: HashMap<String, Process>,
+    /// Restarts so far, of any process: the N of the next `.rN`.
+    restarts: usize,
+    /// Names the fault plan killed: their exits are no news.
+    killed: HashSet<String>,
+    /// The process faults carried out, for `faults.json`.
+    done: Vec<Done>,
+}
+
+impl Supervisor {
+    /// Start every process of `lineup`; Ctrl-C now arrives as [`Event::Interrupt`].
+    pub fn start(lineup: Lineup) -> Result<Self> {
+        let mut s = Self {
+            children: Children::new()?,
+            names: BTreeMap::new(),
+            whose: HashMap::new(),
+            restarts: 0,
+            killed: HashSet::new(),
+            done: Vec::new(),
+            lineup,
+        };
+        for process in s.lineup.processes() {
+            s.spawn(process, process.base_name())?;
+        }
+        Ok(s)
+    }
+
+    /// Who takes part and how.
+    pub fn lineup(&self) -> &Lineup {
+        &self.lineup
+    }
+
+    /// The current name of `process`.
+    pub fn name(&self, process: Process) -> &str {
+        self.names.get(&process).map_or("", String::as_str)
+    }
+
+    /// Start `process` as `name`, its stderr into `logs/<name>.log`; from now on `name` is
+    /// the process's.
+    fn spawn(&mut self, process: Process, name: String) -> Result<()> {
+        let (cmd, forward) = self.lineup.command(process);
+        let log = self.lineup.logs.join(format!("{name}.log"));
+        self.names.insert(process, name.clone());
+        self.whose.insert(name.clone(), process);
+        self.children.spawn(&name, cmd, &log, forward)
+    }
+
+    /// The one restart path, for every process: a fresh one in its place, named
+    /// `<base>.rN` with N counting every restart of the run.
+    fn restart(&mut self, process: Process) -> Result<()> {
+        self.restarts += 1;
+        let name = format!("{}.r{}", process.base_name(), self.restarts);
+        self.spawn(process, name)
+    }
+
+    /// Carry out `action` with `tick` the newest tick seen, and record it.
+    pub fn carry_out(&mut self, action: Action, tick: u64) {
+        let child = self.name(action.process).to_string();
+        // The act's time is taken before it is done: whoever sees its effect (the world,
+        // the monitor) sees it at this time or later.
+        let unix_secs = unix_now();
+        let ok = match action.act {
+            Act::Kill => {
+                self.killed.insert(child.clone());
+                self.children.signal(&child, Signal::SIGKILL)
+            }
+            Act::Stop => self.children.signal(&child, Signal::SIGSTOP),
+            Act::Continue => self.children.signal(&child, Signal::SIGCONT),
+            Act::Restart => match self.restart(action.process) {
+                Ok(()) => true,
+                Err(e) => {
+                    tracing::error!("could not restart {}: {e:#}", action.process.base_name());
+                    false
+                }
+            },
+        };
+        let line = format!(
+            "fault {}: {:?} {child} at tick {tick} (planned {})",
+            action.fault, action.act, action.tick
+        );
+        if ok {
+            tracing::info!("{line}");
+        } else {
+            tracing::warn!("{line}: the process was not there");
+        }
+        self.done.push(Done {
+            fault: action.fault,
+            process: action.process,
+            act: action.act,
+            planned_tick: action.tick,
+            at_tick: tick,
+            child: self.name(action.process).to_string(),
+            ok,
+            unix_secs,
+        });
+    }
+
+    /// The next event, or `None` at `deadline`. The exit of a process the fault plan
+    /// killed is no event.
+    pub fn next(&mut self, deadline: Option<Instant>) -> Option<Event> {
+        loop {
+            let event = match self.children.next(deadline)? {
+                children::Event::Exited { name, code, signal } => match self.whose.get(&name) {
+                    Some(&process) if !self.killed.contains(&name) => Event::Exited {
+                        process,
+                        name,
+                        status: Status { code, signal },
+                    },
+                    _ => {
+                        tracing::debug!("{name} exited as the fault plan said");
+                        continue;
+                    }
+                },
+                children::Event::Line(line) => Event::Line(line),
+                children::Event::Interrupt => Event::Interrupt,
+                children::Event::Tick(tick) => Event::Tick(tick),
+            };
+            return Some(event);
+        }
+    }
+
+    /// A sender for events from elsewhere (the tick follower, the terminal view).
+    pub fn sender(&self) -> Sender<children::Event> {
+        self.children.sender()
+    }
+
+    /// Names of the processes still running but the router (ours never leaves by itself).
+    pub fn alive_but_router(&self) -> Vec<String> {
+        self.children
+            .alive()
+            .into_iter()
+            .filter(|name| self.whose.get(name) != Some(&Process::Router))
+            .collect()
+    }
+
+    /// SIGCONT to every process still running: none is left stopped by a pause.
+    pub fn resume_all(&self) {
+        self.children.signal_all(Signal::SIGCONT);
+    }
+
+    /// Stop every process still running (SIGTERM, after `grace` SIGKILL); the names that
+    /// needed SIGKILL.
+    pub fn stop_all(&mut self, grace: Duration, on_line: &mut dyn FnMut(String)) -> Vec<String> {
+        self.children.stop_all(grace, on_line)
+    }
+
+    /// Write `faults.json` (what was done, and what of the plan was not) if anything was
+    /// done.
+    pub fn write_faults<'a>(
+        &self,
+        path: &Path,
+        not_done: impl Iterator<Item = &'a Action>,
+    ) -> Result<()> {
+        if self.done.is_empty() {
+            return Ok(());
+        }
+        let text = serde_json::to_string_pretty(&serde_json::json!({
+            "done": self.done,
+            "not_done": not_done.map(|a| serde_json::json!({
+                "fault": a.fault, "process": a.process, "act": a.act, "planned_tick": a.tick
+            })).collect::<Vec<_>>(),
+        }))?;
+        std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
+    }
+}
+
+/// Seconds since the Unix epoch, now.
+fn unix_now() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
+}
