@@ -52,6 +52,35 @@ fn genuine(run: &Run, aim: Aim, on: &str, tick: u64, nan: f64) -> Result<Vec<u8>
     }
 }
 
+/// A genuine header, then a sequence length of 2^40 and a few bytes, sealed (a receiver
+/// that believed the length would allocate for 2^40 elements).
+fn huge_length(run: &Run, aim: Aim, on: &str, tick: u64, rng: &mut ChaCha8Rng) -> Result<Vec<u8>> {
+    let k = aim.agent();
+    let empty = run.seal(
+        &Observation {
+            header: Header::new(
+                match aim {
+                    Aim::Obs(_) => NodeId::World,
+                    _ => NodeId::Agent(k as u32),
+                },
+                tick,
+                tick,
+            ),
+            agents: Vec::new(),
+            target: [0.0, 0.0],
+            last: false,
+        },
+        on,
+    )?;
+    // agents (1 byte: 0) + target (16) + last (1) + the tag follow the header.
+    let mut body = empty[..empty.len() - 18 - TAG_BYTES].to_vec();
+    body.extend_from_slice(&[0x80, 0x80, 0x80, 0x80, 0x80, 0x20]);
+    body.extend((0..32).map(|_| rng.random::<u8>()));
+    let tag = run.key.tag(on, &body);
+    body.extend_from_slice(&tag);
+    Ok(body)
+}
+
 /// Bytes of one generated variety (not `Replay`, not `Mutated`) for `aim`'s key `on`.
 pub fn garbage(
     variety: Garbage,
@@ -79,32 +108,7 @@ pub fn garbage(
             b[0] = 0x63;
             b
         }
-        Garbage::HugeLength => {
-            // A genuine header, then a sequence length of 2^40 and a few bytes, sealed.
-            let empty = run.seal(
-                &Observation {
-                    header: Header::new(
-                        match aim {
-                            Aim::Obs(_) => NodeId::World,
-                            _ => NodeId::Agent(k as u32),
-                        },
-                        tick,
-                        tick,
-                    ),
-                    agents: Vec::new(),
-                    target: [0.0, 0.0],
-                    last: false,
-                },
-                on,
-            )?;
-            // agents (1 byte: 0) + target (16) + last (1) + the tag follow the header.
-            let mut body = empty[..empty.len() - 18 - TAG_BYTES].to_vec();
-            body.extend_from_slice(&[0x80, 0x80, 0x80, 0x80, 0x80, 0x20]);
-            body.extend((0..32).map(|_| rng.random::<u8>()));
-            let tag = run.key.tag(on, &body);
-            body.extend_from_slice(&tag);
-            body
-        }
+        Garbage::HugeLength => huge_length(run, aim, on, tick, rng)?,
         Garbage::Nan => genuine(run, aim, on, tick, f64::NAN)?,
         Garbage::Infinite => genuine(run, aim, on, tick, f64::INFINITY)?,
         Garbage::OutOfRangeId => match aim {

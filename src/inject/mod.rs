@@ -11,28 +11,37 @@
 //! tick, which the receivers must reject as not fresh (the agent) or count as stale (the
 //! world).
 
+mod aim;
+mod capture;
 mod garbage;
 mod mutate;
+mod window;
 
 use std::collections::BTreeMap;
-use std::path::PathBuf;
-use std::sync::mpsc;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, Receiver};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
-use enclose_core::faults::{FaultKind, Garbage};
-use enclose_core::keys::{Keys, Topic};
-use enclose_core::session::{wire_encoding, DefaultRole, ZenohArgs};
-use enclose_core::wire::{self, Command, Limits, NodeId, Observation, RunKey, State, Telemetry};
+use enclose_core::faults::Garbage;
+use enclose_core::keys::Keys;
+use enclose_core::session::{wire_encoding, DefaultRole, Joined, ZenohArgs};
+use enclose_core::wire::{Limits, RunKey};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
+use zenoh::pubsub::Subscriber;
 use zenoh::qos::CongestionControl;
 use zenoh::Wait;
 
+pub use aim::Aim;
+use aim::{aims, rejected};
+use capture::{capture, Captured};
 use garbage::{garbage, Run};
-use mutate::{mutate, Kind};
+use mutate::mutate;
+use window::{windows, Due, Window};
 
 /// Arguments of `enclose inject`.
 #[derive(Debug, clap::Args)]
@@ -52,66 +61,6 @@ pub struct InjectArgs {
     /// Zenoh session settings.
     #[command(flatten)]
     pub zenoh: ZenohArgs,
-}
-
-/// Which key a message is for, and so which process must reject it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Aim {
-    /// `obs/<k>`, read by agent k.
-    Obs(usize),
-    /// `cmd/<k>`, read by the world.
-    Cmd(usize),
-    /// `telemetry/<k>`, read by the monitor.
-    Telemetry(usize),
-    /// `state`, read by the monitor.
-    State,
-}
-
-impl Aim {
-    /// The agent whose key it is (0 for the state).
-    pub fn agent(self) -> usize {
-        match self {
-            Aim::Obs(k) | Aim::Cmd(k) | Aim::Telemetry(k) => k,
-            Aim::State => 0,
-        }
-    }
-
-    fn kind(self) -> Kind {
-        match self {
-            Aim::Obs(_) => Kind::Obs,
-            Aim::Cmd(_) => Kind::Cmd,
-            Aim::Telemetry(_) => Kind::Telemetry,
-            Aim::State => Kind::State,
-        }
-    }
-
-    fn key(self, keys: &Keys) -> String {
-        match self {
-            Aim::Obs(k) => keys.obs(k),
-            Aim::Cmd(k) => keys.cmd(k),
-            Aim::Telemetry(k) => keys.telemetry(k),
-            Aim::State => keys.state(),
-        }
-    }
-
-    fn of(topic: Topic) -> Option<Self> {
-        match topic {
-            Topic::Obs(k) => Some(Aim::Obs(k)),
-            Topic::Cmd(k) => Some(Aim::Cmd(k)),
-            Topic::Telemetry(k) => Some(Aim::Telemetry(k)),
-            Topic::State => Some(Aim::State),
-            _ => None,
-        }
-    }
-
-    fn label(self) -> &'static str {
-        match self {
-            Aim::Obs(_) => "obs",
-            Aim::Cmd(_) => "cmd",
-            Aim::Telemetry(_) => "telemetry",
-            Aim::State => "state",
-        }
-    }
 }
 
 /// What the injector sent.
@@ -155,45 +104,6 @@ impl Sent {
             Aim::State => self.state += 1,
             Aim::Telemetry(_) => self.telemetry += 1,
         }
-    }
-}
-
-/// Whether `bytes`, heard on `on` (a key of kind `aim`), is rejected by our own decoder as
-/// its receiver will reject it (including the check that the sender owns the key).
-fn rejected(bytes: &[u8], aim: Aim, on: &str, key: &RunKey, limits: &Limits) -> bool {
-    let owner = |sender: NodeId| sender == NodeId::Agent(aim.agent() as u32);
-    match aim {
-        Aim::Obs(_) => wire::decode::<Observation>(bytes, key, on, limits).is_err(),
-        Aim::State => wire::decode::<State>(bytes, key, on, limits).is_err(),
-        Aim::Cmd(_) => wire::decode::<Command>(bytes, key, on, limits)
-            .map_or(true, |c| !owner(c.header.sender)),
-        Aim::Telemetry(_) => wire::decode::<Telemetry>(bytes, key, on, limits)
-            .map_or(true, |t| !owner(t.header.sender)),
-    }
-}
-
-/// Genuine messages heard on each targeted key: the first (for replays) and the newest
-/// (for mutations).
-#[derive(Debug, Default)]
-struct Captured {
-    first: BTreeMap<Aim, Vec<u8>>,
-    newest: BTreeMap<Aim, Vec<u8>>,
-}
-
-/// One window's plan: rounds at evenly spread ticks, none sent once the window is over.
-struct Window {
-    ticks: std::collections::VecDeque<u64>,
-    end: u64,
-    agents: Vec<usize>,
-    varieties: Vec<Garbage>,
-}
-
-/// The keys a round of `variety` hits for agent `k`.
-fn aims(variety: Garbage, k: usize) -> Vec<Aim> {
-    if variety == Garbage::Mutated {
-        vec![Aim::Obs(k), Aim::Cmd(k), Aim::Telemetry(k)]
-    } else {
-        vec![Aim::Obs(k), Aim::Cmd(k)]
     }
 }
 
@@ -288,6 +198,50 @@ impl Injector {
         }
     }
 
+    /// Follow the run's ticks and send each window's rounds as they come due, until the
+    /// last tick or the world is gone.
+    fn follow(&mut self, windows: &mut [Window], following: &Following) -> Result<()> {
+        let mut newest = 0u64;
+        'run: loop {
+            let (tick, last) = match following.ticks.recv_timeout(Duration::from_millis(200)) {
+                Ok(t) => t,
+                Err(mpsc::RecvTimeoutError::Timeout) => {
+                    if following.world_gone.load(Ordering::Relaxed) {
+                        break;
+                    }
+                    continue;
+                }
+                Err(mpsc::RecvTimeoutError::Disconnected) => break,
+            };
+            newest = newest.max(tick);
+            for w in windows.iter_mut() {
+                loop {
+                    match w.next(newest) {
+                        Due::Nothing => break,
+                        Due::Missed(rounds) => {
+                            self.sent.unsent += rounds;
+                            break;
+                        }
+                        Due::Round => self.round(w, newest)?,
+                    }
+                    // A long burst: keep up with the run, and stop with it.
+                    if self.sent.rounds % 64 == 0 {
+                        while let Ok((t, l)) = following.ticks.try_recv() {
+                            newest = newest.max(t);
+                            if l {
+                                break 'run;
+                            }
+                        }
+                    }
+                }
+            }
+            if last {
+                break;
+            }
+        }
+        Ok(())
+    }
+
     /// The publisher of `on`: blocking (nothing sent may be lost, or the receivers' counts
     /// could not be checked against ours), batched (not express) for throughput.
     fn publisher(&mut self, on: &str) -> Result<&zenoh::pubsub::Publisher<'static>> {
@@ -336,65 +290,39 @@ impl Injector {
     }
 }
 
-/// The windows of the run's `garbage` faults.
-fn windows(config: &enclose_core::config::Config) -> Vec<Window> {
-    let mut windows = Vec::new();
-    for f in &config.faults {
-        if let FaultKind::Garbage { count, varieties } = &f.kind {
-            let span = f.end_tick - f.start_tick;
-            windows.push(Window {
-                ticks: (0..*count as u64)
-                    .map(|i| f.start_tick + i * span / *count as u64)
-                    .collect(),
-                end: f.end_tick,
-                agents: f.agents.clone(),
-                varieties: varieties.clone(),
-            });
-        }
-    }
-    windows
+/// The run's ticks as the injector follows them, and whether the world is gone; the
+/// subscriptions live as long as this.
+struct Following {
+    /// Each tick, and whether it is the last.
+    ticks: Receiver<(u64, bool)>,
+    world_gone: Arc<AtomicBool>,
+    _ticks: Subscriber<()>,
+    _world: Subscriber<()>,
 }
 
-/// The injector's open subscriptions.
-type Subscribers = Vec<zenoh::pubsub::Subscriber<()>>;
-
-/// Subscribe to every targeted key and keep what is genuine (our own messages come back
-/// to us too, and must not be taken for genuine ones).
-fn capture(
-    session: &zenoh::Session,
-    keys: &Keys,
-    key: RunKey,
-    limits: Limits,
-    targets: &[usize],
-) -> Result<(Arc<Mutex<Captured>>, Subscribers)> {
-    let captured: Arc<Mutex<Captured>> = Arc::default();
-    let mut subscribers = Vec::new();
-    let mut aims: Vec<Aim> = targets
-        .iter()
-        .flat_map(|&k| [Aim::Obs(k), Aim::Cmd(k), Aim::Telemetry(k)])
-        .collect();
-    aims.push(Aim::State);
-    for aim in aims {
-        let store = captured.clone();
-        let on = aim.key(keys);
-        subscribers.push(
-            session
-                .declare_subscriber(on.clone())
-                .callback(move |s| {
-                    let bytes = s.payload().to_bytes();
-                    if rejected(&bytes, aim, &on, &key, &limits) {
-                        return;
-                    }
-                    if let Ok(mut c) = store.lock() {
-                        c.first.entry(aim).or_insert_with(|| bytes.to_vec());
-                        c.newest.insert(aim, bytes.into_owned());
-                    }
-                })
-                .wait()
-                .map_err(|e| anyhow::anyhow!("{e}"))?,
-        );
+impl Following {
+    fn start(session: &zenoh::Session, keys: &Keys, joined: &Joined) -> Result<Self> {
+        let z = |e: zenoh::Error| anyhow::anyhow!("{e}");
+        let (tx, ticks) = mpsc::channel();
+        let follow = enclose_core::session::follow_ticks(session, keys, joined, move |t, last| {
+            let _ = tx.send((t, last));
+        })
+        .map_err(z)?;
+        let world_gone = Arc::new(AtomicBool::new(false));
+        let gone = world_gone.clone();
+        let watch = enclose_core::session::watch_world(session, keys, move |present| {
+            if !present {
+                gone.store(true, Ordering::Relaxed);
+            }
+        })
+        .map_err(z)?;
+        Ok(Self {
+            ticks,
+            world_gone,
+            _ticks: follow,
+            _world: watch,
+        })
     }
-    Ok((captured, subscribers))
 }
 
 /// Run the injector until the run ends.
@@ -419,26 +347,13 @@ pub fn run(args: &InjectArgs) -> Result<Sent> {
         t
     };
     let (captured, subscribers) = capture(&session, &keys, key, limits, &targets)?;
-    let z = |e: zenoh::Error| anyhow::anyhow!("{e}");
-    let (tx, ticks) = mpsc::channel();
-    let _follow = enclose_core::session::follow_ticks(&session, &keys, &joined, move |t, last| {
-        let _ = tx.send((t, last));
-    })
-    .map_err(z)?;
-    let world_gone = Arc::new(std::sync::atomic::AtomicBool::new(false));
-    let gone = world_gone.clone();
-    let _watch = enclose_core::session::watch_world(&session, &keys, move |present| {
-        if !present {
-            gone.store(true, std::sync::atomic::Ordering::Relaxed);
-        }
-    })
-    .map_err(z)?;
+    let following = Following::start(&session, &keys, &joined)?;
     // Last, as every process does: whoever sees the token can count on our subscriptions.
     let _token = session
         .liveliness()
         .declare_token(keys.alive(enclose_core::keys::Role::Injector, 0))
         .wait()
-        .map_err(z)?;
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
     tracing::info!(
         swarm = %args.swarm,
         windows = windows.len(),
@@ -457,46 +372,17 @@ pub fn run(args: &InjectArgs) -> Result<Sent> {
         sent: Sent::default(),
         first_sent: None,
     };
-    let mut newest = 0u64;
-    'run: loop {
-        let (tick, last) = match ticks.recv_timeout(Duration::from_millis(200)) {
-            Ok(t) => t,
-            Err(mpsc::RecvTimeoutError::Timeout) => {
-                if world_gone.load(std::sync::atomic::Ordering::Relaxed) {
-                    break;
-                }
-                continue;
-            }
-            Err(mpsc::RecvTimeoutError::Disconnected) => break,
-        };
-        newest = newest.max(tick);
-        for w in &mut windows {
-            while w.ticks.front().is_some_and(|&t| t <= newest) {
-                if newest > w.end {
-                    // Behind: what was not sent within the window is not sent at all.
-                    injector.sent.unsent += w.ticks.len() as u64;
-                    w.ticks.clear();
-                    break;
-                }
-                w.ticks.pop_front();
-                injector.round(w, newest)?;
-                // A long burst: keep up with the run, and stop with it.
-                if injector.sent.rounds % 64 == 0 {
-                    while let Ok((t, l)) = ticks.try_recv() {
-                        newest = newest.max(t);
-                        if l {
-                            break 'run;
-                        }
-                    }
-                }
-            }
-        }
-        if last {
-            break;
-        }
-    }
+    injector.follow(&mut windows, &following)?;
     let mut sent = injector.sent;
-    sent.unsent += windows.iter().map(|w| w.ticks.len() as u64).sum::<u64>();
+    sent.unsent += windows.iter().map(Window::left).sum::<u64>();
+    report(&sent, args.out.as_deref())?;
+    drop(subscribers);
+    let _ = session.close().wait();
+    Ok(sent)
+}
+
+/// Say what was sent, and write it to `inject.json` in `out`.
+fn report(sent: &Sent, out: Option<&Path>) -> Result<()> {
     if sent.unsent > 0 {
         tracing::warn!(
             unsent = sent.unsent,
@@ -513,21 +399,19 @@ pub fn run(args: &InjectArgs) -> Result<Sent> {
         secs = format!("{:.2}", sent.sending_secs),
         "injector done"
     );
-    if let Some(dir) = &args.out {
+    if let Some(dir) = out {
         std::fs::create_dir_all(dir)?;
         let path = dir.join("inject.json");
-        std::fs::write(&path, serde_json::to_string_pretty(&sent)?)
+        std::fs::write(&path, serde_json::to_string_pretty(sent)?)
             .with_context(|| format!("writing {}", path.display()))?;
     }
-    drop(subscribers);
-    let _ = session.close().wait();
-    Ok(sent)
+    Ok(())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use enclose_core::wire::Header;
+    use enclose_core::wire::{self, Command, Header, NodeId, Observation};
 
     const KEY: RunKey = RunKey([6; 16]);
     const LIMITS: Limits = Limits {
