@@ -1,1 +1,493 @@
-//! See [the contracts](super).
+//! `report.json`: the monitor's account of a run, written by `enclose-monitor` at the end
+//! of a run and by `enclose replay`, read by the campaign, the benchmark and the tests.
+//!
+//! JSON has no NaN and no infinity: serde_json writes a non-finite `f64` as `null`, and
+//! these types read every `null` `f64` back as NaN ([`nan_if_null`]). A report read back
+//! therefore equals the one written except that every non-finite number is NaN (an
+//! invariant never checked has `measured` and `min_margin` of infinity when written).
+//! Fields that are `Option` are `null` when there is nothing to say (no tick seen yet).
+//! Readers ignore keys they do not know.
+
+use serde::{Deserialize, Deserializer, Serialize};
+
+use crate::config::ClockMode;
+use crate::control::Law;
+
+/// `report.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    /// `pass` only for a complete run where every invariant holds (or is `unknown` only
+    /// because a declared fault lasted to the end).
+    pub verdict: Verdict,
+    /// The run's name (`name` in the config).
+    pub name: String,
+    /// The swarm name: every key is under `enclose/<swarm>/`.
+    pub swarm: String,
+    /// The control law.
+    pub law: Law,
+    /// The clock mode.
+    pub mode: ClockMode,
+    /// Number of agents.
+    pub n_agents: usize,
+    /// Ticks the monitor saw.
+    pub ticks: u64,
+    /// Whether it saw the last tick of the run.
+    pub complete: bool,
+    /// Every invariant of the run, in the order the monitor checks them.
+    pub invariants: Vec<InvariantReport>,
+    /// The run's numbers: first and last values, extremes, preconditions, tolerances.
+    pub summary: Summary,
+    /// The declared faults, as the monitor followed them.
+    pub faults: Vec<FaultReport>,
+    /// Transport health.
+    pub transport: Transport,
+    /// The monitor's wall time over the run, s (0 for a replay).
+    #[serde(deserialize_with = "nan_if_null")]
+    pub wall_secs: f64,
+    /// The run's seed (`sensing.seed`).
+    pub seed: u64,
+    /// The config as the world served it, verbatim TOML.
+    pub config: String,
+    /// `plots.png`, or why the plots were not drawn (`not drawn: ...`).
+    pub plots: String,
+    /// What watching cost the monitor (live runs only; absent from a replay's report).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub monitor: Option<MonitorCost>,
+}
+
+/// The verdict of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Verdict {
+    /// Every invariant held over a complete run.
+    Pass,
+    /// Something did not hold, or the run ended before its last tick.
+    Fail,
+}
+
+impl Verdict {
+    /// `Pass` when `pass`.
+    pub fn of(pass: bool) -> Self {
+        if pass {
+            Verdict::Pass
+        } else {
+            Verdict::Fail
+        }
+    }
+
+    /// `PASS` or `FAIL`, for people.
+    pub fn shout(self) -> &'static str {
+        match self {
+            Verdict::Pass => "PASS",
+            Verdict::Fail => "FAIL",
+        }
+    }
+}
+
+/// Three-way verdict of one invariant.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[serde(rename_all = "lowercase")]
+pub enum InvariantStatus {
+    /// Checked and within tolerance every time.
+    Holds,
+    /// Out of tolerance at least once.
+    Violated,
+    /// Never checked (the run was too short, or every tick was excused), or suspended by a
+    /// declared fault right now.
+    Unknown,
+}
+
+/// One invariant over the run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct InvariantReport {
+    /// Short name (`scale`, `agent-collisions`, ...).
+    pub name: String,
+    /// `holds`, `violated` or `unknown`.
+    pub status: InvariantStatus,
+    /// `status == holds`.
+    pub holds: bool,
+    /// The worst value seen (for distances: the smallest distance).
+    #[serde(deserialize_with = "nan_if_null")]
+    pub measured: f64,
+    /// The tolerance (for distances: the smallest allowed distance).
+    #[serde(deserialize_with = "nan_if_null")]
+    pub tolerance: f64,
+    /// The newest value.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub current: f64,
+    /// Smallest margin (tolerance minus error; for distances, distance minus bound).
+    #[serde(deserialize_with = "nan_if_null")]
+    pub min_margin: f64,
+    /// Tick of the smallest margin.
+    pub min_margin_tick: Option<u64>,
+    /// What the theory predicts, in words.
+    pub prediction: String,
+    /// Tick of the worst value.
+    pub worst_tick: Option<u64>,
+    /// First tick at which it was violated.
+    pub first_violation_tick: Option<u64>,
+    /// The same in run time, s (`first_violation_tick * dt`; only in `report.json`).
+    pub first_violation_t: Option<f64>,
+    /// Values out of tolerance (several per tick for per-agent checks).
+    pub violations: u64,
+    /// Every run of consecutive violated ticks, `[first, last]`.
+    pub violation_intervals: Vec<(u64, u64)>,
+    /// Values checked.
+    pub checked: u64,
+    /// Values not checked because a declared fault disturbed the motion.
+    pub excused: u64,
+    /// The margin over time (only for the invariants checked tick by tick).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub margin_series: Option<MarginSeries>,
+}
+
+/// A margin over time, decimated: each point is the smallest margin of the ticks it covers.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct MarginSeries {
+    /// Ticks per point.
+    pub ticks_per_point: u64,
+    /// `(first tick covered, smallest margin)`.
+    #[serde(deserialize_with = "pairs_nan_if_null")]
+    pub points: Vec<(u64, f64)>,
+}
+
+/// The run's numbers (`report.json` `summary`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// The first tick the monitor saw (0 unless it joined late).
+    pub first_tick: Option<u64>,
+    /// The last tick it saw.
+    pub last_tick: Option<u64>,
+    /// `s_o` at the first tick seen (eq. 11).
+    pub s_o_initial: Option<f64>,
+    /// `s_o` at the last tick seen.
+    pub s_o_final: Option<f64>,
+    /// `alpha_o` at the first tick seen (eq. 9), rad.
+    pub alpha_o_initial: Option<f64>,
+    /// `alpha_o` at the last tick seen, rad.
+    pub alpha_o_final: Option<f64>,
+    /// gamma (eq. 14) at the first tick seen.
+    pub gamma_initial: Option<f64>,
+    /// gamma at the last tick seen.
+    pub gamma_final: Option<f64>,
+    /// gamma_minus (eq. 15) at the first tick seen.
+    pub gamma_minus_initial: Option<f64>,
+    /// gamma_minus at the last tick seen.
+    pub gamma_minus_final: Option<f64>,
+    /// Distance from the agents' centroid to the target at the last tick seen.
+    pub centroid_distance_final: Option<f64>,
+    /// Its largest value over the run.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub centroid_distance_max: f64,
+    /// The closest two agents came.
+    pub closest_agents: Option<Closest>,
+    /// The closest an agent came to the target (`j` is then `n_agents`).
+    pub closest_target: Option<Closest>,
+    /// The target's largest speed over one tick.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub max_target_speed: f64,
+    /// Theorem 5.5's condition at the first tick seen (none for a degenerate start).
+    pub preconditions: Option<Preconditions>,
+    /// The tolerances of the run's checks (known from the first tick).
+    pub tolerances: Option<Tolerances>,
+    /// Ticks whose prediction needed a tick older than the history kept (not checked).
+    pub ticks_unchecked: u64,
+    /// Ticks not seen while a declared router restart cut the monitor off.
+    pub ticks_missing_in_router_restarts: u64,
+}
+
+/// The closest approach of two things over the run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Closest {
+    /// Distance.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub distance: f64,
+    /// Tick.
+    pub tick: u64,
+    /// First element (agent id).
+    pub i: usize,
+    /// Second element (agent id, or `n_agents` for the target).
+    pub j: usize,
+}
+
+/// Theorem 5.5 evaluated on the first tick seen.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Preconditions {
+    /// The tick it was evaluated at (0 unless the monitor joined late).
+    pub tick: u64,
+    /// Whether every pair starts inside its safety circle.
+    pub initial_holds: bool,
+    /// Smallest margin over pairs.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub min_margin: f64,
+    /// Pairs that fail, `(i, j, margin)`, the target as index `n_agents`.
+    #[serde(deserialize_with = "triples_nan_if_null")]
+    pub failing_pairs: Vec<(usize, usize, f64)>,
+    /// `K_c (s_o min |c_iN| - (r + r_t))`.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub target_speed_bound: f64,
+}
+
+/// The tolerance of each check of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Tolerances {
+    /// Relative error of `s_o` against its prediction.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub scale_rel: f64,
+    /// Error of `alpha_o` against its prediction, rad.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub angle_rad: f64,
+    /// One-tick centroid residual, length.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub centroid: f64,
+    /// Relative error of `gamma_minus` against `(1 - a r)^(2k)` (exact mode only).
+    #[serde(deserialize_with = "nan_if_null")]
+    pub formation_rel: f64,
+    /// Allowed `gamma_minus(end) / gamma_minus(0)` (decay mode).
+    #[serde(deserialize_with = "nan_if_null")]
+    pub formation_ratio: f64,
+    /// Absolute floor of `gamma_minus` that counts as converged (noise floor).
+    #[serde(deserialize_with = "nan_if_null")]
+    pub formation_floor: f64,
+    /// Whether gamma_minus is checked against its exact law (`fixed`, lockstep, no noise).
+    pub formation_exact: bool,
+    /// Relative error of an agent's own `s_o` against the truth's times its scale.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub agreement_rel: f64,
+    /// Error of an agent's own `alpha_o` against the truth's plus its frame rotation, rad.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub agreement_rad: f64,
+    /// Relative formation error `sqrt(gamma_minus / (s_o^2 sum_ij |c_i - c_j|^2))` under
+    /// which the formation counts as re-converged after a fault.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub converged_error: f64,
+}
+
+/// A declared fault as the monitor followed it: when the motion was back inside the theory
+/// and when the formation (or, after a target jump, the tracking) had re-converged.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FaultReport {
+    /// Index in `[[faults]]`.
+    pub index: usize,
+    /// Kind, as in the config (`freeze`, `router-restart`, ...).
+    pub kind: String,
+    /// Agents hit.
+    pub agents: Vec<usize>,
+    /// Declared window, ticks `[start, end)`.
+    pub start_tick: u64,
+    /// End of the declared window.
+    pub end_tick: u64,
+    /// Whether the liveness checks are suspended while it lasts.
+    pub suspends_checks: bool,
+    /// First tick at or after the end at which every agent's command was applied again
+    /// (the checks resume from the next step).
+    pub recovered_tick: Option<u64>,
+    /// First tick at or after recovery at which the relative formation error was back
+    /// under `converged_error` (target jump: the centroid back near the target).
+    pub reconverged_tick: Option<u64>,
+    /// `(reconverged_tick - end_tick) dt`: re-convergence time after the fault ended (after
+    /// the jump, for a target jump), s.
+    pub reconvergence_secs: Option<f64>,
+    /// Largest relative formation error `sqrt(gamma_minus / (s_o^2 sum_ij |c_i - c_j|^2))`
+    /// from the start until re-convergence.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub peak_formation_error: f64,
+    /// Commands not applied (missed, dropped, frozen) from the start until recovery, in
+    /// the ticks the monitor saw.
+    pub commands_lost: u64,
+    /// Ticks from the start until recovery that never reached the monitor (a router
+    /// outage cut it off): their commands are not in `commands_lost` (the world counts
+    /// them, `world.json`).
+    pub ticks_not_seen: u64,
+    /// The fault was over before the monitor's first tick (it joined late): nothing of it
+    /// was seen.
+    pub before_monitor: bool,
+}
+
+/// Transport health (`report.json` `transport`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Transport {
+    /// Ticks the world reported each agent's command missing.
+    pub missed_per_agent: Vec<u64>,
+    /// Ticks with at least one missed command.
+    pub ticks_with_missed: u64,
+    /// Commands the world rejected (its newest count).
+    pub rejected_commands: u64,
+    /// Messages the monitor rejected (not sealed by this run, invalid, or not newer than
+    /// the last of their kind); 0 in a replay, which hears only what was let in.
+    pub rejected_by_monitor: u64,
+    /// The same, per topic.
+    pub rejected_by_monitor_per_topic: Rejected,
+    /// Telemetry messages received from each agent.
+    pub telemetry_per_agent: Vec<u64>,
+    /// Observations each agent itself rejected (its newest count).
+    pub rejected_observations_per_agent: Vec<u64>,
+    /// Telemetry that could not be matched with the truth of its tick (too old).
+    pub telemetry_unmatched: u64,
+    /// Ticks the monitor expected but did not see (gaps in the tick sequence).
+    pub ticks_missing: u64,
+    /// Per agent.
+    pub agents: Vec<AgentHealth>,
+}
+
+/// Messages rejected by the monitor, per topic.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Rejected {
+    /// On `state`.
+    pub state: u64,
+    /// On `telemetry/<k>`.
+    pub telemetry: u64,
+    /// On `obs/<k>` (heard for the recording).
+    pub obs: u64,
+    /// On `cmd/<k>` (heard for the recording).
+    pub cmd: u64,
+    /// Waiting for the run's key when the buffer was full.
+    pub before_join: u64,
+}
+
+impl Rejected {
+    /// All of them.
+    pub fn total(&self) -> u64 {
+        self.state + self.telemetry + self.obs + self.cmd + self.before_join
+    }
+}
+
+/// One agent's transport health.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct AgentHealth {
+    /// Agent id.
+    pub id: usize,
+    /// Whether its liveliness token is there now (None: never seen).
+    pub alive: Option<bool>,
+    /// Telemetry messages received.
+    pub telemetry: u64,
+    /// Telemetry sequence numbers skipped (messages lost on the way).
+    pub seq_gaps: u64,
+    /// Telemetry messages with a sequence number not above the last (duplicates, reordering,
+    /// or a restarted agent counting from 0 again).
+    pub seq_repeats: u64,
+    /// Observations the agent itself rejected (its newest count).
+    pub rejected_observations: u64,
+    /// Observations it had no command for (degenerate configuration).
+    pub degenerate: u64,
+    /// Ticks the world reported its command missing.
+    pub missed_commands: u64,
+    /// Largest age of its applied command, ticks (realtime; 0 in lockstep).
+    pub max_command_age: u64,
+    /// Mean age of its applied command, ticks.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub mean_command_age: f64,
+    /// Liveliness changes.
+    pub liveliness: Vec<LivelinessEvent>,
+}
+
+/// One appearance or disappearance of a liveliness token.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LivelinessEvent {
+    /// Seconds since the monitor started.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub at_secs: f64,
+    /// The newest tick the monitor had seen then.
+    pub tick: Option<u64>,
+    /// Appeared (true) or vanished.
+    pub present: bool,
+}
+
+/// What watching cost the monitor (`report.json` `monitor`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MonitorCost {
+    /// Live status messages published.
+    pub status_published: u64,
+    /// The same per second of wall time.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub status_hz: f64,
+    /// CPU time (user + system) the monitor used, s (none if unknown).
+    pub cpu_secs: Option<f64>,
+    /// `cpu_secs / wall_secs`.
+    pub cpu_share: Option<f64>,
+    /// Wall time, s.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub wall_secs: f64,
+}
+
+/// Read an `f64` that serde_json wrote as `null` (it was NaN or infinite) as NaN.
+pub fn nan_if_null<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+fn pairs_nan_if_null<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<(u64, f64)>, D::Error> {
+    let v = Vec::<(u64, Option<f64>)>::deserialize(d)?;
+    Ok(v.into_iter()
+        .map(|(k, x)| (k, x.unwrap_or(f64::NAN)))
+        .collect())
+}
+
+fn triples_nan_if_null<'de, D: Deserializer<'de>>(
+    d: D,
+) -> Result<Vec<(usize, usize, f64)>, D::Error> {
+    let v = Vec::<(usize, usize, Option<f64>)>::deserialize(d)?;
+    Ok(v.into_iter()
+        .map(|(i, j, x)| (i, j, x.unwrap_or(f64::NAN)))
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::Value;
+
+    /// `report.json` of a 30-tick run with a declared freeze, as the monitor wrote it
+    /// before these types existed.
+    const WRITTEN: &str = include_str!("testdata/report.json");
+
+    /// Every key the monitor writes is read, and written back with its value.
+    #[test]
+    fn a_written_report_reads_back_and_writes_the_same_json() {
+        let before: Value = serde_json::from_str(WRITTEN).unwrap();
+        let report: Report = serde_json::from_str(WRITTEN).unwrap();
+        assert_eq!(serde_json::to_value(&report).unwrap(), before);
+        assert_eq!(report.verdict, Verdict::Pass);
+        assert_eq!((report.law, report.mode), (Law::Fixed, ClockMode::Lockstep));
+        assert_eq!(report.faults[0].kind, "freeze");
+        assert!(report.invariants.iter().all(|i| i.margin_series.is_some()
+            || ["formation", "commands", "ticks"].contains(&i.name.as_str())));
+    }
+
+    /// JSON has no NaN or infinity: they are written as `null` and read back as NaN, and
+    /// what is read writes the same JSON again.
+    #[test]
+    fn non_finite_numbers_round_trip_as_null() {
+        let mut report: Report = serde_json::from_str(WRITTEN).unwrap();
+        report.invariants[0].measured = f64::NAN;
+        report.invariants[0].min_margin = f64::INFINITY;
+        report.summary.s_o_initial = Some(f64::NAN);
+        if let Some(s) = report.invariants[0].margin_series.as_mut() {
+            s.points[0].1 = f64::NEG_INFINITY;
+        }
+        let written = serde_json::to_value(&report).unwrap();
+        assert_eq!(written["invariants"][0]["measured"], Value::Null);
+        assert_eq!(
+            written["invariants"][0]["margin_series"]["points"][0][1],
+            Value::Null
+        );
+        let back: Report = serde_json::from_value(written.clone()).unwrap();
+        assert!(back.invariants[0].measured.is_nan() && back.invariants[0].min_margin.is_nan());
+        assert_eq!(back.summary.s_o_initial, None);
+        assert_eq!(serde_json::to_value(&back).unwrap(), written);
+    }
+
+    /// A replay's report has no `monitor`; readers ignore keys they do not know.
+    #[test]
+    fn optional_and_unknown_keys() {
+        let mut v: Value = serde_json::from_str(WRITTEN).unwrap();
+        v.as_object_mut().unwrap().remove("monitor");
+        v["from_a_newer_monitor"] = Value::Bool(true);
+        let report: Report = serde_json::from_value(v).unwrap();
+        assert!(report.monitor.is_none());
+        assert!(serde_json::to_value(&report)
+            .unwrap()
+            .get("monitor")
+            .is_none());
+    }
+}
