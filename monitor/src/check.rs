@@ -1,22 +1,40 @@
-//! One invariant over time: its error against a tolerance at every tick, the margin
-//! (tolerance minus error) as a time series, its minimum and when, the first violation and
-//! every violation interval, and a three-way status.
+//! One invariant over time: its value against a bound at every tick, the margin (how far
+//! inside the bound) as a time series, its minimum and when, the first violation and every
+//! violation interval, and a three-way status.
 //!
-//! Shaped after tokio-console's warnings: a check measures, keeps its own history, and
-//! renders one line for the report.
+//! Shaped after tokio-console's warnings: an invariant ([`crate::invariant`]) measures, a
+//! check keeps its history and renders it for the report.
 
-use serde::Serialize;
+use enclose_core::contracts::report::{InvariantReport, InvariantStatus, MarginSeries};
 
-/// Three-way verdict of one invariant.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Status {
-    /// Checked and within tolerance every time.
-    Holds,
-    /// Out of tolerance at least once.
-    Violated,
-    /// Never checked (the run was too short, or every tick was excused).
-    Unknown,
+/// What a measured value must stay within.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Bound {
+    /// An error: at most this. The margin is `bound - value`.
+    AtMost(f64),
+    /// A distance: at least this. The margin is `value - bound`.
+    AtLeast(f64),
+}
+
+impl Bound {
+    /// The bound itself (report.json `tolerance`).
+    pub fn value(self) -> f64 {
+        match self {
+            Bound::AtMost(b) | Bound::AtLeast(b) => b,
+        }
+    }
+}
+
+/// What an invariant found in one view.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Measured {
+    /// A value, compared with the bound (NaN counts as a violation, never as the best).
+    Value(f64),
+    /// A declared fault took the motion outside the theory: not checked, and `unknown`
+    /// until a value comes again.
+    Excused,
+    /// Nothing to compare here (no prediction for this step; not decided yet).
+    Nothing,
 }
 
 /// How many points a margin series keeps; past that, neighbours merge (keeping the smaller
@@ -25,17 +43,15 @@ const SERIES_POINTS: usize = 512;
 
 /// The margin over time, decimated to at most [`SERIES_POINTS`] points, each the smallest
 /// margin of the ticks it covers.
-#[derive(Debug, Clone, Default, Serialize)]
-pub struct MarginSeries {
-    /// Ticks per point.
-    pub ticks_per_point: u64,
-    /// `(first tick covered, smallest margin)`.
-    pub points: Vec<(u64, f64)>,
-    #[serde(skip)]
+#[derive(Debug, Clone, Default)]
+struct Decimated {
+    ticks_per_point: u64,
+    points: Vec<(u64, f64)>,
+    /// The point being filled: `(first tick, smallest margin, values)`.
     open: Option<(u64, f64, u64)>,
 }
 
-impl MarginSeries {
+impl Decimated {
     fn push(&mut self, tick: u64, margin: f64) {
         if self.ticks_per_point == 0 {
             self.ticks_per_point = 1;
@@ -63,61 +79,17 @@ impl MarginSeries {
         }
     }
 
-    /// The points, with the partly filled last one.
-    pub fn all_points(&self) -> Vec<(u64, f64)> {
-        let mut p = self.points.clone();
+    /// The series, with the partly filled last point.
+    fn series(&self) -> MarginSeries {
+        let mut points = self.points.clone();
         if let Some((start, m, _)) = self.open {
-            p.push((start, m));
+            points.push((start, m));
         }
-        p
+        MarginSeries {
+            ticks_per_point: self.ticks_per_point,
+            points,
+        }
     }
-}
-
-/// One invariant as it goes into `report.json` and the live status.
-#[derive(Debug, Clone, Serialize)]
-pub struct InvariantReport {
-    /// Short name.
-    pub name: String,
-    /// `holds`, `violated` or `unknown`.
-    pub status: Status,
-    /// `status == holds`.
-    pub holds: bool,
-    /// The worst error seen (for distances: the smallest distance).
-    pub measured: f64,
-    /// The tolerance (for distances: the smallest allowed distance).
-    pub tolerance: f64,
-    /// The newest error.
-    pub current: f64,
-    /// Smallest margin (tolerance minus error; for distances, distance minus allowed).
-    pub min_margin: f64,
-    /// Tick of the smallest margin.
-    pub min_margin_tick: Option<u64>,
-    /// What the theory predicts, in words.
-    pub prediction: String,
-    /// Tick of the worst value.
-    pub worst_tick: Option<u64>,
-    /// First tick at which it was violated.
-    pub first_violation_tick: Option<u64>,
-    /// Ticks at which it was violated.
-    pub violations: u64,
-    /// Every run of consecutive violated ticks, `[first, last]`.
-    pub violation_intervals: Vec<(u64, u64)>,
-    /// Ticks checked.
-    pub checked: u64,
-    /// Ticks not checked because a declared fault disturbed the motion.
-    pub excused: u64,
-    /// The margin over time (not in the live status).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub margin_series: Option<MarginSeries>,
-}
-
-/// Whether a larger or a smaller measured value is worse.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Sense {
-    /// An error: must stay at or below the tolerance.
-    AtMost,
-    /// A distance: must stay at or above the bound.
-    AtLeast,
 }
 
 /// One invariant's running record.
@@ -125,8 +97,7 @@ pub enum Sense {
 pub struct Check {
     name: &'static str,
     prediction: String,
-    tolerance: f64,
-    sense: Sense,
+    bound: Bound,
     worst: f64,
     worst_tick: Option<u64>,
     current: f64,
@@ -138,29 +109,19 @@ pub struct Check {
     checked: u64,
     excused: u64,
     suspended: bool,
-    series: MarginSeries,
+    series: Decimated,
 }
 
 impl Check {
-    /// An error check: `error <= tolerance`.
-    pub fn at_most(name: &'static str, prediction: String, tolerance: f64) -> Self {
-        Self::new(name, prediction, tolerance, Sense::AtMost)
-    }
-
-    /// A distance check: `distance >= bound`.
-    pub fn at_least(name: &'static str, prediction: String, bound: f64) -> Self {
-        Self::new(name, prediction, bound, Sense::AtLeast)
-    }
-
-    fn new(name: &'static str, prediction: String, tolerance: f64, sense: Sense) -> Self {
+    /// A fresh record of the invariant `name`.
+    pub fn new(name: &'static str, prediction: String, bound: Bound) -> Self {
         Self {
             name,
             prediction,
-            tolerance,
-            sense,
-            worst: match sense {
-                Sense::AtMost => 0.0,
-                Sense::AtLeast => f64::INFINITY,
+            bound,
+            worst: match bound {
+                Bound::AtMost(_) => 0.0,
+                Bound::AtLeast(_) => f64::INFINITY,
             },
             worst_tick: None,
             current: 0.0,
@@ -172,7 +133,25 @@ impl Check {
             checked: 0,
             excused: 0,
             suspended: false,
-            series: MarginSeries::default(),
+            series: Decimated::default(),
+        }
+    }
+
+    /// The check's name.
+    pub fn name(&self) -> &'static str {
+        self.name
+    }
+
+    /// Take what the invariant found at `tick`: a value resumes the check (if a fault had
+    /// suspended it) and is observed; an excuse suspends it; nothing changes nothing.
+    pub fn track(&mut self, tick: u64, measured: Measured) {
+        match measured {
+            Measured::Value(v) => {
+                self.resume();
+                self.observe(tick, v);
+            }
+            Measured::Excused => self.excuse(),
+            Measured::Nothing => {}
         }
     }
 
@@ -188,25 +167,20 @@ impl Check {
         self.suspended = false;
     }
 
-    /// The check's name.
-    pub fn name(&self) -> &'static str {
-        self.name
-    }
-
     /// Record the value at `tick`. A NaN counts as a violation, never as the best value.
     pub fn observe(&mut self, tick: u64, value: f64) {
-        let (margin, worse) = match self.sense {
-            Sense::AtMost => {
+        let (margin, worse) = match self.bound {
+            Bound::AtMost(bound) => {
                 let v = if value.is_nan() { f64::INFINITY } else { value };
-                (self.tolerance - v, v > self.worst)
+                (bound - v, v > self.worst)
             }
-            Sense::AtLeast => {
+            Bound::AtLeast(bound) => {
                 let v = if value.is_nan() {
                     f64::NEG_INFINITY
                 } else {
                     value
                 };
-                (v - self.tolerance, v < self.worst)
+                (v - bound, v < self.worst)
             }
         };
         self.checked += 1;
@@ -232,39 +206,38 @@ impl Check {
     }
 
     /// The status so far.
-    pub fn status(&self) -> Status {
+    pub fn status(&self) -> InvariantStatus {
         if self.violations > 0 {
-            Status::Violated
+            InvariantStatus::Violated
         } else if self.checked == 0 || self.suspended {
-            Status::Unknown
+            InvariantStatus::Unknown
         } else {
-            Status::Holds
+            InvariantStatus::Holds
         }
     }
 
-    /// The report; with `series`, the margin time series too.
+    /// The report; with `series`, the margin time series too. `first_violation_t` is left
+    /// to the caller, who knows `dt`.
     pub fn report(&self, series: bool) -> InvariantReport {
         let status = self.status();
         InvariantReport {
             name: self.name.to_string(),
             status,
-            holds: status == Status::Holds,
+            holds: status == InvariantStatus::Holds,
             measured: self.worst,
-            tolerance: self.tolerance,
+            tolerance: self.bound.value(),
             current: self.current,
             min_margin: self.min_margin,
             min_margin_tick: self.min_margin_tick,
             prediction: self.prediction.clone(),
             worst_tick: self.worst_tick,
             first_violation_tick: self.first_violation,
+            first_violation_t: None,
             violations: self.violations,
             violation_intervals: self.intervals.clone(),
             checked: self.checked,
             excused: self.excused,
-            margin_series: series.then(|| MarginSeries {
-                points: self.series.all_points(),
-                ..self.series.clone()
-            }),
+            margin_series: series.then(|| self.series.series()),
         }
     }
 }
@@ -275,8 +248,8 @@ mod tests {
 
     #[test]
     fn intervals_margins_and_status() {
-        let mut c = Check::at_most("x", "small".into(), 1.0);
-        assert_eq!(c.status(), Status::Unknown);
+        let mut c = Check::new("x", "small".into(), Bound::AtMost(1.0));
+        assert_eq!(c.status(), InvariantStatus::Unknown);
         for (tick, e) in [
             (0, 0.5),
             (1, 2.0),
@@ -288,12 +261,12 @@ mod tests {
             c.observe(tick, e);
         }
         let r = c.report(true);
-        assert_eq!(r.status, Status::Violated);
+        assert_eq!(r.status, InvariantStatus::Violated);
         assert_eq!(r.violation_intervals, vec![(1, 2), (4, 5)]);
         assert_eq!(r.first_violation_tick, Some(1));
         assert_eq!(r.min_margin, f64::NEG_INFINITY);
         assert_eq!(r.violations, 4);
-        let mut d = Check::at_least("dist", "apart".into(), 0.1);
+        let mut d = Check::new("dist", "apart".into(), Bound::AtLeast(0.1));
         d.observe(0, 1.0);
         d.observe(1, 0.4);
         let r = d.report(false);
@@ -306,8 +279,26 @@ mod tests {
     }
 
     #[test]
+    fn an_excuse_suspends_until_a_value_comes() {
+        let mut c = Check::new("x", String::new(), Bound::AtMost(1.0));
+        c.track(0, Measured::Value(0.5));
+        c.track(1, Measured::Excused);
+        assert_eq!(
+            (c.status(), c.report(false).excused),
+            (InvariantStatus::Unknown, 1)
+        );
+        c.track(2, Measured::Nothing);
+        assert_eq!(c.status(), InvariantStatus::Unknown);
+        c.track(3, Measured::Value(0.5));
+        assert_eq!(
+            (c.status(), c.report(false).checked),
+            (InvariantStatus::Holds, 2)
+        );
+    }
+
+    #[test]
     fn long_series_are_decimated_keeping_minima() {
-        let mut c = Check::at_most("x", String::new(), 10.0);
+        let mut c = Check::new("x", String::new(), Bound::AtMost(10.0));
         for tick in 0..10_000u64 {
             c.observe(tick, if tick == 7_777 { 9.5 } else { 1.0 });
         }

@@ -1,67 +1,30 @@
 //! Transport health: per agent, what arrived, what went missing, how old the commands were,
-//! and when its liveliness token came and went.
+//! and when its liveliness token came and went (report.json `transport`).
 
-use serde::Serialize;
-
+use enclose_core::contracts::report::{AgentHealth, LivelinessEvent, Rejected};
 use enclose_core::wire::{NodeId, State, Telemetry};
 
-/// One appearance or disappearance of a liveliness token.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct LivelinessEvent {
-    /// Seconds since the monitor started.
-    pub at_secs: f64,
-    /// The newest tick the monitor had seen then.
-    pub tick: Option<u64>,
-    /// Appeared (true) or vanished.
-    pub present: bool,
-}
-
-/// One agent's health.
-#[derive(Debug, Clone, Default, Serialize)]
-pub struct AgentHealth {
-    /// Agent id.
-    pub id: usize,
-    /// Whether its liveliness token is there now (None: never seen).
-    pub alive: Option<bool>,
-    /// Telemetry messages received.
-    pub telemetry: u64,
-    /// Telemetry sequence numbers skipped (messages lost on the way).
-    pub seq_gaps: u64,
-    /// Telemetry messages with a sequence number not above the last (duplicates, reordering,
-    /// or a restarted agent counting from 0 again).
-    pub seq_repeats: u64,
-    /// Observations the agent itself rejected (its newest count).
-    pub rejected_observations: u64,
-    /// Observations it had no command for (degenerate configuration).
-    pub degenerate: u64,
-    /// Ticks the world reported its command missing.
-    pub missed_commands: u64,
-    /// Largest age of its applied command, ticks (realtime; 0 in lockstep).
-    pub max_command_age: u64,
-    /// Mean age of its applied command, ticks.
-    pub mean_command_age: f64,
-    /// Liveliness changes.
-    pub liveliness: Vec<LivelinessEvent>,
-    #[serde(skip)]
+/// What counting one agent's health needs beyond what it reports.
+#[derive(Debug, Clone, Copy, Default)]
+struct Counters {
     last_seq: Option<u64>,
-    #[serde(skip)]
     age_sum: u64,
-    #[serde(skip)]
     age_count: u64,
 }
 
 /// Every agent's health, plus the run-wide counters.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone)]
 pub struct Health {
     /// Per agent.
     pub agents: Vec<AgentHealth>,
+    counters: Vec<Counters>,
     /// Commands the world rejected (its newest count).
     pub world_rejected_commands: u64,
     /// Messages the monitor itself rejected (not sealed by this run, invalid, or not newer
     /// than the last of their kind).
     pub rejected_by_monitor: u64,
     /// The same, per topic.
-    pub monitor_rejected: crate::intake::Rejected,
+    pub monitor_rejected: Rejected,
     /// Ticks with at least one missed command.
     pub ticks_with_missed: u64,
     /// Telemetry that could not be matched with the truth of its tick (too old).
@@ -78,9 +41,10 @@ impl Health {
                     ..Default::default()
                 })
                 .collect(),
+            counters: vec![Counters::default(); n],
             world_rejected_commands: 0,
             rejected_by_monitor: 0,
-            monitor_rejected: Default::default(),
+            monitor_rejected: Rejected::default(),
             ticks_with_missed: 0,
             telemetry_unmatched: 0,
         }
@@ -94,11 +58,16 @@ impl Health {
         if !s.missed.is_empty() {
             self.ticks_with_missed += 1;
         }
-        for (a, &age) in self.agents.iter_mut().zip(&s.command_age) {
+        for ((a, c), &age) in self
+            .agents
+            .iter_mut()
+            .zip(&mut self.counters)
+            .zip(&s.command_age)
+        {
             a.max_command_age = a.max_command_age.max(age);
-            a.age_sum += age;
-            a.age_count += 1;
-            a.mean_command_age = a.age_sum as f64 / a.age_count as f64;
+            c.age_sum += age;
+            c.age_count += 1;
+            a.mean_command_age = c.age_sum as f64 / c.age_count as f64;
         }
         self.world_rejected_commands = s.rejected;
     }
@@ -108,16 +77,19 @@ impl Health {
         let NodeId::Agent(k) = t.header.sender else {
             return;
         };
-        let Some(a) = self.agents.get_mut(k as usize) else {
+        let (Some(a), Some(c)) = (
+            self.agents.get_mut(k as usize),
+            self.counters.get_mut(k as usize),
+        ) else {
             return;
         };
         a.telemetry += 1;
-        match a.last_seq {
+        match c.last_seq {
             Some(last) if t.header.seq > last + 1 => a.seq_gaps += t.header.seq - last - 1,
             Some(last) if t.header.seq <= last => a.seq_repeats += 1,
             _ => {}
         }
-        a.last_seq = Some(t.header.seq);
+        c.last_seq = Some(t.header.seq);
         a.rejected_observations = t.rejected;
         a.degenerate = t.degenerate;
     }
@@ -136,12 +108,17 @@ impl Health {
         }
     }
 
+    /// What the monitor's intake rejected so far.
+    pub fn rejected(&mut self, rejected: Rejected) {
+        self.rejected_by_monitor = rejected.total();
+        self.monitor_rejected = rejected;
+    }
+
     /// Missed commands over all agents.
     pub fn missed_total(&self) -> u64 {
         self.agents.iter().map(|a| a.missed_commands).sum()
     }
 }
-
 #[cfg(test)]
 mod tests {
     use super::*;

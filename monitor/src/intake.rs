@@ -12,11 +12,11 @@ use std::collections::BTreeMap;
 use std::sync::mpsc::Sender;
 use std::sync::Mutex;
 
+pub use enclose_core::contracts::report::Rejected;
 use enclose_core::keys::{Keys, Topic};
 use enclose_core::wire::{
     self, Command, Fresh, Limits, Newest, NodeId, Observation, RunKey, State, Telemetry,
 };
-use serde::Serialize;
 
 /// How many messages may wait for the run's key; more are rejected.
 pub const EARLY_LIMIT: usize = 4096;
@@ -30,28 +30,6 @@ pub enum Heard {
     Telemetry(Telemetry),
     /// A genuine observation or command, for the recording only: its key and bytes.
     Wire(String, Vec<u8>),
-}
-
-/// Messages rejected by the monitor, per topic.
-#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
-pub struct Rejected {
-    /// On `state`.
-    pub state: u64,
-    /// On `telemetry/<k>`.
-    pub telemetry: u64,
-    /// On `obs/<k>` (heard for the recording).
-    pub obs: u64,
-    /// On `cmd/<k>` (heard for the recording).
-    pub cmd: u64,
-    /// Waiting for the run's key when the buffer was full.
-    pub before_join: u64,
-}
-
-impl Rejected {
-    /// All of them.
-    pub fn total(&self) -> u64 {
-        self.state + self.telemetry + self.obs + self.cmd + self.before_join
-    }
 }
 
 struct Gate {

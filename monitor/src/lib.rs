@@ -6,13 +6,17 @@
 //!
 //! It is never waited for per tick: it subscribes, and the world only waits for it to be
 //! there at start (and to finish its report at the end).
+//!
 
 pub mod analysis;
 pub mod check;
 pub mod health;
 pub mod intake;
+pub mod invariant;
+pub mod markdown;
 mod outcome;
 pub mod plots;
+pub mod predict;
 pub mod recording;
 pub mod replay;
 pub mod report;

@@ -82,8 +82,8 @@ pub fn replay(recording: &Path, out: &Path) -> Result<Outcome> {
     }
     csv.flush()?;
     analyzer.mark_ended();
-    let pass = write_outputs(&analyzer, &swarm, &toml, out, 0.0, None)?;
-    Ok(if pass { Outcome::Pass } else { Outcome::Fail })
+    let verdict = write_outputs(&analyzer, &swarm, &toml, out, 0.0, None)?;
+    Ok(Outcome::of(verdict))
 }
 
 /// A recorded wire message: JSON, validated as the live monitor validated it.

@@ -6,6 +6,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use enclose_core::config::{default_run_dir, Record};
+use enclose_core::contracts::report::{InvariantStatus, MonitorCost, Verdict};
 use enclose_core::keys::{Keys, Role};
 use enclose_core::session::{join_run, watch_world, DefaultRole, Joined};
 use enclose_core::wire::NodeId;
@@ -15,7 +16,6 @@ use zenoh::sample::SampleKind;
 use zenoh::Wait;
 
 use crate::analysis::Analyzer;
-use crate::check::Status;
 use crate::intake::{Heard, Intake};
 use crate::recording::{LivelinessRecord, Recorder};
 use crate::report::{status, write_outputs};
@@ -28,6 +28,16 @@ pub enum Outcome {
     Pass,
     /// Something did not hold, or the run ended before its last tick.
     Fail,
+}
+
+impl Outcome {
+    /// The outcome of a verdict.
+    pub fn of(verdict: Verdict) -> Self {
+        match verdict {
+            Verdict::Pass => Outcome::Pass,
+            Verdict::Fail => Outcome::Fail,
+        }
+    }
 }
 
 // Most events are `Heard`: the small ones gain nothing from boxing the large one.
@@ -57,7 +67,7 @@ fn progress_line(analyzer: &Analyzer, elapsed_secs: f64) -> Option<String> {
     let violated: Vec<String> = analyzer
         .invariants(false)
         .into_iter()
-        .filter(|i| i.status == Status::Violated)
+        .filter(|i| i.status == InvariantStatus::Violated)
         .map(|i| i.name)
         .collect();
     Some(format!(
@@ -108,8 +118,7 @@ impl Watch {
     /// Bring the monitor's own rejection counts up to date.
     fn count_rejected(&mut self) {
         let rejected = self.intake.rejected();
-        self.analyzer.health.rejected_by_monitor = rejected.total();
-        self.analyzer.health.monitor_rejected = rejected;
+        self.analyzer.health.rejected(rejected);
     }
 
     /// Take one event; true once the last tick has been seen.
@@ -317,16 +326,16 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
             let every = status_every.expect("a status period exists when a status deadline does");
             next_status = Some(now + every);
             watch.count_rejected();
-            let json = status(
+            let now = status(
                 &watch.analyzer,
                 &args.swarm,
                 started.elapsed().as_secs_f64(),
             );
             statuses += 1;
-            if let Err(e) = status_pub.put(json.to_string()).wait() {
+            if let Err(e) = status_pub.put(serde_json::to_string(&now)?).wait() {
                 tracing::debug!("publishing the status: {e}");
             }
-            watch.record(&keys.monitor_status(), &json)?;
+            watch.record(&keys.monitor_status(), &now)?;
         }
         if now >= next_progress {
             next_progress = now + progress_every;
@@ -347,7 +356,7 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
     // One last status, so a follower sees the end: never dropped.
     let last_status = status(&analyzer, &args.swarm, started.elapsed().as_secs_f64());
     if let Err(e) = session
-        .put(keys.monitor_status(), last_status.to_string())
+        .put(keys.monitor_status(), serde_json::to_string(&last_status)?)
         .encoding(Encoding::APPLICATION_JSON)
         .congestion_control(CongestionControl::Block)
         .wait()
@@ -357,15 +366,15 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
     let invariants = analyzer.invariants(false);
     let wall = started.elapsed().as_secs_f64();
     let cpu_secs = own_cpu_secs();
-    let monitor = serde_json::json!({
-        "status_published": statuses,
-        "status_hz": statuses as f64 / wall.max(1e-9),
-        "cpu_secs": cpu_secs,
-        "cpu_share": cpu_secs.map(|c| c / wall.max(1e-9)),
-        "wall_secs": wall,
-    });
+    let monitor = MonitorCost {
+        status_published: statuses,
+        status_hz: statuses as f64 / wall.max(1e-9),
+        cpu_secs,
+        cpu_share: cpu_secs.map(|c| c / wall.max(1e-9)),
+        wall_secs: wall,
+    };
     tracing::info!(statuses, status_hz = format!("{:.1}", statuses as f64 / wall.max(1e-9)), cpu_secs = ?cpu_secs, "monitor done");
-    let pass = write_outputs(
+    let verdict = write_outputs(
         &analyzer,
         &args.swarm,
         &manifest.config_toml,
@@ -389,7 +398,7 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
         .collect();
     progress(&format!(
         "verdict: {}  ticks {}{}  report {}",
-        if pass { "PASS" } else { "FAIL" },
+        verdict.shout(),
         analyzer.ticks,
         if failed.is_empty() {
             String::new()
@@ -405,5 +414,5 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
     if let Err(e) = session.close().wait() {
         tracing::debug!("closing the session: {e}");
     }
-    Ok(if pass { Outcome::Pass } else { Outcome::Fail })
+    Ok(Outcome::of(verdict))
 }

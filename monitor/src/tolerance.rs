@@ -21,34 +21,8 @@
 //! shows as a violation.
 
 use enclose_core::config::{ClockMode, Config};
+use enclose_core::contracts::report::Tolerances;
 use enclose_core::sensing::ScaleSpec;
-use serde::Serialize;
-
-/// The tolerance of each check.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Tolerances {
-    /// Relative error of `s_o` against its prediction.
-    pub scale_rel: f64,
-    /// Error of `alpha_o` against its prediction, rad.
-    pub angle_rad: f64,
-    /// One-tick centroid residual, length.
-    pub centroid: f64,
-    /// Relative error of `gamma_minus` against `(1 - a r)^(2k)` (exact mode only).
-    pub formation_rel: f64,
-    /// Allowed `gamma_minus(end) / gamma_minus(0)` (decay mode).
-    pub formation_ratio: f64,
-    /// Absolute floor of `gamma_minus` that counts as converged (noise floor).
-    pub formation_floor: f64,
-    /// Whether gamma_minus is checked against its exact law (`fixed`, lockstep, no noise).
-    pub formation_exact: bool,
-    /// Relative error of an agent's own `s_o` against the truth's times its scale.
-    pub agreement_rel: f64,
-    /// Error of an agent's own `alpha_o` against the truth's plus its frame rotation, rad.
-    pub agreement_rad: f64,
-    /// Relative formation error `sqrt(gamma_minus / (s_o^2 sum_ij |c_i - c_j|^2))` under
-    /// which the formation counts as re-converged after a fault.
-    pub converged_error: f64,
-}
 
 /// Smallest measurement scale the run can have, for converting sensed noise to world units.
 fn min_scale(config: &Config) -> f64 {
@@ -59,68 +33,65 @@ fn min_scale(config: &Config) -> f64 {
     }
 }
 
-impl Tolerances {
-    /// Defaults for a run, given its initial `s_o` and gain ratio, then the overrides.
-    pub fn for_run(config: &Config, s_o: f64, gain_ratio: f64) -> Self {
-        let a = config.controller.gain_per_sec() * config.clock.dt_secs;
-        let n = config.n_agents() as f64;
-        let c_s = config.pattern.c_s();
-        let sigma_w = config.sensing.noise_std / min_scale(config);
-        let kick = a * gain_ratio * sigma_w;
-        let steps = config.clock.steps as f64;
-        let size = s_o * (c_s / (2.0 * (n + 1.0))).sqrt();
-        let realtime = config.clock.mode == ClockMode::Realtime;
-        let base = 1e-9;
-        // One agent's estimate of s_o from noisy measurements: P has noise sigma sqrt(2N c_s).
-        let estimate = 12.0 * sigma_w * (2.0 * (n + 1.0) / c_s).sqrt() / s_o.max(f64::MIN_POSITIVE);
-        // With normalising, the agreed pair's own noise rescales the whole estimate.
-        let pair = config.normalise.map_or(0.0, |[i, j]| {
-            let c_ij = (config.pattern.offset(i) - config.pattern.offset(j)).norm();
-            8.0 * std::f64::consts::SQRT_2 * sigma_w / (s_o * c_ij).max(f64::MIN_POSITIVE)
-        });
-        let estimate = estimate + pair;
-        let walk =
-            8.0 * steps.sqrt() * kick * (2.0 * (n + 1.0) / c_s).sqrt() / s_o.max(f64::MIN_POSITIVE);
-        let mut t = Tolerances {
-            scale_rel: base + walk,
-            angle_rad: base + walk,
-            centroid: base * (1.0 + size) + 8.0 * kick,
-            formation_rel: 1e-6,
-            formation_ratio: (-config.controller.gain_per_sec() * steps * config.clock.dt_secs)
-                .exp()
-                .max(1e-12),
-            formation_floor: 1e-18 * s_o * s_o * c_s
-                + 5.0 * n * n * a * gain_ratio * sigma_w * sigma_w,
-            formation_exact: !realtime
-                && sigma_w == 0.0
-                && config.controller.law() == enclose_core::control::Law::Fixed,
-            agreement_rel: base + estimate,
-            agreement_rad: base + estimate,
-            converged_error: 0.01,
-        };
-        // With noise the formation settles at its floor, not at zero: 3 times above it.
-        let gm_scale = 2.0 * n * c_s / (2.0 * (n + 1.0)) * s_o * s_o;
-        if gm_scale > 0.0 {
-            t.converged_error = t
-                .converged_error
-                .max(3.0 * (t.formation_floor / gm_scale).sqrt());
-        }
-        let m = &config.monitor;
-        if let Some(v) = m.scale_tolerance {
-            t.scale_rel = v;
-        }
-        if let Some(v) = m.angle_tolerance {
-            t.angle_rad = v;
-        }
-        if let Some(v) = m.centroid_tolerance {
-            t.centroid = v;
-        }
-        if let Some(v) = m.formation_ratio {
-            t.formation_ratio = v;
-        }
-        if let Some(v) = m.converged_error {
-            t.converged_error = v;
-        }
-        t
+/// Defaults for a run, given its initial `s_o` and gain ratio, then the overrides.
+pub fn for_run(config: &Config, s_o: f64, gain_ratio: f64) -> Tolerances {
+    let a = config.controller.gain_per_sec() * config.clock.dt_secs;
+    let n = config.n_agents() as f64;
+    let c_s = config.pattern.c_s();
+    let sigma_w = config.sensing.noise_std / min_scale(config);
+    let kick = a * gain_ratio * sigma_w;
+    let steps = config.clock.steps as f64;
+    let size = s_o * (c_s / (2.0 * (n + 1.0))).sqrt();
+    let realtime = config.clock.mode == ClockMode::Realtime;
+    let base = 1e-9;
+    // One agent's estimate of s_o from noisy measurements: P has noise sigma sqrt(2N c_s).
+    let estimate = 12.0 * sigma_w * (2.0 * (n + 1.0) / c_s).sqrt() / s_o.max(f64::MIN_POSITIVE);
+    // With normalising, the agreed pair's own noise rescales the whole estimate.
+    let pair = config.normalise.map_or(0.0, |[i, j]| {
+        let c_ij = (config.pattern.offset(i) - config.pattern.offset(j)).norm();
+        8.0 * std::f64::consts::SQRT_2 * sigma_w / (s_o * c_ij).max(f64::MIN_POSITIVE)
+    });
+    let estimate = estimate + pair;
+    let walk =
+        8.0 * steps.sqrt() * kick * (2.0 * (n + 1.0) / c_s).sqrt() / s_o.max(f64::MIN_POSITIVE);
+    let mut t = Tolerances {
+        scale_rel: base + walk,
+        angle_rad: base + walk,
+        centroid: base * (1.0 + size) + 8.0 * kick,
+        formation_rel: 1e-6,
+        formation_ratio: (-config.controller.gain_per_sec() * steps * config.clock.dt_secs)
+            .exp()
+            .max(1e-12),
+        formation_floor: 1e-18 * s_o * s_o * c_s + 5.0 * n * n * a * gain_ratio * sigma_w * sigma_w,
+        formation_exact: !realtime
+            && sigma_w == 0.0
+            && config.controller.law() == enclose_core::control::Law::Fixed,
+        agreement_rel: base + estimate,
+        agreement_rad: base + estimate,
+        converged_error: 0.01,
+    };
+    // With noise the formation settles at its floor, not at zero: 3 times above it.
+    let gm_scale = 2.0 * n * c_s / (2.0 * (n + 1.0)) * s_o * s_o;
+    if gm_scale > 0.0 {
+        t.converged_error = t
+            .converged_error
+            .max(3.0 * (t.formation_floor / gm_scale).sqrt());
     }
+    let m = &config.monitor;
+    if let Some(v) = m.scale_tolerance {
+        t.scale_rel = v;
+    }
+    if let Some(v) = m.angle_tolerance {
+        t.angle_rad = v;
+    }
+    if let Some(v) = m.centroid_tolerance {
+        t.centroid = v;
+    }
+    if let Some(v) = m.formation_ratio {
+        t.formation_ratio = v;
+    }
+    if let Some(v) = m.converged_error {
+        t.converged_error = v;
+    }
+    t
 }

@@ -1,0 +1,254 @@
+//! The invariants of a run, one type each: a name, the sentence of what the theory predicts
+//! (report.md prints it), a bound, and `measure`, which reads one view and says what it
+//! found. [`crate::check::Check`] keeps each one's record over time (worst value, margins,
+//! violation intervals, status). The shape is tokio-console's `Warn<T>` (a small trait, one
+//! rule a dozen lines, a wrapper that tracks it).
+//!
+//! An invariant looks at one of three views:
+//!
+//! - [`TickView`], every tick of truth: the motion against the law's prediction of the step
+//!   into it ([`motion`]), the distances ([`safety`]);
+//! - [`EstimateView`], every agent telemetry matched with the truth of its tick: the agents'
+//!   own estimates ([`agreement`]);
+//! - [`RunView`], the run so far, judged whenever a report is made: what is only known over
+//!   the whole run ([`liveness`], and the formation's decay).
+//!
+//! Which invariants a run has is chosen from its config ([`for_run`]): what its law promises
+//! ([`promises`]), then what every run promises (no collisions; every command and every tick
+//! arrives). A new law adds its invariants as one type each and a line in [`promises`]; a law
+//! that promises nothing is still checked for collisions and liveness, and its gamma and
+//! gamma_minus are still measured (trajectory.csv, the summary, the plots).
+
+pub mod agreement;
+pub mod liveness;
+pub mod motion;
+pub mod safety;
+
+use enclose_core::config::Config;
+use enclose_core::contracts::report::{Closest, InvariantReport, Tolerances};
+use enclose_core::control::Law;
+use enclose_core::Vec2;
+use nalgebra::Complex;
+
+use crate::analysis::TickRecord;
+use crate::check::Check;
+pub use crate::check::{Bound, Measured};
+
+/// One invariant of the theory, measured on views of type `V`.
+pub trait Invariant<V>: std::fmt::Debug + Send {
+    /// Short name, as in report.json (`scale`, `agent-collisions`, ...).
+    fn name(&self) -> &'static str;
+    /// What the theory predicts, one sentence.
+    fn prediction(&self) -> String;
+    /// What the measured value must stay within.
+    fn bound(&self) -> Bound;
+    /// What this view shows.
+    fn measure(&self, view: &V) -> Measured;
+}
+
+/// One tick of truth, as the invariants see it.
+#[derive(Debug, Clone, Copy)]
+pub struct TickView<'a> {
+    /// The tick.
+    pub tick: u64,
+    /// What the monitor derived from it (positions, `s_o`, `alpha_o`, gamma, gamma_minus).
+    pub record: &'a TickRecord,
+    /// `z = P + i P_perp` (eq. 8), `|z| = s_o c_s` (eq. 11).
+    pub z: Complex<f64>,
+    /// The agents' centroid.
+    pub centroid: Vec2,
+    /// The two agents closest to each other (none with fewer than two agents).
+    pub closest_agents: Option<Closest>,
+    /// The agent closest to the target.
+    pub closest_target: Option<Closest>,
+    /// The step into this tick, against the law.
+    pub step: &'a Step,
+}
+
+/// The step from the previous tick into this one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Step {
+    /// The first tick seen, or the first after a gap: the predictions start again here.
+    Anchored,
+    /// A declared fault took the previous tick outside the theory: no prediction.
+    Disturbed,
+    /// A command answered a tick older than the history kept: not predicted.
+    Unpredicted,
+    /// The law's prediction, from the truth of the ticks each agent acted on.
+    Predicted(Prediction),
+}
+
+/// What the law predicts of one step (`enclose_core::closed_loop::law_step`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Prediction {
+    /// `z` minus its prediction, summed over the steps since the predictions were anchored:
+    /// its part along `z` is the relative error of `s_o`, its part across `z` the error of
+    /// `alpha_o` (Lemma 5.1, 5.2).
+    pub z_drift: Complex<f64>,
+    /// The centroid at the previous tick.
+    pub previous_centroid: Vec2,
+    /// The target at the previous tick.
+    pub previous_target: Vec2,
+    /// The law's change of the centroid over the step (Theorem 5.4).
+    pub dcentroid: Vec2,
+    /// gamma_minus as the law predicts it, `(1 - K_c dt r)^2` per tick from the anchor.
+    pub gamma_minus: f64,
+}
+
+/// One agent's own estimate of the optimal similarity (its telemetry), with the truth of
+/// the tick it was computed at.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EstimateView {
+    /// The tick of the estimate.
+    pub tick: u64,
+    /// The agent's `s_o`, in its own scale.
+    pub s_o: f64,
+    /// The agent's `alpha_o`, in its own frame, rad.
+    pub alpha_o: f64,
+    /// The truth's `s_o` at that tick.
+    pub true_s_o: f64,
+    /// The truth's `alpha_o` at that tick, rad.
+    pub true_alpha_o: f64,
+    /// The agent's effective measurement scale at that tick (after any normalising).
+    pub agent_scale: f64,
+    /// The agent's frame rotation `theta_k`, rad.
+    pub frame_rad: f64,
+    /// A declared fault took the motion outside the theory at that tick.
+    pub disturbed: bool,
+}
+
+/// The run so far, for what is judged over the whole run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunView {
+    /// The newest tick seen.
+    pub last_tick: u64,
+    /// gamma_minus at the newest tick.
+    pub last_gamma_minus: f64,
+    /// The run is over for the monitor (the last tick seen, or the world gone).
+    pub finished: bool,
+    /// The last tick of the run was seen.
+    pub complete: bool,
+    /// A declared fault that suspends the checks never recovered.
+    pub unresolved_fault: bool,
+    /// Commands not applied at ticks no declared fault explains.
+    pub commands_missed: u64,
+    /// Ticks the monitor expected but did not see.
+    pub ticks_missing: u64,
+}
+
+/// A fresh record for `rule`.
+fn check_of<V>(rule: &(impl Invariant<V> + ?Sized)) -> Check {
+    Check::new(rule.name(), rule.prediction(), rule.bound())
+}
+
+/// A rule measured every tick.
+type TickRule = Box<dyn for<'v> Invariant<TickView<'v>>>;
+
+/// One invariant of the run with its record.
+#[derive(Debug)]
+enum Entry {
+    /// Measured every tick.
+    Tick(TickRule, Check),
+    /// Measured on every agent estimate.
+    Estimate(Box<dyn Invariant<EstimateView>>, Check),
+    /// Judged over the run whenever a report is made.
+    Run(Box<dyn Invariant<RunView>>),
+}
+
+/// The invariants of one run, in the order they are reported.
+#[derive(Debug, Default)]
+pub struct Invariants {
+    entries: Vec<Entry>,
+}
+
+impl Invariants {
+    /// Add a rule measured every tick.
+    pub fn every_tick(mut self, rule: impl for<'v> Invariant<TickView<'v>> + 'static) -> Self {
+        let check = check_of(&rule);
+        self.entries.push(Entry::Tick(Box::new(rule), check));
+        self
+    }
+
+    /// Add a rule measured on every agent estimate.
+    pub fn every_estimate(mut self, rule: impl Invariant<EstimateView> + 'static) -> Self {
+        let check = check_of(&rule);
+        self.entries.push(Entry::Estimate(Box::new(rule), check));
+        self
+    }
+
+    /// Add a rule judged over the run.
+    pub fn over_the_run(mut self, rule: impl Invariant<RunView> + 'static) -> Self {
+        self.entries.push(Entry::Run(Box::new(rule)));
+        self
+    }
+
+    /// These, then `more`.
+    pub fn then(mut self, more: Invariants) -> Self {
+        self.entries.extend(more.entries);
+        self
+    }
+
+    /// Measure one tick.
+    pub fn tick(&mut self, view: &TickView<'_>) {
+        for e in &mut self.entries {
+            if let Entry::Tick(rule, check) = e {
+                check.track(view.tick, rule.measure(view));
+            }
+        }
+    }
+
+    /// Measure one agent's estimate.
+    pub fn estimate(&mut self, view: &EstimateView) {
+        for e in &mut self.entries {
+            if let Entry::Estimate(rule, check) = e {
+                check.track(view.tick, rule.measure(view));
+            }
+        }
+    }
+
+    /// Every invariant's report; with `series`, the margin over time of those measured
+    /// tick by tick (those judged over the run have none).
+    pub fn reports(&self, run: &RunView, series: bool) -> Vec<InvariantReport> {
+        self.entries
+            .iter()
+            .map(|e| match e {
+                Entry::Tick(_, check) | Entry::Estimate(_, check) => check.report(series),
+                Entry::Run(rule) => {
+                    let mut check = check_of(rule.as_ref());
+                    check.track(run.last_tick, rule.measure(run));
+                    check.report(false)
+                }
+            })
+            .collect()
+    }
+}
+
+/// What a law promises beyond what every run promises: the motion of the team (reported
+/// first) and the agents' own estimates (reported after safety).
+#[derive(Debug, Default)]
+pub struct Promises {
+    /// Of the team's motion.
+    pub motion: Invariants,
+    /// Of each agent's estimates.
+    pub estimates: Invariants,
+}
+
+/// What the run's law promises, given its tolerances and its first tick.
+pub fn promises(config: &Config, tol: &Tolerances, first: &TickRecord) -> Promises {
+    match config.controller.law() {
+        // Aranda et al.: Lemma 5.1, 5.2, Theorem 5.4, the cost's decay; eq. (36), (37), (40).
+        Law::Fixed | Law::Rotating | Law::RotatingSampled => Promises {
+            motion: motion::aranda(config, tol, first),
+            estimates: agreement::aranda(tol),
+        },
+    }
+}
+
+/// Every invariant of a run, in report order.
+pub fn for_run(config: &Config, tol: &Tolerances, first: &TickRecord) -> Invariants {
+    let Promises { motion, estimates } = promises(config, tol, first);
+    motion
+        .then(safety::every_run(config))
+        .then(estimates)
+        .then(liveness::every_run(config))
+}

@@ -1,0 +1,228 @@
+//! What Aranda et al.'s laws promise of the team's motion, step by step in discrete time
+//! (DESIGN.md "Sampled control"): the optimal scale and angle move as the law says (Lemma
+//! 5.1, 5.2), the centroid tracks the target (Theorem 5.4), and the cost gamma_minus (eq. 15)
+//! shrinks by the law's factor or decays to a floor. Each is measured against the law's
+//! prediction of the step ([`Prediction`]), and excused while a declared fault takes the
+//! motion outside the theory.
+
+use enclose_core::config::Config;
+use enclose_core::contracts::report::Tolerances;
+use enclose_core::control::{Controller, Law};
+
+use super::{Bound, Invariant, Invariants, Measured, Prediction, RunView, Step, TickView};
+use crate::analysis::TickRecord;
+
+/// The motion invariants of the `fixed`, `rotating` and `rotating-sampled` laws.
+pub fn aranda(config: &Config, tol: &Tolerances, first: &TickRecord) -> Invariants {
+    let set = Invariants::default()
+        .every_tick(Scale::new(&config.controller, tol.scale_rel))
+        .every_tick(Angle::new(&config.controller, tol.angle_rad))
+        .every_tick(Centroid {
+            tolerance: tol.centroid,
+        });
+    if tol.formation_exact {
+        set.every_tick(FormationShrinks {
+            tolerance: tol.formation_rel,
+            floor: tol.formation_floor,
+        })
+    } else {
+        set.over_the_run(FormationDecays {
+            ratio: tol.formation_ratio,
+            initial: first.gamma_minus,
+            floor: tol.formation_floor,
+        })
+    }
+}
+
+/// The step's prediction, or why there is none.
+fn predicted(step: &Step) -> Result<&Prediction, Measured> {
+    match step {
+        Step::Predicted(p) => Ok(p),
+        Step::Disturbed => Err(Measured::Excused),
+        Step::Anchored | Step::Unpredicted => Err(Measured::Nothing),
+    }
+}
+
+/// `s_o` moves as the law says: constant for `fixed` (Lemma 5.1) and `rotating-sampled`,
+/// growing by `sqrt(1 + (K_c dt tan(dalpha))^2)` per tick for the printed Controller 2.
+/// Measured: the relative error of `s_o`, the drift of `z` along `z`.
+#[derive(Debug)]
+pub struct Scale {
+    prediction: String,
+    tolerance: f64,
+}
+
+impl Scale {
+    /// For the run's controller.
+    pub fn new(controller: &Controller, tolerance: f64) -> Self {
+        let p = controller.step_prediction(1.0);
+        let prediction = match controller.law() {
+            Law::Fixed => "s_o constant (Lemma 5.1)".to_string(),
+            Law::Rotating => format!(
+                "s_o grows by {:.12} per tick (the printed Controller 2, sampled; DESIGN.md)",
+                p.scale_factor
+            ),
+            Law::RotatingSampled => "s_o constant (sampled-exact Controller 2)".to_string(),
+        };
+        Self {
+            prediction,
+            tolerance,
+        }
+    }
+}
+
+impl Invariant<TickView<'_>> for Scale {
+    fn name(&self) -> &'static str {
+        "scale"
+    }
+    fn prediction(&self) -> String {
+        self.prediction.clone()
+    }
+    fn bound(&self) -> Bound {
+        Bound::AtMost(self.tolerance)
+    }
+    fn measure(&self, v: &TickView<'_>) -> Measured {
+        match predicted(v.step) {
+            Ok(p) => Measured::Value((p.z_drift * v.z.conj() / v.z.norm_sqr()).re.abs()),
+            Err(m) => m,
+        }
+    }
+}
+
+/// `alpha_o` moves as the law says: constant for `fixed` (Lemma 5.2), turning by
+/// `atan(K_c dt tan(dalpha))` per tick for the printed Controller 2 and by
+/// `K_c dt tan(dalpha)` for the sampled-exact one. Measured: the drift of `z` across `z`.
+#[derive(Debug)]
+pub struct Angle {
+    prediction: String,
+    tolerance: f64,
+}
+
+impl Angle {
+    /// For the run's controller.
+    pub fn new(controller: &Controller, tolerance: f64) -> Self {
+        let p = controller.step_prediction(1.0);
+        let prediction = match controller.law() {
+            Law::Fixed => "alpha_o constant (Lemma 5.2)".to_string(),
+            Law::Rotating => format!(
+                "alpha_o turns by atan(K_c dt tan(dalpha)) = {:.12e} rad per tick",
+                p.turn_rad
+            ),
+            Law::RotatingSampled => format!(
+                "alpha_o turns by dt K_c tan(dalpha) = {:.12e} rad per tick",
+                p.turn_rad
+            ),
+        };
+        Self {
+            prediction,
+            tolerance,
+        }
+    }
+}
+
+impl Invariant<TickView<'_>> for Angle {
+    fn name(&self) -> &'static str {
+        "angle"
+    }
+    fn prediction(&self) -> String {
+        self.prediction.clone()
+    }
+    fn bound(&self) -> Bound {
+        Bound::AtMost(self.tolerance)
+    }
+    fn measure(&self, v: &TickView<'_>) -> Measured {
+        match predicted(v.step) {
+            Ok(p) => Measured::Value((p.z_drift * v.z.conj() / v.z.norm_sqr()).im.abs()),
+            Err(m) => m,
+        }
+    }
+}
+
+/// The centroid tracks the target, `p_k+1 = p_k + K_c dt r (q_target(t_k) - p_k)` (Theorem
+/// 5.4 in discrete time). Measured: the one-tick residual.
+#[derive(Debug)]
+pub struct Centroid {
+    tolerance: f64,
+}
+
+impl Invariant<TickView<'_>> for Centroid {
+    fn name(&self) -> &'static str {
+        "centroid"
+    }
+    fn prediction(&self) -> String {
+        "p_k+1 = p_k + K_c dt r (q_target(t_k) - p_k) (Theorem 5.4)".into()
+    }
+    fn bound(&self) -> Bound {
+        Bound::AtMost(self.tolerance)
+    }
+    fn measure(&self, v: &TickView<'_>) -> Measured {
+        match predicted(v.step) {
+            Ok(p) => Measured::Value((v.centroid - p.previous_centroid - p.dcentroid).norm()),
+            Err(m) => m,
+        }
+    }
+}
+
+/// `fixed`, lockstep, noise-free: gamma_minus (eq. 15) shrinks by exactly `(1 - K_c dt r)^2`
+/// per tick. Measured: its relative error against that.
+#[derive(Debug)]
+pub struct FormationShrinks {
+    tolerance: f64,
+    /// Added to the prediction, so that a formation already at rounding level is not
+    /// judged relative to zero.
+    floor: f64,
+}
+
+impl Invariant<TickView<'_>> for FormationShrinks {
+    fn name(&self) -> &'static str {
+        "formation"
+    }
+    fn prediction(&self) -> String {
+        "gamma_minus shrinks by (1 - K_c dt r)^2 per tick".into()
+    }
+    fn bound(&self) -> Bound {
+        Bound::AtMost(self.tolerance)
+    }
+    fn measure(&self, v: &TickView<'_>) -> Measured {
+        match predicted(v.step) {
+            Ok(p) => Measured::Value(
+                (v.record.gamma_minus - p.gamma_minus).abs() / (p.gamma_minus + self.floor),
+            ),
+            Err(m) => m,
+        }
+    }
+}
+
+/// Otherwise (a rotating law, realtime, noise): gamma_minus decays exponentially, to a
+/// fraction of its start plus a noise floor by the end. Judged once, at the end; `unknown`
+/// while the run goes on, and if a declared fault never recovered.
+#[derive(Debug)]
+pub struct FormationDecays {
+    /// Allowed `gamma_minus(end) / gamma_minus(0)`.
+    ratio: f64,
+    /// gamma_minus at the first tick seen.
+    initial: f64,
+    floor: f64,
+}
+
+impl Invariant<RunView> for FormationDecays {
+    fn name(&self) -> &'static str {
+        "formation"
+    }
+    fn prediction(&self) -> String {
+        format!(
+            "gamma_minus decays exponentially: final <= {:.3e} x initial ({:.3e}) + noise floor {:.3e}",
+            self.ratio, self.initial, self.floor
+        )
+    }
+    fn bound(&self) -> Bound {
+        Bound::AtMost(self.ratio * self.initial + self.floor)
+    }
+    fn measure(&self, run: &RunView) -> Measured {
+        match (run.finished, run.unresolved_fault) {
+            (false, _) => Measured::Nothing,
+            (true, true) => Measured::Excused,
+            (true, false) => Measured::Value(run.last_gamma_minus),
+        }
+    }
+}

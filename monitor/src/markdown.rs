@@ -1,0 +1,209 @@
+//! `report.md`: `report.json` in words. What held and what did not, since when, what the
+//! declared faults cost, and the transport's health.
+
+use std::fmt::Write;
+
+use enclose_core::config::Config;
+use enclose_core::contracts::report::{FaultReport, InvariantReport, InvariantStatus, Report};
+
+/// `report.md` of `report`, for the run of `config`.
+pub fn markdown(report: &Report, config: &Config) -> String {
+    let mut md = String::new();
+    heading(&mut md, report, config);
+    table(&mut md, &report.invariants);
+    let _ = writeln!(md);
+    for i in &report.invariants {
+        let _ = writeln!(md, "- `{}` {}", i.name, sentence(i));
+    }
+    if !report.faults.is_empty() {
+        let _ = writeln!(md, "\nDeclared faults (liveness checks are `unknown` while a fault that takes the swarm outside the theory lasts, and until every command is applied again; safety is checked throughout):\n");
+        for f in &report.faults {
+            let _ = writeln!(md, "{}", fault(f, config.clock.dt_secs));
+        }
+    }
+    transport(&mut md, report);
+    md
+}
+
+/// The title, the run in one sentence, and how the optimal similarity and the costs went.
+fn heading(md: &mut String, report: &Report, cfg: &Config) {
+    let s = &report.summary;
+    let _ = writeln!(md, "# Run `{}`: {}\n", report.name, report.verdict.shout());
+    let _ = writeln!(
+        md,
+        "{} agents, law `{}` (gain {} 1/s, dalpha {} rad), {:?} clock, dt {} s, swarm `{}`. The monitor saw {} ticks{}.\n",
+        report.n_agents,
+        report.law,
+        cfg.controller.gain_per_sec(),
+        cfg.controller.dalpha_rad(),
+        report.mode,
+        cfg.clock.dt_secs,
+        report.swarm,
+        report.ticks,
+        match (s.first_tick, report.complete) {
+            (Some(f), true) if f > 0 => format!(" (it joined at tick {f}) up to the last"),
+            (_, true) => " up to the last".to_string(),
+            _ => "; the run ended before its last tick".to_string(),
+        }
+    );
+    if s.first_tick.is_some() {
+        let x = |v: Option<f64>| v.unwrap_or(f64::NAN);
+        let _ = writeln!(
+            md,
+            "The optimal scale went from {:.6} to {:.6} and the optimal angle from {:.6} to {:.6} rad; gamma_minus went from {:.3e} to {:.3e}; the centroid ended {:.3e} from the target.\n",
+            x(s.s_o_initial),
+            x(s.s_o_final),
+            x(s.alpha_o_initial),
+            x(s.alpha_o_final),
+            x(s.gamma_minus_initial),
+            x(s.gamma_minus_final),
+            x(s.centroid_distance_final),
+        );
+    }
+}
+
+/// One row per invariant.
+fn table(md: &mut String, invariants: &[InvariantReport]) {
+    let _ = writeln!(
+        md,
+        "| invariant | status | worst | tolerance | smallest margin | violated at |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|");
+    for i in invariants {
+        let _ = writeln!(
+            md,
+            "| {} | {:?} | {:.3e} | {:.3e} | {:.3e} | {} |",
+            i.name,
+            i.status,
+            i.measured,
+            i.tolerance,
+            i.min_margin,
+            if i.violation_intervals.is_empty() {
+                "-".to_string()
+            } else {
+                intervals(i)
+            }
+        );
+    }
+}
+
+/// What became of one invariant, in words.
+fn sentence(i: &InvariantReport) -> String {
+    match i.status {
+        InvariantStatus::Holds => format!(
+            "held: {} (worst {:.3e} against {:.3e}).",
+            i.prediction, i.measured, i.tolerance
+        ),
+        InvariantStatus::Violated => format!(
+            "did NOT hold: {}; first violated at tick {}, {} ticks in all (ticks {}).",
+            i.prediction,
+            i.first_violation_tick.map_or("?".into(), |t| t.to_string()),
+            i.violations,
+            intervals(i)
+        ),
+        InvariantStatus::Unknown => format!("was not checked: {}.", i.prediction),
+    }
+}
+
+/// The first five violation intervals, and how many more.
+fn intervals(i: &InvariantReport) -> String {
+    let shown: Vec<String> = i
+        .violation_intervals
+        .iter()
+        .take(5)
+        .map(|(a, b)| {
+            if a == b {
+                format!("{a}")
+            } else {
+                format!("{a}-{b}")
+            }
+        })
+        .collect();
+    let more = i.violation_intervals.len().saturating_sub(5);
+    format!(
+        "{}{}",
+        shown.join(", "),
+        if more > 0 {
+            format!(" and {more} more")
+        } else {
+            String::new()
+        }
+    )
+}
+
+/// One declared fault, in words.
+fn fault(f: &FaultReport, dt: f64) -> String {
+    let secs = |t: u64| format!("{:.2} s", t as f64 * dt);
+    if f.before_monitor {
+        return format!(
+            "- faults[{}] `{}`, {} to {}: over before this monitor joined; not seen.",
+            f.index,
+            f.kind,
+            secs(f.start_tick),
+            secs(f.end_tick)
+        );
+    }
+    format!(
+        "- faults[{}] `{}` on agents {:?}, {} to {}{}: {}; {}; {} commands not applied{}; peak formation error {:.3e}.",
+        f.index,
+        f.kind,
+        f.agents,
+        secs(f.start_tick),
+        secs(f.end_tick),
+        if f.suspends_checks { "" } else { " (checks not suspended: the invariants must hold through it)" },
+        match f.recovered_tick {
+            Some(t) => format!("every command applied again at {}", secs(t)),
+            None => "commands never all applied again".to_string(),
+        },
+        match (f.reconverged_tick, f.reconvergence_secs) {
+            (Some(t), Some(r)) => format!("re-converged at {} ({r:.2} s after the fault ended)", secs(t)),
+            _ => "did not re-converge before the end".to_string(),
+        },
+        f.commands_lost,
+        match f.ticks_not_seen {
+            0 => String::new(),
+            t => format!(" in the ticks this monitor saw, and {t} of its ticks never reached the monitor (their commands are counted only by the world: world.json `missed`)"),
+        },
+        f.peak_formation_error,
+    )
+}
+
+/// The transport's health, and each agent that lost something.
+fn transport(md: &mut String, report: &Report) {
+    let h = &report.transport;
+    let missed: u64 = h.missed_per_agent.iter().sum();
+    let _ = writeln!(md, "\nTransport: {} missed commands over {} ticks, {} commands rejected by the world, {} messages rejected by the monitor, {} ticks the monitor never saw.", missed, h.ticks_with_missed, h.rejected_commands, h.rejected_by_monitor, h.ticks_missing);
+    for a in &h.agents {
+        if a.missed_commands > 0
+            || a.rejected_observations > 0
+            || a.seq_gaps > 0
+            || a.liveliness.iter().any(|e| !e.present)
+        {
+            let gone: Vec<String> = a
+                .liveliness
+                .iter()
+                .filter(|e| !e.present)
+                .map(|e| {
+                    format!(
+                        "{:.2} s (tick {})",
+                        e.at_secs,
+                        e.tick.map_or("?".into(), |t| t.to_string())
+                    )
+                })
+                .collect();
+            let _ = writeln!(
+                md,
+                "- agent {}: {} missed commands, {} rejected observations, {} telemetry gaps{}",
+                a.id,
+                a.missed_commands,
+                a.rejected_observations,
+                a.seq_gaps,
+                if gone.is_empty() {
+                    String::new()
+                } else {
+                    format!(", gone at {}", gone.join(", "))
+                }
+            );
+        }
+    }
+}

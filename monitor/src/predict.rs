@@ -1,0 +1,148 @@
+//! The law's prediction of each step, from the truth of the ticks the agents acted on.
+//!
+//! [`enclose_core::closed_loop::law_step`] gives the change of `z = P + i P_perp` (eq. 8)
+//! and of the centroid over one tick, from the truth of the tick each agent's command
+//! answered (its age; 0 in lockstep) and the common gain ratio `r` of that tick. The
+//! difference between the measured and the predicted `z` is summed from the tick the
+//! predictions were anchored at (the first tick seen, or the first after a gap); gamma_minus
+//! (eq. 15) is predicted to shrink by `(1 - K_c dt r)^2` per tick from there. In lockstep this
+//! reproduces the closed forms of DESIGN.md; a missed command is predicted as if the agent
+//! had acted, so a fault shows as a violation.
+
+use std::collections::VecDeque;
+
+use enclose_core::closed_loop::{law_step, TickView as Source};
+use enclose_core::config::Config;
+use enclose_core::control::Controller;
+use enclose_core::pattern::Pattern;
+use enclose_core::Vec2;
+use nalgebra::Complex;
+
+use crate::invariant::{Prediction, Step};
+
+/// How many past ticks are kept for commands that answer old observations and for
+/// telemetry that arrives late.
+pub const HISTORY: usize = 64;
+
+/// A recent tick, to predict later ones from and to check agents' estimates against.
+#[derive(Debug, Clone)]
+pub struct Past {
+    /// Tick.
+    pub tick: u64,
+    /// Time, s.
+    pub t: f64,
+    /// World-frame agent positions.
+    pub agents: Vec<Vec2>,
+    /// The target.
+    pub target: Vec2,
+    /// The agents' centroid.
+    pub centroid: Vec2,
+    /// `z = P + i P_perp`.
+    pub z: Complex<f64>,
+    /// The truth's optimal scale.
+    pub s_o: f64,
+    /// The truth's optimal rotation, rad.
+    pub alpha_o: f64,
+    /// The common gain ratio the theory assumes at this tick.
+    pub gain_ratio: f64,
+    /// Each agent's effective measurement scale at this tick (after any normalising).
+    pub agent_scales: Vec<f64>,
+    /// Each agent's frame rotation, rad.
+    pub frames: Vec<f64>,
+    /// Age of each agent's command applied over this tick (0 for a missed one: the theory
+    /// assumes every agent acted on this tick).
+    pub ages: Vec<u64>,
+    /// gamma_minus as predicted for this tick.
+    pub gamma_minus_predicted: f64,
+    /// A declared fault took the motion outside the theory at this tick.
+    pub disturbed: bool,
+}
+
+/// The recent ticks and the drift of `z` from its prediction since the anchor.
+#[derive(Debug)]
+pub struct Predictor {
+    controller: Controller,
+    pattern: Pattern,
+    /// `K_c dt`.
+    gain_dt: f64,
+    history: VecDeque<Past>,
+    z_drift: Complex<f64>,
+}
+
+impl Predictor {
+    /// For a run's law and pattern.
+    pub fn new(config: &Config) -> Self {
+        Self {
+            controller: config.controller,
+            pattern: config.pattern.clone(),
+            gain_dt: config.controller.gain_per_sec() * config.clock.dt_secs,
+            history: VecDeque::with_capacity(HISTORY),
+            z_drift: Complex::new(0.0, 0.0),
+        }
+    }
+
+    /// The newest tick kept.
+    pub fn newest(&self) -> Option<&Past> {
+        self.history.back()
+    }
+
+    /// The oldest tick kept.
+    pub fn oldest(&self) -> Option<&Past> {
+        self.history.front()
+    }
+
+    /// Tick `tick`, if kept.
+    pub fn find(&self, tick: u64) -> Option<&Past> {
+        self.history.iter().find(|p| p.tick == tick)
+    }
+
+    /// The step into `tick`, where `z` and gamma_minus are as measured; with the
+    /// gamma_minus predicted for it. Without the previous tick (the first tick seen, or a
+    /// gap) the predictions are anchored again here.
+    pub fn step(&mut self, tick: u64, z: Complex<f64>, gamma_minus: f64) -> (Step, f64) {
+        let Some(prev) = self.history.back().filter(|p| p.tick + 1 == tick) else {
+            self.history.clear();
+            self.z_drift = Complex::new(0.0, 0.0);
+            return (Step::Anchored, gamma_minus);
+        };
+        if prev.disturbed {
+            // A declared fault moved the swarm outside the theory: no prediction; the next
+            // one starts from what we see now.
+            return (Step::Disturbed, gamma_minus);
+        }
+        let gm_pred = prev.gamma_minus_predicted * (1.0 - self.gain_dt * prev.gain_ratio).powi(2);
+        let sources: Option<Vec<Source>> = (0..prev.ages.len())
+            .map(|i| {
+                let j = prev.tick.checked_sub(prev.ages[i])?;
+                let src = self.history.iter().find(|h| h.tick == j)?;
+                Some(Source {
+                    agents: &src.agents,
+                    target: src.target,
+                    z: src.z,
+                    gain_ratio: src.gain_ratio,
+                })
+            })
+            .collect();
+        let Some(sources) = sources else {
+            return (Step::Unpredicted, gm_pred);
+        };
+        let step = law_step(&self.controller, &self.pattern, &sources);
+        self.z_drift += z - (prev.z + step.dz);
+        let prediction = Prediction {
+            z_drift: self.z_drift,
+            previous_centroid: prev.centroid,
+            previous_target: prev.target,
+            dcentroid: step.dcentroid,
+            gamma_minus: gm_pred,
+        };
+        (Step::Predicted(prediction), gm_pred)
+    }
+
+    /// Keep `past`, forgetting the oldest tick beyond [`HISTORY`].
+    pub fn remember(&mut self, past: Past) {
+        if self.history.len() == HISTORY {
+            self.history.pop_front();
+        }
+        self.history.push_back(past);
+    }
+}
