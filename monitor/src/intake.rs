@@ -18,19 +18,10 @@ use enclose_core::wire::{
     self, Command, Fresh, Limits, Newest, NodeId, Observation, RunKey, State, Telemetry,
 };
 
+use crate::feed::Message;
+
 /// How many messages may wait for the run's key; more are rejected.
 pub const EARLY_LIMIT: usize = 4096;
-
-/// A message the intake let in.
-#[derive(Debug, Clone)]
-pub enum Heard {
-    /// The truth of one tick.
-    State(State),
-    /// One agent's telemetry.
-    Telemetry(Telemetry),
-    /// A genuine observation or command, for the recording only: its key and bytes.
-    Wire(String, Vec<u8>),
-}
 
 struct Gate {
     key: RunKey,
@@ -52,17 +43,17 @@ struct Inner {
     reasons: BTreeMap<&'static str, u64>,
 }
 
-/// The monitor's gate. Admitted messages go, in order, to `sink` as `wrap(heard)`.
+/// The monitor's gate. Admitted messages go, in order, to `sink` as `wrap(topic, message)`.
 pub struct Intake<E> {
     keys: Keys,
     inner: Mutex<Inner>,
     sink: Sender<E>,
-    wrap: fn(Heard) -> E,
+    wrap: fn(Topic, Message) -> E,
 }
 
 impl<E> Intake<E> {
     /// A gate for swarm `keys` that sends what it admits to `sink`.
-    pub fn new(keys: Keys, sink: Sender<E>, wrap: fn(Heard) -> E) -> Self {
+    pub fn new(keys: Keys, sink: Sender<E>, wrap: fn(Topic, Message) -> E) -> Self {
         Self {
             keys,
             inner: Mutex::new(Inner {
@@ -96,7 +87,7 @@ impl<E> Intake<E> {
                 );
             }
             Phase::Open(gate) => {
-                if let Some(h) = admit(
+                if let Some((topic, m)) = admit(
                     &self.keys,
                     gate,
                     &mut inner.rejected,
@@ -104,7 +95,7 @@ impl<E> Intake<E> {
                     key_expr,
                     bytes,
                 ) {
-                    let _ = self.sink.send((self.wrap)(h));
+                    let _ = self.sink.send((self.wrap)(topic, m));
                 }
             }
         }
@@ -122,7 +113,7 @@ impl<E> Intake<E> {
         };
         if let Phase::Early(buf) = std::mem::replace(&mut inner.phase, Phase::Early(Vec::new())) {
             for (key_expr, bytes) in buf {
-                if let Some(h) = admit(
+                if let Some((topic, m)) = admit(
                     &self.keys,
                     &mut gate,
                     &mut inner.rejected,
@@ -130,7 +121,7 @@ impl<E> Intake<E> {
                     &key_expr,
                     &bytes,
                 ) {
-                    let _ = self.sink.send((self.wrap)(h));
+                    let _ = self.sink.send((self.wrap)(topic, m));
                 }
             }
         }
@@ -159,67 +150,70 @@ fn admit(
     reasons: &mut BTreeMap<&'static str, u64>,
     key_expr: &str,
     bytes: &[u8],
-) -> Option<Heard> {
+) -> Option<(Topic, Message)> {
     let (key, limits) = (&gate.key, &gate.limits);
-    let (count, kind, result): (&mut u64, &'static str, Result<Option<Heard>, String>) = match keys
-        .topic(key_expr)
-    {
-        Some(Topic::State) => (
-            &mut rejected.state,
-            "state",
-            wire::decode::<State>(bytes, key, key_expr, limits)
-                .map_err(|e| e.to_string())
-                .and_then(|s| match gate.state.admit(s.header.tick) {
-                    Fresh::New => Ok(Some(Heard::State(s))),
-                    _ => Err(format!(
-                        "state of tick {} is not newer than the last",
-                        s.header.tick
-                    )),
-                }),
-        ),
-        Some(Topic::Telemetry(k)) => (
-            &mut rejected.telemetry,
-            "telemetry",
-            wire::decode::<Telemetry>(bytes, key, key_expr, limits)
-                .map_err(|e| e.to_string())
-                .and_then(|t| {
-                    if t.header.sender != NodeId::Agent(k as u32) {
-                        return Err(format!("sender {} does not own this key", t.header.sender));
-                    }
-                    match gate.telemetry[k].admit(t.header.tick) {
-                        Fresh::New => Ok(Some(Heard::Telemetry(t))),
+    let topic = keys.topic(key_expr);
+    let (count, kind, result): (&mut u64, &'static str, Result<Option<Message>, String>) =
+        match topic {
+            Some(Topic::State) => (
+                &mut rejected.state,
+                "state",
+                wire::decode::<State>(bytes, key, key_expr, limits)
+                    .map_err(|e| e.to_string())
+                    .and_then(|s| match gate.state.admit(s.header.tick) {
+                        Fresh::New => Ok(Some(Message::State(s))),
                         _ => Err(format!(
-                            "telemetry of tick {} is not newer than the last",
-                            t.header.tick
+                            "state of tick {} is not newer than the last",
+                            s.header.tick
                         )),
-                    }
-                }),
-        ),
-        Some(Topic::Obs(_)) => (
-            &mut rejected.obs,
-            "obs",
-            wire::decode::<Observation>(bytes, key, key_expr, limits)
-                .map(|_| Some(Heard::Wire(key_expr.to_string(), bytes.to_vec())))
-                .map_err(|e| e.to_string()),
-        ),
-        Some(Topic::Cmd(k)) => (
-            &mut rejected.cmd,
-            "cmd",
-            wire::decode::<Command>(bytes, key, key_expr, limits)
-                .map_err(|e| e.to_string())
-                .and_then(|c| {
-                    if c.header.sender == NodeId::Agent(k as u32) {
-                        Ok(Some(Heard::Wire(key_expr.to_string(), bytes.to_vec())))
-                    } else {
-                        Err(format!("sender {} does not own this key", c.header.sender))
-                    }
-                }),
-        ),
-        // Not a key the monitor reads for the run (an id out of range lands here too).
-        _ => (&mut rejected.state, "other", Ok(None)),
-    };
+                    }),
+            ),
+            Some(Topic::Telemetry(k)) => (
+                &mut rejected.telemetry,
+                "telemetry",
+                wire::decode::<Telemetry>(bytes, key, key_expr, limits)
+                    .map_err(|e| e.to_string())
+                    .and_then(|t| {
+                        if t.header.sender != NodeId::Agent(k as u32) {
+                            return Err(format!(
+                                "sender {} does not own this key",
+                                t.header.sender
+                            ));
+                        }
+                        match gate.telemetry[k].admit(t.header.tick) {
+                            Fresh::New => Ok(Some(Message::Telemetry(t))),
+                            _ => Err(format!(
+                                "telemetry of tick {} is not newer than the last",
+                                t.header.tick
+                            )),
+                        }
+                    }),
+            ),
+            Some(Topic::Obs(_)) => (
+                &mut rejected.obs,
+                "obs",
+                wire::decode::<Observation>(bytes, key, key_expr, limits)
+                    .map(|_| Some(Message::Wire(bytes.to_vec())))
+                    .map_err(|e| e.to_string()),
+            ),
+            Some(Topic::Cmd(k)) => (
+                &mut rejected.cmd,
+                "cmd",
+                wire::decode::<Command>(bytes, key, key_expr, limits)
+                    .map_err(|e| e.to_string())
+                    .and_then(|c| {
+                        if c.header.sender == NodeId::Agent(k as u32) {
+                            Ok(Some(Message::Wire(bytes.to_vec())))
+                        } else {
+                            Err(format!("sender {} does not own this key", c.header.sender))
+                        }
+                    }),
+            ),
+            // Not a key the monitor reads for the run (an id out of range lands here too).
+            _ => (&mut rejected.state, "other", Ok(None)),
+        };
     match result {
-        Ok(h) => h,
+        Ok(m) => Some((topic?, m?)),
         Err(why) => {
             *count += 1;
             note(reasons, kind, &why);
@@ -266,12 +260,12 @@ mod tests {
         }
     }
 
-    fn ticks(rx: &mpsc::Receiver<Heard>) -> Vec<String> {
+    fn ticks(rx: &mpsc::Receiver<(Topic, Message)>) -> Vec<String> {
         rx.try_iter()
-            .map(|h| match h {
-                Heard::State(s) => format!("s{}", s.header.tick),
-                Heard::Telemetry(t) => format!("t{}@{}", t.header.tick, t.header.sender),
-                Heard::Wire(k, _) => k,
+            .map(|(topic, m)| match m {
+                Message::State(s) => format!("s{}", s.header.tick),
+                Message::Telemetry(t) => format!("t{}@{}", t.header.tick, t.header.sender),
+                _ => format!("{topic:?}"),
             })
             .collect()
     }
@@ -280,7 +274,7 @@ mod tests {
     fn only_fresh_sealed_messages_get_in_in_order_also_before_the_join() {
         let keys = Keys::new("m").unwrap();
         let (tx, rx) = mpsc::channel();
-        let intake = Intake::new(keys.clone(), tx, |h| h);
+        let intake = Intake::new(keys.clone(), tx, |topic, m| (topic, m));
         let seal = |m: &State| wire::encode(m, &KEY, &keys.state()).unwrap();
         // Before the join: held, then checked in order.
         intake.offer(&keys.state(), &seal(&state(1)));

@@ -7,9 +7,19 @@
 //! It is never waited for per tick: it subscribes, and the world only waits for it to be
 //! there at start (and to finish its report at the end).
 //!
+//! A tick's path: Zenoh's callback offers the bytes to the [`intake`] (sealed and fresh, or
+//! counted as rejected), which queues `(Topic, Message)`; the loop ([`run`]) hands it to
+//! [`feed::Feed::feed`], which records it ([`recording`]) and gives it to
+//! [`analysis::Analyzer::push`]: the record of the tick, the law's prediction of the step
+//! ([`predict`]), the declared faults (`outcome`), then every invariant of the run
+//! ([`invariant`]) measures the tick and its [`check::Check`] keeps the record; the row goes
+//! to `trajectory.csv`. `enclose replay` ([`replay`]) feeds a recording through the same
+//! [`feed::Feed::feed`]. [`report`] and [`markdown`] are views of the checks: the live
+//! status, `report.json` and `report.md`, as the types of `enclose_core::contracts`.
 
 pub mod analysis;
 pub mod check;
+pub mod feed;
 pub mod health;
 pub mod intake;
 pub mod invariant;

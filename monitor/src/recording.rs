@@ -2,8 +2,8 @@
 //! ROS 2 bags and Foxglove). Topics are the Zenoh key expressions. The truth, the telemetry,
 //! the monitor's status and liveliness are JSON with a JSON Schema per type, so Foxglove can
 //! plot any field; observations and commands are the raw postcard bytes as they crossed the
-//! wire (encoding `enclose.postcard.v1`), which is cheap and keeps garbage as garbage. The run's config and swarm are in a
-//! metadata record named `enclose`, so that `enclose replay` can re-run the analysis.
+//! wire (encoding [`RAW_ENCODING`], the wire's own schema name), which is cheap and keeps
+//! garbage as garbage. The run's config and swarm are in a metadata record named `enclose`, so that `enclose replay` can re-run the analysis.
 //!
 //! Messages are written in the order the monitor processed them, which is the order replay
 //! feeds them back: replay reproduces the report.
@@ -13,12 +13,11 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
 
-use anyhow::{Context, Result};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
-/// Message encoding of the raw wire channels (see `core/src/wire`).
-pub const RAW_ENCODING: &str = "enclose.postcard.v1";
+/// Message encoding of the raw wire channels: the wire's schema name (`core/src/wire`).
+pub const RAW_ENCODING: &str = enclose_core::wire::SCHEMA_NAME;
 
 /// Name of the metadata record with the run's config.
 pub const METADATA_NAME: &str = "enclose";
@@ -41,15 +40,35 @@ pub struct Recorder {
     buf: Vec<u8>,
 }
 
-fn mcap_err(e: mcap::McapError) -> anyhow::Error {
-    anyhow::anyhow!("{e}")
+/// What went wrong writing `recording.mcap`.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordingError {
+    /// The file could not be created.
+    #[error("creating {}: {source}", path.display())]
+    Create {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// MCAP could not write a record.
+    #[error("writing recording.mcap: {0}")]
+    Mcap(#[from] mcap::McapError),
+    /// A message could not be put in JSON.
+    #[error("writing recording.mcap: {0}")]
+    Json(#[from] serde_json::Error),
 }
+
+type Result<T> = std::result::Result<T, RecordingError>;
 
 impl Recorder {
     /// Create the file and write the run's metadata.
     pub fn create(path: &Path, swarm: &str, config_toml: &str) -> Result<Self> {
-        let file = File::create(path).with_context(|| format!("creating {}", path.display()))?;
-        let mut writer = mcap::Writer::new(BufWriter::new(file)).map_err(mcap_err)?;
+        let file = File::create(path).map_err(|source| RecordingError::Create {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let mut writer = mcap::Writer::new(BufWriter::new(file))?;
         let metadata = BTreeMap::from([
             ("swarm".to_string(), swarm.to_string()),
             ("config_toml".to_string(), config_toml.to_string()),
@@ -58,12 +77,10 @@ impl Recorder {
                 enclose_core::wire::SCHEMA_VERSION.to_string(),
             ),
         ]);
-        writer
-            .write_metadata(&mcap::records::Metadata {
-                name: METADATA_NAME.to_string(),
-                metadata,
-            })
-            .map_err(mcap_err)?;
+        writer.write_metadata(&mcap::records::Metadata {
+            name: METADATA_NAME.to_string(),
+            metadata,
+        })?;
         Ok(Self {
             writer,
             schemas: HashMap::new(),
@@ -82,18 +99,16 @@ impl Recorder {
             Some(&id) => id,
             None => {
                 let schema = serde_json::to_vec(&schemars::schema_for!(T))?;
-                let id = self
-                    .writer
-                    .add_schema(&format!("enclose.{name}"), "jsonschema", &schema)
-                    .map_err(mcap_err)?;
+                let id =
+                    self.writer
+                        .add_schema(&format!("enclose.{name}"), "jsonschema", &schema)?;
                 self.schemas.insert(name, id);
                 id
             }
         };
         let id = self
             .writer
-            .add_channel(schema_id, topic, "json", &BTreeMap::new())
-            .map_err(mcap_err)?;
+            .add_channel(schema_id, topic, "json", &BTreeMap::new())?;
         self.channels.insert(topic.to_string(), id);
         Ok(id)
     }
@@ -122,9 +137,7 @@ impl Recorder {
             publish_time: now,
         };
         self.sequence = self.sequence.wrapping_add(1);
-        self.writer
-            .write_to_known_channel(&header, data)
-            .map_err(mcap_err)
+        Ok(self.writer.write_to_known_channel(&header, data)?)
     }
 
     /// Record the raw bytes of a wire message (postcard, as it crossed the wire, valid or
@@ -136,8 +149,7 @@ impl Recorder {
             None => {
                 let id = self
                     .writer
-                    .add_channel(0, topic, RAW_ENCODING, &BTreeMap::new())
-                    .map_err(mcap_err)?;
+                    .add_channel(0, topic, RAW_ENCODING, &BTreeMap::new())?;
                 self.channels.insert(topic.to_string(), id);
                 id
             }
@@ -147,7 +159,7 @@ impl Recorder {
 
     /// Write the summary and close the file.
     pub fn finish(mut self) -> Result<()> {
-        self.writer.finish().map_err(mcap_err)?;
+        self.writer.finish()?;
         Ok(())
     }
 }

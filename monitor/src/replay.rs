@@ -1,96 +1,186 @@
 //! `enclose replay recording.mcap`: run the monitor's analysis again over a recording and
-//! write the same report, trajectory and plots.
+//! write the same report, trajectory and plots. Every recorded message goes, in the
+//! recorded order, through the same [`Feed`] the live monitor fed it through.
 
-use std::io::{BufWriter, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
-use enclose_core::config::Config;
-use enclose_core::keys::Keys;
-use enclose_core::wire::{Limits, Message, State, Telemetry};
+use enclose_core::config::{Config, ConfigError};
+use enclose_core::keys::{Keys, Role, SwarmNameError, Topic};
+use enclose_core::wire::{Limits, Message as WireMessage, State, Telemetry, WireError};
 
 use crate::analysis::Analyzer;
-use crate::recording::{LivelinessRecord, METADATA_NAME};
-use crate::report::write_outputs;
+use crate::feed::{Feed, FeedError, Message};
+use crate::recording::METADATA_NAME;
+use crate::report::{write_outputs, OutputError};
 use crate::run::Outcome;
-use crate::trajectory;
+
+/// What went wrong replaying a recording.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    /// The recording could not be read.
+    #[error("reading {}: {source}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// It is not MCAP.
+    #[error("{} is not an MCAP file ({why})", path.display())]
+    NotMcap {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        why: String,
+    },
+    /// It is MCAP, but holds no enclose run.
+    #[error("{} holds no enclose run ({why})", path.display())]
+    NoRun {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        why: String,
+    },
+    /// Its config does not validate.
+    #[error("the recording's config: {0}")]
+    Config(#[from] ConfigError),
+    /// Its swarm name is not one.
+    #[error("the recording's swarm name: {0}")]
+    Swarm(#[from] SwarmNameError),
+    /// A recorded message is not what its topic carries.
+    #[error("a recorded {kind} on `{topic}` is invalid: {why}")]
+    Message {
+        /// Its kind.
+        kind: &'static str,
+        /// Its channel.
+        topic: String,
+        /// Why.
+        why: String,
+    },
+    /// The trajectory could not be written, or a message came on the wrong topic.
+    #[error(transparent)]
+    Feed(#[from] FeedError),
+    /// The report could not be written.
+    #[error(transparent)]
+    Output(#[from] OutputError),
+}
 
 /// Replay `recording` into `out`.
-pub fn replay(recording: &Path, out: &Path) -> Result<Outcome> {
-    let bytes =
-        std::fs::read(recording).with_context(|| format!("reading {}", recording.display()))?;
+pub fn replay(recording: &Path, out: &Path) -> Result<Outcome, ReplayError> {
+    let path = || recording.to_path_buf();
+    let bytes = std::fs::read(recording).map_err(|source| ReplayError::Read {
+        path: path(),
+        source,
+    })?;
     if !bytes.starts_with(mcap::MAGIC) {
-        bail!(
-            "{} is not an MCAP file (it does not start with the MCAP magic bytes)",
-            recording.display()
-        );
+        return Err(ReplayError::NotMcap {
+            path: path(),
+            why: "it does not start with the MCAP magic bytes".into(),
+        });
     }
-    // The run's config is in a metadata record, outside the chunks.
-    let mut meta: Option<(String, String)> = None;
-    let records = mcap::read::LinearReader::new(&bytes)
-        .with_context(|| format!("{} is not an MCAP file", recording.display()))?;
-    for record in records {
-        if let mcap::records::Record::Metadata(m) =
-            record.with_context(|| format!("reading {}", recording.display()))?
-        {
-            if m.name == METADATA_NAME {
-                let swarm = m.metadata.get("swarm").cloned().unwrap_or_default();
-                let toml = m
-                    .metadata
-                    .get("config_toml")
-                    .cloned()
-                    .context("the recording's metadata has no config")?;
-                meta = Some((swarm, toml));
-            }
-        }
-    }
-    let Some((swarm, toml)) = meta else {
-        bail!(
-            "{} holds no enclose run (no `{METADATA_NAME}` metadata)",
-            recording.display()
-        )
-    };
-    let config = Config::from_toml_str(&toml).context("the recording's config")?;
+    let (swarm, toml) = metadata(recording, &bytes)?;
+    let config = Config::from_toml_str(&toml)?;
+    let keys = Keys::new(&swarm)?;
     let limits = Limits::of(&config);
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let csv_path = out.join("trajectory.csv");
-    let mut csv = BufWriter::new(
-        std::fs::File::create(&csv_path)
-            .with_context(|| format!("creating {}", csv_path.display()))?,
-    );
-    writeln!(csv, "{}", trajectory::header(config.n_agents()))?;
-    let mut analyzer = Analyzer::new(config);
+    std::fs::create_dir_all(out).map_err(|source| ReplayError::Read {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    let mut feed = Feed::new(
+        Analyzer::new(config),
+        keys.clone(),
+        &out.join("trajectory.csv"),
+        None,
+    )?;
     // Messages in the order the monitor processed them.
-    for message in mcap::MessageStream::new(&bytes)? {
-        let message = message.with_context(|| format!("reading {}", recording.display()))?;
-        let topic = message.channel.topic.as_str();
-        let data = &message.data;
-        if topic.ends_with("/state") {
-            let state: State = parse(data, &limits)?;
-            let row = analyzer.push(&state);
-            trajectory::write_row(&mut csv, &row)?;
-        } else if topic.contains("/telemetry/") {
-            let t: Telemetry = parse(data, &limits)?;
-            analyzer.telemetry(&t);
-        } else if topic.contains("/alive/agent/") {
-            let l: LivelinessRecord = serde_json::from_slice(data)?;
-            if let Some(id) = Keys::trailing_id(topic) {
-                let tick = analyzer.last().map(|r| r.tick);
-                analyzer.health.liveliness(id, l.present, l.at_secs, tick);
-            }
+    let messages = mcap::MessageStream::new(&bytes).map_err(|e| ReplayError::NotMcap {
+        path: path(),
+        why: e.to_string(),
+    })?;
+    for message in messages {
+        let message = message.map_err(|e| ReplayError::NotMcap {
+            path: path(),
+            why: e.to_string(),
+        })?;
+        let channel = message.channel.topic.as_str();
+        let Some(topic) = keys.topic(channel) else {
+            continue;
+        };
+        if let Some(m) = decode(topic, channel, &message.data, &limits)? {
+            feed.feed(topic, m)?;
         }
     }
-    csv.flush()?;
-    analyzer.mark_ended();
+    let analyzer = feed.finish()?;
     let verdict = write_outputs(&analyzer, &swarm, &toml, out, 0.0, None)?;
     Ok(Outcome::of(verdict))
 }
 
-/// A recorded wire message: JSON, validated as the live monitor validated it.
-fn parse<M: Message>(data: &[u8], limits: &Limits) -> Result<M> {
-    let m: M = serde_json::from_slice(data)
-        .with_context(|| format!("a recorded {} is not valid JSON", M::KIND))?;
+/// The run's swarm and config, from the metadata record outside the chunks.
+fn metadata(recording: &Path, bytes: &[u8]) -> Result<(String, String), ReplayError> {
+    let not_mcap = |e: mcap::McapError| ReplayError::NotMcap {
+        path: recording.to_path_buf(),
+        why: e.to_string(),
+    };
+    let mut meta = None;
+    for record in mcap::read::LinearReader::new(bytes).map_err(not_mcap)? {
+        if let mcap::records::Record::Metadata(m) = record.map_err(not_mcap)? {
+            if m.name == METADATA_NAME {
+                let swarm = m.metadata.get("swarm").cloned().unwrap_or_default();
+                let toml = m.metadata.get("config_toml").cloned();
+                meta = Some((swarm, toml));
+            }
+        }
+    }
+    match meta {
+        Some((swarm, Some(toml))) => Ok((swarm, toml)),
+        Some((_, None)) => Err(ReplayError::NoRun {
+            path: recording.to_path_buf(),
+            why: "the recording's metadata has no config".into(),
+        }),
+        None => Err(ReplayError::NoRun {
+            path: recording.to_path_buf(),
+            why: format!("no `{METADATA_NAME}` metadata"),
+        }),
+    }
+}
+
+/// A recorded message as the feed takes it, validated as the live monitor validated it;
+/// none for a topic the monitor does not take.
+fn decode(
+    topic: Topic,
+    channel: &str,
+    data: &[u8],
+    limits: &Limits,
+) -> Result<Option<Message>, ReplayError> {
+    let invalid = |kind: &'static str, why: String| ReplayError::Message {
+        kind,
+        topic: channel.to_string(),
+        why,
+    };
+    let json = |kind| move |e: serde_json::Error| invalid(kind, format!("not valid JSON: {e}"));
+    Ok(Some(match topic {
+        Topic::State => Message::State(wire::<State>(data, limits, channel)?),
+        Topic::Telemetry(_) => Message::Telemetry(wire::<Telemetry>(data, limits, channel)?),
+        Topic::Alive(Role::Agent, _) => {
+            Message::Liveliness(serde_json::from_slice(data).map_err(json("liveliness"))?)
+        }
+        Topic::MonitorStatus => Message::Status(Box::new(
+            serde_json::from_slice(data).map_err(json("status"))?,
+        )),
+        Topic::Obs(_) | Topic::Cmd(_) => Message::Wire(data.to_vec()),
+        Topic::Alive(..) | Topic::Manifest | Topic::Target => return Ok(None),
+    }))
+}
+
+/// A recorded wire message: JSON, checked against the run's limits.
+fn wire<M: WireMessage>(data: &[u8], limits: &Limits, channel: &str) -> Result<M, ReplayError> {
+    let invalid = |why: String| ReplayError::Message {
+        kind: M::KIND,
+        topic: channel.to_string(),
+        why,
+    };
+    let m: M = serde_json::from_slice(data).map_err(|e| invalid(format!("not valid JSON: {e}")))?;
     m.check(limits)
-        .with_context(|| format!("a recorded {} is invalid", M::KIND))?;
+        .map_err(|e: WireError| invalid(e.to_string()))?;
     Ok(m)
 }

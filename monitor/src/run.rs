@@ -1,25 +1,29 @@
-//! The monitor's process loop.
+//! The monitor's process loop: join the run, feed what the intake lets in to the [`Feed`]
+//! until the last tick, publish the status and a progress line on the way, write the report.
 
-use std::io::{BufWriter, Write};
+use std::collections::VecDeque;
+use std::io::Write;
+use std::path::Path;
 use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
-use enclose_core::config::{default_run_dir, Record};
+use enclose_core::config::{default_run_dir, Config, Record};
 use enclose_core::contracts::report::{InvariantStatus, MonitorCost, Verdict};
-use enclose_core::keys::{Keys, Role};
+use enclose_core::keys::{Keys, Role, Topic};
 use enclose_core::session::{join_run, watch_world, DefaultRole, Joined};
-use enclose_core::wire::NodeId;
 use zenoh::bytes::Encoding;
+use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::CongestionControl;
 use zenoh::sample::SampleKind;
-use zenoh::Wait;
+use zenoh::{Session, Wait};
 
 use crate::analysis::Analyzer;
-use crate::intake::{Heard, Intake};
+use crate::feed::{Fed, Feed, Message};
+use crate::intake::Intake;
 use crate::recording::{LivelinessRecord, Recorder};
 use crate::report::{status, write_outputs};
-use crate::{trajectory, MonitorArgs};
+use crate::MonitorArgs;
 
 /// The verdict.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -40,11 +44,9 @@ impl Outcome {
     }
 }
 
-// Most events are `Heard`: the small ones gain nothing from boxing the large one.
-#[allow(clippy::large_enum_variant)]
 enum Event {
     /// What the intake let in.
-    Heard(Heard),
+    Heard(Topic, Message),
     World(bool),
     Agent(usize, bool),
 }
@@ -93,71 +95,67 @@ fn own_cpu_secs() -> Option<f64> {
     Some(secs(u.user_time()) + secs(u.system_time()))
 }
 
-/// What the monitor holds while it watches.
-struct Watch {
-    analyzer: Analyzer,
-    intake: Arc<Intake<Event>>,
-    keys: Keys,
-    csv: BufWriter<std::fs::File>,
-    recorder: Option<Recorder>,
-    started: Instant,
+/// The monitor's Zenoh declarations, kept for as long as it watches.
+struct Links {
+    subscribers: Vec<Subscriber<()>>,
+    status: Publisher<'static>,
 }
 
-impl Watch {
-    fn record<T: serde::Serialize + schemars::JsonSchema>(
-        &mut self,
-        topic: &str,
-        msg: &T,
-    ) -> Result<()> {
-        match self.recorder.as_mut() {
-            Some(r) => r.record(topic, msg).context("writing recording.mcap"),
-            None => Ok(()),
-        }
+impl Links {
+    /// Subscribe first, so that nothing published after the world sees our token is lost;
+    /// states that arrive before we know the run's key wait in the intake.
+    fn declare(
+        session: &Session,
+        keys: &Keys,
+        intake: &Arc<Intake<Event>>,
+        tx: &mpsc::Sender<Event>,
+    ) -> Result<Self> {
+        let mut subscribers = vec![
+            hear(session, intake, keys.state())?,
+            hear(session, intake, keys.telemetry_all())?,
+        ];
+        let world_tx = tx.clone();
+        subscribers.push(
+            watch_world(session, keys, move |present| {
+                let _ = world_tx.send(Event::World(present));
+            })
+            .map_err(z)?,
+        );
+        let agent_tx = tx.clone();
+        subscribers.push(
+            session
+                .liveliness()
+                .declare_subscriber(keys.alive_role(Role::Agent))
+                .history(true)
+                .callback(move |s| {
+                    if let Some(id) = Keys::trailing_id(s.key_expr().as_str()) {
+                        let _ = agent_tx.send(Event::Agent(id, s.kind() == SampleKind::Put));
+                    }
+                })
+                .wait()
+                .map_err(z)?,
+        );
+        let status = session
+            .declare_publisher(keys.monitor_status())
+            .encoding(Encoding::APPLICATION_JSON)
+            .congestion_control(CongestionControl::Drop)
+            .wait()
+            .map_err(z)?;
+        Ok(Links {
+            subscribers,
+            status,
+        })
     }
+}
 
-    /// Bring the monitor's own rejection counts up to date.
-    fn count_rejected(&mut self) {
-        let rejected = self.intake.rejected();
-        self.analyzer.health.rejected(rejected);
-    }
-
-    /// Take one event; true once the last tick has been seen.
-    fn handle(&mut self, event: Event) -> Result<bool> {
-        match event {
-            Event::Heard(Heard::State(state)) => {
-                self.record(&self.keys.state(), &state)?;
-                let row = self.analyzer.push(&state);
-                trajectory::write_row(&mut self.csv, &row)?;
-                return Ok(state.last);
-            }
-            Event::Heard(Heard::Telemetry(t)) => {
-                if let NodeId::Agent(k) = t.header.sender {
-                    self.record(&self.keys.telemetry(k as usize), &t)?;
-                }
-                self.analyzer.telemetry(&t);
-            }
-            Event::Heard(Heard::Wire(key, bytes)) => {
-                if let Some(r) = self.recorder.as_mut() {
-                    r.record_raw(&key, &bytes)
-                        .context("writing recording.mcap")?;
-                }
-            }
-            Event::Agent(id, present) => {
-                let at_secs = self.started.elapsed().as_secs_f64();
-                self.record(
-                    &self.keys.alive(Role::Agent, id),
-                    &LivelinessRecord { present, at_secs },
-                )?;
-                let tick = self.analyzer.last().map(|r| r.tick);
-                self.analyzer.health.liveliness(id, present, at_secs, tick);
-                if !present {
-                    tracing::warn!(agent_id = id, ?tick, "agent's liveliness token is gone");
-                }
-            }
-            Event::World(_) => {}
-        }
-        Ok(false)
-    }
+/// Offer everything heard on `key` to the intake.
+fn hear(session: &Session, intake: &Arc<Intake<Event>>, key: String) -> Result<Subscriber<()>> {
+    let intake = intake.clone();
+    session
+        .declare_subscriber(key)
+        .callback(move |s| intake.offer(s.key_expr().as_str(), &s.payload().to_bytes()))
+        .wait()
+        .map_err(z)
 }
 
 /// Watch one run to its end and write the report.
@@ -170,223 +168,314 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
         .open(DefaultRole::Connector, wait)
         .context("opening the monitor's Zenoh session")?;
     let (tx, rx) = mpsc::channel();
-    let (world_tx, agent_tx) = (tx.clone(), tx.clone());
-    let intake = Arc::new(Intake::new(keys.clone(), tx, Event::Heard));
-    // Subscribe first, so that nothing published after the world sees our token is lost;
-    // states that arrive before we know the run's key wait in the intake.
-    let feed = |key: String| {
-        let intake = intake.clone();
-        session
-            .declare_subscriber(key)
-            .callback(move |s| intake.offer(s.key_expr().as_str(), &s.payload().to_bytes()))
-            .wait()
-            .map_err(z)
-    };
-    let _state = feed(keys.state())?;
-    let _telemetry = feed(keys.telemetry_all())?;
-    let _world = watch_world(&session, &keys, move |present| {
-        let _ = world_tx.send(Event::World(present));
-    })
-    .map_err(z)?;
-    let _agents = session
-        .liveliness()
-        .declare_subscriber(keys.alive_role(Role::Agent))
-        .history(true)
-        .callback(move |s| {
-            if let Some(id) = Keys::trailing_id(s.key_expr().as_str()) {
-                let _ = agent_tx.send(Event::Agent(id, s.kind() == SampleKind::Put));
-            }
-        })
-        .wait()
-        .map_err(z)?;
-    let status_pub = session
-        .declare_publisher(keys.monitor_status())
-        .encoding(Encoding::APPLICATION_JSON)
-        .congestion_control(CongestionControl::Drop)
-        .wait()
-        .map_err(z)?;
+    let intake = Arc::new(Intake::new(keys.clone(), tx.clone(), Event::Heard));
+    let mut links = Links::declare(&session, &keys, &intake, &tx)?;
+    drop(tx);
     let joined = join_run(&session, &keys, deadline)?;
     intake.open(joined.run_key(), joined.limits());
     let Joined { manifest, config } = joined;
-    let n = config.n_agents();
     let record = args.record.unwrap_or(config.monitor.record);
     // Observations and commands only go into the recording.
-    let _wire = if record != Record::All {
-        None
-    } else {
-        Some((feed(keys.obs_all())?, feed(keys.cmd_all())?))
-    };
+    if record == Record::All {
+        links
+            .subscribers
+            .push(hear(&session, &intake, keys.obs_all())?);
+        links
+            .subscribers
+            .push(hear(&session, &intake, keys.cmd_all())?);
+    }
     let out = args
         .out
         .clone()
         .unwrap_or_else(|| default_run_dir(&args.swarm, std::time::SystemTime::now()));
-    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-    std::fs::write(out.join("config.toml"), &manifest.config_toml)
-        .context("writing config.toml")?;
-    let csv_path = out.join("trajectory.csv");
-    let mut csv = BufWriter::new(
-        std::fs::File::create(&csv_path)
-            .with_context(|| format!("creating {}", csv_path.display()))?,
-    );
-    writeln!(csv, "{}", trajectory::header(n))?;
-    let _token = session
+    let feed = open_outputs(
+        &out,
+        &config,
+        &keys,
+        record,
+        &args.swarm,
+        &manifest.config_toml,
+    )?;
+    let token = session
         .liveliness()
         .declare_token(keys.alive(Role::Monitor, 0))
         .wait()
         .map_err(z)?;
     tracing::info!(swarm = %args.swarm, out = %out.display(), "monitor joined");
-
-    let recorder = if record == Record::None {
-        None
-    } else {
-        Some(Recorder::create(
-            &out.join("recording.mcap"),
-            &args.swarm,
-            &manifest.config_toml,
-        )?)
-    };
-    let started = Instant::now();
     let mut watch = Watch {
-        analyzer: Analyzer::new(config.clone()),
-        intake: intake.clone(),
-        keys: keys.clone(),
-        csv,
+        feed,
+        intake,
+        status: links.status,
+        swarm: args.swarm.clone(),
+        started: Instant::now(),
+        statuses: 0,
+    };
+    watch.until_the_end(&rx, args, &config)?;
+    let outcome = watch.finish(&session, &keys, &out, &manifest.config_toml)?;
+    drop(token);
+    if let Err(e) = session.close().wait() {
+        tracing::debug!("closing the session: {e}");
+    }
+    Ok(outcome)
+}
+
+/// Create the run's folder, `config.toml`, and what the feed writes into it.
+fn open_outputs(
+    out: &Path,
+    config: &Config,
+    keys: &Keys,
+    record: Record,
+    swarm: &str,
+    config_toml: &str,
+) -> Result<Feed> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    std::fs::write(out.join("config.toml"), config_toml).context("writing config.toml")?;
+    let recorder = match record {
+        Record::None => None,
+        _ => Some(Recorder::create(
+            &out.join("recording.mcap"),
+            swarm,
+            config_toml,
+        )?),
+    };
+    Ok(Feed::new(
+        Analyzer::new(config.clone()),
+        keys.clone(),
+        &out.join("trajectory.csv"),
         recorder,
-        started,
-    };
-    let progress_every = Duration::from_secs_f64(args.progress_secs.max(0.05));
-    let status_every =
-        (args.status_hz > 0.0).then(|| Duration::from_secs_f64(1.0 / args.status_hz));
-    let mut next_progress = started + progress_every;
-    let mut next_status = status_every.map(|d| started + d);
-    let mut pending: std::collections::VecDeque<Event> = std::collections::VecDeque::new();
-    let mut world_gone = false;
-    // Across a declared router restart the world's token vanishes for a while. And a
-    // liveliness token is not authenticated: the world is gone only when its token is and
-    // no genuine state came for the grace (a second at least).
-    let grace = Duration::from_secs_f64(enclose_core::faults::world_grace_secs(
-        &config.faults,
-        config.clock.dt_secs,
-    ))
-    .max(Duration::from_secs(1));
-    let mut world_missing_since: Option<Instant> = None;
-    let mut statuses = 0u64;
-    loop {
-        let wake = next_status.map_or(next_progress, |s| s.min(next_progress));
-        let event = match pending.pop_front() {
-            Some(e) => Some(e),
-            None => match rx.recv_timeout(wake.saturating_duration_since(Instant::now())) {
-                Ok(e) => Some(e),
-                Err(mpsc::RecvTimeoutError::Timeout) => None,
-                Err(mpsc::RecvTimeoutError::Disconnected) => break,
-            },
-        };
-        if world_missing_since.is_some_and(|t| t.elapsed() > grace) {
-            world_missing_since = None;
-            world_gone = true;
-            tracing::warn!(
-                "the world left before the last tick: its token is gone and nothing came from it for {grace:?}"
-            );
-            while let Ok(e) = rx.try_recv() {
-                pending.push_back(e);
-            }
+    )?)
+}
+
+/// When the status and the progress line are due.
+struct Timers {
+    progress_every: Duration,
+    status_every: Option<Duration>,
+    next_progress: Instant,
+    next_status: Option<Instant>,
+}
+
+impl Timers {
+    fn new(args: &MonitorArgs, started: Instant) -> Self {
+        let progress_every = Duration::from_secs_f64(args.progress_secs.max(0.05));
+        let status_every =
+            (args.status_hz > 0.0).then(|| Duration::from_secs_f64(1.0 / args.status_hz));
+        Self {
+            progress_every,
+            status_every,
+            next_progress: started + progress_every,
+            next_status: status_every.map(|d| started + d),
         }
-        match event {
-            Some(Event::World(false)) => {
-                tracing::warn!("the world's token is gone: waiting up to {grace:?} for it");
-                world_missing_since = Some(Instant::now());
+    }
+
+    /// The next deadline.
+    fn wake(&self) -> Instant {
+        self.next_status
+            .map_or(self.next_progress, |s| s.min(self.next_progress))
+    }
+
+    /// Whether the status is due at `now` (then the next one is set).
+    fn status_due(&mut self, now: Instant) -> bool {
+        match (self.next_status, self.status_every) {
+            (Some(next), Some(every)) if now >= next => {
+                self.next_status = Some(now + every);
+                true
             }
-            Some(Event::World(true)) if world_missing_since.take().is_some() => {
-                tracing::info!("the world is back");
-            }
-            Some(e) => {
-                // A genuine state while the token is gone: the world is there.
-                if let (Event::Heard(Heard::State(_)), Some(since)) =
-                    (&e, world_missing_since.as_mut())
-                {
-                    *since = Instant::now();
-                }
-                let last_tick = watch.handle(e)?;
-                if last_tick {
-                    // The last tick: take what else is already here (telemetry of that
-                    // tick may be on its way), then finish.
-                    while let Ok(e) = rx.try_recv() {
-                        watch.handle(e)?;
+            _ => false,
+        }
+    }
+
+    /// Whether the progress line is due at `now` (then the next one is set).
+    fn progress_due(&mut self, now: Instant) -> bool {
+        let due = now >= self.next_progress;
+        if due {
+            self.next_progress = now + self.progress_every;
+        }
+        due
+    }
+}
+
+/// What the monitor holds while it watches.
+struct Watch {
+    feed: Feed,
+    intake: Arc<Intake<Event>>,
+    status: Publisher<'static>,
+    swarm: String,
+    started: Instant,
+    statuses: u64,
+}
+
+impl Watch {
+    /// Take events until the last tick has been seen or the world is gone.
+    fn until_the_end(
+        &mut self,
+        rx: &mpsc::Receiver<Event>,
+        args: &MonitorArgs,
+        config: &Config,
+    ) -> Result<()> {
+        let mut timers = Timers::new(args, self.started);
+        let mut pending: VecDeque<Event> = VecDeque::new();
+        let mut world_gone = false;
+        // Across a declared router restart the world's token vanishes for a while. And a
+        // liveliness token is not authenticated: the world is gone only when its token is
+        // and no genuine state came for the grace (a second at least).
+        let grace = Duration::from_secs_f64(enclose_core::faults::world_grace_secs(
+            &config.faults,
+            config.clock.dt_secs,
+        ))
+        .max(Duration::from_secs(1));
+        let mut world_missing_since: Option<Instant> = None;
+        loop {
+            let event = match pending.pop_front() {
+                Some(e) => Some(e),
+                None => {
+                    match rx.recv_timeout(timers.wake().saturating_duration_since(Instant::now())) {
+                        Ok(e) => Some(e),
+                        Err(mpsc::RecvTimeoutError::Timeout) => None,
+                        Err(mpsc::RecvTimeoutError::Disconnected) => break,
                     }
-                    break;
+                }
+            };
+            if world_missing_since.is_some_and(|t| t.elapsed() > grace) {
+                world_missing_since = None;
+                world_gone = true;
+                tracing::warn!(
+                    "the world left before the last tick: its token is gone and nothing came from it for {grace:?}"
+                );
+                pending.extend(rx.try_iter());
+            }
+            match event {
+                Some(Event::World(false)) => {
+                    tracing::warn!("the world's token is gone: waiting up to {grace:?} for it");
+                    world_missing_since = Some(Instant::now());
+                }
+                Some(Event::World(true)) if world_missing_since.take().is_some() => {
+                    tracing::info!("the world is back");
+                }
+                Some(e) => {
+                    // A genuine state while the token is gone: the world is there.
+                    if let (Event::Heard(_, Message::State(_)), Some(since)) =
+                        (&e, world_missing_since.as_mut())
+                    {
+                        *since = Instant::now();
+                    }
+                    if self.handle(e)? == Fed::LastTick {
+                        // The last tick: take what else is already here (telemetry of that
+                        // tick may be on its way), then finish.
+                        for e in rx.try_iter() {
+                            self.handle(e)?;
+                        }
+                        break;
+                    }
+                }
+                None => {}
+            }
+            if world_gone && pending.is_empty() {
+                break;
+            }
+            let now = Instant::now();
+            if timers.status_due(now) {
+                self.publish_status()?;
+            }
+            if timers.progress_due(now) {
+                let elapsed = self.started.elapsed().as_secs_f64();
+                if let Some(line) = progress_line(self.feed.analyzer(), elapsed) {
+                    progress(&line);
                 }
             }
-            None => {}
         }
-        if world_gone && pending.is_empty() {
-            break;
-        }
-        let now = Instant::now();
-        if next_status.is_some_and(|s| now >= s) {
-            let every = status_every.expect("a status period exists when a status deadline does");
-            next_status = Some(now + every);
-            watch.count_rejected();
-            let now = status(
-                &watch.analyzer,
-                &args.swarm,
-                started.elapsed().as_secs_f64(),
-            );
-            statuses += 1;
-            if let Err(e) = status_pub.put(serde_json::to_string(&now)?).wait() {
-                tracing::debug!("publishing the status: {e}");
+        Ok(())
+    }
+
+    /// Take one event.
+    fn handle(&mut self, event: Event) -> Result<Fed> {
+        let fed = match event {
+            Event::Heard(topic, message) => self.feed.feed(topic, message)?,
+            Event::Agent(id, present) => {
+                let at_secs = self.started.elapsed().as_secs_f64();
+                if !present {
+                    let tick = self.feed.analyzer().last().map(|r| r.tick);
+                    tracing::warn!(agent_id = id, ?tick, "agent's liveliness token is gone");
+                }
+                self.feed.feed(
+                    Topic::Alive(Role::Agent, id),
+                    Message::Liveliness(LivelinessRecord { present, at_secs }),
+                )?
             }
-            watch.record(&keys.monitor_status(), &now)?;
+            Event::World(_) => Fed::More,
+        };
+        Ok(fed)
+    }
+
+    /// Bring the monitor's own rejection counts up to date.
+    fn count_rejected(&mut self) {
+        let rejected = self.intake.rejected();
+        self.feed.analyzer_mut().health.rejected(rejected);
+    }
+
+    /// Publish the status (dropped if the network is busy) and record it.
+    fn publish_status(&mut self) -> Result<()> {
+        self.count_rejected();
+        let elapsed = self.started.elapsed().as_secs_f64();
+        let status = status(self.feed.analyzer(), &self.swarm, elapsed);
+        self.statuses += 1;
+        if let Err(e) = self.status.put(serde_json::to_string(&status)?).wait() {
+            tracing::debug!("publishing the status: {e}");
         }
-        if now >= next_progress {
-            next_progress = now + progress_every;
-            if let Some(line) = progress_line(&watch.analyzer, started.elapsed().as_secs_f64()) {
-                progress(&line);
-            }
+        self.feed
+            .feed(Topic::MonitorStatus, Message::Status(Box::new(status)))?;
+        Ok(())
+    }
+
+    /// The run is over: one last status, the report, the verdict.
+    fn finish(
+        mut self,
+        session: &Session,
+        keys: &Keys,
+        out: &Path,
+        config_toml: &str,
+    ) -> Result<Outcome> {
+        self.count_rejected();
+        let Watch {
+            feed,
+            swarm,
+            started,
+            statuses,
+            ..
+        } = self;
+        let analyzer = feed.finish()?;
+        // One last status, so a follower sees the end: never dropped.
+        let last_status = status(&analyzer, &swarm, started.elapsed().as_secs_f64());
+        if let Err(e) = session
+            .put(keys.monitor_status(), serde_json::to_string(&last_status)?)
+            .encoding(Encoding::APPLICATION_JSON)
+            .congestion_control(CongestionControl::Block)
+            .wait()
+        {
+            tracing::warn!("publishing the last status: {e}");
         }
+        let wall = started.elapsed().as_secs_f64();
+        let cpu_secs = own_cpu_secs();
+        let monitor = MonitorCost {
+            status_published: statuses,
+            status_hz: statuses as f64 / wall.max(1e-9),
+            cpu_secs,
+            cpu_share: cpu_secs.map(|c| c / wall.max(1e-9)),
+            wall_secs: wall,
+        };
+        tracing::info!(statuses, status_hz = format!("{:.1}", monitor.status_hz), cpu_secs = ?cpu_secs, "monitor done");
+        let verdict = write_outputs(&analyzer, &swarm, config_toml, out, wall, Some(monitor))?;
+        progress(&verdict_line(&analyzer, verdict, &out.join("report.json")));
+        if !analyzer.complete {
+            tracing::warn!("the run ended before its last tick");
+        }
+        Ok(Outcome::of(verdict))
     }
-    watch.count_rejected();
-    let Watch {
-        mut analyzer,
-        mut csv,
-        mut recorder,
-        ..
-    } = watch;
-    analyzer.mark_ended();
-    csv.flush()?;
-    // One last status, so a follower sees the end: never dropped.
-    let last_status = status(&analyzer, &args.swarm, started.elapsed().as_secs_f64());
-    if let Err(e) = session
-        .put(keys.monitor_status(), serde_json::to_string(&last_status)?)
-        .encoding(Encoding::APPLICATION_JSON)
-        .congestion_control(CongestionControl::Block)
-        .wait()
-    {
-        tracing::warn!("publishing the last status: {e}");
-    }
-    let invariants = analyzer.invariants(false);
-    let wall = started.elapsed().as_secs_f64();
-    let cpu_secs = own_cpu_secs();
-    let monitor = MonitorCost {
-        status_published: statuses,
-        status_hz: statuses as f64 / wall.max(1e-9),
-        cpu_secs,
-        cpu_share: cpu_secs.map(|c| c / wall.max(1e-9)),
-        wall_secs: wall,
-    };
-    tracing::info!(statuses, status_hz = format!("{:.1}", statuses as f64 / wall.max(1e-9)), cpu_secs = ?cpu_secs, "monitor done");
-    let verdict = write_outputs(
-        &analyzer,
-        &args.swarm,
-        &manifest.config_toml,
-        &out,
-        wall,
-        Some(monitor),
-    )?;
-    if let Some(r) = recorder.take() {
-        r.finish().context("finishing recording.mcap")?;
-    }
-    let report_path = out.join("report.json");
-    let failed: Vec<String> = invariants
+}
+
+/// The last progress line: the verdict, and what failed.
+fn verdict_line(analyzer: &Analyzer, verdict: Verdict, report: &Path) -> String {
+    let failed: Vec<String> = analyzer
+        .invariants(false)
         .iter()
         .filter(|i| !i.holds)
         .map(|i| {
@@ -396,7 +485,7 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
             )
         })
         .collect();
-    progress(&format!(
+    format!(
         "verdict: {}  ticks {}{}  report {}",
         verdict.shout(),
         analyzer.ticks,
@@ -405,14 +494,6 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
         } else {
             format!("  failed: {}", failed.join("; "))
         },
-        report_path.display()
-    ));
-    if !analyzer.complete {
-        tracing::warn!("the run ended before its last tick");
-    }
-    drop(_token);
-    if let Err(e) = session.close().wait() {
-        tracing::debug!("closing the session: {e}");
-    }
-    Ok(Outcome::of(verdict))
+        report.display()
+    )
 }

@@ -1,0 +1,216 @@
+//! The one way into the monitor's analysis, live and in replay alike: [`Feed::feed`] takes a
+//! message on its topic and hands it, in the order it came, to the analysis
+//! ([`Analyzer`]), `trajectory.csv` and `recording.mcap`. The live loop feeds what its
+//! intake let in ([`crate::intake`]), the liveliness of the agents and its own status;
+//! `enclose replay` feeds what the recording holds, in the order it was recorded, which is
+//! this order. So the replayed analysis is the live one by construction.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use enclose_core::contracts::status::Status;
+use enclose_core::keys::{Keys, Role, Topic};
+use enclose_core::wire::{State, Telemetry};
+
+use crate::analysis::Analyzer;
+use crate::recording::{LivelinessRecord, Recorder, RecordingError};
+use crate::trajectory;
+
+/// One message for the monitor, whichever way it came.
+#[derive(Debug, Clone)]
+pub enum Message {
+    /// The truth of one tick (on `state`).
+    State(State),
+    /// One agent's telemetry (on `telemetry/<k>`).
+    Telemetry(Telemetry),
+    /// An agent's liveliness token came or went (on `alive/agent/<k>`).
+    Liveliness(LivelinessRecord),
+    /// The monitor's own status (on `monitor/status`): recorded only.
+    Status(Box<Status>),
+    /// A genuine observation or command as it crossed the wire (on `obs/<k>`, `cmd/<k>`):
+    /// recorded only.
+    Wire(Vec<u8>),
+}
+
+impl Message {
+    /// What kind of message, for errors.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Message::State(_) => "state",
+            Message::Telemetry(_) => "telemetry",
+            Message::Liveliness(_) => "liveliness",
+            Message::Status(_) => "status",
+            Message::Wire(_) => "wire message",
+        }
+    }
+}
+
+/// What went wrong feeding the monitor.
+#[derive(Debug, thiserror::Error)]
+pub enum FeedError {
+    /// `trajectory.csv` could not be created or written.
+    #[error("writing {}: {source}", path.display())]
+    Trajectory {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// `recording.mcap` could not be written.
+    #[error(transparent)]
+    Recording(#[from] RecordingError),
+    /// A message came on a topic that does not carry it.
+    #[error("a {kind} on `{key}`, which does not carry one")]
+    Misplaced {
+        /// The message's kind.
+        kind: &'static str,
+        /// The key it came on.
+        key: String,
+    },
+}
+
+/// Whether the last tick of the run has been fed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fed {
+    /// Not yet.
+    More,
+    /// The state of the last tick.
+    LastTick,
+}
+
+/// The analysis, `trajectory.csv` and the recording, fed together.
+pub struct Feed {
+    analyzer: Analyzer,
+    keys: Keys,
+    csv: BufWriter<File>,
+    csv_path: PathBuf,
+    recorder: Option<Recorder>,
+}
+
+impl Feed {
+    /// Start `trajectory.csv` at `csv_path` (its header) and feed `analyzer` and
+    /// `recorder` (if any) from here.
+    pub fn new(
+        analyzer: Analyzer,
+        keys: Keys,
+        csv_path: &Path,
+        recorder: Option<Recorder>,
+    ) -> Result<Self, FeedError> {
+        let csv_error = |source| FeedError::Trajectory {
+            path: csv_path.to_path_buf(),
+            source,
+        };
+        let mut csv = BufWriter::new(File::create(csv_path).map_err(csv_error)?);
+        writeln!(csv, "{}", trajectory::header(analyzer.config().n_agents())).map_err(csv_error)?;
+        Ok(Self {
+            analyzer,
+            keys,
+            csv,
+            csv_path: csv_path.to_path_buf(),
+            recorder,
+        })
+    }
+
+    /// The analysis so far.
+    pub fn analyzer(&self) -> &Analyzer {
+        &self.analyzer
+    }
+
+    /// The analysis, to count what does not pass through the feed (the intake's
+    /// rejections).
+    pub fn analyzer_mut(&mut self) -> &mut Analyzer {
+        &mut self.analyzer
+    }
+
+    /// Take one message heard on `topic`: record it, then analyse it.
+    pub fn feed(&mut self, topic: Topic, message: Message) -> Result<Fed, FeedError> {
+        if !carries(topic, &message) {
+            return Err(FeedError::Misplaced {
+                kind: message.kind(),
+                key: key_of(&self.keys, topic),
+            });
+        }
+        if let Some(r) = self.recorder.as_mut() {
+            let key = key_of(&self.keys, topic);
+            match &message {
+                Message::State(s) => r.record(&key, s)?,
+                Message::Telemetry(t) => r.record(&key, t)?,
+                Message::Liveliness(l) => r.record(&key, l)?,
+                Message::Status(s) => r.record(&key, s.as_ref())?,
+                Message::Wire(bytes) => r.record_raw(&key, bytes)?,
+            }
+        }
+        match (topic, message) {
+            (_, Message::State(state)) => {
+                let row = self.analyzer.push(&state);
+                trajectory::write_row(&mut self.csv, &row).map_err(|source| {
+                    FeedError::Trajectory {
+                        path: self.csv_path.clone(),
+                        source,
+                    }
+                })?;
+                if state.last {
+                    return Ok(Fed::LastTick);
+                }
+            }
+            (_, Message::Telemetry(t)) => self.analyzer.telemetry(&t),
+            (Topic::Alive(_, id), Message::Liveliness(l)) => {
+                let tick = self.analyzer.last().map(|r| r.tick);
+                self.analyzer
+                    .health
+                    .liveliness(id, l.present, l.at_secs, tick);
+            }
+            // Recorded only.
+            _ => {}
+        }
+        Ok(Fed::More)
+    }
+
+    /// The run is over: flush `trajectory.csv`, finish the recording, and give the
+    /// analysis back, marked ended.
+    pub fn finish(self) -> Result<Analyzer, FeedError> {
+        let Feed {
+            mut analyzer,
+            mut csv,
+            csv_path,
+            recorder,
+            ..
+        } = self;
+        csv.flush().map_err(|source| FeedError::Trajectory {
+            path: csv_path,
+            source,
+        })?;
+        if let Some(r) = recorder {
+            r.finish()?;
+        }
+        analyzer.mark_ended();
+        Ok(analyzer)
+    }
+}
+
+/// Whether `topic` carries messages like `message`.
+fn carries(topic: Topic, message: &Message) -> bool {
+    matches!(
+        (topic, message),
+        (Topic::State, Message::State(_))
+            | (Topic::Telemetry(_), Message::Telemetry(_))
+            | (Topic::Alive(Role::Agent, _), Message::Liveliness(_))
+            | (Topic::MonitorStatus, Message::Status(_))
+            | (Topic::Obs(_) | Topic::Cmd(_), Message::Wire(_))
+    )
+}
+
+/// The key expression of `topic`, as recorded.
+fn key_of(keys: &Keys, topic: Topic) -> String {
+    match topic {
+        Topic::Obs(k) => keys.obs(k),
+        Topic::Cmd(k) => keys.cmd(k),
+        Topic::Telemetry(k) => keys.telemetry(k),
+        Topic::State => keys.state(),
+        Topic::Manifest => keys.manifest(),
+        Topic::Target => keys.target(),
+        Topic::MonitorStatus => keys.monitor_status(),
+        Topic::Alive(role, k) => keys.alive(role, k),
+    }
+}
