@@ -244,7 +244,7 @@ fn a_run_spread_over_four_hosts_passes() {
     }
 }
 
-/// One agent host's link goes down for a second mid-run: its agents' commands stop, and the
+/// One agent host's link goes down for three seconds mid-run: its agents' commands stop, and the
 /// monitor reports the missed commands against those agents only.
 #[test]
 fn a_cut_link_is_reported_by_the_monitor() {
@@ -261,8 +261,10 @@ fn a_cut_link_is_reported_by_the_monitor() {
             break;
         }
     }
+    // Three times the world's command timeout: whatever tick the cut lands on, both agents
+    // of the host miss at least two (a cut as long as the timeout may cost one agent nothing).
     h.link(2, false);
-    std::thread::sleep(Duration::from_millis(1000));
+    std::thread::sleep(Duration::from_millis(3000));
     h.link(2, true);
     drop(lines);
     let code = monitor.wait(Duration::from_secs(180)).code();
@@ -284,7 +286,7 @@ fn a_cut_link_is_reported_by_the_monitor() {
     );
     assert_eq!(missed[0], 0, "{missed}");
     assert_eq!(missed[2], 0, "{missed}");
-    eprintln!("link cut for 1 s: missed per agent {missed}");
+    eprintln!("link cut for 3 s: missed per agent {missed}");
     for p in procs.iter_mut() {
         p.kill();
     }
