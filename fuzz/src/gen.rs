@@ -1,6 +1,7 @@
 //! Structured inputs: valid messages of every type with random contents, and the same
 //! messages with one field made invalid.
 
+use enclose_core::contracts::status::{AgentNow, Status};
 use enclose_core::wire::{
     Command, Header, Limits, Manifest, NodeId, Observation, RunKey, State, Telemetry,
 };
@@ -251,4 +252,47 @@ pub fn target_json(rng: &mut ChaCha8Rng) -> (String, bool) {
         4 => ("[1e999, 0]".into(), false),
         _ => (format!("{{\"x\": {x:?}}}"), false),
     }
+}
+
+/// A status like `base` with random contents: any tick, any number of agents, any values.
+pub fn status(rng: &mut ChaCha8Rng, base: &Status) -> Status {
+    let mut s = base.clone();
+    s.tick = rng.random::<bool>().then(|| rng.random_range(0..=s.steps));
+    s.ticks_seen = rng.random();
+    s.ticks_per_sec = num(rng);
+    s.complete = rng.random();
+    s.all_hold = rng.random();
+    s.s_o = rng.random::<bool>().then(|| num(rng));
+    s.gamma = rng.random::<bool>().then(|| num(rng));
+    for i in &mut s.invariants {
+        i.current = num(rng);
+        i.min_margin = if rng.random() { f64::NAN } else { num(rng) };
+    }
+    let template = base.agents.first().cloned();
+    if let Some(a) = template {
+        let n = rng.random_range(0..64);
+        s.agents = (0..n)
+            .map(|id| AgentNow {
+                id,
+                alive: rng.random::<bool>().then(|| rng.random()),
+                telemetry: rng.random(),
+                missed_commands: rng.random_range(0..1000),
+                ..a.clone()
+            })
+            .collect();
+    }
+    s
+}
+
+/// The JSON of a status made invalid in one place: a field removed, a count negative, a
+/// number given as a string, or not an object at all.
+pub fn bad_status_json(rng: &mut ChaCha8Rng, json: &[u8]) -> Vec<u8> {
+    let text = String::from_utf8_lossy(json);
+    let bad = match rng.random_range(0..4) {
+        0 => text.replacen("\"swarm\":", "\"swam\":", 1),
+        1 => text.replacen("\"steps\":", "\"steps\":-", 1),
+        2 => text.replacen("\"complete\":", "\"complete\":\"yes\",\"x\":", 1),
+        _ => format!("[{text}]"),
+    };
+    bad.into_bytes()
 }

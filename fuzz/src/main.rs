@@ -25,7 +25,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use stats_alloc::{Region, StatsAlloc, INSTRUMENTED_SYSTEM};
 
-use target::{Expect, ExternalTarget, ManifestTarget, Sealed, Target, Verdict};
+use target::{Expect, ExternalTarget, ManifestTarget, Sealed, StatusTarget, Target, Verdict};
 
 #[global_allocator]
 static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
@@ -176,10 +176,11 @@ fn main() -> ExitCode {
         )),
         Box::new(ManifestTarget::new(limits)),
         Box::new(ExternalTarget),
+        Box::new(StatusTarget::new()),
     ];
     targets.retain(|t| args.only.is_empty() || args.only.iter().any(|o| o == t.name()));
     if targets.is_empty() {
-        eprintln!("error: --only names no decoder (observation, command, telemetry, state, manifest, external-target)");
+        eprintln!("error: --only names no decoder (observation, command, telemetry, state, manifest, external-target, status)");
         return Exit::Usage.into();
     }
     println!("| decoder | inputs | accepted | rejected | panics | false accepts | false rejects | max alloc (input) | over limit | s |");

@@ -1,5 +1,6 @@
 //! One fuzz target per decoder: how to make an input, what the decoder must say of it.
 
+use enclose_core::contracts::status::Status;
 use enclose_core::wire::{self, Limits, Message, RunKey, TAG_BYTES};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -248,6 +249,70 @@ impl Target for ExternalTarget {
                 faithful: p.x.is_finite() && p.y.is_finite(),
             },
             None => Verdict::Rejected,
+        }
+    }
+}
+
+/// The monitor's JSON status, as `enclose watch` and the launcher read it off the wire.
+pub struct StatusTarget {
+    /// A status the monitor published, to vary.
+    base: Status,
+    /// The JSON of the last `Accept` input's status, to compare the decoding with.
+    expected: std::cell::RefCell<Option<Vec<u8>>>,
+}
+
+impl StatusTarget {
+    /// Varying the published fixture.
+    pub fn new() -> Self {
+        let base = Status::decode(STATUS_FIXTURE.as_bytes()).expect("the fixture is a status");
+        Self {
+            base,
+            expected: std::cell::RefCell::new(None),
+        }
+    }
+}
+
+/// A status the monitor published (core's contract fixture).
+const STATUS_FIXTURE: &str = include_str!("../../core/src/contracts/testdata/status.json");
+
+impl Target for StatusTarget {
+    fn name(&self) -> &'static str {
+        "status"
+    }
+
+    fn input(&mut self, rng: &mut ChaCha8Rng) -> (Vec<u8>, Expect) {
+        let status = gen::status(rng, &self.base);
+        let b = serde_json::to_vec(&status).expect("a status serialises");
+        *self.expected.borrow_mut() = None;
+        match rng.random_range(0..4) {
+            0 => {
+                *self.expected.borrow_mut() = Some(b.clone());
+                (b, Expect::Accept)
+            }
+            1 => (gen::bad_status_json(rng, &b), Expect::Reject),
+            2 => {
+                let mut b = b;
+                mutate(&mut b, rng);
+                (b, Expect::Either)
+            }
+            _ => (random_bytes(rng, 256), Expect::Either),
+        }
+    }
+
+    fn decode(&self, bytes: &[u8]) -> Verdict {
+        match Status::decode(bytes) {
+            Ok(s) => {
+                let again = serde_json::to_vec(&s).expect("a status serialises");
+                Verdict::Accepted {
+                    faithful: match &*self.expected.borrow() {
+                        Some(e) => *e == again,
+                        // Anything accepted reads back as itself once written.
+                        None => Status::decode(&again)
+                            .is_ok_and(|t| serde_json::to_vec(&t).is_ok_and(|b| b == again)),
+                    },
+                }
+            }
+            Err(_) => Verdict::Rejected,
         }
     }
 }

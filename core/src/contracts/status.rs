@@ -11,6 +11,31 @@ use serde::{Deserialize, Serialize};
 
 use super::report::{nan_if_null, InvariantStatus};
 
+/// The largest status a reader takes, bytes: a status of 256 agents is about 40 KiB.
+pub const MAX_STATUS_BYTES: usize = 1 << 20;
+
+/// Why bytes heard on `monitor/status` are not a status.
+#[derive(Debug, thiserror::Error)]
+pub enum StatusError {
+    /// Longer than [`MAX_STATUS_BYTES`]: not parsed at all.
+    #[error("a status of {0} bytes, more than the {MAX_STATUS_BYTES} a reader takes")]
+    TooLarge(usize),
+    /// Not the JSON of a status.
+    #[error("not a monitor status: {0}")]
+    Json(#[from] serde_json::Error),
+}
+
+impl Status {
+    /// Read a status off the wire: bounded in size, then parsed as JSON. Anyone on the
+    /// network may publish on the key, so a reader treats what this accepts as advisory.
+    pub fn decode(bytes: &[u8]) -> Result<Status, StatusError> {
+        if bytes.len() > MAX_STATUS_BYTES {
+            return Err(StatusError::TooLarge(bytes.len()));
+        }
+        Ok(serde_json::from_slice(bytes)?)
+    }
+}
+
 /// One live status.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
@@ -121,6 +146,21 @@ mod tests {
     /// A status as the monitor published (and recorded) it before these types existed, in a
     /// run with a declared freeze going on: some invariants `unknown`, a margin `null`.
     const PUBLISHED: &str = include_str!("testdata/status.json");
+
+    #[test]
+    fn a_status_too_large_is_not_parsed() {
+        let mut big = PUBLISHED.as_bytes().to_vec();
+        big.resize(MAX_STATUS_BYTES + 1, b' ');
+        assert!(matches!(
+            Status::decode(&big),
+            Err(StatusError::TooLarge(_))
+        ));
+        assert!(Status::decode(PUBLISHED.as_bytes()).is_ok());
+        assert!(matches!(
+            Status::decode(b"{\"swarm\": 1}"),
+            Err(StatusError::Json(_))
+        ));
+    }
 
     #[test]
     fn a_published_status_reads_back_and_writes_the_same_json() {
