@@ -158,7 +158,8 @@ fn python_mcap_reads_the_recording_and_replay_reproduces_the_report() {
     }
     assert_eq!(
         topics[&format!("enclose/{swarm}/obs/0")]["message_encoding"],
-        "enclose.postcard.v1"
+        enclose_core::wire::SCHEMA_NAME,
+        "the raw channels are named after the wire's schema version"
     );
     let state = &topics[&format!("enclose/{swarm}/state")];
     assert_eq!(state["message_encoding"], "json");

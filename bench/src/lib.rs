@@ -270,9 +270,33 @@ fn suite(
         ));
         let program = AgentProgram::Python {
             python: args.python.clone(),
-            script,
+            script: script.clone(),
         };
         realtime(&mut report, program, &plan.python_n)?;
+        // The same run with both programs, at 100 Hz: the kit against enclose-agent under
+        // the same load.
+        let mixed = spec(
+            4,
+            Clock::Realtime {
+                hz: 100.0,
+                secs: plan.secs,
+            },
+            Topology::PeerToPeer,
+            AgentProgram::Mixed {
+                python: args.python.clone(),
+                script,
+            },
+        );
+        tracing::info!(
+            n = 4,
+            hz = 100,
+            secs = plan.secs,
+            "realtime, python and enclose-agent"
+        );
+        let o = scenario::run(&mixed, bins, dir, None)?;
+        let (python, ours) = o.latency_by_program.unwrap_or_default();
+        report.push(Row::part(&o, "python (same run)", python));
+        report.push(Row::part(&o, "enclose-agent (same run)", ours));
     }
     if want("topology") {
         let port = procs::free_port()?;

@@ -189,8 +189,9 @@ pub fn tick_times(heard: &Heard, skip: u64) -> Vec<f64> {
         .collect()
 }
 
-/// Realtime observation-to-command latencies, µs, for ticks from 1 on.
-pub fn latencies(heard: &Heard) -> Vec<f64> {
+/// Realtime observation-to-command latencies, µs, for ticks from 1 on, of the agents `of`
+/// picks (among those the probe times).
+pub fn latencies(heard: &Heard, of: impl Fn(usize) -> bool) -> Vec<f64> {
     let max_tick = heard.states.iter().map(|s| s.0).max().unwrap_or(0) as usize;
     let mut state_at: Vec<Option<Instant>> = vec![None; max_tick + 1];
     for &(t, at, _) in &heard.states {
@@ -199,7 +200,7 @@ pub fn latencies(heard: &Heard) -> Vec<f64> {
     heard
         .commands
         .iter()
-        .filter(|c| c.1 >= 1)
+        .filter(|c| c.1 >= 1 && of(c.0 as usize))
         .filter_map(|&(_, t, at)| {
             let s = (*state_at.get(t as usize)?)?;
             Some(at.saturating_duration_since(s).as_secs_f64() * 1e6)

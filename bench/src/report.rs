@@ -100,6 +100,16 @@ impl Row {
         }
     }
 
+    /// One program's half of a mixed run (`AgentProgram::Mixed`): `agent` names it and
+    /// `latency` is its agents' latency; the rest is the run's.
+    pub fn part(o: &Outcome, agent: &'static str, latency: Option<Dist>) -> Self {
+        Self {
+            agent,
+            time_us: latency,
+            ..Self::run("realtime", o, None)
+        }
+    }
+
     fn ratio(&self) -> Option<f64> {
         Some(self.time_us?.p50 / self.floor_p50_us?)
     }

@@ -131,6 +131,14 @@ pub enum AgentProgram {
         /// The script.
         script: PathBuf,
     },
+    /// The same run with both: the odd agents are the kit's Python agent, the even ones
+    /// `enclose-agent`, so their latencies are measured under the same load.
+    Mixed {
+        /// Interpreter.
+        python: PathBuf,
+        /// The script.
+        script: PathBuf,
+    },
 }
 
 impl AgentProgram {
@@ -139,7 +147,22 @@ impl AgentProgram {
         match self {
             AgentProgram::Ours => "enclose-agent",
             AgentProgram::Python { .. } => "python",
+            AgentProgram::Mixed { .. } => "python+enclose-agent",
         }
+    }
+
+    /// Whether agent `k` is a Python agent.
+    pub fn is_python(&self, k: usize) -> bool {
+        match self {
+            AgentProgram::Ours => false,
+            AgentProgram::Python { .. } => true,
+            AgentProgram::Mixed { .. } => k % 2 == 1,
+        }
+    }
+
+    /// Whether any agent is a Python agent.
+    pub fn has_python(&self) -> bool {
+        !matches!(self, AgentProgram::Ours)
     }
 }
 
@@ -208,6 +231,9 @@ pub struct Outcome {
     pub tick_us: Option<Dist>,
     /// Realtime: observation-to-command latency, µs.
     pub latency_us: Option<Dist>,
+    /// Realtime with [`AgentProgram::Mixed`]: the latency of the Python agents and of the
+    /// `enclose-agent`s of the same run, µs.
+    pub latency_by_program: Option<(Option<Dist>, Option<Dist>)>,
     /// Commands that missed their deadline (realtime) or never came (lockstep).
     pub late: u64,
     /// Command slots counted for `late`.
@@ -358,12 +384,14 @@ pub fn run(spec: &Spec, bins: &Bins, dir: &Path, router: Option<&str>) -> Result
     procs.spawn("monitor", Kind::Monitor, monitor)?;
     for k in 0..spec.n {
         let mut agent = match &spec.agent {
-            AgentProgram::Ours => Command::new(&bins.agent),
-            AgentProgram::Python { python, script } => {
+            AgentProgram::Python { python, script } | AgentProgram::Mixed { python, script }
+                if spec.agent.is_python(k) =>
+            {
                 let mut c = Command::new(python);
                 c.arg(script);
                 c
             }
+            _ => Command::new(&bins.agent),
         };
         agent
             .args(["--id", &k.to_string(), "--swarm", &swarm])
@@ -385,7 +413,7 @@ pub fn run(spec: &Spec, bins: &Bins, dir: &Path, router: Option<&str>) -> Result
     let heard = probe.finish()?;
     // The Python agent may miss the last observation (realtime drops) and wait forever:
     // it is stopped once the world is gone.
-    if matches!(spec.agent, AgentProgram::Python { .. }) {
+    if spec.agent.has_python() {
         std::thread::sleep(Duration::from_millis(500));
         for p in procs.list.iter_mut().filter(|p| p.kind == Kind::Agent) {
             p.kill();
@@ -394,7 +422,7 @@ pub fn run(spec: &Spec, bins: &Bins, dir: &Path, router: Option<&str>) -> Result
     let rest = procs.wait_all(Duration::from_secs(60));
     procs.stop_sampling();
     world_done.with_context(|| format!("run {swarm}: logs in {}", run_dir.display()))?;
-    if !matches!(spec.agent, AgentProgram::Python { .. }) {
+    if !spec.agent.has_python() {
         rest?;
     }
     tracing::debug!(secs = started.elapsed().as_secs_f64(), "run done");
@@ -425,9 +453,16 @@ pub fn run(spec: &Spec, bins: &Bins, dir: &Path, router: Option<&str>) -> Result
             dist(probe::tick_times(&heard, 5))
         },
         latency_us: if realtime {
-            dist(probe::latencies(&heard))
+            dist(probe::latencies(&heard, |_| true))
         } else {
             None
+        },
+        latency_by_program: match (&spec.agent, realtime) {
+            (AgentProgram::Mixed { .. }, true) => Some((
+                dist(probe::latencies(&heard, |k| spec.agent.is_python(k))),
+                dist(probe::latencies(&heard, |k| !spec.agent.is_python(k))),
+            )),
+            _ => None,
         },
         late,
         slots,
