@@ -56,6 +56,27 @@ pub struct RunArgs {
     /// `q` stops the run. Needs a terminal: otherwise the plain lines are shown.
     #[arg(long)]
     pub tui: bool,
+    /// Run agent K with PROGRAM instead of enclose-agent, e.g.
+    /// `--agent '2=python3 python/examples/controller1.py'` (a law of your own; repeatable).
+    /// PROGRAM is split on spaces and given `--id K --swarm S --connect ENDPOINT`.
+    #[arg(long, value_name = "K=PROGRAM", value_parser = parse_agent_program)]
+    pub agent: Vec<(usize, Vec<String>)>,
+}
+
+/// `K=PROGRAM ARGS...` of `--agent`.
+fn parse_agent_program(s: &str) -> Result<(usize, Vec<String>), String> {
+    let (k, program) = s.split_once('=').ok_or_else(|| {
+        format!("`{s}`: expected K=PROGRAM, e.g. `2=python3 python/examples/controller1.py`")
+    })?;
+    let k = k
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{k}` is not an agent id (0, 1, ...)"))?;
+    let words: Vec<String> = program.split_whitespace().map(str::to_string).collect();
+    if words.is_empty() {
+        return Err(format!("`{s}`: no program after `=`"));
+    }
+    Ok((k, words))
 }
 
 /// A free TCP port on loopback: bind port 0, read it, release it.
@@ -141,6 +162,18 @@ fn plan(args: &RunArgs, config: &Config) -> Result<Lineup> {
             }
         ),
     };
+    let mut programs = std::collections::BTreeMap::new();
+    for (k, program) in &args.agent {
+        if *k >= n {
+            bail!(
+                "--agent {k}=...: the run has agents 0 to {} ({n} in [swarm] initial)",
+                n - 1
+            );
+        }
+        if programs.insert(*k, program.clone()).is_some() {
+            bail!("--agent {k}=... is given twice");
+        }
+    }
     let binaries = Binaries {
         world: sibling("enclose-world")?,
         agent: sibling("enclose-agent")?,
@@ -172,6 +205,7 @@ fn plan(args: &RunArgs, config: &Config) -> Result<Lineup> {
         endpoint,
         out,
         logs,
+        programs,
     })
 }
 

@@ -52,6 +52,9 @@ pub struct Lineup {
     pub out: PathBuf,
     /// Its `logs/`, one log per process.
     pub logs: PathBuf,
+    /// Agents run by a program of the user's (`--agent K=PROGRAM`) instead of
+    /// `enclose-agent`: the program and its arguments.
+    pub programs: std::collections::BTreeMap<usize, Vec<String>>,
 }
 
 impl Lineup {
@@ -107,7 +110,14 @@ impl Lineup {
                 (c, false)
             }
             Process::Agent(k) => {
-                let mut c = Command::new(&b.agent);
+                let mut c = match self.programs.get(&k) {
+                    Some(program) => {
+                        let mut c = Command::new(&program[0]);
+                        c.args(&program[1..]);
+                        c
+                    }
+                    None => Command::new(&b.agent),
+                };
                 c.args([
                     "--id",
                     &k.to_string(),

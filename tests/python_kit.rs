@@ -214,6 +214,48 @@ fn the_python_controller_1_runs_as_one_agent_with_the_all_rust_trajectory() {
     assert!(worst <= 1e-12, "{worst}");
 }
 
+/// `enclose run --agent 2=PROGRAM`: the launcher starts the Python example as agent 2 and
+/// the run is the all-Rust run, byte for byte.
+#[test]
+fn the_launcher_runs_a_program_of_ours_as_one_agent() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = eight_agents(dir.path());
+    let rust = dir.path().join("rust");
+    run_passing(&config, &rust, "kit-launch-rust");
+    let out = dir.path().join("python");
+    let program = format!(
+        "2={} {}",
+        python().display(),
+        repo().join("python/examples/controller1.py").display()
+    );
+    let mut cmd = enclose();
+    cmd.arg("run").arg(&config).arg("--out").arg(&out).args([
+        "--swarm",
+        &swarm("kit-launch"),
+        "--timeout",
+        "240",
+        "--agent",
+        &program,
+    ]);
+    let o = run_with_timeout(cmd, Duration::from_secs(300));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let log = std::fs::read_to_string(out.join("logs/agent-2.log")).unwrap_or_default();
+    // The kit logs `agent 2 joined ...`; enclose-agent logs through tracing.
+    assert!(
+        log.contains("agent 2 joined") && !log.contains("INFO agent joined"),
+        "agent 2 was not the Python program: {log}"
+    );
+    assert_eq!(
+        std::fs::read(rust.join("trajectory.csv")).unwrap(),
+        std::fs::read(out.join("trajectory.csv")).unwrap()
+    );
+}
+
 #[test]
 fn a_python_law_that_returns_nan_or_raises_sends_nothing_and_is_reported() {
     let dir = tempfile::tempdir().unwrap();
