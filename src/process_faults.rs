@@ -11,51 +11,8 @@
 use std::time::{Duration, Instant};
 
 use enclose_core::config::Config;
+pub use enclose_core::contracts::faults::{Act, Done, Process};
 use enclose_core::faults::FaultKind;
-use serde::Serialize;
-
-/// A process of a run; the faults act on agents, the monitor and the router.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Process {
-    /// Agent k.
-    Agent(usize),
-    /// The monitor.
-    Monitor,
-    /// The launcher's Zenoh router.
-    Router,
-    /// The world.
-    World,
-    /// The wire-level injector (`enclose inject`).
-    Injector,
-}
-
-impl Process {
-    /// Its name before any restart: `world`, `agent-3`, `monitor`, `router`, `injector`.
-    pub fn base_name(self) -> String {
-        match self {
-            Process::Agent(k) => format!("agent-{k}"),
-            Process::Monitor => "monitor".into(),
-            Process::Router => "router".into(),
-            Process::World => "world".into(),
-            Process::Injector => "injector".into(),
-        }
-    }
-}
-
-/// What the launcher does to it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Act {
-    /// SIGKILL.
-    Kill,
-    /// Start a fresh process in its place.
-    Restart,
-    /// SIGSTOP.
-    Stop,
-    /// SIGCONT.
-    Continue,
-}
 
 /// One planned action.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -68,27 +25,6 @@ pub struct Action {
     pub process: Process,
     /// What.
     pub act: Act,
-}
-
-/// One action done, for `faults.json`.
-#[derive(Debug, Clone, Serialize)]
-pub struct Done {
-    /// Index in `[[faults]]`.
-    pub fault: usize,
-    /// On what.
-    pub process: Process,
-    /// What.
-    pub act: Act,
-    /// Planned tick.
-    pub planned_tick: u64,
-    /// The newest tick the launcher had seen when it acted.
-    pub at_tick: u64,
-    /// The child's name (`agent-3`, `agent-3.r1`, `monitor.r1`).
-    pub child: String,
-    /// Whether the action could be carried out (the process was there).
-    pub ok: bool,
-    /// When, s since the Unix epoch (to compare with the world's liveliness changes).
-    pub unix_secs: f64,
 }
 
 /// One planned action, and what follows it on the wall clock.

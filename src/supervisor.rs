@@ -10,6 +10,7 @@ use std::sync::mpsc::Sender;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
+use enclose_core::contracts::faults::{FaultsLog, NotDone};
 use enclose_core::exit::Exit;
 use nix::sys::signal::Signal;
 
@@ -335,12 +336,18 @@ impl Supervisor {
         if self.done.is_empty() {
             return Ok(());
         }
-        let text = serde_json::to_string_pretty(&serde_json::json!({
-            "done": self.done,
-            "not_done": not_done.map(|a| serde_json::json!({
-                "fault": a.fault, "process": a.process, "act": a.act, "planned_tick": a.tick
-            })).collect::<Vec<_>>(),
-        }))?;
+        let log = FaultsLog {
+            done: self.done.clone(),
+            not_done: not_done
+                .map(|a| NotDone {
+                    fault: a.fault,
+                    process: a.process,
+                    act: a.act,
+                    planned_tick: a.tick,
+                })
+                .collect(),
+        };
+        let text = serde_json::to_string_pretty(&log)?;
         std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
     }
 }

@@ -7,8 +7,8 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
+use enclose_core::contracts::world::WorldSummary;
 use enclose_core::session::ZenohArgs;
-use serde::Deserialize;
 
 use crate::probe::{self, Probe};
 use crate::procs::{clock_ticks_per_sec, free_port, Kind, ProcStats, Procs};
@@ -171,21 +171,6 @@ pub struct Bins {
     pub monitor: PathBuf,
 }
 
-/// `world.json`, the fields we read.
-#[derive(Debug, Clone, Deserialize)]
-pub struct WorldJson {
-    /// Ticks run.
-    pub ticks: u64,
-    /// Wall time of the tick loop, s.
-    pub wall_secs: f64,
-    /// Ticks per second.
-    pub ticks_per_sec: f64,
-    /// Missed commands per agent.
-    pub missed: Vec<u64>,
-    /// Realtime: ticks started late by more than a period.
-    pub overruns: u64,
-}
-
 /// Per process kind: the largest peak RSS, the most threads, and the CPU share.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct KindStats {
@@ -203,7 +188,7 @@ pub struct Outcome {
     /// The spec.
     pub spec: Spec,
     /// The world's own account.
-    pub world: WorldJson,
+    pub world: WorldSummary,
     /// Lockstep: tick times, µs.
     pub tick_us: Option<Dist>,
     /// Realtime: observation-to-command latency, µs.
@@ -398,9 +383,12 @@ pub fn run(spec: &Spec, bins: &Bins, dir: &Path, router: Option<&str>) -> Result
         rest?;
     }
     tracing::debug!(secs = started.elapsed().as_secs_f64(), "run done");
-    let world_json: WorldJson = serde_json::from_str(
-        &std::fs::read_to_string(out.join("world.json")).context("reading world.json")?,
-    )?;
+    let world_path = out.join("world.json");
+    let world_json: WorldSummary = serde_json::from_str(
+        &std::fs::read_to_string(&world_path)
+            .with_context(|| format!("reading {}", world_path.display()))?,
+    )
+    .with_context(|| format!("{} is not a world.json", world_path.display()))?;
     let (late, slots) = probe::deadlines(&heard, spec.n);
     let hz = clock_ticks_per_sec();
     // CPU per tick over the timed window (from the 6th state to the last), at least a

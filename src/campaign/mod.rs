@@ -28,6 +28,7 @@
 //! byte for byte, no command was missed and every injected message was counted as
 //! rejected by its receiver ([`unchanged`]).
 
+mod files;
 mod table;
 mod unchanged;
 
@@ -37,9 +38,12 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use enclose_core::config::{default_run_dir, Config};
+use enclose_core::contracts::report::{InvariantStatus, Verdict};
 use enclose_core::exit::{Exit, Usage};
+use enclose_core::faults::FaultKind;
 use serde::Deserialize;
-use serde_json::Value;
+
+use files::RunFiles;
 
 /// Arguments of `enclose campaign`.
 #[derive(Debug, clap::Args)]
@@ -113,12 +117,18 @@ struct Row {
     min_safety_margin: f64,
     reconvergence_secs: Option<f64>,
     not_reconverged: usize,
-    lost: u64,
-    rejected: u64,
-    missed: u64,
+    /// Messages the world's `drop` faults dropped (none: no `world.json`).
+    lost: Option<u64>,
+    /// Commands the world rejected and observations the agents did (none: no `world.json`
+    /// or `report.json`).
+    rejected: Option<u64>,
+    /// Commands the world counted missed (none: no `world.json`).
+    missed: Option<u64>,
     process_actions: usize,
     /// Messages the injector sent.
     injected: u64,
+    /// What is wrong with the run's files (a run with such problems was not carried out).
+    problems: Vec<String>,
     /// For an `unchanged` scenario, the comparison with its twin.
     unchanged: Option<unchanged::Unchanged>,
     wall_secs: f64,
@@ -182,64 +192,67 @@ fn cell_config(
     Ok(toml::to_string(&t)?)
 }
 
-fn read_json(path: &Path) -> Option<Value> {
-    serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
-}
-
-fn row_of(scenario: &str, law: &str, seed: u64, exit: Option<i32>, dir: &Path, wall: f64) -> Row {
-    let report = read_json(&dir.join("report.json")).unwrap_or(Value::Null);
-    let world = read_json(&dir.join("world.json")).unwrap_or(Value::Null);
-    let actions = read_json(&dir.join("faults.json"))
-        .and_then(|f| f["done"].as_array().map(Vec::len))
-        .unwrap_or(0);
-    let invariants = report["invariants"].as_array().cloned().unwrap_or_default();
+/// The row of the run of `cell` that ended with `exit` after `wall` s, from its files in
+/// `dir`.
+fn row_of(cell: &Cell, exit: Option<i32>, files: &RunFiles, dir: &Path, wall: f64) -> Row {
+    let invariants = files.report.as_ref().map_or(&[][..], |r| &r.invariants);
     let violated: Vec<String> = invariants
         .iter()
-        .filter(|i| i["status"] == "violated")
-        .filter_map(|i| i["name"].as_str().map(str::to_string))
+        .filter(|i| i.status == InvariantStatus::Violated)
+        .map(|i| i.name.clone())
         .collect();
     let min_safety_margin = invariants
         .iter()
-        .filter(|i| SAFETY.iter().any(|s| i["name"] == *s))
-        .filter_map(|i| i["min_margin"].as_f64())
+        .filter(|i| SAFETY.contains(&i.name.as_str()))
+        .map(|i| i.min_margin)
+        .filter(|m| !m.is_nan())
         .fold(f64::INFINITY, f64::min);
-    let faults = report["faults"].as_array().cloned().unwrap_or_default();
-    let suspending: Vec<&Value> = faults
+    let seen: Vec<_> = files
+        .report
+        .as_ref()
+        .map_or(&[][..], |r| &r.faults)
         .iter()
-        .filter(|f| f["before_monitor"] != true)
+        .filter(|f| !f.before_monitor)
         .collect();
-    let reconvergence_secs = suspending
+    let reconvergence_secs = seen
         .iter()
-        .filter_map(|f| f["reconvergence_secs"].as_f64())
+        .filter_map(|f| f.reconvergence_secs)
         .fold(None, |m: Option<f64>, t| Some(m.map_or(t, |m| m.max(t))));
-    let not_reconverged = suspending
+    let not_reconverged = seen
         .iter()
-        .filter(|f| f["reconvergence_secs"].is_null())
+        .filter(|f| f.reconvergence_secs.is_none())
         .count();
-    let lost = world["faults"]
-        .as_array()
-        .map(|t| {
-            t.iter()
-                .filter(|f| f["kind"] == "drop")
-                .filter_map(|f| f["acted"].as_u64())
-                .sum()
-        })
-        .unwrap_or(0);
-    let agents_rejected: u64 = report["transport"]["rejected_observations_per_agent"]
-        .as_array()
-        .map(|a| a.iter().filter_map(Value::as_u64).sum())
-        .unwrap_or(0);
-    let rejected = world["rejected"].as_u64().unwrap_or(0) + agents_rejected;
-    let missed = world["missed"]
-        .as_array()
-        .map(|a| a.iter().filter_map(Value::as_u64).sum())
-        .unwrap_or(0);
+    let world = files.world.as_ref();
+    let lost = world.map(|w| {
+        w.faults
+            .iter()
+            .filter(|f| f.kind == "drop")
+            .map(|f| f.acted)
+            .sum()
+    });
+    let agents_rejected = files.report.as_ref().map(|r| {
+        r.transport
+            .rejected_observations_per_agent
+            .iter()
+            .sum::<u64>()
+    });
+    let rejected = world
+        .zip(agents_rejected)
+        .map(|(w, agents)| w.rejected + agents);
+    let missed = world.map(|w| w.missed.iter().sum());
     let collisions = violated.iter().any(|v| SAFETY.contains(&v.as_str()));
-    let verdict = report["verdict"].as_str().unwrap_or("none").to_string();
+    let verdict = files
+        .report
+        .as_ref()
+        .map_or("none", |r| match r.verdict {
+            Verdict::Pass => "pass",
+            Verdict::Fail => "fail",
+        })
+        .to_string();
     Row {
-        scenario: scenario.into(),
-        law: law.into(),
-        seed,
+        scenario: cell.scenario.clone(),
+        law: cell.law.clone(),
+        seed: cell.seed,
         exit,
         liveness_held: verdict != "none"
             && violated.iter().all(|v| SAFETY.contains(&v.as_str()))
@@ -253,10 +266,9 @@ fn row_of(scenario: &str, law: &str, seed: u64, exit: Option<i32>, dir: &Path, w
         lost,
         rejected,
         missed,
-        process_actions: actions,
-        injected: read_json(&dir.join("inject.json"))
-            .and_then(|i| i["messages"].as_u64())
-            .unwrap_or(0),
+        process_actions: files.faults.as_ref().map_or(0, |f| f.done.len()),
+        injected: files.sent.as_ref().map_or(0, |s| s.messages),
+        problems: files.problems(cell.injector),
         unchanged: None,
         wall_secs: wall,
         dir: dir.to_path_buf(),
@@ -286,6 +298,8 @@ struct Cell {
     config: String,
     twin: Option<String>,
     min_injected: u64,
+    /// It declares `garbage` faults, so an injector runs and writes `inject.json`.
+    injector: bool,
 }
 
 /// The campaign read and every cell's config validated, before anything runs.
@@ -345,7 +359,7 @@ fn plan(args: &CampaignArgs) -> Result<Plan> {
 /// The cell of scenario `s` with `law` and `seed`, its config validated.
 fn cell(base: &toml::Table, c: &CampaignFile, s: &Scenario, law: &str, seed: u64) -> Result<Cell> {
     let config = cell_config(base, c, s, law, seed)?;
-    Config::from_toml_str(&config)
+    let parsed = Config::from_toml_str(&config)
         .with_context(|| format!("scenario `{}` with law {law}, seed {seed}", s.name))?;
     let twin = if s.unchanged {
         let clean = Scenario {
@@ -367,6 +381,10 @@ fn cell(base: &toml::Table, c: &CampaignFile, s: &Scenario, law: &str, seed: u64
         config,
         twin,
         min_injected: s.min_injected,
+        injector: parsed
+            .faults
+            .iter()
+            .any(|f| matches!(f.kind, FaultKind::Garbage { .. })),
     })
 }
 
@@ -415,6 +433,9 @@ fn carry_out(args: &CampaignArgs, plan: &Plan) -> Result<Exit> {
         if let Some(u) = &row.unchanged {
             say(&format!("  {}", u.describe()));
         }
+        for p in &row.problems {
+            say(&format!("  not carried out: {p}"));
+        }
         rows.push(row);
     }
     std::fs::write(out.join("campaign.csv"), table::csv(&rows))?;
@@ -432,11 +453,22 @@ fn run_cell(me: &Path, dir: &Path, cell: &Cell, timeout: f64) -> Result<(Row, bo
         None => None,
     };
     let (code, wall) = run_one(me, dir, &cell.config, timeout)?;
-    let mut row = row_of(&cell.scenario, &cell.law, cell.seed, code, dir, wall);
+    let files = RunFiles::read(dir);
+    let mut row = row_of(cell, code, &files, dir, wall);
+    // A run carried out ended with a verdict and wrote what such a run writes.
     let carried_out = matches!(Exit::of_code(code), Some(Exit::Success | Exit::Failure))
+        && row.problems.is_empty()
         && twin_code.is_none_or(|c| Exit::of_code(c) == Some(Exit::Success));
     if cell.twin.is_some() {
-        let u = unchanged::check(&dir.join("twin"), dir, cell.min_injected);
+        let twin_dir = dir.join("twin");
+        let u = unchanged::check(
+            &RunFiles::read(&twin_dir),
+            &twin_dir,
+            &files,
+            dir,
+            cell.injector,
+            cell.min_injected,
+        );
         if !u.holds() && row.verdict == "pass" {
             row.verdict = "fail".into();
             row.violated.push("unchanged".into());

@@ -6,6 +6,11 @@ use std::fmt::Write as _;
 
 use super::Row;
 
+/// A count, or `unknown` where the file it comes from was not there.
+fn count(n: Option<u64>, unknown: &str) -> String {
+    n.map_or(unknown.to_string(), |n| n.to_string())
+}
+
 pub fn csv(rows: &[Row]) -> String {
     let mut s = String::from("scenario,law,seed,exit,verdict,violated,liveness_held_after_recovery,collisions,min_safety_margin,reconvergence_secs,faults_not_reconverged,messages_lost,rejected,missed_ticks,process_actions,injected,unchanged,wall_secs,dir\n");
     for r in rows {
@@ -24,9 +29,9 @@ pub fn csv(rows: &[Row]) -> String {
             r.reconvergence_secs
                 .map_or(String::new(), |t| format!("{t:.2}")),
             r.not_reconverged,
-            r.lost,
-            r.rejected,
-            r.missed,
+            count(r.lost, ""),
+            count(r.rejected, ""),
+            count(r.missed, ""),
             r.process_actions,
             r.injected,
             r.unchanged
@@ -100,9 +105,9 @@ pub fn markdown(name: &str, rows: &[Row]) -> String {
                 },
                 |t| format!("{t:.2}")
             ),
-            r.lost,
-            r.rejected,
-            r.missed,
+            count(r.lost, "?"),
+            count(r.rejected, "?"),
+            count(r.missed, "?"),
             r.process_actions
         );
     }

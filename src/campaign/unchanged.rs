@@ -5,7 +5,11 @@
 
 use std::path::Path;
 
-use serde_json::Value;
+use enclose_core::contracts::inject::Sent;
+use enclose_core::contracts::report::Report;
+use enclose_core::contracts::world::WorldSummary;
+
+use super::files::RunFiles;
 
 /// What came of one unchanged scenario's check.
 #[derive(Debug, Clone)]
@@ -26,7 +30,9 @@ pub struct Unchanged {
     /// `Ok` when every receiver's count matches what was sent to it, else what did not.
     pub accounted: Result<(), String>,
     /// Ticks per second of the twin and of the faulted run (the world's own count).
-    pub ticks_per_sec: (f64, f64),
+    pub ticks_per_sec: (Option<f64>, Option<f64>),
+    /// What could not be compared: a file of either run missing or unreadable.
+    pub unknown: Vec<String>,
 }
 
 impl Unchanged {
@@ -38,6 +44,7 @@ impl Unchanged {
             && self.telemetry_kept
             && self.accounted.is_ok()
             && self.injected >= self.min_injected
+            && self.unknown.is_empty()
     }
 
     /// One line for the tables.
@@ -58,18 +65,20 @@ impl Unchanged {
         if let Err(e) = &self.accounted {
             what.push(e.clone());
         }
+        what.extend(self.unknown.iter().map(|u| format!("not compared: {u}")));
         if self.injected < self.min_injected {
             what.push(format!(
                 "only {} messages injected, fewer than the {} required (a debug build, or a loaded machine?)",
                 self.injected, self.min_injected
             ));
         }
-        let rates = format!(
-            "{:.0} ticks/s against {:.0} without ({:.2}x)",
-            self.ticks_per_sec.1,
-            self.ticks_per_sec.0,
-            self.ticks_per_sec.1 / self.ticks_per_sec.0.max(1e-9)
-        );
+        let rates = match self.ticks_per_sec {
+            (Some(twin), Some(faulted)) => format!(
+                "{faulted:.0} ticks/s against {twin:.0} without ({:.2}x)",
+                faulted / twin.max(1e-9)
+            ),
+            _ => "ticks/s unknown".to_string(),
+        };
         if what.is_empty() {
             format!(
                 "unchanged: same trajectory byte for byte, 0 missed, every telemetry message kept, all {} injected messages rejected by their receivers; {rates}",
@@ -81,44 +90,50 @@ impl Unchanged {
     }
 }
 
-fn read(path: &Path) -> Value {
-    std::fs::read_to_string(path)
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok())
-        .unwrap_or(Value::Null)
-}
-
-fn sum(v: &Value) -> u64 {
-    v.as_array()
-        .map(|a| a.iter().filter_map(Value::as_u64).sum())
-        .unwrap_or(0)
-}
-
-/// Compare the faulted run in `faulted` with its twin in `clean`; the injector must have
-/// sent at least `min_injected` messages.
-pub fn check(clean: &Path, faulted: &Path, min_injected: u64) -> Unchanged {
+/// Compare the faulted run (its files `faulted`, in `faulted_dir`) with its twin (`twin`,
+/// in `twin_dir`); with an `injector`, it must have sent at least `min_injected` messages.
+pub fn check(
+    twin: &RunFiles,
+    twin_dir: &Path,
+    faulted: &RunFiles,
+    faulted_dir: &Path,
+    injector: bool,
+    min_injected: u64,
+) -> Unchanged {
     let trajectory = |d: &Path| std::fs::read(d.join("trajectory.csv")).ok();
-    let identical =
-        matches!((trajectory(clean), trajectory(faulted)), (Some(a), Some(b)) if a == b);
-    let world = read(&faulted.join("world.json"));
-    let twin = read(&clean.join("world.json"));
-    let report = read(&faulted.join("report.json"));
-    let twin_report = read(&clean.join("report.json"));
-    let sent = read(&faulted.join("inject.json"));
-    let telemetry = |r: &Value| r["transport"]["telemetry_per_agent"].clone();
+    let identical = matches!(
+        (trajectory(twin_dir), trajectory(faulted_dir)),
+        (Some(a), Some(b)) if a == b
+    );
+    let mut unknown: Vec<String> = twin
+        .problems(false)
+        .into_iter()
+        .map(|p| format!("the run without the faults: {p}"))
+        .collect();
+    unknown.extend(faulted.problems(injector));
+    let telemetry = |r: &RunFiles| {
+        r.report
+            .as_ref()
+            .map(|r| r.transport.telemetry_per_agent.clone())
+    };
+    let accounted = match (&faulted.sent, &faulted.world, &faulted.report) {
+        (Some(sent), Some(world), Some(report)) => accounted(sent, world, report),
+        // Named in `unknown`.
+        _ => Ok(()),
+    };
     Unchanged {
         identical,
-        missed: sum(&world["missed"]),
-        panicked: panicked(&faulted.join("logs")),
-        telemetry_kept: !telemetry(&report).is_null()
-            && telemetry(&report) == telemetry(&twin_report),
-        injected: sent["messages"].as_u64().unwrap_or(0),
+        missed: faulted.world.as_ref().map_or(0, |w| w.missed.iter().sum()),
+        panicked: panicked(&faulted_dir.join("logs")),
+        telemetry_kept: telemetry(faulted).is_some() && telemetry(faulted) == telemetry(twin),
+        injected: faulted.sent.as_ref().map_or(0, |s| s.messages),
         min_injected,
-        accounted: accounted(&sent, &world, &report),
+        accounted,
         ticks_per_sec: (
-            twin["ticks_per_sec"].as_f64().unwrap_or(0.0),
-            world["ticks_per_sec"].as_f64().unwrap_or(0.0),
+            twin.world.as_ref().map(|w| w.ticks_per_sec),
+            faulted.world.as_ref().map(|w| w.ticks_per_sec),
         ),
+        unknown,
     }
 }
 
@@ -137,40 +152,22 @@ fn panicked(dir: &Path) -> Vec<String> {
 }
 
 /// Every receiver rejected exactly what the injector sent it.
-fn accounted(sent: &Value, world: &Value, report: &Value) -> Result<(), String> {
-    if sent.is_null() {
-        return Ok(());
-    }
-    let n = |v: &Value| v.as_u64().unwrap_or(0);
+fn accounted(sent: &Sent, world: &WorldSummary, report: &Report) -> Result<(), String> {
     let mut wrong = Vec::new();
     let mut expect = |what: &str, got: u64, want: u64| {
         if got != want {
             wrong.push(format!("{what}: {got} counted, {want} sent"));
         }
     };
-    expect(
-        "world rejected",
-        n(&world["rejected"]),
-        n(&sent["cmd_invalid"]),
-    );
-    expect("world stale", n(&world["stale"]), n(&sent["cmd_replays"]));
-    let by_topic = &report["transport"]["rejected_by_monitor_per_topic"];
-    expect("monitor state", n(&by_topic["state"]), n(&sent["state"]));
-    expect(
-        "monitor telemetry",
-        n(&by_topic["telemetry"]),
-        n(&sent["telemetry"]),
-    );
-    let agents = report["transport"]["rejected_observations_per_agent"]
-        .as_array()
-        .cloned()
-        .unwrap_or_default();
-    for (k, got) in agents.iter().enumerate() {
-        expect(
-            &format!("agent {k}"),
-            n(got),
-            n(&sent["obs_per_agent"][k.to_string()]),
-        );
+    expect("world rejected", world.rejected, sent.cmd_invalid);
+    expect("world stale", world.stale, sent.cmd_replays);
+    let by_topic = &report.transport.rejected_by_monitor_per_topic;
+    expect("monitor state", by_topic.state, sent.state);
+    expect("monitor telemetry", by_topic.telemetry, sent.telemetry);
+    let agents = &report.transport.rejected_observations_per_agent;
+    for (k, &got) in agents.iter().enumerate() {
+        let want = sent.obs_per_agent.get(&k).copied().unwrap_or(0);
+        expect(&format!("agent {k}"), got, want);
     }
     if wrong.is_empty() {
         Ok(())

@@ -25,13 +25,13 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
+pub use enclose_core::contracts::inject::Sent;
 use enclose_core::faults::Garbage;
 use enclose_core::keys::Keys;
 use enclose_core::session::{wire_encoding, DefaultRole, Joined, ZenohArgs};
 use enclose_core::wire::{Limits, RunKey};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
 use zenoh::pubsub::Subscriber;
 use zenoh::qos::CongestionControl;
 use zenoh::Wait;
@@ -63,47 +63,17 @@ pub struct InjectArgs {
     pub zenoh: ZenohArgs,
 }
 
-/// What the injector sent.
-#[derive(Debug, Default, Clone, Serialize)]
-pub struct Sent {
-    /// Messages sent in all.
-    pub messages: u64,
-    /// Per receiver key kind and variety, summed over agents.
-    pub by_variety: BTreeMap<String, BTreeMap<String, u64>>,
-    /// `mutated` messages by how they were mutated.
-    pub by_mutation: BTreeMap<String, u64>,
-    /// Observations sent to each agent (every one must be rejected by it).
-    pub obs_per_agent: BTreeMap<usize, u64>,
-    /// Commands the world must reject (every variety but replays).
-    pub cmd_invalid: u64,
-    /// Replayed genuine commands (the world counts them as stale).
-    pub cmd_replays: u64,
-    /// Messages on `state` (the monitor must reject every one).
-    pub state: u64,
-    /// Messages on `telemetry/<k>` (the monitor must reject every one).
-    pub telemetry: u64,
-    /// Rounds sent.
-    pub rounds: u64,
-    /// Rounds not sent because their window was over before the injector got to them.
-    pub unsent: u64,
-    /// Replays and mutations skipped because nothing genuine had been captured yet.
-    pub skipped: u64,
-    /// Wall time from the first message to the last, s.
-    pub sending_secs: f64,
-}
-
-impl Sent {
-    fn count(&mut self, aim: Aim, v: Garbage) {
-        self.messages += 1;
-        let by = self.by_variety.entry(aim.label().to_string()).or_default();
-        *by.entry(v.name().to_string()).or_default() += 1;
-        match aim {
-            Aim::Obs(k) => *self.obs_per_agent.entry(k).or_default() += 1,
-            Aim::Cmd(_) if v == Garbage::Replay => self.cmd_replays += 1,
-            Aim::Cmd(_) => self.cmd_invalid += 1,
-            Aim::State => self.state += 1,
-            Aim::Telemetry(_) => self.telemetry += 1,
-        }
+/// Count one message of variety `v` sent, for the receiver of `aim`.
+fn count(sent: &mut Sent, aim: Aim, v: Garbage) {
+    sent.messages += 1;
+    let by = sent.by_variety.entry(aim.label().to_string()).or_default();
+    *by.entry(v.name().to_string()).or_default() += 1;
+    match aim {
+        Aim::Obs(k) => *sent.obs_per_agent.entry(k).or_default() += 1,
+        Aim::Cmd(_) if v == Garbage::Replay => sent.cmd_replays += 1,
+        Aim::Cmd(_) => sent.cmd_invalid += 1,
+        Aim::State => sent.state += 1,
+        Aim::Telemetry(_) => sent.telemetry += 1,
     }
 }
 
@@ -280,7 +250,7 @@ impl Injector {
                     .put(bytes)
                     .wait()
                     .map_err(|e| anyhow::anyhow!("{e}"))?;
-                self.sent.count(landed, v);
+                count(&mut self.sent, landed, v);
             }
         }
         if let Some(t) = self.first_sent {
