@@ -8,15 +8,16 @@ use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
 use std::time::Duration;
 
 use anyhow::{Context, Result};
+use enclose_core::contracts::report::InvariantStatus;
+use enclose_core::contracts::status::Status;
 use enclose_core::keys::Keys;
 use enclose_core::session::{DefaultRole, ZenohArgs};
 use ratatui::crossterm::event::{self, Event as TermEvent, KeyCode, KeyModifiers};
 use ratatui::layout::{Constraint, Layout};
 use ratatui::style::{Color, Modifier, Style};
 use ratatui::text::{Line, Span};
-use ratatui::widgets::{Block, Paragraph, Row, Table};
+use ratatui::widgets::{Block, Paragraph, Row, Sparkline, Table};
 use ratatui::Frame;
-use serde_json::Value;
 use zenoh::Wait;
 
 /// Arguments of `enclose watch`.
@@ -30,26 +31,107 @@ pub struct WatchArgs {
     pub zenoh: ZenohArgs,
 }
 
-fn num(v: &Value) -> String {
-    match v.as_f64() {
+/// A number for the table: `-` for none (or NaN, a `null` in the status).
+fn num(v: impl Into<Option<f64>>) -> String {
+    match v.into() {
         Some(0.0) => "0".into(),
         Some(x) if x.is_infinite() => if x > 0.0 { "inf" } else { "-inf" }.into(),
+        Some(x) if x.is_nan() => "-".into(),
         Some(x) => format!("{x:.3e}"),
         None => "-".into(),
     }
 }
 
-fn verdict_style(status: &str) -> Style {
+fn verdict_style(status: InvariantStatus) -> Style {
     match status {
-        "holds" => Style::default().fg(Color::Green),
-        "violated" => Style::default().fg(Color::Red).add_modifier(Modifier::BOLD),
-        _ => Style::default().fg(Color::Yellow),
+        InvariantStatus::Holds => Style::default().fg(Color::Green),
+        InvariantStatus::Violated => Style::default().fg(Color::Red).add_modifier(Modifier::BOLD),
+        InvariantStatus::Unknown => Style::default().fg(Color::Yellow),
     }
 }
 
-/// Draw one status (as published by the monitor) into `frame`.
-pub fn render(frame: &mut Frame, status: &Value) {
-    let [top, inv, lower] = Layout::vertical([
+fn verdict_word(status: InvariantStatus) -> &'static str {
+    match status {
+        InvariantStatus::Holds => "holds",
+        InvariantStatus::Violated => "violated",
+        InvariantStatus::Unknown => "unknown",
+    }
+}
+
+/// Points each sparkline keeps (one per status heard, about 10 a second).
+const HISTORY: usize = 240;
+
+/// What the view shows: the newest status understood, the recent course of `s_o`,
+/// `alpha_o`, `gamma_minus` and the smallest margin, and why the newest message was not
+/// understood, if it was not.
+#[derive(Debug, Clone, Default)]
+pub struct View {
+    status: Option<Status>,
+    /// `[s_o, alpha_o, log10 gamma_minus, smallest margin]`, oldest first.
+    history: [std::collections::VecDeque<f64>; 4],
+    unreadable: Option<String>,
+}
+
+impl View {
+    /// Take what was heard on the status key: a status, or why it was not one.
+    pub fn push(&mut self, heard: Result<Status, String>) {
+        match heard {
+            Ok(status) => {
+                let smallest_margin = status
+                    .invariants
+                    .iter()
+                    .map(|i| i.min_margin)
+                    .filter(|m| m.is_finite())
+                    .fold(f64::NAN, f64::min);
+                let now = [
+                    status.s_o,
+                    status.alpha_o,
+                    status.gamma_minus.map(|g| g.max(1e-300).log10()),
+                    Some(smallest_margin),
+                ];
+                for (series, x) in self.history.iter_mut().zip(now) {
+                    if series.len() == HISTORY {
+                        series.pop_front();
+                    }
+                    series.push_back(x.unwrap_or(f64::NAN));
+                }
+                self.status = Some(status);
+                self.unreadable = None;
+            }
+            Err(why) => self.unreadable = Some(why),
+        }
+    }
+
+    /// Whether the newest status says the run is complete.
+    pub fn complete(&self) -> bool {
+        self.status.as_ref().is_some_and(|s| s.complete)
+    }
+}
+
+/// A series as sparkline heights 1..=8 over its own range (a constant series is a flat
+/// line at mid height; NaN is no bar).
+fn heights(series: &std::collections::VecDeque<f64>) -> Vec<Option<u64>> {
+    let finite = || series.iter().copied().filter(|x| x.is_finite());
+    let lo = finite().fold(f64::INFINITY, f64::min);
+    let hi = finite().fold(f64::NEG_INFINITY, f64::max);
+    series
+        .iter()
+        .map(|&x| {
+            if !x.is_finite() {
+                None
+            } else if hi - lo <= 1e-12 * hi.abs().max(lo.abs()).max(1e-300) {
+                Some(4)
+            } else {
+                Some(1 + ((x - lo) / (hi - lo) * 7.0).round() as u64)
+            }
+        })
+        .collect()
+}
+
+/// Draw `view` into `frame`.
+pub fn render(frame: &mut Frame, view: &View) {
+    let [top, sparks, inv, lower] = Layout::vertical([
+        Constraint::Length(4),
         Constraint::Length(4),
         Constraint::Min(8),
         Constraint::Min(6),
@@ -57,67 +139,138 @@ pub fn render(frame: &mut Frame, status: &Value) {
     .areas(frame.area());
     let [faults_area, agents_area] =
         Layout::horizontal([Constraint::Percentage(40), Constraint::Percentage(60)]).areas(lower);
+    let Some(status) = &view.status else {
+        let why = view.unreadable.as_deref().map_or(String::new(), |w| {
+            format!("the newest message on the status key is not a status: {w}")
+        });
+        frame.render_widget(
+            Paragraph::new(why)
+                .block(Block::bordered().title(" enclose: waiting for the monitor's status... ")),
+            top,
+        );
+        return;
+    };
+    render_head(frame, top, status, view.unreadable.as_deref());
+    render_sparklines(frame, sparks, view);
+    render_invariants(frame, inv, status);
+    render_faults(frame, faults_area, status);
+    render_agents(frame, agents_area, status);
+}
 
-    let all_hold = status["all_hold"].as_bool().unwrap_or(false);
-    let complete = status["complete"].as_bool().unwrap_or(false);
+fn render_head(
+    frame: &mut Frame,
+    area: ratatui::layout::Rect,
+    status: &Status,
+    note: Option<&str>,
+) {
     let head = vec![
         Line::from(vec![
             Span::raw(format!(
                 "tick {}/{}  t {} s  {:.0} ticks/s  ",
-                status["tick"]
-                    .as_u64()
-                    .map_or("-".into(), |t| t.to_string()),
-                status["steps"],
-                status["t"]
-                    .as_f64()
-                    .map_or("-".into(), |t| format!("{t:.2}")),
-                status["ticks_per_sec"].as_f64().unwrap_or(0.0)
+                status.tick.map_or("-".into(), |t| t.to_string()),
+                status.steps,
+                status.t.map_or("-".into(), |t| format!("{t:.2}")),
+                status.ticks_per_sec
             )),
             Span::styled(
-                match (complete, all_hold) {
+                match (status.complete, status.all_hold) {
                     (true, true) => "COMPLETE, every invariant holds",
                     (true, false) => "COMPLETE, an invariant was violated",
                     (false, true) => "running, no violation so far",
                     (false, false) => "running, an invariant was violated",
                 },
-                verdict_style(if all_hold { "holds" } else { "violated" }),
+                verdict_style(if status.all_hold {
+                    InvariantStatus::Holds
+                } else {
+                    InvariantStatus::Violated
+                }),
             ),
         ]),
-        Line::from(format!(
-            "s_o {}  alpha_o {}  gamma_minus {}  centroid-target {}",
-            num(&status["s_o"]),
-            num(&status["alpha_o"]),
-            num(&status["gamma_minus"]),
-            num(&status["centroid_distance"])
-        )),
+        match note {
+            Some(why) => Line::styled(
+                format!("the newest status was not understood: {why}"),
+                Style::default().fg(Color::Red),
+            ),
+            None => Line::from(format!(
+                "s_o {}  alpha_o {}  gamma_minus {}  centroid-target {}",
+                num(status.s_o),
+                num(status.alpha_o),
+                num(status.gamma_minus),
+                num(status.centroid_distance)
+            )),
+        },
     ];
     frame.render_widget(
-        Paragraph::new(head).block(Block::bordered().title(format!(
-            " enclose: swarm {} ",
-            status["swarm"].as_str().unwrap_or("?")
-        ))),
-        top,
+        Paragraph::new(head)
+            .block(Block::bordered().title(format!(" enclose: swarm {} ", status.swarm))),
+        area,
     );
+}
 
-    let rows: Vec<Row> = status["invariants"]
-        .as_array()
-        .map(|a| a.as_slice())
-        .unwrap_or_default()
+/// A sparkline's end of range, short: `x`, or `10^x` for a series kept as its log10.
+fn short(x: f64, log: bool) -> String {
+    format!("{:.1e}", if log { 10f64.powf(x) } else { x })
+}
+
+fn render_sparklines(frame: &mut Frame, area: ratatui::layout::Rect, view: &View) {
+    let areas: [_; 4] = Layout::horizontal([Constraint::Ratio(1, 4); 4]).areas(area);
+    // gamma_minus is kept as its log10 and shown as itself.
+    let series_names = [
+        ("s_o", false),
+        ("alpha_o", false),
+        ("gamma_minus", true),
+        ("smallest margin", false),
+    ];
+    for ((series, (title, log)), area) in view.history.iter().zip(series_names).zip(areas) {
+        let shown_as = |x: f64| num(if log { 10f64.powf(x) } else { x });
+        let finite = || series.iter().copied().filter(|x| x.is_finite());
+        let newest = series.back().copied().filter(|x| x.is_finite());
+        let lo = finite().fold(f64::INFINITY, f64::min);
+        let hi = finite().fold(f64::NEG_INFINITY, f64::max);
+        let range = if lo.is_finite() {
+            format!(
+                " {} .. {}{} ",
+                short(lo, log),
+                short(hi, log),
+                if log { " log" } else { "" }
+            )
+        } else {
+            String::new()
+        };
+        let data = heights(series);
+        // The newest points that fit, right-aligned.
+        let width = usize::from(area.width.saturating_sub(2));
+        let shown = &data[data.len().saturating_sub(width)..];
+        frame.render_widget(
+            Sparkline::default()
+                .data(shown)
+                .max(8)
+                .style(Style::default().fg(Color::Cyan))
+                .block(
+                    Block::bordered()
+                        .title(format!(" {title} {} ", newest.map_or("-".into(), shown_as)))
+                        .title_bottom(range),
+                ),
+            area,
+        );
+    }
+}
+
+fn render_invariants(frame: &mut Frame, area: ratatui::layout::Rect, status: &Status) {
+    let rows: Vec<Row> = status
+        .invariants
         .iter()
         .map(|i| {
-            let st = i["status"].as_str().unwrap_or("?");
             Row::new(vec![
-                i["name"].as_str().unwrap_or("?").to_string(),
-                st.to_string(),
-                num(&i["current"]),
-                num(&i["measured"]),
-                num(&i["tolerance"]),
-                num(&i["min_margin"]),
-                i["first_violation_tick"]
-                    .as_u64()
-                    .map_or("-".into(), |t| t.to_string()),
+                i.name.clone(),
+                verdict_word(i.status).to_string(),
+                num(i.current),
+                num(i.measured),
+                num(i.tolerance),
+                num(i.min_margin),
+                i.first_violation_tick.map_or("-".into(), |t| t.to_string()),
             ])
-            .style(verdict_style(st))
+            .style(verdict_style(i.status))
         })
         .collect();
     frame.render_widget(
@@ -146,25 +299,23 @@ pub fn render(frame: &mut Frame, status: &Value) {
             .style(Style::default().add_modifier(Modifier::BOLD)),
         )
         .block(Block::bordered().title(" invariants ")),
-        inv,
+        area,
     );
+}
 
-    let faults: Vec<Row> = status["faults"]
-        .as_array()
-        .map(|a| a.as_slice())
-        .unwrap_or_default()
+fn render_faults(frame: &mut Frame, area: ratatui::layout::Rect, status: &Status) {
+    let faults: Vec<Row> = status
+        .faults
         .iter()
         .map(|f| {
-            let active = f["active"].as_bool().unwrap_or(false);
             Row::new(vec![
-                format!("{}", f["index"]),
-                f["kind"].as_str().unwrap_or("?").to_string(),
-                if active { "ACTIVE" } else { "" }.to_string(),
-                f["reconvergence_secs"]
-                    .as_f64()
+                f.index.to_string(),
+                f.kind.clone(),
+                if f.active { "ACTIVE" } else { "" }.to_string(),
+                f.reconvergence_secs
                     .map_or("-".into(), |t| format!("{t:.2} s")),
             ])
-            .style(if active {
+            .style(if f.active {
                 Style::default().fg(Color::Yellow)
             } else {
                 Style::default()
@@ -183,30 +334,29 @@ pub fn render(frame: &mut Frame, status: &Value) {
         )
         .header(Row::new(vec!["#", "fault", "", "re-conv."]))
         .block(Block::bordered().title(" declared faults ")),
-        faults_area,
+        area,
     );
+}
 
-    let agents: Vec<Row> = status["agents"]
-        .as_array()
-        .map(|a| a.as_slice())
-        .unwrap_or_default()
+fn render_agents(frame: &mut Frame, area: ratatui::layout::Rect, status: &Status) {
+    let agents: Vec<Row> = status
+        .agents
         .iter()
         .map(|a| {
-            let alive = a["alive"].as_bool();
             Row::new(vec![
-                format!("{}", a["id"]),
-                match alive {
+                a.id.to_string(),
+                match a.alive {
                     Some(true) => "alive",
                     Some(false) => "GONE",
                     None => "?",
                 }
                 .to_string(),
-                format!("{}", a["missed_commands"]),
-                format!("{}", a["rejected_observations"]),
-                format!("{}", a["max_command_age"]),
-                format!("{}", a["telemetry"]),
+                a.missed_commands.to_string(),
+                a.rejected_observations.to_string(),
+                a.max_command_age.to_string(),
+                a.telemetry.to_string(),
             ])
-            .style(if alive == Some(false) {
+            .style(if a.alive == Some(false) {
                 Style::default().fg(Color::Red)
             } else {
                 Style::default()
@@ -234,12 +384,15 @@ pub fn render(frame: &mut Frame, status: &Value) {
             "telemetry",
         ]))
         .block(Block::bordered().title(" agents (q to leave) ")),
-        agents_area,
+        area,
     );
 }
 
+/// What is heard on the status key: a status, or why the message was not one.
+pub type Heard = Result<Status, String>;
+
 /// Statuses of swarm `swarm`, newest last, from a session of our own.
-pub fn follow(zenoh: &ZenohArgs, swarm: &str) -> Result<(zenoh::Session, Receiver<Value>)> {
+pub fn follow(zenoh: &ZenohArgs, swarm: &str) -> Result<(zenoh::Session, Receiver<Heard>)> {
     let keys = Keys::new(swarm)?;
     let session = zenoh
         .open(DefaultRole::Connector, Duration::from_secs(30))
@@ -249,9 +402,9 @@ pub fn follow(zenoh: &ZenohArgs, swarm: &str) -> Result<(zenoh::Session, Receive
     session
         .declare_subscriber(keys.monitor_status())
         .callback(move |s| {
-            if let Ok(v) = serde_json::from_slice::<Value>(&s.payload().to_bytes()) {
-                let _ = tx.send(v);
-            }
+            let heard = serde_json::from_slice::<Status>(&s.payload().to_bytes())
+                .map_err(|e| e.to_string());
+            let _ = tx.send(heard);
         })
         .background()
         .wait()
@@ -261,31 +414,30 @@ pub fn follow(zenoh: &ZenohArgs, swarm: &str) -> Result<(zenoh::Session, Receive
 
 /// Draw statuses from `statuses` until the run is complete, `stop` is set, or the user
 /// presses `q` or Ctrl-C. Returns whether the user asked to leave early.
-pub fn show(statuses: &Receiver<Value>, stop: &AtomicBool) -> Result<bool> {
+pub fn show(statuses: &Receiver<Heard>, stop: &AtomicBool) -> Result<bool> {
     let mut terminal = ratatui::init();
     let result = (|| -> Result<bool> {
-        let mut last = serde_json::json!({"swarm": "waiting for the monitor's status..."});
+        let mut view = View::default();
         while !stop.load(Ordering::Relaxed) {
-            terminal.draw(|f| render(f, &last))?;
+            terminal.draw(|f| render(f, &view))?;
             if event::poll(Duration::from_millis(50))? {
                 if let TermEvent::Key(k) = event::read()? {
                     let ctrl_c =
                         k.code == KeyCode::Char('c') && k.modifiers.contains(KeyModifiers::CONTROL);
                     if k.code == KeyCode::Char('q') || ctrl_c {
-                        return Ok(!last["complete"].as_bool().unwrap_or(false));
+                        return Ok(!view.complete());
                     }
                 }
             }
             match statuses.recv_timeout(Duration::from_millis(50)) {
-                Ok(mut v) => {
-                    // Only the newest matters.
+                Ok(heard) => {
+                    view.push(heard);
+                    // Every one goes into the sparklines; the newest is drawn.
                     while let Ok(newer) = statuses.try_recv() {
-                        v = newer;
+                        view.push(newer);
                     }
-                    let done = v["complete"].as_bool().unwrap_or(false);
-                    last = v;
-                    if done {
-                        terminal.draw(|f| render(f, &last))?;
+                    if view.complete() {
+                        terminal.draw(|f| render(f, &view))?;
                         std::thread::sleep(Duration::from_millis(1500));
                         return Ok(false);
                     }
@@ -314,9 +466,9 @@ mod tests {
     use ratatui::backend::TestBackend;
     use ratatui::Terminal;
 
-    fn screen(status: &Value) -> String {
+    fn screen(view: &View) -> String {
         let mut t = Terminal::new(TestBackend::new(110, 32)).unwrap();
-        t.draw(|f| render(f, status)).unwrap();
+        t.draw(|f| render(f, view)).unwrap();
         let buf = t.backend().buffer().clone();
         let mut s = String::new();
         for y in 0..buf.area.height {
@@ -328,12 +480,13 @@ mod tests {
         s
     }
 
-    #[test]
-    fn the_view_shows_invariants_faults_and_agents() {
-        let status = serde_json::json!({
-            "swarm": "demo", "tick": 420, "steps": 1000, "t": 4.2, "ticks_per_sec": 812.0,
-            "complete": false, "all_hold": false, "s_o": 0.97, "alpha_o": 0.78,
-            "gamma_minus": 1e-6, "centroid_distance": 0.2,
+    /// A status as the monitor publishes it, at `tick` with `s_o` and `gamma_minus`.
+    fn status(tick: u64, s_o: f64, gamma_minus: f64) -> Status {
+        let json = serde_json::json!({
+            "swarm": "demo", "tick": tick, "steps": 1000, "t": 4.2, "ticks_per_sec": 812.0,
+            "ticks_seen": tick + 1, "gamma": 1.0,
+            "complete": false, "all_hold": false, "s_o": s_o, "alpha_o": 0.78,
+            "gamma_minus": gamma_minus, "centroid_distance": 0.2,
             "invariants": [
                 {"name": "scale", "status": "unknown", "current": 1e-16, "measured": 2e-16,
                  "tolerance": 1e-9, "min_margin": 1e-9, "first_violation_tick": null},
@@ -349,7 +502,14 @@ mod tests {
                  "rejected_observations": 3, "max_command_age": 0}
             ]
         });
-        let s = screen(&status);
+        serde_json::from_value(json).unwrap()
+    }
+
+    #[test]
+    fn the_view_shows_invariants_faults_and_agents() {
+        let mut view = View::default();
+        view.push(Ok(status(420, 0.97, 1e-6)));
+        let s = screen(&view);
         for needle in [
             "swarm demo",
             "tick 420/1000",
@@ -367,5 +527,46 @@ mod tests {
         ] {
             assert!(s.contains(needle), "missing {needle:?} in\n{s}");
         }
+    }
+
+    /// The sparklines follow the statuses: a decaying gamma_minus climbs down from the
+    /// left, a constant s_o is one flat line at mid height, and the newest value and the
+    /// range are in the frame.
+    #[test]
+    fn sparklines_show_the_course_of_the_run() {
+        let mut view = View::default();
+        for k in 0..50u32 {
+            view.push(Ok(status(u64::from(k), 0.97, 10f64.powi(-(k as i32)))));
+        }
+        let g = heights(&view.history[2]);
+        assert_eq!((g[0], g[49]), (Some(8), Some(1)));
+        assert!(heights(&view.history[0]).iter().all(|h| *h == Some(4)));
+        let s = screen(&view);
+        for needle in [
+            "s_o 9.700e-1",
+            "gamma_minus 1.000e-49",
+            "1.0e-49 .. 1.0e0 log",
+            "smallest margin",
+        ] {
+            assert!(s.contains(needle), "missing {needle:?} in\n{s}");
+        }
+    }
+
+    /// A message on the status key that is not a status is said so, not drawn as zeros.
+    #[test]
+    fn a_message_that_is_not_a_status_is_named() {
+        let mut view = View::default();
+        view.push(serde_json::from_str::<Status>("{\"tick\": 3}").map_err(|e| e.to_string()));
+        let s = screen(&view);
+        assert!(s.contains("waiting for the monitor's status"), "{s}");
+        assert!(s.contains("not a status: missing field"), "{s}");
+        view.push(Ok(status(420, 0.97, 1e-6)));
+        view.push(Err("expected value".into()));
+        let s = screen(&view);
+        assert!(s.contains("tick 420/1000"), "{s}");
+        assert!(
+            s.contains("the newest status was not understood: expected value"),
+            "{s}"
+        );
     }
 }
