@@ -6,7 +6,7 @@
 
 use std::io::IsTerminal;
 use std::net::TcpListener;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::sync::mpsc::Sender;
 use std::sync::Arc;
@@ -406,7 +406,7 @@ fn verdict(waited: &Waited, wall: Duration, lineup: &Lineup) -> Exit {
         _ => Exit::RunError,
     };
     say(&format!(
-        "enclose: {} in {wall:.1} s; world {}; files: {}/{{report.json,report.md,plots.png,trajectory.csv,world.json,config.toml,logs/}}",
+        "enclose: {} in {wall:.1} s; world {}; files: {}",
         match exit {
             Exit::Success => "verdict PASS",
             Exit::Failure => "verdict FAIL",
@@ -418,9 +418,47 @@ fn verdict(waited: &Waited, wall: Duration, lineup: &Lineup) -> Exit {
             Some(s) => s.describe(),
             None => "stopped".to_string(),
         },
-        lineup.out.display()
+        written(&lineup.out)
     ));
     exit
+}
+
+/// What a run wrote into `dir`, as `dir/{a,b,...}`: the outputs a run may write, in the
+/// order README's table has them, then anything else there, folders with a `/`.
+fn written(dir: &Path) -> String {
+    const KNOWN: [&str; 10] = [
+        "trajectory.csv",
+        "report.json",
+        "report.md",
+        "recording.mcap",
+        "plots.png",
+        "world.json",
+        "config.toml",
+        "faults.json",
+        "inject.json",
+        "logs",
+    ];
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .map(|entries| {
+            entries
+                .flatten()
+                .map(|e| {
+                    let name = e.file_name().to_string_lossy().into_owned();
+                    if e.path().is_dir() {
+                        format!("{name}/")
+                    } else {
+                        name
+                    }
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    let rank = |n: &String| {
+        let bare = n.trim_end_matches('/');
+        KNOWN.iter().position(|k| *k == bare).unwrap_or(KNOWN.len())
+    };
+    names.sort_by(|a, b| rank(a).cmp(&rank(b)).then_with(|| a.cmp(b)));
+    format!("{}/{{{}}}", dir.display(), names.join(","))
 }
 
 /// Follow the world's ticks from a thread of our own, as [`Event::Tick`]s: the process
@@ -484,4 +522,25 @@ fn start_tui(
         drop(session);
     });
     Ok((stop, view))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_files_line_lists_what_the_run_wrote() {
+        let dir = tempfile::tempdir().unwrap();
+        for f in ["world.json", "recording.mcap", "report.json", "run.toml"] {
+            std::fs::write(dir.path().join(f), "").unwrap();
+        }
+        std::fs::create_dir(dir.path().join("logs")).unwrap();
+        assert_eq!(
+            written(dir.path()),
+            format!(
+                "{}/{{report.json,recording.mcap,world.json,logs/,run.toml}}",
+                dir.path().display()
+            )
+        );
+    }
 }

@@ -364,3 +364,59 @@ fn a_run_goes_through_a_router_started_by_hand() {
     );
     router.kill();
 }
+
+/// A run shorter than the monitor's progress period still shows a progress line (the end's),
+/// its tick rate counts from the first tick (not from the wait for it), and the files line
+/// names what the run wrote, recording.mcap included.
+#[test]
+fn a_short_run_shows_a_progress_line_and_every_file_it_wrote() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = write_config(
+        dir.path(),
+        "short.toml",
+        &three_agents("short", "fixed", 0.0, 50, "", ""),
+    );
+    let out = dir.path().join("out");
+    let o = run_config(&config, &out, "short");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{stdout}");
+    let progress = stdout
+        .lines()
+        .find(|l| l.trim_start().starts_with("tick 50/50 (100%)"))
+        .unwrap_or_else(|| panic!("no progress line of the last tick in\n{stdout}"));
+    let rate: f64 = progress
+        .split_whitespace()
+        .zip(progress.split_whitespace().skip(1))
+        .find(|(_, unit)| *unit == "ticks/s")
+        .map(|(n, _)| n.parse().unwrap())
+        .unwrap();
+    let world: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("world.json")).unwrap()).unwrap();
+    let world_rate = world["ticks_per_sec"].as_f64().unwrap();
+    // The same ticks over nearly the same wall time: within a factor of 2 of the world's
+    // own count (counting the start-up wait, it was a tenth of it or less).
+    assert!(
+        rate > world_rate / 2.0 && rate < world_rate * 2.0,
+        "monitor {rate} ticks/s, world {world_rate}\n{stdout}"
+    );
+    let files = stdout
+        .lines()
+        .find(|l| l.contains("files: "))
+        .unwrap_or_else(|| panic!("no files line in\n{stdout}"));
+    for f in [
+        "report.json",
+        "report.md",
+        "recording.mcap",
+        "trajectory.csv",
+        "world.json",
+        "config.toml",
+        "logs/",
+    ] {
+        assert!(files.contains(f), "{f} missing from {files}");
+        assert!(
+            out.join(f).exists(),
+            "{files} names {f}, which is not there"
+        );
+    }
+    assert!(!files.contains("faults.json"), "{files}");
+}

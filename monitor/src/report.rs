@@ -23,8 +23,16 @@ pub fn verdict(analyzer: &Analyzer, invariants: &[InvariantReport]) -> Verdict {
     )
 }
 
+/// The tick rate of `ticks` ticks seen over `since_first_secs` of wall time since the first
+/// of them: the ticks after the first per second (0 with one tick), so that the wait for
+/// the first tick does not count.
+pub fn ticks_per_sec(ticks: u64, since_first_secs: f64) -> f64 {
+    ticks.saturating_sub(1) as f64 / since_first_secs.max(1e-9)
+}
+
 /// The live status, published about 10 times a second (documented in the README).
-pub fn status(analyzer: &Analyzer, swarm: &str, elapsed_secs: f64) -> Status {
+/// `since_first_tick_secs` is the monitor's wall time since the first tick it saw.
+pub fn status(analyzer: &Analyzer, swarm: &str, since_first_tick_secs: f64) -> Status {
     let invariants = analyzer.invariants(false);
     let last = analyzer.last();
     Status {
@@ -33,7 +41,7 @@ pub fn status(analyzer: &Analyzer, swarm: &str, elapsed_secs: f64) -> Status {
         steps: analyzer.config().clock.steps,
         t: last.map(|r| r.t),
         ticks_seen: analyzer.ticks,
-        ticks_per_sec: analyzer.ticks as f64 / elapsed_secs.max(1e-9),
+        ticks_per_sec: ticks_per_sec(analyzer.ticks, since_first_tick_secs),
         complete: analyzer.complete,
         all_hold: invariants
             .iter()

@@ -22,7 +22,7 @@ use crate::analysis::Analyzer;
 use crate::feed::{Fed, Feed, Message};
 use crate::intake::Intake;
 use crate::recording::{LivelinessRecord, Recorder};
-use crate::report::{status, write_outputs};
+use crate::report::{status, ticks_per_sec, write_outputs};
 use crate::MonitorArgs;
 
 /// The verdict.
@@ -63,7 +63,9 @@ fn progress(line: &str) {
     let _ = out.flush();
 }
 
-fn progress_line(analyzer: &Analyzer, elapsed_secs: f64) -> Option<String> {
+/// The progress line of what `analyzer` has seen, `since_first_tick_secs` after its first
+/// tick.
+fn progress_line(analyzer: &Analyzer, since_first_tick_secs: f64) -> Option<String> {
     let r = analyzer.last()?;
     let steps = analyzer.config().clock.steps;
     let violated: Vec<String> = analyzer
@@ -77,7 +79,7 @@ fn progress_line(analyzer: &Analyzer, elapsed_secs: f64) -> Option<String> {
         r.tick,
         steps,
         100.0 * r.tick as f64 / steps as f64,
-        analyzer.ticks as f64 / elapsed_secs.max(1e-9),
+        ticks_per_sec(analyzer.ticks, since_first_tick_secs),
         r.s_o,
         r.alpha_o,
         r.gamma_minus,
@@ -210,6 +212,7 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
         status: links.status,
         swarm: args.swarm.clone(),
         started: Instant::now(),
+        first_tick: None,
         statuses: 0,
     };
     watch.until_the_end(&rx, args, &config)?;
@@ -303,6 +306,8 @@ struct Watch {
     status: Publisher<'static>,
     swarm: String,
     started: Instant,
+    /// When the first tick came: the tick rate counts from there, not from the wait for it.
+    first_tick: Option<Instant>,
     statuses: u64,
 }
 
@@ -375,8 +380,7 @@ impl Watch {
                 self.publish_status()?;
             }
             if timers.progress_due(now) {
-                let elapsed = self.started.elapsed().as_secs_f64();
-                if let Some(line) = progress_line(self.feed.analyzer(), elapsed) {
+                if let Some(line) = progress_line(self.feed.analyzer(), self.since_first_tick()) {
                     progress(&line);
                 }
             }
@@ -410,10 +414,21 @@ impl Watch {
         Ok(())
     }
 
+    /// Seconds since the first tick came (0 before it).
+    fn since_first_tick(&self) -> f64 {
+        self.first_tick.map_or(0.0, |t| t.elapsed().as_secs_f64())
+    }
+
     /// Take one event.
     fn handle(&mut self, event: Event) -> Result<Fed> {
         let fed = match event {
-            Event::Heard(topic, message) => self.feed.feed(topic, *message)?,
+            Event::Heard(topic, message) => {
+                let fed = self.feed.feed(topic, *message)?;
+                if self.first_tick.is_none() && self.feed.analyzer().last().is_some() {
+                    self.first_tick = Some(Instant::now());
+                }
+                fed
+            }
             Event::Agent(id, present) => {
                 let at_secs = self.started.elapsed().as_secs_f64();
                 if !present {
@@ -439,8 +454,7 @@ impl Watch {
     /// Publish the status (dropped if the network is busy) and record it.
     fn publish_status(&mut self) -> Result<()> {
         self.count_rejected();
-        let elapsed = self.started.elapsed().as_secs_f64();
-        let status = status(self.feed.analyzer(), &self.swarm, elapsed);
+        let status = status(self.feed.analyzer(), &self.swarm, self.since_first_tick());
         self.statuses += 1;
         if let Err(e) = self.status.put(serde_json::to_string(&status)?).wait() {
             tracing::debug!("publishing the status: {e}");
@@ -459,6 +473,7 @@ impl Watch {
         config_toml: &str,
     ) -> Result<Outcome> {
         self.count_rejected();
+        let since_first_tick = self.since_first_tick();
         let Watch {
             feed,
             swarm,
@@ -468,7 +483,7 @@ impl Watch {
         } = self;
         let analyzer = feed.finish()?;
         // One last status, so a follower sees the end: never dropped.
-        let last_status = status(&analyzer, &swarm, started.elapsed().as_secs_f64());
+        let last_status = status(&analyzer, &swarm, since_first_tick);
         if let Err(e) = session
             .put(keys.monitor_status(), serde_json::to_string(&last_status)?)
             .encoding(Encoding::APPLICATION_JSON)
@@ -488,6 +503,10 @@ impl Watch {
         };
         tracing::info!(statuses, status_hz = format!("{:.1}", monitor.status_hz), cpu_secs = ?cpu_secs, "monitor done");
         let verdict = write_outputs(&analyzer, &swarm, config_toml, out, wall, Some(monitor))?;
+        // A progress line of the end, so that a run shorter than a progress period has one.
+        if let Some(line) = progress_line(&analyzer, since_first_tick) {
+            progress(&line);
+        }
         progress(&verdict_line(&analyzer, verdict, &out.join("report.json")));
         if !analyzer.complete {
             tracing::warn!("the run ended before its last tick");

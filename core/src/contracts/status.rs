@@ -25,7 +25,7 @@ pub struct Status {
     pub t: Option<f64>,
     /// Ticks seen so far.
     pub ticks_seen: u64,
-    /// Ticks seen per second of the monitor's wall time.
+    /// Ticks seen per second of the monitor's wall time since the first tick it saw.
     #[serde(deserialize_with = "nan_if_null")]
     #[cfg_attr(feature = "schema", schemars(with = "Option<f64>"))]
     pub ticks_per_sec: f64,
