@@ -50,14 +50,6 @@ fn verdict_style(status: InvariantStatus) -> Style {
     }
 }
 
-fn verdict_word(status: InvariantStatus) -> &'static str {
-    match status {
-        InvariantStatus::Holds => "holds",
-        InvariantStatus::Violated => "violated",
-        InvariantStatus::Unknown => "unknown",
-    }
-}
-
 /// Points each sparkline keeps (one per status heard, about 10 a second).
 const HISTORY: usize = 240;
 
@@ -263,7 +255,7 @@ fn render_invariants(frame: &mut Frame, area: ratatui::layout::Rect, status: &St
         .map(|i| {
             Row::new(vec![
                 i.name.clone(),
-                verdict_word(i.status).to_string(),
+                i.status.name().to_string(),
                 num(i.current),
                 num(i.measured),
                 num(i.tolerance),

@@ -3,7 +3,7 @@
 
 use std::fmt::Write;
 
-use enclose_core::config::Config;
+use enclose_core::config::{ClockMode, Config};
 use enclose_core::contracts::report::{FaultReport, InvariantReport, InvariantStatus, Report};
 
 /// `report.md` of `report`, for the run of `config`.
@@ -15,6 +15,10 @@ pub fn markdown(report: &Report, config: &Config) -> String {
     for i in &report.invariants {
         let _ = writeln!(md, "- `{}` {}", i.name, sentence(i));
     }
+    let _ = writeln!(
+        md,
+        "\nIn the predictions K_c is the gain and dt the tick; in `K_c dt r`, r is the agents' common gain ratio (section 6.1: 1 with metric sensing; with `normalise`, the common scale the agents' normalisation gives their measurements); in the distances, r is the agents' radius and r_t the target's."
+    );
     if !report.faults.is_empty() {
         let _ = writeln!(md, "\nDeclared faults (liveness checks are `unknown` while a fault that takes the swarm outside the theory lasts, and until every command is applied again; safety is checked throughout):\n");
         for f in &report.faults {
@@ -31,12 +35,15 @@ fn heading(md: &mut String, report: &Report, cfg: &Config) {
     let _ = writeln!(md, "# Run `{}`: {}\n", report.name, report.verdict.shout());
     let _ = writeln!(
         md,
-        "{} agents, law `{}` (gain {} 1/s, dalpha {} rad), {:?} clock, dt {} s, swarm `{}`. The monitor saw {} ticks{}.\n",
+        "{} agents, law `{}` (gain {} 1/s, dalpha {} rad), {} clock, dt {} s, swarm `{}`. The monitor saw {} ticks{}.\n",
         report.n_agents,
         report.law,
         cfg.controller.gain_per_sec(),
         cfg.controller.dalpha_rad(),
-        report.mode,
+        match report.mode {
+            ClockMode::Lockstep => "lockstep",
+            ClockMode::Realtime => "realtime",
+        },
         cfg.clock.dt_secs,
         report.swarm,
         report.ticks,
@@ -72,9 +79,9 @@ fn table(md: &mut String, invariants: &[InvariantReport]) {
     for i in invariants {
         let _ = writeln!(
             md,
-            "| {} | {:?} | {:.3e} | {:.3e} | {:.3e} | {} |",
+            "| {} | {} | {:.3e} | {:.3e} | {:.3e} | {} |",
             i.name,
-            i.status,
+            i.status.name(),
             i.measured,
             i.tolerance,
             i.min_margin,
@@ -172,7 +179,7 @@ fn fault(f: &FaultReport, dt: f64) -> String {
 fn transport(md: &mut String, report: &Report) {
     let h = &report.transport;
     let missed: u64 = h.missed_per_agent.iter().sum();
-    let _ = writeln!(md, "\nTransport: {} missed commands over {} ticks, {} commands rejected by the world, {} messages rejected by the monitor, {} ticks the monitor never saw.", missed, h.ticks_with_missed, h.rejected_commands, h.rejected_by_monitor, h.ticks_missing);
+    let _ = writeln!(md, "\nTransport: {} commands missed, in {} of the {} ticks seen; {} commands rejected by the world, {} messages rejected by the monitor, {} ticks the monitor never saw.", missed, h.ticks_with_missed, report.ticks, h.rejected_commands, h.rejected_by_monitor, h.ticks_missing);
     for a in &h.agents {
         if a.missed_commands > 0
             || a.rejected_observations > 0
@@ -205,5 +212,46 @@ fn transport(md: &mut String, report: &Report) {
                 }
             );
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 31-tick lockstep run with a declared freeze, as the monitor wrote its report.
+    const WRITTEN: &str = include_str!("../../core/src/contracts/testdata/report.json");
+
+    fn written() -> String {
+        let report: Report = serde_json::from_str(WRITTEN).unwrap();
+        let config = Config::from_toml_str(&report.config).unwrap();
+        markdown(&report, &config)
+    }
+
+    /// The words are the JSON's (`holds`, `lockstep`), and the transport line says how
+    /// many ticks had a missed command out of how many.
+    #[test]
+    fn report_md_says_it_in_the_json_words() {
+        let md = written();
+        assert!(md.contains(" lockstep clock,"), "{md}");
+        assert!(md.contains("| scale | holds |"), "{md}");
+        assert!(!md.contains("Holds") && !md.contains("Lockstep"), "{md}");
+        assert!(
+            md.contains("Transport: 5 commands missed, in 5 of the 31 ticks seen;"),
+            "{md}"
+        );
+        assert!(!md.contains("over 0 ticks"), "{md}");
+    }
+
+    /// Every symbol of the formulas is said: r in `K_c dt r` is the gain ratio, not the
+    /// radius of `2r`.
+    #[test]
+    fn report_md_says_what_r_is() {
+        let md = written();
+        assert!(md.contains("(1 - K_c dt r)^2"), "{md}");
+        assert!(
+            md.contains("r is the agents' common gain ratio (section 6.1: 1 with metric sensing"),
+            "{md}"
+        );
     }
 }

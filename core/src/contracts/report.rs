@@ -98,6 +98,17 @@ pub enum InvariantStatus {
     Unknown,
 }
 
+impl InvariantStatus {
+    /// `holds`, `violated` or `unknown`, as in the JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            InvariantStatus::Holds => "holds",
+            InvariantStatus::Violated => "violated",
+            InvariantStatus::Unknown => "unknown",
+        }
+    }
+}
+
 /// One invariant over the run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct InvariantReport {
