@@ -330,11 +330,16 @@ fn a_run_goes_through_a_router_started_by_hand() {
         c.args(["router", "--listen", &endpoint]);
         Proc::start("router", c, &dir.path().join("router.log"))
     };
-    let line = router.lines().next().unwrap().unwrap();
+    let mut lines = router.lines();
+    let line = lines.next().unwrap().unwrap();
     assert!(
         line.contains("listening on") && line.contains(&endpoint),
         "{line}"
     );
+    // And how to connect to it.
+    let hint = lines.next().unwrap().unwrap();
+    assert!(hint.contains(&format!("--router {endpoint}")), "{hint}");
+    drop(lines);
     let config = write_config(
         dir.path(),
         "via.toml",
