@@ -16,14 +16,26 @@ pub fn load(path: &Path) -> Result<(Config, String), Usage> {
     Ok((config, text))
 }
 
-/// Validate the config at `path` and print Theorem 5.5 for its initial configuration.
+/// Whether the TOML at `path` is a campaign (`base` and `[[scenario]]`), not a run config.
+fn is_campaign(path: &Path) -> bool {
+    std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| toml::from_str::<toml::Table>(&t).ok())
+        .is_some_and(|t| t.contains_key("base") && t.contains_key("scenario"))
+}
+
+/// Validate the config at `path` and print Theorem 5.5 for its initial configuration; a
+/// campaign file is checked as one (its base and every run's config).
 #[allow(clippy::print_stdout)]
 pub fn check(path: &Path) -> Result<(), Usage> {
+    if is_campaign(path) {
+        return crate::campaign::check(path);
+    }
     let (config, _) = load(path)?;
     let c = &config;
     println!("{}: valid", path.display());
     println!(
-        "  {} agents, law {}, gain {} 1/s, dalpha {} rad, dt {} s, {} steps ({} s), {:?}",
+        "  {} agents, law {}, gain {} 1/s, dalpha {} rad, dt {} s, {} steps ({} s), {}",
         c.n_agents(),
         c.controller.law(),
         c.controller.gain_per_sec(),
@@ -31,7 +43,10 @@ pub fn check(path: &Path) -> Result<(), Usage> {
         c.clock.dt_secs,
         c.clock.steps,
         c.clock.steps as f64 * c.clock.dt_secs,
-        c.clock.mode
+        match c.clock.mode {
+            enclose_core::config::ClockMode::Lockstep => "lockstep",
+            enclose_core::config::ClockMode::Realtime => "realtime",
+        }
     );
     let mut path_at = c.target.path(c.clock.dt_secs, c.sensing.seed);
     let target0: Vec2 = path_at.position(0);

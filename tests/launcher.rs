@@ -143,6 +143,47 @@ fn check_prints_the_theorem_5_5_condition() {
     assert!(stdout.contains("agent 0 - agent 1"), "{stdout}");
 }
 
+/// `enclose check` on a campaign file checks it as one: every run's config and its base
+/// (not `unknown field base`); a bad scenario is a usage error naming it.
+#[test]
+fn check_recognises_a_campaign_file() {
+    let check = |path: &std::path::Path| {
+        let mut c = enclose();
+        c.arg("check").arg(path);
+        run_with_timeout(c, Duration::from_secs(30))
+    };
+    let o = check(&repo().join("configs/campaigns/faults.toml"));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        stdout.contains("a campaign (run it with `enclose campaign"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("x 2 laws x 3 seeds"), "{stdout}");
+    assert!(stdout.contains("fig2-example1.toml: valid"), "{stdout}");
+    assert!(stdout.contains("initial condition HOLDS"), "{stdout}");
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("base.toml"),
+        three_agents("b", "fixed", 0.0, 10, "", ""),
+    )
+    .unwrap();
+    let bad = write_config(
+        dir.path(),
+        "c.toml",
+        "name = \"c\"\nbase = \"base.toml\"\nlaws = [\"fixed\"]\nseeds = [1]\n\n[[scenario]]\nname = \"late\"\nfaults = [{ kind = \"freeze\", start = 99.0, duration = 1.0 }]\n",
+    );
+    let o = check(&bad);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("scenario `late`"), "{stderr}");
+    assert!(!stderr.contains("unknown field"), "{stderr}");
+}
+
 #[test]
 fn ctrl_c_stops_every_child() {
     let dir = tempfile::tempdir().unwrap();

@@ -290,6 +290,37 @@ pub fn run(args: &CampaignArgs) -> Result<Exit> {
     carry_out(args, &plan)
 }
 
+/// `enclose check` on a campaign file: its base config and every run's config validated,
+/// nothing run; says what the campaign would run, then checks the base as a run config.
+#[allow(clippy::print_stdout)]
+pub fn check(path: &Path) -> Result<(), Usage> {
+    let args = CampaignArgs {
+        campaign: path.to_path_buf(),
+        out: None,
+        seeds: None,
+        laws: Vec::new(),
+        run_timeout: 300.0,
+    };
+    let plan = plan(&args).map_err(|e| Usage(format!("{e:#}")))?;
+    let twins = plan.cells.iter().filter(|c| c.twin.is_some()).count();
+    println!(
+        "{}: a campaign (run it with `enclose campaign {}`), valid: {} scenarios x {} laws x {} seeds = {} runs{}, every run's config valid",
+        path.display(),
+        path.display(),
+        plan.scenarios,
+        plan.laws,
+        plan.seeds,
+        plan.cells.len(),
+        if twins > 0 {
+            format!(" (and {twins} twin runs without the faults, for the `unchanged` scenarios)")
+        } else {
+            String::new()
+        }
+    );
+    println!("its base config:");
+    crate::check::check(&plan.base)
+}
+
 /// One cell of the matrix: a run's config, and its twin's for an `unchanged` scenario.
 struct Cell {
     scenario: String,
@@ -305,6 +336,8 @@ struct Cell {
 /// The campaign read and every cell's config validated, before anything runs.
 struct Plan {
     name: String,
+    /// The base run config.
+    base: PathBuf,
     scenarios: usize,
     laws: usize,
     seeds: usize,
@@ -349,6 +382,7 @@ fn plan(args: &CampaignArgs) -> Result<Plan> {
     }
     Ok(Plan {
         name: c.name.clone(),
+        base: base_path,
         scenarios: c.scenario.len(),
         laws: laws.len(),
         seeds: seeds.len(),
