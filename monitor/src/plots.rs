@@ -2,8 +2,8 @@
 //!
 //! Paths of agents and target with initial, final and intermediate positions (the final
 //! formation joined by a dashed outline); velocity norms of agents and target; gamma and
-//! gamma_minus on a log scale; alpha_o and s_o over time (with each agent's own estimates
-//! when there is noise); the centroid-target distance; the effective control gain.
+//! gamma_minus on a log scale; alpha_o and s_o over time, each over each agent's own
+//! estimate less the truth; the centroid-target distance; the effective control gain.
 
 use std::path::Path;
 
@@ -58,7 +58,10 @@ fn draw_err<E: std::fmt::Display>(e: E) -> PlotError {
     PlotError::Draw(e.to_string())
 }
 
-/// A finite range around the values, padded, never empty.
+/// A finite range around the values, padded, never empty. A series that is constant (to a
+/// millionth of its size) gets a range of 2 % of its size around it, so that its axis has
+/// distinct labels and its line stays in the middle; what it varies by then is the
+/// business of a deviation panel.
 fn range(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in values.filter(|v| v.is_finite()) {
@@ -68,8 +71,46 @@ fn range(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
     if !lo.is_finite() {
         return 0.0..1.0;
     }
-    let pad = ((hi - lo) * 0.05).max(1e-9 * hi.abs().max(1.0));
+    let size = hi.abs().max(lo.abs());
+    if hi - lo <= 1e-6 * size.max(1e-300) {
+        let pad = if size > 0.0 { 0.01 * size } else { 1.0 };
+        return (lo - pad)..(hi + pad);
+    }
+    let pad = (hi - lo) * 0.05;
     (lo - pad)..(hi + pad)
+}
+
+/// A y label for an axis spanning `span`: as many decimals as tell the ticks apart, or
+/// scientific notation for numbers far below 1.
+fn y_label(v: f64, span: f64) -> String {
+    let size = v.abs().max(span);
+    if !(1e-3..1e6).contains(&size) {
+        return format!("{v:.1e}");
+    }
+    let decimals = (-(span / 10.0).log10()).ceil().clamp(0.0, 9.0) as usize;
+    format!("{v:.decimals$}")
+}
+
+/// The agents' estimates less the truth at the same time (`truth` sampled at `t`):
+/// what is left when both agree to rounding.
+fn deviations(t: &[f64], truth: &[f64], estimates: &[Vec<(f64, f64)>]) -> Vec<Vec<(f64, f64)>> {
+    estimates
+        .iter()
+        .map(|e| {
+            e.iter()
+                .filter_map(|&(te, v)| {
+                    let i = t.partition_point(|&x| x < te).min(t.len().checked_sub(1)?);
+                    // The nearest kept tick: estimates are kept at the truth's ticks.
+                    let i = if i > 0 && (te - t[i - 1]).abs() < (t[i] - te).abs() {
+                        i - 1
+                    } else {
+                        i
+                    };
+                    Some((te, v - truth.get(i)?))
+                })
+                .collect()
+        })
+        .collect()
 }
 
 fn color(k: usize) -> RGBColor {
@@ -220,10 +261,12 @@ fn time_chart<'a, 'b>(
         .y_label_area_size(70)
         .build_cartesian_2d(s.t[0]..*s.t.last().unwrap() + 1e-9, yr.clone())
         .map_err(draw_err)?;
+    let span = yr.end - yr.start;
     chart
         .configure_mesh()
         .x_desc("t (s)")
         .y_desc(y_desc)
+        .y_label_formatter(&|v| y_label(*v, span))
         .draw()
         .map_err(draw_err)?;
     // Declared fault windows, shaded.
@@ -320,35 +363,40 @@ fn costs(s: &Series, area: &Area) -> Result<(), PlotError> {
     Ok(())
 }
 
+/// The truth over time (upper half) and each agent's own estimate less the truth (lower
+/// half, colours): the estimates agree with the truth to rounding, so drawn over it they
+/// would vanish under its line.
 fn with_estimates(
     s: &Series,
     area: &Area,
-    caption: &str,
+    name: &str,
     y_desc: &str,
     truth: &[f64],
     estimates: &[Vec<(f64, f64)>],
 ) -> Result<(), PlotError> {
-    let yr = range(
-        truth
-            .iter()
-            .copied()
-            .chain(estimates.iter().flatten().map(|p| p.1)),
-    );
-    let mut chart = time_chart(area, s, caption, y_desc, yr)?;
-    for (k, e) in estimates.iter().enumerate() {
-        chart
-            .draw_series(LineSeries::new(
-                e.iter().copied(),
-                color(k).mix(0.5).stroke_width(1),
-            ))
-            .map_err(draw_err)?;
-    }
+    let (upper, lower) = area.split_vertically(area.dim_in_pixel().1 / 2);
+    let yr = range(truth.iter().copied());
+    let mut chart = time_chart(&upper, s, &format!("optimal {name}: truth"), y_desc, yr)?;
     chart
         .draw_series(LineSeries::new(
             s.t.iter().copied().zip(truth.iter().copied()),
             BLACK.stroke_width(2),
         ))
         .map_err(draw_err)?;
+    let off = deviations(&s.t, truth, estimates);
+    let yr = range(off.iter().flatten().map(|p| p.1).chain([0.0]));
+    let mut chart = time_chart(
+        &lower,
+        s,
+        &format!("each agent's own {name} less the truth (colours)"),
+        "deviation",
+        yr,
+    )?;
+    for (k, e) in off.into_iter().enumerate() {
+        chart
+            .draw_series(LineSeries::new(e, color(k).stroke_width(1)))
+            .map_err(draw_err)?;
+    }
     Ok(())
 }
 
@@ -356,7 +404,7 @@ fn angle(s: &Series, area: &Area) -> Result<(), PlotError> {
     with_estimates(
         s,
         area,
-        "optimal angle alpha_o: truth (black), each agent's (colours)",
+        "angle alpha_o",
         "alpha_o (rad)",
         &s.alpha_o,
         &s.agent_alpha,
@@ -364,14 +412,7 @@ fn angle(s: &Series, area: &Area) -> Result<(), PlotError> {
 }
 
 fn scale(s: &Series, area: &Area) -> Result<(), PlotError> {
-    with_estimates(
-        s,
-        area,
-        "optimal scale s_o: truth (black), each agent's (colours)",
-        "s_o",
-        &s.s_o,
-        &s.agent_s,
-    )
+    with_estimates(s, area, "scale s_o", "s_o", &s.s_o, &s.agent_s)
 }
 
 fn tracking(s: &Series, area: &Area) -> Result<(), PlotError> {
@@ -399,4 +440,41 @@ fn tracking(s: &Series, area: &Area) -> Result<(), PlotError> {
         ))
         .map_err(draw_err)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A constant series (s_o, alpha_o, the gain of a noise-free run) gets a range its
+    /// labels tell apart, not five labels of the same number.
+    #[test]
+    fn a_constant_series_has_distinct_labels() {
+        for value in [0.970106, 0.779871, 1.0, 0.0, -2.5] {
+            let r = range([value; 100].into_iter());
+            assert!(r.start < value && value < r.end, "{value}: {r:?}");
+            let span = r.end - r.start;
+            let labels: Vec<String> = (0..=4)
+                .map(|i| y_label(r.start + span * f64::from(i) / 4.0, span))
+                .collect();
+            let mut distinct = labels.clone();
+            distinct.dedup();
+            assert_eq!(distinct.len(), 5, "{value}: {labels:?}");
+        }
+        // Deviations at rounding level read in scientific notation.
+        assert_eq!(y_label(2.5e-16, 1e-15), "2.5e-16");
+    }
+
+    /// The estimates less the truth: what is left is their disagreement, here 1e-15.
+    #[test]
+    fn deviations_are_the_estimates_less_the_truth() {
+        let t = [0.0, 0.1, 0.2];
+        let truth = [0.97, 0.97, 0.98];
+        let est = vec![vec![(0.0, 0.97 + 1e-15), (0.2, 0.98)], vec![]];
+        let d = deviations(&t, &truth, &est);
+        assert_eq!(d[0].len(), 2);
+        assert!((d[0][0].1 - 1e-15).abs() < 1e-16, "{d:?}");
+        assert_eq!(d[0][1].1, 0.0);
+        assert!(d[1].is_empty());
+    }
 }
