@@ -20,7 +20,6 @@ pub struct RouterArgs {
 }
 
 /// Run a router until Ctrl-C or SIGTERM.
-#[allow(clippy::print_stdout)]
 pub fn run(args: &RouterArgs) -> Result<()> {
     let mut listen = args.listen.clone();
     if listen.is_empty() && args.zenoh_config.is_none() {
@@ -42,9 +41,10 @@ pub fn run(args: &RouterArgs) -> Result<()> {
         let _ = tx.send(());
     })
     .context("installing the Ctrl-C handler")?;
-    // The line a launcher or a test waits for.
-    println!(
-        "enclose router: listening on {} (zid {})",
+    // The line a launcher or a test waits for, and how to connect, in one write. Whoever
+    // reads it may go away after the first line (a closed pipe): the router goes on.
+    let mut said = format!(
+        "enclose router: listening on {} (zid {})\n",
         if endpoints.is_empty() {
             "Zenoh's default endpoints (the config file names none)".to_string()
         } else {
@@ -53,7 +53,14 @@ pub fn run(args: &RouterArgs) -> Result<()> {
         session.zid()
     );
     if let Some(first) = endpoints.first() {
-        println!("{}", how_to_connect(first));
+        said.push_str(&how_to_connect(first));
+        said.push('\n');
+    }
+    {
+        use std::io::Write;
+        let mut out = std::io::stdout().lock();
+        let _ = out.write_all(said.as_bytes());
+        let _ = out.flush();
     }
     let _ = rx.recv();
     tracing::info!("router stopping");
