@@ -143,6 +143,47 @@ fn check_prints_the_theorem_5_5_condition() {
     assert!(stdout.contains("agent 0 - agent 1"), "{stdout}");
 }
 
+/// `enclose check` on a campaign file checks it as one: every run's config and its base
+/// (not `unknown field base`); a bad scenario is a usage error naming it.
+#[test]
+fn check_recognises_a_campaign_file() {
+    let check = |path: &std::path::Path| {
+        let mut c = enclose();
+        c.arg("check").arg(path);
+        run_with_timeout(c, Duration::from_secs(30))
+    };
+    let o = check(&repo().join("configs/campaigns/faults.toml"));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        stdout.contains("a campaign (run it with `enclose campaign"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("x 2 laws x 3 seeds"), "{stdout}");
+    assert!(stdout.contains("fig2-example1.toml: valid"), "{stdout}");
+    assert!(stdout.contains("initial condition HOLDS"), "{stdout}");
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("base.toml"),
+        three_agents("b", "fixed", 0.0, 10, "", ""),
+    )
+    .unwrap();
+    let bad = write_config(
+        dir.path(),
+        "c.toml",
+        "name = \"c\"\nbase = \"base.toml\"\nlaws = [\"fixed\"]\nseeds = [1]\n\n[[scenario]]\nname = \"late\"\nfaults = [{ kind = \"freeze\", start = 99.0, duration = 1.0 }]\n",
+    );
+    let o = check(&bad);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("scenario `late`"), "{stderr}");
+    assert!(!stderr.contains("unknown field"), "{stderr}");
+}
+
 #[test]
 fn ctrl_c_stops_every_child() {
     let dir = tempfile::tempdir().unwrap();
@@ -330,11 +371,16 @@ fn a_run_goes_through_a_router_started_by_hand() {
         c.args(["router", "--listen", &endpoint]);
         Proc::start("router", c, &dir.path().join("router.log"))
     };
-    let line = router.lines().next().unwrap().unwrap();
+    let mut lines = router.lines();
+    let line = lines.next().unwrap().unwrap();
     assert!(
         line.contains("listening on") && line.contains(&endpoint),
         "{line}"
     );
+    // And how to connect to it.
+    let hint = lines.next().unwrap().unwrap();
+    assert!(hint.contains(&format!("--router {endpoint}")), "{hint}");
+    drop(lines);
     let config = write_config(
         dir.path(),
         "via.toml",
@@ -363,4 +409,60 @@ fn a_run_goes_through_a_router_started_by_hand() {
         "{world}"
     );
     router.kill();
+}
+
+/// A run shorter than the monitor's progress period still shows a progress line (the end's),
+/// its tick rate counts from the first tick (not from the wait for it), and the files line
+/// names what the run wrote, recording.mcap included.
+#[test]
+fn a_short_run_shows_a_progress_line_and_every_file_it_wrote() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = write_config(
+        dir.path(),
+        "short.toml",
+        &three_agents("short", "fixed", 0.0, 50, "", ""),
+    );
+    let out = dir.path().join("out");
+    let o = run_config(&config, &out, "short");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{stdout}");
+    let progress = stdout
+        .lines()
+        .find(|l| l.trim_start().starts_with("tick 50/50 (100%)"))
+        .unwrap_or_else(|| panic!("no progress line of the last tick in\n{stdout}"));
+    let rate: f64 = progress
+        .split_whitespace()
+        .zip(progress.split_whitespace().skip(1))
+        .find(|(_, unit)| *unit == "ticks/s")
+        .map(|(n, _)| n.parse().unwrap())
+        .unwrap();
+    let world: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("world.json")).unwrap()).unwrap();
+    let world_rate = world["ticks_per_sec"].as_f64().unwrap();
+    // The same ticks over nearly the same wall time: within a factor of 2 of the world's
+    // own count (counting the start-up wait, it was a tenth of it or less).
+    assert!(
+        rate > world_rate / 2.0 && rate < world_rate * 2.0,
+        "monitor {rate} ticks/s, world {world_rate}\n{stdout}"
+    );
+    let files = stdout
+        .lines()
+        .find(|l| l.contains("files: "))
+        .unwrap_or_else(|| panic!("no files line in\n{stdout}"));
+    for f in [
+        "report.json",
+        "report.md",
+        "recording.mcap",
+        "trajectory.csv",
+        "world.json",
+        "config.toml",
+        "logs/",
+    ] {
+        assert!(files.contains(f), "{f} missing from {files}");
+        assert!(
+            out.join(f).exists(),
+            "{files} names {f}, which is not there"
+        );
+    }
+    assert!(!files.contains("faults.json"), "{files}");
 }
