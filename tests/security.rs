@@ -241,54 +241,52 @@ fn tls_attempt(endpoint: &str, ca: &Path, identity: Option<(&Path, &str)>) -> se
     serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("{e}: {out}"))
 }
 
-/// Mutual TLS (`secure-config --tls`): the router refuses a client with no certificate, one
-/// whose certificate another CA signed, and a plaintext TCP client, all of them with valid
-/// credentials; the same client with its own certificate gets in.
-#[test]
-fn mutual_tls_refuses_a_client_without_the_swarms_certificate_and_plaintext() {
+/// Mutual TLS (`secure-config --tls`) on `transport` (`tls` or `quic`): the router refuses a
+/// client with no certificate, one whose certificate another CA signed, and a plaintext TCP
+/// client, all of them with valid credentials; the same client with its own certificate gets
+/// in. Returns the router's log.
+fn mutual_tls_refuses(transport: &str) -> String {
     let dir = tempfile::tempdir().unwrap();
     let other = tempfile::tempdir().unwrap();
     let port = free_port();
-    let endpoint = format!("tls/127.0.0.1:{port}");
-    secure_config(dir.path(), "sec-tls", &endpoint, &["--tls"]);
+    let endpoint = format!("{transport}/127.0.0.1:{port}");
+    let swarm = format!("sec-{transport}");
+    secure_config(dir.path(), &swarm, &endpoint, &["--tls"]);
     // Another deployment of the same swarm and endpoint: another CA.
-    secure_config(other.path(), "sec-tls", &endpoint, &["--tls"]);
+    secure_config(other.path(), &swarm, &endpoint, &["--tls"]);
     let mut router = start_router(dir.path());
     let ca = dir.path().join("tls/ca.pem");
     let ok = tls_attempt(&endpoint, &ca, Some((dir.path(), "agent-0")));
     assert_eq!(ok["connected"], true, "{ok}");
-    // No certificate, but the right password.
-    let none = {
+    let password = credentials(dir.path(), "agent-0");
+    let anonymous = |endpoint: &str| {
         let o = Command::new(python())
             .arg(repo().join("tests/python/tls_client.py"))
-            .arg(&endpoint)
+            .arg(endpoint)
             .arg(&ca)
-            .args(["-", "-", "agent-0", &credentials(dir.path(), "agent-0")])
+            .args(["-", "-", "agent-0", &password])
             .output()
             .unwrap();
         serde_json::from_str::<serde_json::Value>(String::from_utf8_lossy(&o.stdout).trim())
             .unwrap()
     };
+    // No certificate, but the right password.
+    let none = anonymous(&endpoint);
     assert_eq!(none["connected"], false, "{none}");
     // Signed by another CA (and that deployment's password for agent-0).
     let foreign = tls_attempt(&endpoint, &ca, Some((other.path(), "agent-0")));
     assert_eq!(foreign["connected"], false, "{foreign}");
-    // Plaintext TCP to the TLS port, with the right password.
-    let plain = {
-        let o = Command::new(python())
-            .arg(repo().join("tests/python/tls_client.py"))
-            .arg(format!("tcp/127.0.0.1:{port}"))
-            .arg(&ca)
-            .args(["-", "-", "agent-0", &credentials(dir.path(), "agent-0")])
-            .output()
-            .unwrap();
-        serde_json::from_str::<serde_json::Value>(String::from_utf8_lossy(&o.stdout).trim())
-            .unwrap()
-    };
+    // Plaintext TCP to the router's port, with the right password.
+    let plain = anonymous(&format!("tcp/127.0.0.1:{port}"));
     assert_eq!(plain["connected"], false, "{plain}");
     router.kill();
+    std::fs::read_to_string(dir.path().join("router.log")).unwrap()
+}
+
+#[test]
+fn mutual_tls_over_tcp_refuses_a_client_without_the_swarms_certificate_and_plaintext() {
+    let log = mutual_tls_refuses("tls");
     // Refused by TLS, for the reason each deserved (the router's log says why).
-    let log = std::fs::read_to_string(dir.path().join("router.log")).unwrap();
     for why in [
         "peer sent no certificates",
         "invalid peer certificate: BadSignature",
@@ -298,13 +296,20 @@ fn mutual_tls_refuses_a_client_without_the_swarms_certificate_and_plaintext() {
     }
 }
 
-/// A whole swarm through the mutual-TLS router: each process with its own generated client
-/// config (certificate, key, credentials inside), and the run passes.
+#[test]
+fn mutual_tls_over_quic_refuses_a_client_without_the_swarms_certificate_and_plaintext() {
+    mutual_tls_refuses("quic");
+}
+
+/// A whole swarm through the mutual-TLS router over QUIC (the default of `--tls`): each
+/// process with its own generated client config (certificate, key, credentials inside), and
+/// the run passes with no command missed and no link lost. (TLS over TCP is not run: zenoh
+/// 1.10's TLS link breaks under this two-way load, zenoh issue 2557.)
 #[test]
 fn a_swarm_runs_through_mutual_tls() {
     let dir = tempfile::tempdir().unwrap();
     let swarm = "sec-tls-run";
-    let endpoint = format!("tls/127.0.0.1:{}", free_port());
+    let endpoint = format!("quic/127.0.0.1:{}", free_port());
     secure_config(dir.path(), swarm, &endpoint, &["--tls"]);
     let mut router = start_router(dir.path());
     let config = write_config(
@@ -346,6 +351,20 @@ fn a_swarm_runs_through_mutual_tls() {
         "the run failed"
     );
     assert_eq!(world.wait(Duration::from_secs(60)).code(), Some(0));
-    assert_eq!(report(&out)["ticks"], 351);
+    let r = report(&out);
+    assert_eq!(r["ticks"], 351);
+    assert_eq!(
+        r["transport"]["missed_per_agent"],
+        serde_json::json!([0, 0, 0])
+    );
+    let world: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("world.json")).unwrap()).unwrap();
+    let lost = world["liveliness"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["present"] == false)
+        .count();
+    assert_eq!(lost, 0, "a link was lost: {}", world["liveliness"]);
     router.kill();
 }

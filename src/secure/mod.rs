@@ -38,8 +38,9 @@ pub struct SecureArgs {
     #[arg(long)]
     pub seed: Option<u64>,
     /// Mutual TLS on top: a CA of the swarm's own, a certificate and key per process, the
-    /// router listening on `tls/` and accepting only clients this CA signed (the endpoint
-    /// must be `tls/HOST:PORT`; the default one becomes `tls/127.0.0.1:7447`).
+    /// router accepting only clients this CA signed, over QUIC (`quic/HOST:PORT`; the
+    /// default endpoint becomes `quic/127.0.0.1:7447`) or TLS over TCP (`tls/HOST:PORT`,
+    /// which zenoh 1.10 breaks under a swarm's two-way load: see README).
     #[arg(long)]
     pub tls: bool,
     /// With `--tls`: more names (DNS or IP) clients may reach the router by, besides the
@@ -214,11 +215,19 @@ fn roles(agents: usize, rng: &mut rand_chacha::ChaCha8Rng) -> Vec<Role> {
 /// The endpoint clients reach the router at, checked against `--tls`.
 fn endpoint(args: &SecureArgs) -> Result<String> {
     let default = enclose_core::session::DEFAULT_ENDPOINT;
-    match (args.tls, args.endpoint.starts_with("tls/")) {
+    let secured = args.endpoint.starts_with("tls/") || args.endpoint.starts_with("quic/");
+    if args.tls && args.endpoint.starts_with("tls/") {
+        tracing::warn!(
+            "TLS over TCP (`tls/`) drops links under a swarm's two-way traffic in zenoh 1.10 \
+             (zenoh issue 2557: a lockstep run of 8 agents lost its links 224-432 times in 3000 \
+             ticks here and failed); `quic/` carries the same mutual TLS and held"
+        );
+    }
+    match (args.tls, secured) {
         (true, true) | (false, false) => Ok(args.endpoint.clone()),
-        (true, false) if args.endpoint == default => Ok(default.replacen("tcp/", "tls/", 1)),
+        (true, false) if args.endpoint == default => Ok(default.replacen("tcp/", "quic/", 1)),
         (true, false) => bail!(
-            "--endpoint {} is not a TLS endpoint: with --tls give `tls/HOST:PORT`",
+            "--endpoint {} is not a TLS endpoint: with --tls give `quic/HOST:PORT` (or `tls/HOST:PORT`)",
             args.endpoint
         ),
         (false, true) => bail!(

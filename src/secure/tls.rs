@@ -97,9 +97,11 @@ pub fn connect_section(ca_pem: &str, me: &Identity) -> Value {
     })
 }
 
-/// The host of a `tls/HOST:PORT` endpoint.
+/// The host of a `tls/HOST:PORT` or `quic/HOST:PORT` endpoint.
 pub fn endpoint_host(endpoint: &str) -> Option<String> {
-    let rest = endpoint.strip_prefix("tls/")?;
+    let rest = endpoint
+        .strip_prefix("tls/")
+        .or_else(|| endpoint.strip_prefix("quic/"))?;
     let rest = rest.split('#').next()?;
     let host = match rest.strip_prefix('[') {
         Some(v6) => v6.split(']').next()?,
@@ -123,6 +125,10 @@ mod tests {
             Some("robot-3.lan")
         );
         assert_eq!(endpoint_host("tls/[::1]:7447").as_deref(), Some("::1"));
+        assert_eq!(
+            endpoint_host("quic/robot-3.lan:7447").as_deref(),
+            Some("robot-3.lan")
+        );
         assert_eq!(endpoint_host("tcp/127.0.0.1:7447"), None);
     }
 

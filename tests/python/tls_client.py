@@ -1,4 +1,4 @@
-"""A Zenoh client (Python eclipse-zenoh, not our code) trying a mutual-TLS router.
+"""A Zenoh client (Python eclipse-zenoh, not our code) trying a mutual-TLS router (tls/ or quic/).
 
 usage: tls_client.py ENDPOINT CA_PEM CERT_PEM|- KEY_PEM|- USER|- PASSWORD|-
 
@@ -20,7 +20,7 @@ def main():
     conf.insert_json5("connect/timeout_ms", "3000")
     conf.insert_json5("connect/exit_on_failure", "true")
     conf.insert_json5("scouting/multicast/enabled", "false")
-    if endpoint.startswith("tls/"):
+    if endpoint.startswith(("tls/", "quic/")):
         conf.insert_json5("transport/link/tls/root_ca_certificate", json.dumps(ca))
         if cert != "-":
             conf.insert_json5("transport/link/tls/enable_mtls", "true")
