@@ -23,11 +23,10 @@ pub fn check(path: &Path) -> Result<(), Usage> {
     let c = &config;
     println!("{}: valid", path.display());
     println!(
-        "  {} agents, law {}, gain {} 1/s, dalpha {} rad, dt {} s, {} steps ({} s), {:?}",
+        "  {} agents, law {} ({}), dt {} s, {} steps ({} s), {:?}",
         c.n_agents(),
-        c.controller.law(),
-        c.controller.gain_per_sec(),
-        c.controller.dalpha_rad(),
+        c.law.name(),
+        c.law.parameters(),
         c.clock.dt_secs,
         c.clock.steps,
         c.clock.steps as f64 * c.clock.dt_secs,
@@ -39,11 +38,31 @@ pub fn check(path: &Path) -> Result<(), Usage> {
         .target
         .path(c.clock.dt_secs, c.sensing.seed)
         .max_speed(c.clock.steps);
+    for p in c.law_preconditions() {
+        println!(
+            "  precondition {} of law {}: {} ({})",
+            p.name,
+            c.law.name(),
+            if p.holds {
+                "HOLDS"
+            } else {
+                "FAILS, the run is outside the law's theory"
+            },
+            p.reason
+        );
+    }
+    let Some(controller) = c.law.controller() else {
+        println!(
+            "Theorem 5.5 is the paper's laws' (law {} has its own guarantees)",
+            c.law.name()
+        );
+        return Ok(());
+    };
     match safety_condition(
         &c.pattern,
         &c.initial,
         target0,
-        c.controller.gain_per_sec(),
+        controller.gain_per_sec(),
         c.safety.agent_radius,
         c.safety.target_radius,
     ) {
@@ -93,7 +112,7 @@ pub fn check(path: &Path) -> Result<(), Usage> {
                 "  target speed bound K_c (s_o min|c_iN| - (r + r_t)) = {:.4}; the target's top speed over the run is {:.4}: {verdict}{}",
                 s.target_speed_bound,
                 max_speed,
-                if c.controller.law() == enclose_core::control::Law::Fixed { "" } else { " (the bound is proven for Controller 1 only)" }
+                if controller.variant() == enclose_core::control::Variant::Fixed { "" } else { " (the bound is proven for Controller 1 only)" }
             );
         }
         Err(e) => println!(

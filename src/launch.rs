@@ -150,7 +150,7 @@ fn plan(args: &RunArgs, config: &Config) -> Result<Lineup> {
     say(&format!(
         "enclose: run `{}`: {n} agents, law {}, {:?}, {} steps of {} s; swarm {swarm} on {endpoint}{}; writing {}",
         config.name,
-        config.controller.law(),
+        config.law.name(),
         config.clock.mode,
         config.clock.steps,
         config.clock.dt_secs,

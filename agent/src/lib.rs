@@ -8,7 +8,6 @@ pub mod respond;
 mod run;
 
 use clap::Parser;
-use enclose_core::control::Law;
 use enclose_core::session::ZenohArgs;
 
 pub use run::{run_agent, AgentSummary};
@@ -43,9 +42,10 @@ pub struct AgentArgs {
     /// Swarm name: every key is under `enclose/<swarm>/`.
     #[arg(long, env = "ENCLOSE_SWARM", default_value = "default")]
     pub swarm: String,
-    /// Use this law instead of the manifest's (to run a deliberately different agent).
+    /// Use this law instead of the manifest's (to run a deliberately different agent): a
+    /// name in enclose_core::law::REGISTRY.
     #[arg(long)]
-    pub law: Option<Law>,
+    pub law: Option<String>,
     /// Use this gain K_c (1/s) instead of the manifest's.
     #[arg(long)]
     pub gain: Option<f64>,

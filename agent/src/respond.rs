@@ -1,9 +1,10 @@
 //! From one observation to one command, with no I/O: rescale (section 6.1) if the run says
-//! so, fit the pattern (eq. 9, 11), apply the law (eq. 17).
+//! so, fit the pattern (eq. 9, 11), apply the run's law (`enclose_core::law`; eq. 17 for the
+//! paper's laws).
 
-use enclose_core::control::Controller;
+use enclose_core::law::{Law, LawError, Sight};
 use enclose_core::pattern::Pattern;
-use enclose_core::pattern_fit::{fit, FitError};
+use enclose_core::pattern_fit::fit;
 use enclose_core::sensing::{normalise_pair, NormaliseError};
 use enclose_core::wire::Observation;
 use enclose_core::Vec2;
@@ -13,18 +14,17 @@ use enclose_core::Vec2;
 pub struct Response {
     /// The command, in the agent's frame.
     pub velocity: Vec2,
-    /// `alpha_o` as the agent computed it (its frame).
-    pub alpha_o: f64,
-    /// `s_o` as the agent computed it (its scale, after any rescaling).
-    pub s_o: f64,
+    /// The agent's own fit, `(alpha_o, s_o)` in its frame and scale (after any rescaling),
+    /// for its telemetry; none when the configuration is degenerate.
+    pub fit: Option<(f64, f64)>,
 }
 
 /// Why no command could be computed from an observation.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RespondError {
-    /// The configuration was degenerate.
+    /// The law gave no command (for the paper's laws: a degenerate configuration).
     #[error(transparent)]
-    Fit(#[from] FitError),
+    Law(#[from] LawError),
     /// The normalising pair was degenerate.
     #[error(transparent)]
     Normalise(#[from] NormaliseError),
@@ -33,23 +33,26 @@ pub enum RespondError {
     NotFinite,
 }
 
-/// One agent's fixed knowledge: its id, the pattern, its law, and the agreed pair.
-#[derive(Debug, Clone)]
+/// One agent's knowledge: its id, the pattern, its law (with whatever state the law keeps),
+/// the agreed pair and the tick period.
+#[derive(Debug)]
 pub struct Brain {
     /// This agent's id.
     pub agent_id: usize,
     /// The prescribed pattern.
     pub pattern: Pattern,
     /// The law with its parameters.
-    pub controller: Controller,
+    pub law: Box<dyn Law>,
     /// The agreed pair to rescale to unit length (section 6.1), if any.
     pub normalise: Option<[usize; 2]>,
+    /// The tick period, s.
+    pub dt_secs: f64,
 }
 
 impl Brain {
     /// Compute the command for an already validated observation.
     pub fn respond(
-        &self,
+        &mut self,
         obs: &Observation,
         scratch: &mut Vec<Vec2>,
     ) -> Result<Response, RespondError> {
@@ -59,17 +62,21 @@ impl Brain {
         if let Some(pair) = self.normalise {
             normalise_pair(scratch, &mut target, pair)?;
         }
-        let f = fit(&self.pattern, scratch)?;
-        let velocity = self
-            .controller
-            .command(&self.pattern, self.agent_id, &f, target);
+        let f = fit(&self.pattern, scratch);
+        let velocity = self.law.command(&Sight {
+            agent_id: self.agent_id,
+            tick: obs.header.tick,
+            dt_secs: self.dt_secs,
+            agents: scratch,
+            target,
+            fit: &f,
+        })?;
         if !(velocity.x.is_finite() && velocity.y.is_finite()) {
             return Err(RespondError::NotFinite);
         }
         Ok(Response {
             velocity,
-            alpha_o: f.alpha_o,
-            s_o: f.s_o,
+            fit: f.ok().map(|f| (f.alpha_o, f.s_o)),
         })
     }
 }
@@ -77,20 +84,27 @@ impl Brain {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use enclose_core::control::Law;
+    use enclose_core::law::LawSpec;
+    use enclose_core::pattern_fit::FitError;
     use enclose_core::wire::{Header, NodeId};
 
     fn brain(normalise: Option<[usize; 2]>) -> Brain {
+        let pattern = Pattern::new(&[
+            Vec2::new(0.0, 0.0),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(0.0, 1.0),
+        ])
+        .unwrap();
+        let law = LawSpec::new("fixed", &pattern, 0.01, Some(1.0), None, Default::default())
+            .unwrap()
+            .build()
+            .unwrap();
         Brain {
             agent_id: 1,
-            pattern: Pattern::new(&[
-                Vec2::new(0.0, 0.0),
-                Vec2::new(1.0, 0.0),
-                Vec2::new(0.0, 1.0),
-            ])
-            .unwrap(),
-            controller: Controller::new(Law::Fixed, 1.0, 0.0, 0.01).unwrap(),
+            pattern,
+            law,
             normalise,
+            dt_secs: 0.01,
         }
     }
 
@@ -109,14 +123,15 @@ mod tests {
 
     #[test]
     fn normalising_removes_the_unknown_scale() {
-        let b = brain(Some([0, 1]));
+        let mut b = brain(Some([0, 1]));
         let mut s = Vec::new();
         let a = b.respond(&obs(1.0), &mut s).unwrap();
         let c = b.respond(&obs(7.5), &mut s).unwrap();
         assert!((a.velocity - c.velocity).norm() < 1e-12);
-        assert!((a.s_o - c.s_o).abs() < 1e-12);
+        let (sa, sc) = (a.fit.unwrap().1, c.fit.unwrap().1);
+        assert!((sa - sc).abs() < 1e-12);
         // Without it the command scales with r_k (eq. 41).
-        let b = brain(None);
+        let mut b = brain(None);
         let a = b.respond(&obs(1.0), &mut s).unwrap();
         let c = b.respond(&obs(7.5), &mut s).unwrap();
         assert!((a.velocity * 7.5 - c.velocity).norm() < 1e-12);
@@ -124,7 +139,7 @@ mod tests {
 
     #[test]
     fn degenerate_observations_give_errors() {
-        let b = brain(Some([0, 1]));
+        let mut b = brain(Some([0, 1]));
         let mut s = Vec::new();
         let mut o = obs(1.0);
         o.agents = vec![[0.0, 0.0]; 3];
@@ -132,10 +147,12 @@ mod tests {
             b.respond(&o, &mut s),
             Err(RespondError::Normalise(_))
         ));
-        let b = brain(None);
+        let mut b = brain(None);
         assert!(matches!(
             b.respond(&o, &mut s),
-            Err(RespondError::Fit(FitError::Degenerate { .. }))
+            Err(RespondError::Law(LawError::Fit(
+                FitError::Degenerate { .. }
+            )))
         ));
     }
 }

@@ -5,7 +5,6 @@ use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
 use enclose_core::config::ClockMode;
-use enclose_core::control::Controller;
 use enclose_core::keys::{Keys, Role};
 use enclose_core::session::{join_run, watch_world, wire_encoding, DefaultRole, Joined};
 use enclose_core::wire::{self, Command, Header, NodeId, Observation, RunKey, Telemetry};
@@ -121,19 +120,23 @@ impl Responder {
             .map_err(z)
             .context("publishing a command")?;
         self.summary.rejected = self.intake.rejected();
-        let telemetry = Telemetry {
-            header: Header::new(NodeId::Agent(k as u32), obs.header.tick, self.seq),
-            alpha_o: response.alpha_o,
-            s_o: response.s_o,
-            rejected: self.summary.rejected,
-            degenerate: self.summary.degenerate,
-        };
-        wire::encode_into(&telemetry, &self.key, &self.telemetry_key, &mut self.buf)?;
-        self.telemetry_pub
-            .put(self.buf.as_slice())
-            .wait()
-            .map_err(z)
-            .context("publishing telemetry")?;
+        // The agent's own fit is the monitor's yardstick for every law; a law that commands
+        // from a degenerate configuration has none to report.
+        if let Some((alpha_o, s_o)) = response.fit {
+            let telemetry = Telemetry {
+                header: Header::new(NodeId::Agent(k as u32), obs.header.tick, self.seq),
+                alpha_o,
+                s_o,
+                rejected: self.summary.rejected,
+                degenerate: self.summary.degenerate,
+            };
+            wire::encode_into(&telemetry, &self.key, &self.telemetry_key, &mut self.buf)?;
+            self.telemetry_pub
+                .put(self.buf.as_slice())
+                .wait()
+                .map_err(z)
+                .context("publishing telemetry")?;
+        }
         self.seq += 1;
         self.summary.commands += 1;
         Ok(())
@@ -172,22 +175,22 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
             n - 1
         );
     }
-    let base = config.controller;
-    let controller = Controller::new(
-        args.law.unwrap_or(base.law()),
-        args.gain.unwrap_or(base.gain_per_sec()),
-        args.dalpha.unwrap_or(base.dalpha_rad()),
-        base.dt_secs(),
-    )
-    .context("the law, gain or dalpha given on the command line")?;
-    if controller != base {
-        tracing::warn!(agent_id = k, law = %controller.law(), gain = controller.gain_per_sec(), dalpha = controller.dalpha_rad(), "running with overrides, unlike the manifest");
+    let spec = config
+        .law
+        .with_overrides(args.law.as_deref(), args.gain, args.dalpha)
+        .context("the law, gain or dalpha given on the command line")?;
+    if spec != config.law {
+        tracing::warn!(agent_id = k, law = spec.name(), gain = ?spec.gain(), dalpha = ?spec.dalpha(), "running with overrides, unlike the manifest");
     }
+    let law_name = spec.name();
     let brain = Brain {
         agent_id: k,
         pattern: config.pattern.clone(),
-        controller,
+        law: spec
+            .build()
+            .context("building the law given on the command line")?,
         normalise: config.normalise,
+        dt_secs: config.clock.dt_secs,
     };
     let realtime = config.clock.mode == ClockMode::Realtime;
     let (congestion, priority) = if realtime {
@@ -247,7 +250,7 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
         .declare_token(keys.alive(Role::Agent, k))
         .wait()
         .map_err(z)?;
-    tracing::info!(agent_id = k, swarm = %args.swarm, law = %controller.law(), "agent joined");
+    tracing::info!(agent_id = k, swarm = %args.swarm, law = law_name, "agent joined");
 
     // Across a declared router restart the world's token vanishes for a while: wait for it
     // that long before leaving (unless the run's last tick was answered), and never less

@@ -11,7 +11,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use enclose_core::control::{Controller, Law};
+use enclose_core::control::{Controller, Variant};
 use enclose_core::pattern::Pattern;
 use enclose_core::pattern_fit::{self, reference, PatternFit};
 use enclose_core::{rotate, Vec2};
@@ -76,7 +76,7 @@ fn bench_fit(c: &mut Criterion) {
 }
 
 fn bench_command(c: &mut Criterion) {
-    let controller = Controller::new(Law::Fixed, 1.0, 0.0, 0.01).expect("valid law");
+    let controller = Controller::new(Variant::Fixed, 1.0, 0.0, 0.01).expect("valid law");
     let mut group = c.benchmark_group("fit+command");
     for n in SIZES {
         let (pattern, agents, target) = scene(n);

@@ -80,7 +80,7 @@ pub fn law_step(controller: &Controller, pattern: &Pattern, sources: &[TickView<
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::Law;
+    use crate::control::Variant;
     use crate::pattern_fit::fit;
 
     #[test]
@@ -111,7 +111,7 @@ mod tests {
             Vec2::new(-1.0, 1.0),
         ])
         .unwrap();
-        for law in [Law::Fixed, Law::Rotating, Law::RotatingSampled] {
+        for law in [Variant::Fixed, Variant::Rotating, Variant::RotatingSampled] {
             let ctrl = Controller::new(law, 1.3, 0.4, 0.02).unwrap();
             let mut history: Vec<Vec<Vec2>> = vec![vec![
                 Vec2::new(0.1, 0.0),

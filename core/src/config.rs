@@ -4,7 +4,7 @@
 //! ```toml
 //! name = "example"
 //! [swarm]
-//! law = "fixed"            # "fixed" | "rotating" | "rotating-sampled"
+//! law = "fixed"            # a name in crate::law::REGISTRY
 //! gain = 1.0               # K_c, 1/s
 //! dalpha = 0.0             # rad, for the rotating laws
 //! pattern = [[0.0, 0.0], [1.0, 0.0], [0.5, 1.0]]
@@ -19,8 +19,8 @@ use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
 
-use crate::control::{Controller, Law};
 use crate::faults::{Fault, RawFault, RunShape};
+use crate::law::{Conditions, LawSpec, Precondition};
 use crate::pattern::Pattern;
 use crate::sensing::{FrameSpec, ScaleSpec};
 use crate::target::TargetMotion;
@@ -99,15 +99,18 @@ struct RawConfig {
     monitor: MonitorSettings,
     #[serde(default)]
     faults: Vec<RawFault>,
+    #[serde(default)]
+    law: toml::Table,
 }
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawSwarm {
-    law: Law,
-    gain: f64,
+    law: String,
     #[serde(default)]
-    dalpha: f64,
+    gain: Option<f64>,
+    #[serde(default)]
+    dalpha: Option<f64>,
     pattern: Vec<[f64; 2]>,
     initial: Vec<[f64; 2]>,
     #[serde(default)]
@@ -333,8 +336,9 @@ pub struct Clock {
 pub struct Config {
     /// Run name (also the default swarm name).
     pub name: String,
-    /// The controller every agent runs.
-    pub controller: Controller,
+    /// The law every agent runs, with its parameters (`swarm.law`, `swarm.gain`,
+    /// `swarm.dalpha`, `[law]`).
+    pub law: LawSpec,
     /// The prescribed pattern, as given.
     pub pattern_points: Vec<Vec2>,
     /// The prescribed pattern, centred.
@@ -389,6 +393,17 @@ impl Config {
         self.initial.len()
     }
 
+    /// What the law's theory assumes of the run, judged for this config.
+    pub fn law_preconditions(&self) -> Vec<Precondition> {
+        self.law.preconditions(&Conditions {
+            frames: &self.sensing.frames,
+            scales: &self.sensing.scales,
+            normalise: self.normalise,
+            noise_std: self.sensing.noise_std,
+            mode: self.clock.mode,
+        })
+    }
+
     fn validate(raw: RawConfig) -> Result<Self, ConfigError> {
         if !valid_name(&raw.name) {
             return Err(invalid(
@@ -400,20 +415,18 @@ impl Config {
             ));
         }
         let s = raw.swarm;
-        let controller = Controller::new(s.law, s.gain, s.dalpha, raw.clock.dt).map_err(|e| {
-            use crate::control::ControlError as E;
-            let key = match e {
-                E::Gain(_) => "swarm.gain",
-                E::Dt(_) => "clock.dt",
-                E::GainDt(_) => "swarm.gain",
-                E::Dalpha(_) => "swarm.dalpha",
-            };
-            invalid(key, e.to_string())
-        })?;
         let to_vecs = |v: &[[f64; 2]]| v.iter().map(|p| Vec2::new(p[0], p[1])).collect::<Vec<_>>();
         let pattern_points = to_vecs(&s.pattern);
         let pattern =
             Pattern::new(&pattern_points).map_err(|e| invalid("swarm.pattern", e.to_string()))?;
+        if !(raw.clock.dt.is_finite() && raw.clock.dt > 0.0) {
+            return Err(invalid(
+                "clock.dt",
+                format!("must be a finite number > 0 (s), got {}", raw.clock.dt),
+            ));
+        }
+        let law = LawSpec::new(&s.law, &pattern, raw.clock.dt, s.gain, s.dalpha, raw.law)
+            .map_err(|e| invalid(&e.key, e.message))?;
         let n = pattern.n_agents();
         if s.initial.len() != n {
             return Err(invalid(
@@ -504,7 +517,7 @@ impl Config {
         crate::faults::validate_all(&faults)?;
         Ok(Config {
             name: raw.name,
-            controller,
+            law,
             pattern_points,
             pattern,
             initial,
@@ -629,7 +642,7 @@ steps = 2000
         let c = Config::from_toml_str(GOOD).unwrap();
         assert_eq!(c.n_agents(), 3);
         assert_eq!(c.clock.steps, 2000);
-        assert_eq!(c.controller.law(), Law::Fixed);
+        assert_eq!(c.law.name(), "fixed");
         assert_eq!(c.sensing.frames, FrameSpec::Given(vec![0.3, -1.2, 2.0]));
     }
 

@@ -1,4 +1,4 @@
-//! The control laws: eq. (17) with the reference scale and angle of Controller 1, of
+//! The paper's control laws: eq. (17) with the reference scale and angle of Controller 1, of
 //! Controller 2 as printed, and of a sampled-exact Controller 2.
 //!
 //! Every law commands `u_k = K_c (q_Nk - s R(alpha) c_Nk)` (eq. 17) with `c_Nk = -c_k`. They
@@ -13,16 +13,13 @@
 //! `(1 - a) z + a c_s s e^{i alpha}`. [`Controller::step_prediction`] gives the resulting
 //! per-tick factor on `s_o` and turn of `alpha_o` for each law; the monitor checks it.
 
-use serde::{Deserialize, Serialize};
-
 use crate::pattern::Pattern;
 use crate::pattern_fit::PatternFit;
 use crate::{rotate, Vec2};
 
-/// Which of the control laws an agent runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Law {
+/// Which of the paper's laws a [`Controller`] runs (the registry names them, [`crate::law`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Variant {
     /// Controller 1: the pattern keeps a fixed orientation.
     Fixed,
     /// Controller 2 exactly as printed: the pattern turns at `K_c tan(da)` in continuous time.
@@ -32,34 +29,20 @@ pub enum Law {
     RotatingSampled,
 }
 
-impl Law {
+impl Variant {
     /// The name used in configs and on the command line.
     pub fn name(self) -> &'static str {
         match self {
-            Law::Fixed => "fixed",
-            Law::Rotating => "rotating",
-            Law::RotatingSampled => "rotating-sampled",
+            Variant::Fixed => "fixed",
+            Variant::Rotating => "rotating",
+            Variant::RotatingSampled => "rotating-sampled",
         }
     }
 }
 
-impl std::fmt::Display for Law {
+impl std::fmt::Display for Variant {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())
-    }
-}
-
-impl std::str::FromStr for Law {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "fixed" => Ok(Law::Fixed),
-            "rotating" => Ok(Law::Rotating),
-            "rotating-sampled" => Ok(Law::RotatingSampled),
-            other => Err(format!(
-                "unknown law `{other}`, expected one of `fixed`, `rotating`, `rotating-sampled`"
-            )),
-        }
     }
 }
 
@@ -83,7 +66,7 @@ pub enum ControlError {
 /// One agent's controller: a law with its gain, rotation offset and tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Controller {
-    law: Law,
+    variant: Variant,
     gain_per_sec: f64,
     dalpha_rad: f64,
     dt_secs: f64,
@@ -97,7 +80,7 @@ impl Controller {
     /// Validate the parameters and precompute the law's scale factor and angle offset.
     /// `dalpha_rad` is ignored by `fixed`.
     pub fn new(
-        law: Law,
+        variant: Variant,
         gain_per_sec: f64,
         dalpha_rad: f64,
         dt_secs: f64,
@@ -112,7 +95,7 @@ impl Controller {
         if a > 1.0 {
             return Err(ControlError::GainDt(a));
         }
-        let rotating = matches!(law, Law::Rotating | Law::RotatingSampled);
+        let rotating = matches!(variant, Variant::Rotating | Variant::RotatingSampled);
         if rotating
             && !(dalpha_rad.is_finite()
                 && dalpha_rad != 0.0
@@ -120,17 +103,17 @@ impl Controller {
         {
             return Err(ControlError::Dalpha(dalpha_rad));
         }
-        let (scale_factor, angle_offset_rad) = match law {
-            Law::Fixed => (1.0, 0.0),
-            Law::Rotating => (1.0 / dalpha_rad.cos(), dalpha_rad),
-            Law::RotatingSampled => {
+        let (scale_factor, angle_offset_rad) = match variant {
+            Variant::Fixed => (1.0, 0.0),
+            Variant::Rotating => (1.0 / dalpha_rad.cos(), dalpha_rad),
+            Variant::RotatingSampled => {
                 let phi = a * dalpha_rad.tan();
                 let (w_re, w_im) = (phi.cos() - 1.0 + a, phi.sin());
                 (w_re.hypot(w_im) / a, w_im.atan2(w_re))
             }
         };
         Ok(Self {
-            law,
+            variant,
             gain_per_sec,
             dalpha_rad,
             dt_secs,
@@ -139,9 +122,9 @@ impl Controller {
         })
     }
 
-    /// The law.
-    pub fn law(&self) -> Law {
-        self.law
+    /// Which of the paper's laws.
+    pub fn variant(&self) -> Variant {
+        self.variant
     }
 
     /// `K_c` in 1/s.
@@ -192,10 +175,10 @@ impl Controller {
         let a = self.gain_per_sec * self.dt_secs;
         let r = gain_ratio;
         // The per-tick multiplier m of z = P + i P_perp, z' = m z.
-        let (m_re, m_im) = match self.law {
-            Law::Fixed => (1.0, 0.0),
-            Law::Rotating => (1.0, a * r * self.dalpha_rad.tan()),
-            Law::RotatingSampled => {
+        let (m_re, m_im) = match self.variant {
+            Variant::Fixed => (1.0, 0.0),
+            Variant::Rotating => (1.0, a * r * self.dalpha_rad.tan()),
+            Variant::RotatingSampled => {
                 let phi = a * self.dalpha_rad.tan();
                 (1.0 - r + r * phi.cos(), r * phi.sin())
             }
@@ -246,28 +229,28 @@ mod tests {
     #[test]
     fn parameters_are_validated() {
         assert_eq!(
-            Controller::new(Law::Fixed, 0.0, 0.0, 0.01),
+            Controller::new(Variant::Fixed, 0.0, 0.0, 0.01),
             Err(ControlError::Gain(0.0))
         );
         assert_eq!(
-            Controller::new(Law::Fixed, 1.0, 0.0, -1.0),
+            Controller::new(Variant::Fixed, 1.0, 0.0, -1.0),
             Err(ControlError::Dt(-1.0))
         );
         assert!(matches!(
-            Controller::new(Law::Fixed, 200.0, 0.0, 0.01),
+            Controller::new(Variant::Fixed, 200.0, 0.0, 0.01),
             Err(ControlError::GainDt(_))
         ));
         for bad in [0.0, 1.6, -1.6, f64::NAN] {
             assert!(matches!(
-                Controller::new(Law::Rotating, 1.0, bad, 0.01),
+                Controller::new(Variant::Rotating, 1.0, bad, 0.01),
                 Err(ControlError::Dalpha(_))
             ));
             assert!(matches!(
-                Controller::new(Law::RotatingSampled, 1.0, bad, 0.01),
+                Controller::new(Variant::RotatingSampled, 1.0, bad, 0.01),
                 Err(ControlError::Dalpha(_))
             ));
         }
-        assert!(Controller::new(Law::Fixed, 1.0, 0.0, 0.01).is_ok());
+        assert!(Controller::new(Variant::Fixed, 1.0, 0.0, 0.01).is_ok());
     }
 
     #[test]
@@ -279,7 +262,7 @@ mod tests {
             Vec2::new(0.4, 2.9),
         ];
         let target = Vec2::new(5.0, -3.0);
-        for law in [Law::Fixed, Law::Rotating, Law::RotatingSampled] {
+        for law in [Variant::Fixed, Variant::Rotating, Variant::RotatingSampled] {
             let ctrl = Controller::new(law, 2.0, 0.5, 0.01).unwrap();
             let pred = ctrl.step_prediction(1.0);
             let mut q = q0.clone();
@@ -307,10 +290,10 @@ mod tests {
     #[test]
     fn printed_controller_2_grows_by_the_sampling_factor() {
         // DESIGN.md: +3.0 % over 2000 steps at K = 1, h = 0.01, da = 0.5.
-        let ctrl = Controller::new(Law::Rotating, 1.0, 0.5, 0.01).unwrap();
+        let ctrl = Controller::new(Variant::Rotating, 1.0, 0.5, 0.01).unwrap();
         let growth = ctrl.step_prediction(1.0).scale_factor.powi(2000);
         assert!((growth - 1.030).abs() < 0.001, "{growth}");
-        let sampled = Controller::new(Law::RotatingSampled, 1.0, 0.5, 0.01).unwrap();
+        let sampled = Controller::new(Variant::RotatingSampled, 1.0, 0.5, 0.01).unwrap();
         let p = sampled.step_prediction(1.0);
         assert!((p.scale_factor - 1.0).abs() < 1e-15);
         assert!((p.turn_rad - 0.01 * 0.5f64.tan()).abs() < 1e-15);
@@ -325,7 +308,7 @@ mod tests {
             theta in -3.1..3.1f64, r in 0.1..10.0f64, k in 0usize..3,
             tx in -3.0..3.0f64, ty in -3.0..3.0f64, law_ix in 0usize..3,
         ) {
-            let law = [Law::Fixed, Law::Rotating, Law::RotatingSampled][law_ix];
+            let law = [Variant::Fixed, Variant::Rotating, Variant::RotatingSampled][law_ix];
             let ctrl = Controller::new(law, 1.5, -0.7, 0.02).unwrap();
             let pattern = triangle();
             let q = [Vec2::new(0.3, -0.2), Vec2::new(2.5, 0.7), Vec2::new(0.4, 2.9)];
@@ -342,7 +325,7 @@ mod tests {
         /// Translating everything (agents and target) leaves every command unchanged.
         #[test]
         fn command_is_translation_invariant(dx in -100.0..100.0f64, dy in -100.0..100.0f64, k in 0usize..3) {
-            let ctrl = Controller::new(Law::Fixed, 1.0, 0.0, 0.01).unwrap();
+            let ctrl = Controller::new(Variant::Fixed, 1.0, 0.0, 0.01).unwrap();
             let pattern = triangle();
             let q = [Vec2::new(0.3, -0.2), Vec2::new(2.5, 0.7), Vec2::new(0.4, 2.9)];
             let target = Vec2::new(1.0, 1.0);

@@ -12,6 +12,7 @@
 //!   `s_o` and `alpha_o` move under each law in discrete time.
 //! - [`closed_loop`]: the sampled closed loop in complex form, for predicting the team from
 //!   the truth when agents act on observations of different ages.
+//! - [`law`]: the `Law` trait every control law implements, and the registry of laws by name.
 //! - [`cost`]: the cost functions gamma (eq. 14) and gamma_minus (eq. 15).
 //! - [`collision`]: the collision-avoidance conditions of Theorem 5.5.
 //! - [`target`]: target motions evaluated at each tick.
@@ -37,6 +38,7 @@ pub mod cost;
 pub mod exit;
 pub mod faults;
 pub mod keys;
+pub mod law;
 #[cfg(feature = "process")]
 pub mod logging;
 pub mod pattern;

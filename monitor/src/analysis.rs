@@ -114,22 +114,28 @@ impl Tracking {
     fn start(config: &Config, first: &TickRecord, gain_ratio: f64) -> Self {
         let tol = tolerance::for_run(config, first.s_o, gain_ratio);
         let (r, r_t) = (config.safety.agent_radius, config.safety.target_radius);
-        let preconditions = safety_condition(
-            &config.pattern,
-            &first.agents,
-            first.target,
-            config.controller.gain_per_sec(),
-            r,
-            r_t,
-        )
-        .ok()
-        .map(|c| Preconditions {
-            tick: first.tick,
-            initial_holds: c.initial_holds(),
-            min_margin: c.min_margin(),
-            failing_pairs: c.failing_pairs().map(|p| (p.i, p.j, p.margin)).collect(),
-            target_speed_bound: c.target_speed_bound,
-        });
+        // Theorem 5.5 is the paper's, for its gain K_c.
+        let preconditions = config
+            .law
+            .controller()
+            .and_then(|c| {
+                safety_condition(
+                    &config.pattern,
+                    &first.agents,
+                    first.target,
+                    c.gain_per_sec(),
+                    r,
+                    r_t,
+                )
+                .ok()
+            })
+            .map(|c| Preconditions {
+                tick: first.tick,
+                initial_holds: c.initial_holds(),
+                min_margin: c.min_margin(),
+                failing_pairs: c.failing_pairs().map(|p| (p.i, p.j, p.margin)).collect(),
+                target_speed_bound: c.target_speed_bound,
+            });
         Self {
             invariants: invariant::for_run(config, &tol, first),
             tol,
@@ -336,11 +342,12 @@ impl Analyzer {
         let (step, gamma_minus_predicted) = tracking.predictor.step(tick, z, record.gamma_minus);
         match &step {
             Step::Unpredicted => self.ticks_unchecked += 1,
-            Step::Predicted(p) => {
+            // The previous tick is the last record on a predicted (or free) step.
+            Step::Predicted(_) | Step::Free => {
                 tracking.extremes.max_target_speed = tracking
                     .extremes
                     .max_target_speed
-                    .max((target - p.previous_target).norm() / self.config.clock.dt_secs);
+                    .max((target - tracking.last.target).norm() / self.config.clock.dt_secs);
             }
             Step::Anchored | Step::Disturbed => {}
         }
@@ -367,7 +374,11 @@ impl Analyzer {
             alpha_o: record.alpha_o,
             s_o: record.s_o,
             centroid_distance: record.centroid_distance,
-            gain: self.config.controller.gain_per_sec() * ratio,
+            gain: self
+                .config
+                .law
+                .controller()
+                .map_or(f64::NAN, |c| c.gain_per_sec() * ratio),
         });
         let mut ages = state.command_age.clone();
         for &k in &state.missed {
@@ -602,7 +613,7 @@ steps = 3
     fn run(perturb: bool) -> Vec<InvariantReport> {
         let config = Config::from_toml_str(CONFIG).unwrap();
         let pattern = config.pattern.clone();
-        let ctrl = config.controller;
+        let ctrl = config.law.controller().unwrap();
         let mut q = config.initial.clone();
         let target = Vec2::new(1.0, 0.7);
         let mut an = Analyzer::new(config);
@@ -648,7 +659,7 @@ steps = 3
             + "[[faults]]\nkind = \"freeze\"\nstart = 0.01\nduration = 0.02\nagents = [0]\n";
         let config = Config::from_toml_str(&text).unwrap();
         let pattern = config.pattern.clone();
-        let ctrl = config.controller;
+        let ctrl = config.law.controller().unwrap();
         let mut q = config.initial.clone();
         let target = Vec2::new(1.0, 0.7);
         let mut an = Analyzer::new(config);

@@ -31,11 +31,10 @@ fn heading(md: &mut String, report: &Report, cfg: &Config) {
     let _ = writeln!(md, "# Run `{}`: {}\n", report.name, report.verdict.shout());
     let _ = writeln!(
         md,
-        "{} agents, law `{}` (gain {} 1/s, dalpha {} rad), {:?} clock, dt {} s, swarm `{}`. The monitor saw {} ticks{}.\n",
+        "{} agents, law `{}` ({}), {:?} clock, dt {} s, swarm `{}`. The monitor saw {} ticks{}.\n",
         report.n_agents,
         report.law,
-        cfg.controller.gain_per_sec(),
-        cfg.controller.dalpha_rad(),
+        cfg.law.parameters(),
         report.mode,
         cfg.clock.dt_secs,
         report.swarm,

@@ -61,7 +61,8 @@ pub struct Past {
 /// The recent ticks and the drift of `z` from its prediction since the anchor.
 #[derive(Debug)]
 pub struct Predictor {
-    controller: Controller,
+    /// The paper's controller, for the laws that predict each step; none for the others.
+    controller: Option<Controller>,
     pattern: Pattern,
     /// `K_c dt`.
     gain_dt: f64,
@@ -73,9 +74,12 @@ impl Predictor {
     /// For a run's law and pattern.
     pub fn new(config: &Config) -> Self {
         Self {
-            controller: config.controller,
+            controller: config.law.controller(),
             pattern: config.pattern.clone(),
-            gain_dt: config.controller.gain_per_sec() * config.clock.dt_secs,
+            gain_dt: config
+                .law
+                .controller()
+                .map_or(0.0, |c| c.gain_per_sec() * config.clock.dt_secs),
             history: VecDeque::with_capacity(HISTORY),
             z_drift: Complex::new(0.0, 0.0),
         }
@@ -105,6 +109,9 @@ impl Predictor {
             self.z_drift = Complex::new(0.0, 0.0);
             return (Step::Anchored, gamma_minus);
         };
+        let Some(controller) = &self.controller else {
+            return (Step::Free, gamma_minus);
+        };
         if prev.disturbed {
             // A declared fault moved the swarm outside the theory: no prediction; the next
             // one starts from what we see now.
@@ -126,7 +133,7 @@ impl Predictor {
         let Some(sources) = sources else {
             return (Step::Unpredicted, gm_pred);
         };
-        let step = law_step(&self.controller, &self.pattern, &sources);
+        let step = law_step(controller, &self.pattern, &sources);
         self.z_drift += z - (prev.z + step.dz);
         let prediction = Prediction {
             z_drift: self.z_drift,

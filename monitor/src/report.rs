@@ -102,7 +102,7 @@ pub fn report(
         verdict: verdict(analyzer, &invariants),
         name: cfg.name.clone(),
         swarm: swarm.to_string(),
-        law: cfg.controller.law(),
+        law: cfg.law.name().to_string(),
         mode: cfg.clock.mode,
         n_agents: cfg.n_agents(),
         ticks: analyzer.ticks,
@@ -163,7 +163,7 @@ pub fn write_outputs(
     let title = format!(
         "{}: law {}, {} agents",
         cfg.name,
-        cfg.controller.law(),
+        cfg.law.name(),
         cfg.n_agents()
     );
     let plots = match crate::plots::draw(&analyzer.series, &title, &out.join("plots.png")) {

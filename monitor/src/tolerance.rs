@@ -35,7 +35,11 @@ fn min_scale(config: &Config) -> f64 {
 
 /// Defaults for a run, given its initial `s_o` and gain ratio, then the overrides.
 pub fn for_run(config: &Config, s_o: f64, gain_ratio: f64) -> Tolerances {
-    let a = config.controller.gain_per_sec() * config.clock.dt_secs;
+    // The paper's gain; a law that is not one of the paper's predicts no step, and its
+    // checks do not use these tolerances' noise terms (0).
+    let controller = config.law.controller();
+    let gain = controller.map_or(0.0, |c| c.gain_per_sec());
+    let a = gain * config.clock.dt_secs;
     let n = config.n_agents() as f64;
     let c_s = config.pattern.c_s();
     let sigma_w = config.sensing.noise_std / min_scale(config);
@@ -59,13 +63,11 @@ pub fn for_run(config: &Config, s_o: f64, gain_ratio: f64) -> Tolerances {
         angle_rad: base + walk,
         centroid: base * (1.0 + size) + 8.0 * kick,
         formation_rel: 1e-6,
-        formation_ratio: (-config.controller.gain_per_sec() * steps * config.clock.dt_secs)
-            .exp()
-            .max(1e-12),
+        formation_ratio: (-gain * steps * config.clock.dt_secs).exp().max(1e-12),
         formation_floor: 1e-18 * s_o * s_o * c_s + 5.0 * n * n * a * gain_ratio * sigma_w * sigma_w,
         formation_exact: !realtime
             && sigma_w == 0.0
-            && config.controller.law() == enclose_core::control::Law::Fixed,
+            && controller.is_some_and(|c| c.variant() == enclose_core::control::Variant::Fixed),
         agreement_rel: base + estimate,
         agreement_rad: base + estimate,
         converged_error: 0.01,

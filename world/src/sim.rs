@@ -186,6 +186,7 @@ seed = 9
     fn controller_1_in_random_frames_keeps_s_o_and_alpha_o() {
         let config = Config::from_toml_str(CONFIG).unwrap();
         let mut sim = Simulation::new(&config);
+        let controller = config.law.controller().unwrap();
         let f0 = fit(&config.pattern, sim.agents()).unwrap();
         for tick in 0..500 {
             let obs = sim.observe_all(tick, tick, false);
@@ -195,7 +196,7 @@ seed = 9
                 .map(|(k, o)| {
                     let m: Vec<Vec2> = o.agents.iter().map(|p| Vec2::new(p[0], p[1])).collect();
                     let f = fit(&config.pattern, &m).unwrap();
-                    Some(config.controller.command(
+                    Some(controller.command(
                         &config.pattern,
                         k,
                         &f,

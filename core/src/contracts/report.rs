@@ -11,7 +11,6 @@
 use serde::{Deserialize, Deserializer, Serialize};
 
 use crate::config::ClockMode;
-use crate::control::Law;
 
 /// `report.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -23,8 +22,8 @@ pub struct Report {
     pub name: String,
     /// The swarm name: every key is under `enclose/<swarm>/`.
     pub swarm: String,
-    /// The control law.
-    pub law: Law,
+    /// The control law's registered name (`swarm.law`).
+    pub law: String,
     /// The clock mode.
     pub mode: ClockMode,
     /// Number of agents.
@@ -448,7 +447,10 @@ mod tests {
         let report: Report = serde_json::from_str(WRITTEN).unwrap();
         assert_eq!(serde_json::to_value(&report).unwrap(), before);
         assert_eq!(report.verdict, Verdict::Pass);
-        assert_eq!((report.law, report.mode), (Law::Fixed, ClockMode::Lockstep));
+        assert_eq!(
+            (report.law.as_str(), report.mode),
+            ("fixed", ClockMode::Lockstep)
+        );
         assert_eq!(report.faults[0].kind, "freeze");
         assert!(report.invariants.iter().all(|i| i.margin_series.is_some()
             || ["formation", "commands", "ticks"].contains(&i.name.as_str())));

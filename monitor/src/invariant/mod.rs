@@ -26,7 +26,7 @@ pub mod safety;
 
 use enclose_core::config::Config;
 use enclose_core::contracts::report::{Closest, InvariantReport, Tolerances};
-use enclose_core::control::Law;
+use enclose_core::law::Promise;
 use enclose_core::Vec2;
 use nalgebra::Complex;
 
@@ -76,6 +76,8 @@ pub enum Step {
     Unpredicted,
     /// The law's prediction, from the truth of the ticks each agent acted on.
     Predicted(Prediction),
+    /// The law predicts no single step (it is not one of the paper's).
+    Free,
 }
 
 /// What the law predicts of one step (`enclose_core::closed_loop::law_step`).
@@ -235,10 +237,16 @@ pub struct Promises {
 
 /// What the run's law promises, given its tolerances and its first tick.
 pub fn promises(config: &Config, tol: &Tolerances, first: &TickRecord) -> Promises {
-    match config.controller.law() {
+    match config.law.promise() {
         // Aranda et al.: Lemma 5.1, 5.2, Theorem 5.4, the cost's decay; eq. (36), (37), (40).
-        Law::Fixed | Law::Rotating | Law::RotatingSampled => Promises {
-            motion: motion::aranda(config, tol, first),
+        Promise::Similarity(controller) => Promises {
+            motion: motion::aranda(&controller, tol, first),
+            estimates: agreement::aranda(tol),
+        },
+        // The fallback: collisions and liveness (every run), and the agents' own fits
+        // against the truth's (eq. 36, 37, 40: the harness computes them for any law).
+        Promise::Nothing => Promises {
+            motion: Invariants::default(),
             estimates: agreement::aranda(tol),
         },
     }

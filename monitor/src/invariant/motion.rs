@@ -5,18 +5,17 @@
 //! prediction of the step ([`Prediction`]), and excused while a declared fault takes the
 //! motion outside the theory.
 
-use enclose_core::config::Config;
 use enclose_core::contracts::report::Tolerances;
-use enclose_core::control::{Controller, Law};
+use enclose_core::control::{Controller, Variant};
 
 use super::{Bound, Invariant, Invariants, Measured, Prediction, RunView, Step, TickView};
 use crate::analysis::TickRecord;
 
 /// The motion invariants of the `fixed`, `rotating` and `rotating-sampled` laws.
-pub fn aranda(config: &Config, tol: &Tolerances, first: &TickRecord) -> Invariants {
+pub fn aranda(controller: &Controller, tol: &Tolerances, first: &TickRecord) -> Invariants {
     let set = Invariants::default()
-        .every_tick(Scale::new(&config.controller, tol.scale_rel))
-        .every_tick(Angle::new(&config.controller, tol.angle_rad))
+        .every_tick(Scale::new(controller, tol.scale_rel))
+        .every_tick(Angle::new(controller, tol.angle_rad))
         .every_tick(Centroid {
             tolerance: tol.centroid,
         });
@@ -39,7 +38,7 @@ fn predicted(step: &Step) -> Result<&Prediction, Measured> {
     match step {
         Step::Predicted(p) => Ok(p),
         Step::Disturbed => Err(Measured::Excused),
-        Step::Anchored | Step::Unpredicted => Err(Measured::Nothing),
+        Step::Anchored | Step::Unpredicted | Step::Free => Err(Measured::Nothing),
     }
 }
 
@@ -56,13 +55,13 @@ impl Scale {
     /// For the run's controller.
     pub fn new(controller: &Controller, tolerance: f64) -> Self {
         let p = controller.step_prediction(1.0);
-        let prediction = match controller.law() {
-            Law::Fixed => "s_o constant (Lemma 5.1)".to_string(),
-            Law::Rotating => format!(
+        let prediction = match controller.variant() {
+            Variant::Fixed => "s_o constant (Lemma 5.1)".to_string(),
+            Variant::Rotating => format!(
                 "s_o grows by {:.12} per tick (the printed Controller 2, sampled; DESIGN.md)",
                 p.scale_factor
             ),
-            Law::RotatingSampled => "s_o constant (sampled-exact Controller 2)".to_string(),
+            Variant::RotatingSampled => "s_o constant (sampled-exact Controller 2)".to_string(),
         };
         Self {
             prediction,
@@ -102,13 +101,13 @@ impl Angle {
     /// For the run's controller.
     pub fn new(controller: &Controller, tolerance: f64) -> Self {
         let p = controller.step_prediction(1.0);
-        let prediction = match controller.law() {
-            Law::Fixed => "alpha_o constant (Lemma 5.2)".to_string(),
-            Law::Rotating => format!(
+        let prediction = match controller.variant() {
+            Variant::Fixed => "alpha_o constant (Lemma 5.2)".to_string(),
+            Variant::Rotating => format!(
                 "alpha_o turns by atan(K_c dt tan(dalpha)) = {:.12e} rad per tick",
                 p.turn_rad
             ),
-            Law::RotatingSampled => format!(
+            Variant::RotatingSampled => format!(
                 "alpha_o turns by dt K_c tan(dalpha) = {:.12e} rad per tick",
                 p.turn_rad
             ),
