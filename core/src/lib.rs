@@ -13,6 +13,7 @@
 //! - [`closed_loop`]: the sampled closed loop in complex form, for predicting the team from
 //!   the truth when agents act on observations of different ages.
 //! - [`law`]: the `Law` trait every control law implements, and the registry of laws by name.
+//! - [`ring`]: the team as a ring around the target (distances, bearings, gaps).
 //! - [`cost`]: the cost functions gamma (eq. 14) and gamma_minus (eq. 15).
 //! - [`collision`]: the collision-avoidance conditions of Theorem 5.5.
 //! - [`target`]: target motions evaluated at each tick.
@@ -43,6 +44,7 @@ pub mod law;
 pub mod logging;
 pub mod pattern;
 pub mod pattern_fit;
+pub mod ring;
 pub mod sensing;
 #[cfg(feature = "process")]
 pub mod session;

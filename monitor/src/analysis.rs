@@ -14,10 +14,11 @@ use enclose_core::closed_loop::z_of;
 use enclose_core::collision::safety_condition;
 use enclose_core::config::Config;
 use enclose_core::contracts::report::{
-    Closest, FaultReport, InvariantReport, Preconditions, Summary, Tolerances,
+    Closest, FaultReport, InvariantReport, Preconditions, RingSummary, Summary, Tolerances,
 };
 use enclose_core::cost::costs;
 use enclose_core::faults::FaultKind;
+use enclose_core::ring::{self, Ring};
 use enclose_core::wire::{NodeId, State, Telemetry};
 use enclose_core::Vec2;
 
@@ -97,6 +98,8 @@ struct Tracking {
     last: TickRecord,
     predictor: Predictor,
     extremes: Extremes,
+    /// The team as a ring around the target at the newest tick (every law).
+    ring: Option<Ring>,
 }
 
 /// The run's extremes, for the summary.
@@ -144,6 +147,7 @@ impl Tracking {
             last: first.clone(),
             predictor: Predictor::new(config),
             extremes: Extremes::default(),
+            ring: None,
         }
     }
 }
@@ -338,6 +342,17 @@ impl Analyzer {
             .max(record.centroid_distance);
         let disturbed = self.follow_faults(&tracking, &record, state, previous_centroid);
         self.count_gap(tick, tracking.predictor.newest().map(|p| p.tick));
+        let previous = tracking
+            .predictor
+            .newest()
+            .filter(|p| p.tick + 1 == tick)
+            .map(|p| (p.agents.as_slice(), p.target));
+        tracking.ring = Some(ring::measure(
+            &agents,
+            target,
+            previous,
+            self.config.clock.dt_secs,
+        ));
         let z = z_of(&self.config.pattern, &agents);
         let (step, gamma_minus_predicted) = tracking.predictor.step(tick, z, record.gamma_minus);
         match &step {
@@ -495,6 +510,7 @@ impl Analyzer {
                 .any(|f| f.suspends_checks && !f.before_monitor && f.recovered_tick.is_none()),
             commands_missed: self.missed_undeclared,
             ticks_missing: self.ticks_missing,
+            last_ring: t.ring,
         };
         t.invariants.reports(&run, series)
     }
@@ -521,6 +537,13 @@ impl Analyzer {
             max_target_speed: t.map_or(0.0, |t| t.extremes.max_target_speed),
             preconditions: t.and_then(|t| t.preconditions.clone()),
             tolerances: t.map(|t| t.tol),
+            ring_final: t.and_then(|t| t.ring).map(|r| RingSummary {
+                radius_mean: r.radius_mean,
+                radius_min: r.radius_min,
+                radius_max: r.radius_max,
+                gap_error_max: r.gap_error_max,
+                angular_speed: r.angular_speed,
+            }),
             ticks_unchecked: self.ticks_unchecked,
             ticks_missing_in_router_restarts: self.ticks_missing_excused,
         }

@@ -10,6 +10,7 @@ use enclose_core::contracts::report::{FaultReport, InvariantReport, InvariantSta
 pub fn markdown(report: &Report, config: &Config) -> String {
     let mut md = String::new();
     heading(&mut md, report, config);
+    preconditions(&mut md, report);
     table(&mut md, &report.invariants);
     let _ = writeln!(md);
     for i in &report.invariants {
@@ -58,6 +59,36 @@ fn heading(md: &mut String, report: &Report, cfg: &Config) {
             x(s.gamma_minus_final),
             x(s.centroid_distance_final),
         );
+    }
+    if let Some(r) = &s.ring_final {
+        let _ = writeln!(
+            md,
+            "As a ring around the target at the end: radius {:.4} (from {:.4} to {:.4}), largest gap error {:.3e} rad, angular speed {:.4} rad/s.\n",
+            r.radius_mean, r.radius_min, r.radius_max, r.gap_error_max, r.angular_speed
+        );
+    }
+}
+
+/// The law's preconditions; a run outside its law's theory says so first, with the reason.
+fn preconditions(md: &mut String, report: &Report) {
+    let failing: Vec<_> = report
+        .law_preconditions
+        .iter()
+        .filter(|p| !p.holds)
+        .collect();
+    if !failing.is_empty() {
+        let _ = writeln!(
+            md,
+            "**This run is outside the theory of law `{}`**; what still holds is checked:\n",
+            report.law
+        );
+        for p in &failing {
+            let _ = writeln!(md, "- `{}`: {}", p.name, p.reason);
+        }
+        let _ = writeln!(md);
+    }
+    for p in report.law_preconditions.iter().filter(|p| p.holds) {
+        let _ = writeln!(md, "Precondition `{}` holds: {}.\n", p.name, p.reason);
     }
 }
 

@@ -126,7 +126,9 @@ impl Predictor {
                     agents: &src.agents,
                     target: src.target,
                     z: src.z,
-                    gain_ratio: src.gain_ratio,
+                    // Each agent's own effective gain `K_c r_k`: exact whether or not the
+                    // agents' gains are equal (the theory assumes they are).
+                    gain_ratio: src.agent_scales[i],
                 })
             })
             .collect();

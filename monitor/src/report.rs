@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use enclose_core::contracts::report::{
-    InvariantReport, InvariantStatus, MonitorCost, Report, Transport, Verdict,
+    InvariantReport, InvariantStatus, LawPrecondition, MonitorCost, Report, Transport, Verdict,
 };
 use enclose_core::contracts::status::{AgentNow, FaultNow, InvariantNow, Status};
 
@@ -43,6 +43,13 @@ pub fn status(analyzer: &Analyzer, swarm: &str, elapsed_secs: f64) -> Status {
         gamma: last.map(|r| r.gamma),
         gamma_minus: last.map(|r| r.gamma_minus),
         centroid_distance: last.map(|r| r.centroid_distance),
+        outside_theory: analyzer
+            .config()
+            .law_preconditions()
+            .into_iter()
+            .filter(|p| !p.holds)
+            .map(|p| format!("{}: {}", p.name, p.reason))
+            .collect(),
         invariants: invariants
             .iter()
             .map(|i| InvariantNow {
@@ -109,6 +116,7 @@ pub fn report(
         complete: analyzer.complete,
         invariants,
         summary: analyzer.summary(),
+        law_preconditions: law_preconditions(cfg),
         faults: analyzer.faults().cloned().collect(),
         transport: Transport {
             missed_per_agent: h.agents.iter().map(|a| a.missed_commands).collect(),
@@ -181,4 +189,16 @@ pub fn write_outputs(
     write("report.json", serde_json::to_string_pretty(&report)?)?;
     write("report.md", markdown(&report, cfg))?;
     Ok(report.verdict)
+}
+
+/// The law's preconditions for the run, as report.json and the status carry them.
+pub fn law_preconditions(cfg: &enclose_core::config::Config) -> Vec<LawPrecondition> {
+    cfg.law_preconditions()
+        .into_iter()
+        .map(|p| LawPrecondition {
+            name: p.name.to_string(),
+            holds: p.holds,
+            reason: p.reason,
+        })
+        .collect()
 }

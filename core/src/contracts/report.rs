@@ -36,6 +36,10 @@ pub struct Report {
     pub invariants: Vec<InvariantReport>,
     /// The run's numbers: first and last values, extremes, preconditions, tolerances.
     pub summary: Summary,
+    /// The law's preconditions for this run: one that does not hold puts the run outside
+    /// the law's theory (the reason says why); what still holds is checked.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub law_preconditions: Vec<LawPrecondition>,
     /// The declared faults, as the monitor followed them.
     pub faults: Vec<FaultReport>,
     /// Transport health.
@@ -194,6 +198,40 @@ pub struct Summary {
     pub ticks_unchecked: u64,
     /// Ticks not seen while a declared router restart cut the monitor off.
     pub ticks_missing_in_router_restarts: u64,
+    /// The team as a ring around the target at the last tick seen (every law).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ring_final: Option<RingSummary>,
+}
+
+/// The team as a ring around the target at one tick (`enclose_core::ring`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RingSummary {
+    /// Mean distance from the target.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub radius_mean: f64,
+    /// Smallest distance from the target.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub radius_min: f64,
+    /// Largest distance from the target.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub radius_max: f64,
+    /// Largest `|gap - 2 pi / N|` of the angular gaps, rad.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub gap_error_max: f64,
+    /// Mean angular speed around the target over the last tick, rad/s.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub angular_speed: f64,
+}
+
+/// One condition of the law's theory, judged for this run (`Law::preconditions`).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LawPrecondition {
+    /// Short name, e.g. `equal-gains`.
+    pub name: String,
+    /// Whether the run meets it; if not, the run is outside the law's theory.
+    pub holds: bool,
+    /// Why, one sentence.
+    pub reason: String,
 }
 
 /// The closest approach of two things over the run.

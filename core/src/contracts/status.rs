@@ -43,6 +43,10 @@ pub struct Status {
     pub gamma_minus: Option<f64>,
     /// Distance from the agents' centroid to the target.
     pub centroid_distance: Option<f64>,
+    /// Why the run is outside its law's theory: the reason of each precondition that does
+    /// not hold (none inside it).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub outside_theory: Vec<String>,
     /// Every invariant so far, in the order of `report.json`.
     pub invariants: Vec<InvariantNow>,
     /// The declared faults.

@@ -16,6 +16,7 @@
 //! "Adding a law").
 
 pub mod aranda;
+pub mod encircle;
 mod params;
 
 pub use params::Params;
@@ -62,6 +63,8 @@ pub enum Promise {
     /// Aranda et al.'s laws: `s_o` and `alpha_o` move as the controller predicts (Lemma 5.1,
     /// 5.2), the centroid tracks the target (Theorem 5.4), gamma_minus decays.
     Similarity(Controller),
+    /// Franchi et al.'s encirclement: radius, gaps and angular speed converge.
+    Encircle(encircle::Encircle),
     /// Nothing beyond what every run is checked for (collisions, liveness); gamma and
     /// gamma_minus are still measured.
     Nothing,
@@ -164,7 +167,12 @@ impl std::fmt::Debug for Registration {
 }
 
 /// Every law enclose knows, by name. A new law adds one line here.
-pub const REGISTRY: &[Registration] = &[aranda::FIXED, aranda::ROTATING, aranda::ROTATING_SAMPLED];
+pub const REGISTRY: &[Registration] = &[
+    aranda::FIXED,
+    aranda::ROTATING,
+    aranda::ROTATING_SAMPLED,
+    encircle::REGISTRATION,
+];
 
 /// The registered law called `name`.
 pub fn find(name: &str) -> Option<&'static Registration> {
@@ -236,7 +244,7 @@ impl LawSpec {
     pub fn controller(&self) -> Option<Controller> {
         match self.promise {
             Promise::Similarity(c) => Some(c),
-            Promise::Nothing => None,
+            Promise::Encircle(_) | Promise::Nothing => None,
         }
     }
 

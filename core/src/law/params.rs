@@ -37,6 +37,19 @@ impl<'a> Params<'a> {
         }
     }
 
+    /// `law.<key>` as `true` or `false`, `default` if absent.
+    pub fn flag(&mut self, key: &'a str, default: bool) -> Result<bool, LawConfigError> {
+        self.taken.insert(key);
+        match self.table.get(key) {
+            None => Ok(default),
+            Some(toml::Value::Boolean(b)) => Ok(*b),
+            Some(other) => Err(LawConfigError::new(
+                format!("law.{key}"),
+                format!("must be true or false, got {}", other.type_str()),
+            )),
+        }
+    }
+
     /// `law.<key>` as a finite number `> 0`, required.
     pub fn positive(&mut self, key: &'a str, unit: &str) -> Result<f64, LawConfigError> {
         match self.number(key)? {

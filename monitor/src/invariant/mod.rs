@@ -20,6 +20,7 @@
 //! gamma_minus are still measured (trajectory.csv, the summary, the plots).
 
 pub mod agreement;
+pub mod encircle;
 pub mod liveness;
 pub mod motion;
 pub mod safety;
@@ -136,6 +137,9 @@ pub struct RunView {
     pub commands_missed: u64,
     /// Ticks the monitor expected but did not see.
     pub ticks_missing: u64,
+    /// The team as a ring around the target at the newest tick (its angular speed over the
+    /// step into it).
+    pub last_ring: Option<enclose_core::ring::Ring>,
 }
 
 /// A fresh record for `rule`.
@@ -240,7 +244,12 @@ pub fn promises(config: &Config, tol: &Tolerances, first: &TickRecord) -> Promis
     match config.law.promise() {
         // Aranda et al.: Lemma 5.1, 5.2, Theorem 5.4, the cost's decay; eq. (36), (37), (40).
         Promise::Similarity(controller) => Promises {
-            motion: motion::aranda(&controller, tol, first),
+            motion: motion::aranda(&controller, tol, first, inside_theory(config)),
+            estimates: agreement::aranda(tol),
+        },
+        // Franchi et al.: radius, gaps, angular speed; the harness's fits as for every law.
+        Promise::Encircle(p) => Promises {
+            motion: encircle::franchi(&p, config.n_agents()),
             estimates: agreement::aranda(tol),
         },
         // The fallback: collisions and liveness (every run), and the agents' own fits
@@ -250,6 +259,11 @@ pub fn promises(config: &Config, tol: &Tolerances, first: &TickRecord) -> Promis
             estimates: agreement::aranda(tol),
         },
     }
+}
+
+/// Whether every precondition of the run's law holds.
+fn inside_theory(config: &Config) -> bool {
+    config.law_preconditions().iter().all(|p| p.holds)
 }
 
 /// Every invariant of a run, in report order.

@@ -12,14 +12,25 @@ use super::{Bound, Invariant, Invariants, Measured, Prediction, RunView, Step, T
 use crate::analysis::TickRecord;
 
 /// The motion invariants of the `fixed`, `rotating` and `rotating-sampled` laws.
-pub fn aranda(controller: &Controller, tol: &Tolerances, first: &TickRecord) -> Invariants {
+///
+/// Outside the theory (`inside` false: unequal gains), the one-step predictions from the
+/// truth with each agent's own gain still hold and are checked; the formation's decay,
+/// which needs one gain for all, is not claimed.
+pub fn aranda(
+    controller: &Controller,
+    tol: &Tolerances,
+    first: &TickRecord,
+    inside: bool,
+) -> Invariants {
     let set = Invariants::default()
         .every_tick(Scale::new(controller, tol.scale_rel))
         .every_tick(Angle::new(controller, tol.angle_rad))
         .every_tick(Centroid {
             tolerance: tol.centroid,
         });
-    if tol.formation_exact {
+    if !inside {
+        set
+    } else if tol.formation_exact {
         set.every_tick(FormationShrinks {
             tolerance: tol.formation_rel,
             floor: tol.formation_floor,
