@@ -9,6 +9,7 @@ mod agents;
 mod campaign;
 mod check;
 mod children;
+mod compare;
 mod inject;
 mod launch;
 mod process_faults;
@@ -47,6 +48,9 @@ enum Command {
     /// Run a matrix of fault scenarios x laws x seeds and tabulate what each did to the
     /// invariants (campaign.md, campaign.csv); exits 1 if any run fails its verdict.
     Campaign(campaign::CampaignArgs),
+    /// Run two laws side by side from identical initial conditions and target motion (the
+    /// paper's Fig. 3): one paper-law config (its `encircle` counterpart derived) or two.
+    Compare(compare::CompareArgs),
     /// Publish bad bytes on a run's keys during its `garbage` fault windows (`enclose run`
     /// starts it when the config declares one; it can also be started by hand).
     Inject(inject::InjectArgs),
@@ -95,6 +99,7 @@ fn run(command: Command) -> Result<Exit> {
         Command::Check { config } => Ok(check::check(&config).map(done)?),
         Command::Replay { recording, out } => replay(&recording, out),
         Command::Campaign(args) => campaign::run(&args),
+        Command::Compare(args) => compare::run(&args),
         Command::Agents(args) => Ok(match agents::run(&args)? {
             true => Exit::Success,
             false => Exit::Failure,

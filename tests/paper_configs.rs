@@ -175,6 +175,20 @@ fn fig3_rotating_sampled_keeps_s_o_and_turns_exactly() {
     );
 }
 
+/// The paper law's side of `enclose compare` (tests/compare.rs runs both sides): Controller
+/// 2 sampled-exact from off the ring; gamma_minus shrinks by (1 - K_c dt)^2 per tick, so it
+/// is below 1 % of its start after ln(100) / (2 K_c) = 2.30 s.
+#[test]
+fn fig3_compare_paper_side_reaches_its_ring_at_the_predicted_time() {
+    let (_d, report, header, rows) = run_paper_config("fig3-compare");
+    assert_eq!(report["law"], "rotating-sampled");
+    let gm = series(&header, &rows, "gamma_minus");
+    let t = series(&header, &rows, "t");
+    let k = gm.iter().position(|g| *g < 0.01 * gm[0]).unwrap();
+    let predicted = (100.0f64).ln() / (2.0 * -(1.0f64 - 0.01).ln() / 0.01);
+    assert!((t[k] - predicted).abs() <= 0.011, "{} vs {predicted}", t[k]);
+}
+
 /// A config added to configs/ must get a test here (and so must run and pass).
 #[test]
 fn every_config_in_configs_is_covered() {
@@ -195,7 +209,8 @@ fn every_config_in_configs_is_covered() {
             "fig2-example1",
             "fig2-example2",
             "fig2-example3",
-            "fig3-circle"
+            "fig3-circle",
+            "fig3-compare"
         ],
         "add a test for each new config"
     );

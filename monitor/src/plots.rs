@@ -400,3 +400,76 @@ fn tracking(s: &Series, area: &Area) -> Result<(), PlotError> {
         .map_err(draw_err)?;
     Ok(())
 }
+
+/// `compare.png` (`enclose compare`): gamma and gamma_minus of every run over time on a log
+/// scale, as the paper's Fig. 3, over each run's paths side by side.
+pub fn draw_compare(runs: &[(String, Series)], title: &str, path: &Path) -> Result<(), PlotError> {
+    if runs.is_empty() || runs.iter().any(|(_, s)| s.t.is_empty()) {
+        return Err(PlotError::Empty);
+    }
+    register_font()?;
+    let root = BitMapBackend::new(path, (1600, 1200)).into_drawing_area();
+    root.fill(&WHITE).map_err(draw_err)?;
+    let root = root.titled(title, ("sans-serif", 26)).map_err(draw_err)?;
+    let (top, bottom) = root.split_vertically(560);
+    let costs = top.split_evenly((1, 2));
+    let pick_gamma = |s: &Series| s.gamma.clone();
+    let pick_gm = |s: &Series| s.gamma_minus.clone();
+    cost_of_runs(runs, &costs[0], "gamma (eq. 14)", &pick_gamma)?;
+    cost_of_runs(runs, &costs[1], "gamma_minus (eq. 15)", &pick_gm)?;
+    for ((_, s), area) in runs.iter().zip(bottom.split_evenly((1, runs.len())).iter()) {
+        paths(s, area)?;
+    }
+    root.present().map_err(draw_err)?;
+    Ok(())
+}
+
+fn cost_of_runs(
+    runs: &[(String, Series)],
+    area: &Area,
+    caption: &str,
+    pick: &dyn Fn(&Series) -> Vec<f64>,
+) -> Result<(), PlotError> {
+    let floor = 1e-30;
+    let clamp = |v: f64| if v.is_finite() { v.max(floor) } else { floor };
+    let values: Vec<Vec<f64>> = runs.iter().map(|(_, s)| pick(s)).collect();
+    let all = || values.iter().flatten().map(|v| clamp(*v));
+    let lo = all().fold(f64::INFINITY, f64::min);
+    let hi = all().fold(floor, f64::max);
+    let t_end = runs
+        .iter()
+        .map(|(_, s)| *s.t.last().unwrap_or(&0.0))
+        .fold(0.0, f64::max);
+    let captions: Vec<String> = runs
+        .iter()
+        .enumerate()
+        .map(|(i, (label, _))| format!("{label} ({})", ["blue", "red", "green", "black"][i % 4]))
+        .collect();
+    let mut chart = ChartBuilder::on(area)
+        .caption(
+            format!("{caption}: {}", captions.join(", ")),
+            ("sans-serif", 18),
+        )
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..t_end + 1e-9, (lo * 0.5..hi * 2.0).log_scale())
+        .map_err(draw_err)?;
+    chart
+        .configure_mesh()
+        .x_desc("t (s)")
+        .y_desc("cost")
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .draw()
+        .map_err(draw_err)?;
+    for (i, ((_, s), v)) in runs.iter().zip(&values).enumerate() {
+        let colour = [BLUE, RED, GREEN, BLACK][i % 4];
+        chart
+            .draw_series(LineSeries::new(
+                s.t.iter().zip(v).map(|(t, v)| (*t, clamp(*v))),
+                colour.stroke_width(2),
+            ))
+            .map_err(draw_err)?;
+    }
+    Ok(())
+}

@@ -263,7 +263,7 @@ fn row_of(scenario: &str, law: &str, seed: u64, exit: Option<i32>, dir: &Path, w
     }
 }
 
-fn say(line: &str) {
+pub(crate) fn say(line: &str) {
     use std::io::Write;
     let mut out = std::io::stdout().lock();
     let _ = writeln!(out, "{line}");
@@ -447,7 +447,12 @@ fn run_cell(me: &Path, dir: &Path, cell: &Cell, timeout: f64) -> Result<(Row, bo
 }
 
 /// One `enclose run` of `cfg` into `dir`: its exit code and wall time.
-fn run_one(me: &Path, dir: &Path, cfg: &str, timeout: f64) -> Result<(Option<i32>, f64)> {
+pub(crate) fn run_one(
+    me: &Path,
+    dir: &Path,
+    cfg: &str,
+    timeout: f64,
+) -> Result<(Option<i32>, f64)> {
     std::fs::create_dir_all(dir)?;
     let path = dir.join("run.toml");
     std::fs::write(&path, cfg)?;

@@ -1,0 +1,161 @@
+//! `enclose compare` end to end with the real binaries over Zenoh on loopback: the paper law
+//! and the `encircle` baseline from one state (Fig. 3's setup), the baseline's own
+//! convergence, and the precondition report of a run outside a law's theory.
+
+mod common;
+
+use common::*;
+use std::time::Duration;
+
+/// The agent and target columns of a trajectory's rows.
+fn positions(header: &[String], rows: &[Vec<f64>]) -> Vec<Vec<f64>> {
+    let cols: Vec<usize> = header
+        .iter()
+        .enumerate()
+        .filter(|(_, h)| h.starts_with("agent") || h.starts_with("target"))
+        .map(|(i, _)| i)
+        .collect();
+    rows.iter()
+        .map(|r| cols.iter().map(|&i| r[i]).collect())
+        .collect()
+}
+
+#[test]
+fn fig3_compare_runs_both_laws_from_one_state_and_the_baseline_converges() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("cmp");
+    let mut cmd = enclose();
+    cmd.arg("compare")
+        .arg(repo().join("configs/fig3-compare.toml"))
+        .arg("--out")
+        .arg(&out);
+    let o = run_with_timeout(cmd, Duration::from_secs(500));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let (paper, base) = (out.join("rotating-sampled"), out.join("encircle"));
+    let (rp, rb) = (report(&paper), report(&base));
+    assert_eq!(
+        (&rp["verdict"], &rb["verdict"]),
+        (&"pass".into(), &"pass".into())
+    );
+    assert_eq!(rb["law"], "encircle");
+    // The baseline's own guarantees, checked by the monitor at the end of the run.
+    for name in ["radius", "gaps", "angular-speed"] {
+        let i = invariant(&rb, name);
+        assert_eq!(i["status"], "holds", "{name}: {i}");
+    }
+    // Matched as the paper describes: the paper law's ring (s_o(0), |c_i| = 1) and its turn.
+    let derived: toml::Table =
+        toml::from_str(&std::fs::read_to_string(base.join("config.toml")).unwrap()).unwrap();
+    let radius = derived["law"]["radius"].as_float().unwrap();
+    let s_o0 = rp["summary"]["s_o_initial"].as_f64().unwrap();
+    assert!((radius - s_o0).abs() < 1e-12, "{radius} vs {s_o0}");
+    let omega = derived["law"]["omega"].as_float().unwrap();
+    assert!((omega - 0.6f64.tan()).abs() < 1e-12);
+    let ring = &rb["summary"]["ring_final"];
+    assert!(
+        (ring["radius_mean"].as_f64().unwrap() - radius).abs() < 0.01 * radius,
+        "{ring}"
+    );
+    assert!(
+        (ring["angular_speed"].as_f64().unwrap() - omega).abs() < 0.01 * omega,
+        "{ring}"
+    );
+    // The two runs really share their initial state and the target's path, tick by tick.
+    let (hp, rows_p) = trajectory(&paper);
+    let (hb, rows_b) = trajectory(&base);
+    assert_eq!(hp, hb);
+    let (pp, pb) = (positions(&hp, &rows_p), positions(&hb, &rows_b));
+    assert_eq!(pp[0], pb[0], "initial positions and target");
+    let target = |rows: &[Vec<f64>]| -> Vec<(f64, f64)> {
+        let i = column(&hp, "target_x");
+        rows.iter().map(|r| (r[i], r[i + 1])).collect()
+    };
+    assert_eq!(target(&rows_p), target(&rows_b), "target path");
+    assert_ne!(pp.last(), pb.last(), "two different laws moved the team");
+    // The comparison: a table row per law, both series per tick, the plot.
+    let md = std::fs::read_to_string(out.join("compare.md")).unwrap();
+    assert!(
+        md.contains("| `rotating-sampled` | pass |") && md.contains("| `encircle` | pass |"),
+        "{md}"
+    );
+    let csv = std::fs::read_to_string(out.join("compare.csv")).unwrap();
+    assert!(csv.starts_with("t,rotating-sampled_gamma,rotating-sampled_gamma_minus,encircle_gamma,encircle_gamma_minus\n"));
+    assert_eq!(csv.lines().count(), rows_p.len() + 1);
+    assert!(image::open(out.join("compare.png")).is_ok());
+}
+
+#[test]
+fn compare_refuses_configs_that_do_not_share_their_start() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = three_agents("cmp-a", "fixed", 0.0, 10, "", "");
+    let b = a
+        .replace("[0.1, 0.2], [1.3", "[0.2, 0.2], [1.3")
+        .replace("cmp-a", "cmp-b");
+    let (pa, pb) = (
+        write_config(dir.path(), "a.toml", &a),
+        write_config(dir.path(), "b.toml", &b),
+    );
+    let mut cmd = enclose();
+    cmd.arg("compare")
+        .arg(&pa)
+        .arg(&pb)
+        .arg("--out")
+        .arg(dir.path().join("out"));
+    let o = run_with_timeout(cmd, Duration::from_secs(60));
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("initial positions"), "{stderr}");
+    assert!(!dir.path().join("out/fixed").exists(), "nothing was run");
+}
+
+/// Unequal measurement scales without `normalise`: each agent acts with its own gain
+/// `K_c r_k`, outside Lemma 5.1-5.2 and Theorem 5.4. The report says so, with the reason,
+/// and still checks what holds: the one-step predictions with each agent's own gain, the
+/// collisions, the agents' estimates.
+#[test]
+fn an_unequal_gain_run_says_it_is_outside_the_theory() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = three_agents("unequal", "fixed", 0.0, 200, "", "scales = [1.0, 2.0, 0.5]");
+    let config = write_config(dir.path(), "unequal.toml", &text);
+    let out = dir.path().join("run");
+    let r = run_passing(&config, &out, "unequal");
+    let p = &r["law_preconditions"][0];
+    assert_eq!(
+        (&p["name"], &p["holds"]),
+        (&"equal-gains".into(), &false.into()),
+        "{r}"
+    );
+    assert!(p["reason"].as_str().unwrap().contains("normalise"), "{p}");
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("outside the theory of law `fixed`"), "{md}");
+    for name in [
+        "scale",
+        "angle",
+        "centroid",
+        "agent-collisions",
+        "agreement-scale",
+    ] {
+        assert_eq!(invariant(&r, name)["status"], "holds", "{name}");
+    }
+    let names: Vec<&str> = r["invariants"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|i| i["name"].as_str().unwrap())
+        .collect();
+    assert!(
+        !names.contains(&"formation"),
+        "the decay needs one gain: {names:?}"
+    );
+    // The same config with normalising is inside the theory again.
+    let inside = text.replace("[swarm]", "[swarm]\nnormalise = [0, 1]");
+    let config = write_config(dir.path(), "inside.toml", &inside);
+    let r = run_passing(&config, &dir.path().join("inside"), "unequal-inside");
+    assert_eq!(r["law_preconditions"][0]["holds"], true);
+}
