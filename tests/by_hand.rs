@@ -239,6 +239,18 @@ fn one_agent_with_a_wrong_gain_breaks_the_invariants_and_the_monitor_says_so() {
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(md.starts_with("# Run `wrong`: FAIL"), "{md}");
     assert!(md.contains("`scale` did NOT hold"), "{md}");
+    // Not "outside the theory": a failure, and the report names the agent that departed.
+    assert_eq!(r["law_preconditions"][0]["holds"], true);
+    let off = r["summary"]["off_law"].as_array().unwrap();
+    assert_eq!(off.len(), 1, "only agent 1 departed: {off:?}");
+    assert_eq!(
+        (off[0]["agent"].as_u64(), off[0]["first_tick"].as_u64()),
+        (Some(1), Some(1))
+    );
+    assert!(
+        md.contains("agent 1's commands do not match law `fixed`"),
+        "{md}"
+    );
     let log = std::fs::read_to_string(dir.path().join("agent-1.log")).unwrap();
     assert!(log.contains("running with overrides"), "{log}");
 }

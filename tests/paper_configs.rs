@@ -29,6 +29,12 @@ fn run_paper_config(
     assert!(stdout.contains("verdict PASS"), "{stdout}");
     let report = report(&out);
     assert_eq!(report["verdict"], "pass");
+    // Every agent runs the manifest's law: the monitor names none as departing from it.
+    assert!(
+        report["summary"]["off_law"].is_null(),
+        "{}",
+        report["summary"]
+    );
     assert_eq!(report["plots"], "plots.png");
     assert_plot(&out.join("plots.png"));
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();

@@ -54,20 +54,29 @@ pub struct LawStep {
     pub dcentroid: Vec2,
 }
 
+/// Agent i's command in world terms (eq. 17 with its effective gain), acting on `src`.
+pub fn law_command(
+    controller: &Controller,
+    pattern: &Pattern,
+    i: usize,
+    src: &TickView<'_>,
+) -> Complex<f64> {
+    let (factor, offset) = controller.reference_factor();
+    let w = Complex::from_polar(factor, offset);
+    let reference = w * src.z / pattern.c_s() * c(pattern.offset(i));
+    (c(src.target - src.agents[i]) + reference) * (controller.gain_per_sec() * src.gain_ratio)
+}
+
 /// The predicted change over one tick when agent i acts on `sources[i]`.
 pub fn law_step(controller: &Controller, pattern: &Pattern, sources: &[TickView<'_>]) -> LawStep {
     let n = pattern.n_agents();
-    let (factor, offset) = controller.reference_factor();
-    let w = Complex::from_polar(factor, offset);
     let two_n = 2.0 * pattern.n_elements() as f64;
     let dt = controller.dt_secs();
     let mut dz = Complex::new(0.0, 0.0);
     let mut sum_u = Vec2::zeros();
     for (i, src) in sources.iter().enumerate().take(n) {
         let ci = c(pattern.offset(i));
-        let reference = w * src.z / pattern.c_s() * ci;
-        let u = (c(src.target - src.agents[i]) + reference)
-            * (controller.gain_per_sec() * src.gain_ratio);
+        let u = law_command(controller, pattern, i, src);
         dz += u * ci.conj() * (two_n * dt);
         sum_u += Vec2::new(u.re, u.im);
     }

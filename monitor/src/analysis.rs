@@ -14,7 +14,7 @@ use enclose_core::closed_loop::z_of;
 use enclose_core::collision::safety_condition;
 use enclose_core::config::Config;
 use enclose_core::contracts::report::{
-    Closest, FaultReport, InvariantReport, Preconditions, RingSummary, Summary, Tolerances,
+    Closest, FaultReport, InvariantReport, OffLaw, Preconditions, RingSummary, Summary, Tolerances,
 };
 use enclose_core::cost::costs;
 use enclose_core::faults::FaultKind;
@@ -163,6 +163,8 @@ pub struct Analyzer {
     faults: Vec<FaultOutcome>,
     /// Commands not applied at ticks no declared fault explains.
     missed_undeclared: u64,
+    /// The agents whose commands did not match the law.
+    off_law: Vec<OffLaw>,
     /// `sum_ij |c_i - c_j|^2` over agent pairs, the scale of gamma_minus.
     gm_scale: f64,
     /// Whether the run is over for the monitor (last tick seen, or the world gone).
@@ -206,6 +208,7 @@ impl Analyzer {
             pending_telemetry: Vec::new(),
             faults: config.faults.iter().map(FaultOutcome::new).collect(),
             missed_undeclared: 0,
+            off_law: Vec::new(),
             gm_scale,
             ended: false,
             health: Health::new(n),
@@ -355,6 +358,7 @@ impl Analyzer {
         ));
         let z = z_of(&self.config.pattern, &agents);
         let (step, gamma_minus_predicted) = tracking.predictor.step(tick, z, record.gamma_minus);
+        self.attribute(&tracking, tick, disturbed);
         match &step {
             Step::Unpredicted => self.ticks_unchecked += 1,
             // The previous tick is the last record on a predicted (or free) step.
@@ -399,7 +403,12 @@ impl Analyzer {
         for &k in &state.missed {
             ages[k as usize] = 0;
         }
+        let mut applied: Vec<Option<Vec2>> = state.velocities.iter().map(|u| Some(v(*u))).collect();
+        for &k in &state.missed {
+            applied[k as usize] = None;
+        }
         tracking.predictor.remember(Past {
+            applied,
             tick,
             t: state.t,
             agents,
@@ -457,6 +466,35 @@ impl Analyzer {
             self.missed_undeclared += lost;
         }
         disturbed
+    }
+
+    /// Name the agents whose applied commands depart from the law's (an override, a bug)
+    /// beyond what the noise explains: `n` times the centroid's one-tick tolerance per `dt`.
+    fn attribute(&mut self, t: &Tracking, tick: u64, disturbed: bool) {
+        if disturbed {
+            return;
+        }
+        let n = self.config.n_agents() as f64;
+        let bound = n * t.tol.centroid / self.config.clock.dt_secs;
+        for (k, d) in t.predictor.departures().iter().enumerate() {
+            // NaN departs too.
+            let Some(d) = d.filter(|d| d.is_nan() || *d > bound) else {
+                continue;
+            };
+            match self.off_law.iter_mut().find(|o| o.agent == k) {
+                Some(o) => {
+                    o.ticks += 1;
+                    o.worst = o.worst.max(d);
+                }
+                None => self.off_law.push(OffLaw {
+                    agent: k,
+                    first_tick: tick,
+                    ticks: 1,
+                    worst: d,
+                    bound,
+                }),
+            }
+        }
     }
 
     /// Count the ticks between the newest seen before and `tick` that never came.
@@ -537,6 +575,7 @@ impl Analyzer {
             max_target_speed: t.map_or(0.0, |t| t.extremes.max_target_speed),
             preconditions: t.and_then(|t| t.preconditions.clone()),
             tolerances: t.map(|t| t.tol),
+            off_law: self.off_law.clone(),
             ring_final: t.and_then(|t| t.ring).map(|r| RingSummary {
                 radius_mean: r.radius_mean,
                 radius_min: r.radius_min,

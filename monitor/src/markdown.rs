@@ -70,7 +70,15 @@ fn heading(md: &mut String, report: &Report, cfg: &Config) {
 }
 
 /// The law's preconditions; a run outside its law's theory says so first, with the reason.
+/// Then the agents whose commands departed from the law (not outside the theory: a failure).
 fn preconditions(md: &mut String, report: &Report) {
+    for o in &report.summary.off_law {
+        let _ = writeln!(
+            md,
+            "**agent {}'s commands do not match law `{}`**: from tick {}, on {} ticks, by up to {:.3e} (the noise explains {:.3e}); an override or a bug, not a condition of the theory.\n",
+            o.agent, report.law, o.first_tick, o.ticks, o.worst, o.bound
+        );
+    }
     let failing: Vec<_> = report
         .law_preconditions
         .iter()

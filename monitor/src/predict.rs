@@ -11,7 +11,7 @@
 
 use std::collections::VecDeque;
 
-use enclose_core::closed_loop::{law_step, TickView as Source};
+use enclose_core::closed_loop::{law_command, law_step, TickView as Source};
 use enclose_core::config::Config;
 use enclose_core::control::Controller;
 use enclose_core::pattern::Pattern;
@@ -54,6 +54,9 @@ pub struct Past {
     pub ages: Vec<u64>,
     /// gamma_minus as predicted for this tick.
     pub gamma_minus_predicted: f64,
+    /// The velocity applied to each agent over this tick, world frame; `None` for an agent
+    /// whose command was not applied (missed).
+    pub applied: Vec<Option<Vec2>>,
     /// A declared fault took the motion outside the theory at this tick.
     pub disturbed: bool,
 }
@@ -68,6 +71,9 @@ pub struct Predictor {
     gain_dt: f64,
     history: VecDeque<Past>,
     z_drift: Complex<f64>,
+    /// `|u_k - u_law|` of each agent over the last predicted step (world velocity), where
+    /// its command was applied.
+    departures: Vec<Option<f64>>,
 }
 
 impl Predictor {
@@ -82,7 +88,14 @@ impl Predictor {
                 .map_or(0.0, |c| c.gain_per_sec() * config.clock.dt_secs),
             history: VecDeque::with_capacity(HISTORY),
             z_drift: Complex::new(0.0, 0.0),
+            departures: Vec::new(),
         }
+    }
+
+    /// How far each agent's applied command was from the law's over the last predicted step
+    /// (none for an agent whose command was not applied, all none off a predicted step).
+    pub fn departures(&self) -> &[Option<f64>] {
+        &self.departures
     }
 
     /// The newest tick kept.
@@ -104,6 +117,7 @@ impl Predictor {
     /// gamma_minus predicted for it. Without the previous tick (the first tick seen, or a
     /// gap) the predictions are anchored again here.
     pub fn step(&mut self, tick: u64, z: Complex<f64>, gamma_minus: f64) -> (Step, f64) {
+        self.departures.clear();
         let Some(prev) = self.history.back().filter(|p| p.tick + 1 == tick) else {
             self.history.clear();
             self.z_drift = Complex::new(0.0, 0.0);
@@ -136,6 +150,14 @@ impl Predictor {
             return (Step::Unpredicted, gm_pred);
         };
         let step = law_step(controller, &self.pattern, &sources);
+        self.departures = sources
+            .iter()
+            .enumerate()
+            .map(|(i, src)| {
+                let u = law_command(controller, &self.pattern, i, src);
+                prev.applied[i].map(|a| (a - Vec2::new(u.re, u.im)).norm())
+            })
+            .collect();
         self.z_drift += z - (prev.z + step.dz);
         let prediction = Prediction {
             z_drift: self.z_drift,

@@ -198,6 +198,11 @@ pub struct Summary {
     pub ticks_unchecked: u64,
     /// Ticks not seen while a declared router restart cut the monitor off.
     pub ticks_missing_in_router_restarts: u64,
+    /// The agents whose applied commands departed from the law's (from the truth of the
+    /// tick each answered, with its own gain) beyond the noise: an override, a bug. Not a
+    /// precondition: the invariants they break fail. Only the paper's laws are predicted.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub off_law: Vec<OffLaw>,
     /// The team as a ring around the target at the last tick seen (every law).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ring_final: Option<RingSummary>,
@@ -221,6 +226,23 @@ pub struct RingSummary {
     /// Mean angular speed around the target over the last tick, rad/s.
     #[serde(deserialize_with = "nan_if_null")]
     pub angular_speed: f64,
+}
+
+/// An agent whose commands did not match the law.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct OffLaw {
+    /// The agent.
+    pub agent: usize,
+    /// The first tick its command departed.
+    pub first_tick: u64,
+    /// Ticks on which it departed.
+    pub ticks: u64,
+    /// The largest departure, `|u - u_law|` (world velocity units).
+    #[serde(deserialize_with = "nan_if_null")]
+    pub worst: f64,
+    /// What the noise explains.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub bound: f64,
 }
 
 /// One condition of the law's theory, judged for this run (`Law::preconditions`).
