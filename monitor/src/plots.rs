@@ -271,32 +271,45 @@ fn speeds(s: &Series, area: &Area) -> Result<(), PlotError> {
 }
 
 fn costs(s: &Series, area: &Area) -> Result<(), PlotError> {
+    log_lines(
+        area,
+        "cost functions: gamma (blue), gamma_minus (red)",
+        &[(&s.t, &s.gamma, BLUE), (&s.t, &s.gamma_minus, RED)],
+    )
+}
+
+/// Lines `(t, value, colour)` on a log scale, non-finite and tiny values at a floor.
+fn log_lines(
+    area: &Area,
+    caption: &str,
+    lines: &[(&[f64], &[f64], RGBColor)],
+) -> Result<(), PlotError> {
     let floor = 1e-30;
     let clamp = |v: f64| if v.is_finite() { v.max(floor) } else { floor };
-    let lo = s
-        .gamma
+    let all = || {
+        lines
+            .iter()
+            .flat_map(|(_, v, _)| v.iter())
+            .map(|v| clamp(*v))
+    };
+    let lo = all().fold(f64::INFINITY, f64::min);
+    let hi = all().fold(floor, f64::max);
+    let t0 = lines
         .iter()
-        .chain(&s.gamma_minus)
-        .map(|v| clamp(*v))
+        .filter_map(|(t, _, _)| t.first())
+        .copied()
         .fold(f64::INFINITY, f64::min);
-    let hi = s
-        .gamma
+    let t1 = lines
         .iter()
-        .chain(&s.gamma_minus)
-        .map(|v| clamp(*v))
-        .fold(floor, f64::max);
+        .filter_map(|(t, _, _)| t.last())
+        .copied()
+        .fold(t0, f64::max);
     let mut chart = ChartBuilder::on(area)
-        .caption(
-            "cost functions: gamma (blue), gamma_minus (red)",
-            ("sans-serif", 18),
-        )
+        .caption(caption, ("sans-serif", 18))
         .margin(10)
         .x_label_area_size(35)
         .y_label_area_size(70)
-        .build_cartesian_2d(
-            s.t[0]..*s.t.last().unwrap() + 1e-9,
-            (lo * 0.5..hi * 2.0).log_scale(),
-        )
+        .build_cartesian_2d(t0..t1 + 1e-9, (lo * 0.5..hi * 2.0).log_scale())
         .map_err(draw_err)?;
     chart
         .configure_mesh()
@@ -305,18 +318,14 @@ fn costs(s: &Series, area: &Area) -> Result<(), PlotError> {
         .y_label_formatter(&|v| format!("{v:.0e}"))
         .draw()
         .map_err(draw_err)?;
-    chart
-        .draw_series(LineSeries::new(
-            s.t.iter().zip(&s.gamma).map(|(t, v)| (*t, clamp(*v))),
-            BLUE.stroke_width(2),
-        ))
-        .map_err(draw_err)?;
-    chart
-        .draw_series(LineSeries::new(
-            s.t.iter().zip(&s.gamma_minus).map(|(t, v)| (*t, clamp(*v))),
-            RED.stroke_width(2),
-        ))
-        .map_err(draw_err)?;
+    for (t, v, colour) in lines {
+        chart
+            .draw_series(LineSeries::new(
+                t.iter().zip(v.iter()).map(|(t, v)| (*t, clamp(*v))),
+                colour.stroke_width(2),
+            ))
+            .map_err(draw_err)?;
+    }
     Ok(())
 }
 
@@ -430,46 +439,19 @@ fn cost_of_runs(
     caption: &str,
     pick: &dyn Fn(&Series) -> Vec<f64>,
 ) -> Result<(), PlotError> {
-    let floor = 1e-30;
-    let clamp = |v: f64| if v.is_finite() { v.max(floor) } else { floor };
+    const COLOURS: [RGBColor; 4] = [BLUE, RED, GREEN, BLACK];
+    const NAMES: [&str; 4] = ["blue", "red", "green", "black"];
     let values: Vec<Vec<f64>> = runs.iter().map(|(_, s)| pick(s)).collect();
-    let all = || values.iter().flatten().map(|v| clamp(*v));
-    let lo = all().fold(f64::INFINITY, f64::min);
-    let hi = all().fold(floor, f64::max);
-    let t_end = runs
-        .iter()
-        .map(|(_, s)| *s.t.last().unwrap_or(&0.0))
-        .fold(0.0, f64::max);
-    let captions: Vec<String> = runs
+    let labels: Vec<String> = runs
         .iter()
         .enumerate()
-        .map(|(i, (label, _))| format!("{label} ({})", ["blue", "red", "green", "black"][i % 4]))
+        .map(|(i, (label, _))| format!("{label} ({})", NAMES[i % 4]))
         .collect();
-    let mut chart = ChartBuilder::on(area)
-        .caption(
-            format!("{caption}: {}", captions.join(", ")),
-            ("sans-serif", 18),
-        )
-        .margin(10)
-        .x_label_area_size(35)
-        .y_label_area_size(70)
-        .build_cartesian_2d(0.0..t_end + 1e-9, (lo * 0.5..hi * 2.0).log_scale())
-        .map_err(draw_err)?;
-    chart
-        .configure_mesh()
-        .x_desc("t (s)")
-        .y_desc("cost")
-        .y_label_formatter(&|v| format!("{v:.0e}"))
-        .draw()
-        .map_err(draw_err)?;
-    for (i, ((_, s), v)) in runs.iter().zip(&values).enumerate() {
-        let colour = [BLUE, RED, GREEN, BLACK][i % 4];
-        chart
-            .draw_series(LineSeries::new(
-                s.t.iter().zip(v).map(|(t, v)| (*t, clamp(*v))),
-                colour.stroke_width(2),
-            ))
-            .map_err(draw_err)?;
-    }
-    Ok(())
+    let lines: Vec<(&[f64], &[f64], RGBColor)> = runs
+        .iter()
+        .zip(&values)
+        .enumerate()
+        .map(|(i, ((_, s), v))| (s.t.as_slice(), v.as_slice(), COLOURS[i % 4]))
+        .collect();
+    log_lines(area, &format!("{caption}: {}", labels.join(", ")), &lines)
 }

@@ -275,7 +275,7 @@ fn markdown(rows: &[Row], sides: &[Side]) -> String {
         );
     }
     let _ = writeln!(md, "\n{}", verdict_on_claim(rows));
-    md.push_str("\ncompare.png: gamma and gamma_minus over time (log scale, as Fig. 3), the paths below; compare.csv: both series per tick.\n");
+    md.push_str("\ncompare.png: gamma and gamma_minus over time (log scale, as Fig. 3), the paths below (left to right in the order of the table); compare.csv: both series per tick.\n");
     md
 }
 
