@@ -12,6 +12,8 @@
 //!   `s_o` and `alpha_o` move under each law in discrete time.
 //! - [`closed_loop`]: the sampled closed loop in complex form, for predicting the team from
 //!   the truth when agents act on observations of different ages.
+//! - [`law`]: the `Law` trait every control law implements, and the registry of laws by name.
+//! - [`ring`]: the team as a ring around the target (distances, bearings, gaps).
 //! - [`cost`]: the cost functions gamma (eq. 14) and gamma_minus (eq. 15).
 //! - [`collision`]: the collision-avoidance conditions of Theorem 5.5.
 //! - [`target`]: target motions evaluated at each tick.
@@ -37,10 +39,12 @@ pub mod cost;
 pub mod exit;
 pub mod faults;
 pub mod keys;
+pub mod law;
 #[cfg(feature = "process")]
 pub mod logging;
 pub mod pattern;
 pub mod pattern_fit;
+pub mod ring;
 pub mod sensing;
 #[cfg(feature = "process")]
 pub mod session;

@@ -14,10 +14,11 @@ use enclose_core::closed_loop::z_of;
 use enclose_core::collision::safety_condition;
 use enclose_core::config::Config;
 use enclose_core::contracts::report::{
-    Closest, FaultReport, InvariantReport, Preconditions, Summary, Tolerances,
+    Closest, FaultReport, InvariantReport, OffLaw, Preconditions, RingSummary, Summary, Tolerances,
 };
 use enclose_core::cost::costs;
 use enclose_core::faults::FaultKind;
+use enclose_core::ring::{self, Ring};
 use enclose_core::wire::{NodeId, State, Telemetry};
 use enclose_core::Vec2;
 
@@ -97,6 +98,8 @@ struct Tracking {
     last: TickRecord,
     predictor: Predictor,
     extremes: Extremes,
+    /// The team as a ring around the target at the newest tick (every law).
+    ring: Option<Ring>,
 }
 
 /// The run's extremes, for the summary.
@@ -114,22 +117,28 @@ impl Tracking {
     fn start(config: &Config, first: &TickRecord, gain_ratio: f64) -> Self {
         let tol = tolerance::for_run(config, first.s_o, gain_ratio);
         let (r, r_t) = (config.safety.agent_radius, config.safety.target_radius);
-        let preconditions = safety_condition(
-            &config.pattern,
-            &first.agents,
-            first.target,
-            config.controller.gain_per_sec(),
-            r,
-            r_t,
-        )
-        .ok()
-        .map(|c| Preconditions {
-            tick: first.tick,
-            initial_holds: c.initial_holds(),
-            min_margin: c.min_margin(),
-            failing_pairs: c.failing_pairs().map(|p| (p.i, p.j, p.margin)).collect(),
-            target_speed_bound: c.target_speed_bound,
-        });
+        // Theorem 5.5 is the paper's, for its gain K_c.
+        let preconditions = config
+            .law
+            .controller()
+            .and_then(|c| {
+                safety_condition(
+                    &config.pattern,
+                    &first.agents,
+                    first.target,
+                    c.gain_per_sec(),
+                    r,
+                    r_t,
+                )
+                .ok()
+            })
+            .map(|c| Preconditions {
+                tick: first.tick,
+                initial_holds: c.initial_holds(),
+                min_margin: c.min_margin(),
+                failing_pairs: c.failing_pairs().map(|p| (p.i, p.j, p.margin)).collect(),
+                target_speed_bound: c.target_speed_bound,
+            });
         Self {
             invariants: invariant::for_run(config, &tol, first),
             tol,
@@ -138,6 +147,7 @@ impl Tracking {
             last: first.clone(),
             predictor: Predictor::new(config),
             extremes: Extremes::default(),
+            ring: None,
         }
     }
 }
@@ -153,6 +163,8 @@ pub struct Analyzer {
     faults: Vec<FaultOutcome>,
     /// Commands not applied at ticks no declared fault explains.
     missed_undeclared: u64,
+    /// The agents whose commands did not match the law.
+    off_law: Vec<OffLaw>,
     /// `sum_ij |c_i - c_j|^2` over agent pairs, the scale of gamma_minus.
     gm_scale: f64,
     /// Whether the run is over for the monitor (last tick seen, or the world gone).
@@ -196,6 +208,7 @@ impl Analyzer {
             pending_telemetry: Vec::new(),
             faults: config.faults.iter().map(FaultOutcome::new).collect(),
             missed_undeclared: 0,
+            off_law: Vec::new(),
             gm_scale,
             ended: false,
             health: Health::new(n),
@@ -332,15 +345,28 @@ impl Analyzer {
             .max(record.centroid_distance);
         let disturbed = self.follow_faults(&tracking, &record, state, previous_centroid);
         self.count_gap(tick, tracking.predictor.newest().map(|p| p.tick));
+        let previous = tracking
+            .predictor
+            .newest()
+            .filter(|p| p.tick + 1 == tick)
+            .map(|p| (p.agents.as_slice(), p.target));
+        tracking.ring = Some(ring::measure(
+            &agents,
+            target,
+            previous,
+            self.config.clock.dt_secs,
+        ));
         let z = z_of(&self.config.pattern, &agents);
         let (step, gamma_minus_predicted) = tracking.predictor.step(tick, z, record.gamma_minus);
+        self.attribute(&tracking, tick, disturbed);
         match &step {
             Step::Unpredicted => self.ticks_unchecked += 1,
-            Step::Predicted(p) => {
+            // The previous tick is the last record on a predicted (or free) step.
+            Step::Predicted(_) | Step::Free => {
                 tracking.extremes.max_target_speed = tracking
                     .extremes
                     .max_target_speed
-                    .max((target - p.previous_target).norm() / self.config.clock.dt_secs);
+                    .max((target - tracking.last.target).norm() / self.config.clock.dt_secs);
             }
             Step::Anchored | Step::Disturbed => {}
         }
@@ -367,13 +393,22 @@ impl Analyzer {
             alpha_o: record.alpha_o,
             s_o: record.s_o,
             centroid_distance: record.centroid_distance,
-            gain: self.config.controller.gain_per_sec() * ratio,
+            gain: self
+                .config
+                .law
+                .controller()
+                .map_or(f64::NAN, |c| c.gain_per_sec() * ratio),
         });
         let mut ages = state.command_age.clone();
         for &k in &state.missed {
             ages[k as usize] = 0;
         }
+        let mut applied: Vec<Option<Vec2>> = state.velocities.iter().map(|u| Some(v(*u))).collect();
+        for &k in &state.missed {
+            applied[k as usize] = None;
+        }
         tracking.predictor.remember(Past {
+            applied,
             tick,
             t: state.t,
             agents,
@@ -433,6 +468,35 @@ impl Analyzer {
         disturbed
     }
 
+    /// Name the agents whose applied commands depart from the law's (an override, a bug)
+    /// beyond what the noise explains: `n` times the centroid's one-tick tolerance per `dt`.
+    fn attribute(&mut self, t: &Tracking, tick: u64, disturbed: bool) {
+        if disturbed {
+            return;
+        }
+        let n = self.config.n_agents() as f64;
+        let bound = n * t.tol.centroid / self.config.clock.dt_secs;
+        for (k, d) in t.predictor.departures().iter().enumerate() {
+            // NaN departs too.
+            let Some(d) = d.filter(|d| d.is_nan() || *d > bound) else {
+                continue;
+            };
+            match self.off_law.iter_mut().find(|o| o.agent == k) {
+                Some(o) => {
+                    o.ticks += 1;
+                    o.worst = o.worst.max(d);
+                }
+                None => self.off_law.push(OffLaw {
+                    agent: k,
+                    first_tick: tick,
+                    ticks: 1,
+                    worst: d,
+                    bound,
+                }),
+            }
+        }
+    }
+
     /// Count the ticks between the newest seen before and `tick` that never came.
     fn count_gap(&mut self, tick: u64, newest: Option<u64>) {
         let Some(newest) = newest.filter(|&p| tick > p + 1) else {
@@ -484,6 +548,7 @@ impl Analyzer {
                 .any(|f| f.suspends_checks && !f.before_monitor && f.recovered_tick.is_none()),
             commands_missed: self.missed_undeclared,
             ticks_missing: self.ticks_missing,
+            last_ring: t.ring,
         };
         t.invariants.reports(&run, series)
     }
@@ -510,6 +575,14 @@ impl Analyzer {
             max_target_speed: t.map_or(0.0, |t| t.extremes.max_target_speed),
             preconditions: t.and_then(|t| t.preconditions.clone()),
             tolerances: t.map(|t| t.tol),
+            off_law: self.off_law.clone(),
+            ring_final: t.and_then(|t| t.ring).map(|r| RingSummary {
+                radius_mean: r.radius_mean,
+                radius_min: r.radius_min,
+                radius_max: r.radius_max,
+                gap_error_max: r.gap_error_max,
+                angular_speed: r.angular_speed,
+            }),
             ticks_unchecked: self.ticks_unchecked,
             ticks_missing_in_router_restarts: self.ticks_missing_excused,
         }
@@ -602,7 +675,7 @@ steps = 3
     fn run(perturb: bool) -> Vec<InvariantReport> {
         let config = Config::from_toml_str(CONFIG).unwrap();
         let pattern = config.pattern.clone();
-        let ctrl = config.controller;
+        let ctrl = config.law.controller().unwrap();
         let mut q = config.initial.clone();
         let target = Vec2::new(1.0, 0.7);
         let mut an = Analyzer::new(config);
@@ -648,7 +721,7 @@ steps = 3
             + "[[faults]]\nkind = \"freeze\"\nstart = 0.01\nduration = 0.02\nagents = [0]\n";
         let config = Config::from_toml_str(&text).unwrap();
         let pattern = config.pattern.clone();
-        let ctrl = config.controller;
+        let ctrl = config.law.controller().unwrap();
         let mut q = config.initial.clone();
         let target = Vec2::new(1.0, 0.7);
         let mut an = Analyzer::new(config);

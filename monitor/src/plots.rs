@@ -314,32 +314,45 @@ fn speeds(s: &Series, area: &Area) -> Result<(), PlotError> {
 }
 
 fn costs(s: &Series, area: &Area) -> Result<(), PlotError> {
+    log_lines(
+        area,
+        "cost functions: gamma (blue), gamma_minus (red)",
+        &[(&s.t, &s.gamma, BLUE), (&s.t, &s.gamma_minus, RED)],
+    )
+}
+
+/// Lines `(t, value, colour)` on a log scale, non-finite and tiny values at a floor.
+fn log_lines(
+    area: &Area,
+    caption: &str,
+    lines: &[(&[f64], &[f64], RGBColor)],
+) -> Result<(), PlotError> {
     let floor = 1e-30;
     let clamp = |v: f64| if v.is_finite() { v.max(floor) } else { floor };
-    let lo = s
-        .gamma
+    let all = || {
+        lines
+            .iter()
+            .flat_map(|(_, v, _)| v.iter())
+            .map(|v| clamp(*v))
+    };
+    let lo = all().fold(f64::INFINITY, f64::min);
+    let hi = all().fold(floor, f64::max);
+    let t0 = lines
         .iter()
-        .chain(&s.gamma_minus)
-        .map(|v| clamp(*v))
+        .filter_map(|(t, _, _)| t.first())
+        .copied()
         .fold(f64::INFINITY, f64::min);
-    let hi = s
-        .gamma
+    let t1 = lines
         .iter()
-        .chain(&s.gamma_minus)
-        .map(|v| clamp(*v))
-        .fold(floor, f64::max);
+        .filter_map(|(t, _, _)| t.last())
+        .copied()
+        .fold(t0, f64::max);
     let mut chart = ChartBuilder::on(area)
-        .caption(
-            "cost functions: gamma (blue), gamma_minus (red)",
-            ("sans-serif", 18),
-        )
+        .caption(caption, ("sans-serif", 18))
         .margin(10)
         .x_label_area_size(35)
         .y_label_area_size(70)
-        .build_cartesian_2d(
-            s.t[0]..*s.t.last().unwrap() + 1e-9,
-            (lo * 0.5..hi * 2.0).log_scale(),
-        )
+        .build_cartesian_2d(t0..t1 + 1e-9, (lo * 0.5..hi * 2.0).log_scale())
         .map_err(draw_err)?;
     chart
         .configure_mesh()
@@ -348,18 +361,14 @@ fn costs(s: &Series, area: &Area) -> Result<(), PlotError> {
         .y_label_formatter(&|v| format!("{v:.0e}"))
         .draw()
         .map_err(draw_err)?;
-    chart
-        .draw_series(LineSeries::new(
-            s.t.iter().zip(&s.gamma).map(|(t, v)| (*t, clamp(*v))),
-            BLUE.stroke_width(2),
-        ))
-        .map_err(draw_err)?;
-    chart
-        .draw_series(LineSeries::new(
-            s.t.iter().zip(&s.gamma_minus).map(|(t, v)| (*t, clamp(*v))),
-            RED.stroke_width(2),
-        ))
-        .map_err(draw_err)?;
+    for (t, v, colour) in lines {
+        chart
+            .draw_series(LineSeries::new(
+                t.iter().zip(v.iter()).map(|(t, v)| (*t, clamp(*v))),
+                colour.stroke_width(2),
+            ))
+            .map_err(draw_err)?;
+    }
     Ok(())
 }
 
@@ -440,6 +449,52 @@ fn tracking(s: &Series, area: &Area) -> Result<(), PlotError> {
         ))
         .map_err(draw_err)?;
     Ok(())
+}
+
+/// `compare.png` (`enclose compare`): gamma and gamma_minus of every run over time on a log
+/// scale, as the paper's Fig. 3, over each run's paths side by side.
+pub fn draw_compare(runs: &[(String, Series)], title: &str, path: &Path) -> Result<(), PlotError> {
+    if runs.is_empty() || runs.iter().any(|(_, s)| s.t.is_empty()) {
+        return Err(PlotError::Empty);
+    }
+    register_font()?;
+    let root = BitMapBackend::new(path, (1600, 1200)).into_drawing_area();
+    root.fill(&WHITE).map_err(draw_err)?;
+    let root = root.titled(title, ("sans-serif", 26)).map_err(draw_err)?;
+    let (top, bottom) = root.split_vertically(560);
+    let costs = top.split_evenly((1, 2));
+    let pick_gamma = |s: &Series| s.gamma.clone();
+    let pick_gm = |s: &Series| s.gamma_minus.clone();
+    cost_of_runs(runs, &costs[0], "gamma (eq. 14)", &pick_gamma)?;
+    cost_of_runs(runs, &costs[1], "gamma_minus (eq. 15)", &pick_gm)?;
+    for ((_, s), area) in runs.iter().zip(bottom.split_evenly((1, runs.len())).iter()) {
+        paths(s, area)?;
+    }
+    root.present().map_err(draw_err)?;
+    Ok(())
+}
+
+fn cost_of_runs(
+    runs: &[(String, Series)],
+    area: &Area,
+    caption: &str,
+    pick: &dyn Fn(&Series) -> Vec<f64>,
+) -> Result<(), PlotError> {
+    const COLOURS: [RGBColor; 4] = [BLUE, RED, GREEN, BLACK];
+    const NAMES: [&str; 4] = ["blue", "red", "green", "black"];
+    let values: Vec<Vec<f64>> = runs.iter().map(|(_, s)| pick(s)).collect();
+    let labels: Vec<String> = runs
+        .iter()
+        .enumerate()
+        .map(|(i, (label, _))| format!("{label} ({})", NAMES[i % 4]))
+        .collect();
+    let lines: Vec<(&[f64], &[f64], RGBColor)> = runs
+        .iter()
+        .zip(&values)
+        .enumerate()
+        .map(|(i, ((_, s), v))| (s.t.as_slice(), v.as_slice(), COLOURS[i % 4]))
+        .collect();
+    log_lines(area, &format!("{caption}: {}", labels.join(", ")), &lines)
 }
 
 #[cfg(test)]

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use enclose_core::contracts::report::{
-    InvariantReport, InvariantStatus, MonitorCost, Report, Transport, Verdict,
+    InvariantReport, InvariantStatus, LawPrecondition, MonitorCost, Report, Transport, Verdict,
 };
 use enclose_core::contracts::status::{AgentNow, FaultNow, InvariantNow, Status};
 
@@ -51,6 +51,13 @@ pub fn status(analyzer: &Analyzer, swarm: &str, since_first_tick_secs: f64) -> S
         gamma: last.map(|r| r.gamma),
         gamma_minus: last.map(|r| r.gamma_minus),
         centroid_distance: last.map(|r| r.centroid_distance),
+        outside_theory: analyzer
+            .config()
+            .law_preconditions()
+            .into_iter()
+            .filter(|p| !p.holds)
+            .map(|p| format!("{}: {}", p.name, p.reason))
+            .collect(),
         invariants: invariants
             .iter()
             .map(|i| InvariantNow {
@@ -110,13 +117,14 @@ pub fn report(
         verdict: verdict(analyzer, &invariants),
         name: cfg.name.clone(),
         swarm: swarm.to_string(),
-        law: cfg.controller.law(),
+        law: cfg.law.name().to_string(),
         mode: cfg.clock.mode,
         n_agents: cfg.n_agents(),
         ticks: analyzer.ticks,
         complete: analyzer.complete,
         invariants,
         summary: analyzer.summary(),
+        law_preconditions: law_preconditions(cfg),
         faults: analyzer.faults().cloned().collect(),
         transport: Transport {
             missed_per_agent: h.agents.iter().map(|a| a.missed_commands).collect(),
@@ -171,7 +179,7 @@ pub fn write_outputs(
     let title = format!(
         "{}: law {}, {} agents",
         cfg.name,
-        cfg.controller.law(),
+        cfg.law.name(),
         cfg.n_agents()
     );
     let plots = match crate::plots::draw(&analyzer.series, &title, &out.join("plots.png")) {
@@ -189,4 +197,16 @@ pub fn write_outputs(
     write("report.json", serde_json::to_string_pretty(&report)?)?;
     write("report.md", markdown(&report, cfg))?;
     Ok(report.verdict)
+}
+
+/// The law's preconditions for the run, as report.json and the status carry them.
+pub fn law_preconditions(cfg: &enclose_core::config::Config) -> Vec<LawPrecondition> {
+    cfg.law_preconditions()
+        .into_iter()
+        .map(|p| LawPrecondition {
+            name: p.name.to_string(),
+            holds: p.holds,
+            reason: p.reason,
+        })
+        .collect()
 }

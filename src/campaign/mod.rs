@@ -275,7 +275,7 @@ fn row_of(cell: &Cell, exit: Option<i32>, files: &RunFiles, dir: &Path, wall: f6
     }
 }
 
-fn say(line: &str) {
+pub(crate) fn say(line: &str) {
     use std::io::Write;
     let mut out = std::io::stdout().lock();
     let _ = writeln!(out, "{line}");
@@ -513,7 +513,12 @@ fn run_cell(me: &Path, dir: &Path, cell: &Cell, timeout: f64) -> Result<(Row, bo
 }
 
 /// One `enclose run` of `cfg` into `dir`: its exit code and wall time.
-fn run_one(me: &Path, dir: &Path, cfg: &str, timeout: f64) -> Result<(Option<i32>, f64)> {
+pub(crate) fn run_one(
+    me: &Path,
+    dir: &Path,
+    cfg: &str,
+    timeout: f64,
+) -> Result<(Option<i32>, f64)> {
     std::fs::create_dir_all(dir)?;
     let path = dir.join("run.toml");
     std::fs::write(&path, cfg)?;

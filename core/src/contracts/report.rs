@@ -11,7 +11,6 @@
 use serde::{Deserialize, Deserializer, Serialize};
 
 use crate::config::ClockMode;
-use crate::control::Law;
 
 /// `report.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -23,8 +22,8 @@ pub struct Report {
     pub name: String,
     /// The swarm name: every key is under `enclose/<swarm>/`.
     pub swarm: String,
-    /// The control law.
-    pub law: Law,
+    /// The control law's registered name (`swarm.law`).
+    pub law: String,
     /// The clock mode.
     pub mode: ClockMode,
     /// Number of agents.
@@ -37,6 +36,10 @@ pub struct Report {
     pub invariants: Vec<InvariantReport>,
     /// The run's numbers: first and last values, extremes, preconditions, tolerances.
     pub summary: Summary,
+    /// The law's preconditions for this run: one that does not hold puts the run outside
+    /// the law's theory (the reason says why); what still holds is checked.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub law_preconditions: Vec<LawPrecondition>,
     /// The declared faults, as the monitor followed them.
     pub faults: Vec<FaultReport>,
     /// Transport health.
@@ -206,6 +209,62 @@ pub struct Summary {
     pub ticks_unchecked: u64,
     /// Ticks not seen while a declared router restart cut the monitor off.
     pub ticks_missing_in_router_restarts: u64,
+    /// The agents whose applied commands departed from the law's (from the truth of the
+    /// tick each answered, with its own gain) beyond the noise: an override, a bug. Not a
+    /// precondition: the invariants they break fail. Only the paper's laws are predicted.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub off_law: Vec<OffLaw>,
+    /// The team as a ring around the target at the last tick seen (every law).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ring_final: Option<RingSummary>,
+}
+
+/// The team as a ring around the target at one tick (`enclose_core::ring`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RingSummary {
+    /// Mean distance from the target.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub radius_mean: f64,
+    /// Smallest distance from the target.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub radius_min: f64,
+    /// Largest distance from the target.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub radius_max: f64,
+    /// Largest `|gap - 2 pi / N|` of the angular gaps, rad.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub gap_error_max: f64,
+    /// Mean angular speed around the target over the last tick, rad/s.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub angular_speed: f64,
+}
+
+/// An agent whose commands did not match the law.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct OffLaw {
+    /// The agent.
+    pub agent: usize,
+    /// The first tick its command departed.
+    pub first_tick: u64,
+    /// Ticks on which it departed.
+    pub ticks: u64,
+    /// The largest departure, `|u - u_law|` (world velocity units).
+    #[serde(deserialize_with = "nan_if_null")]
+    pub worst: f64,
+    /// What the noise explains.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub bound: f64,
+}
+
+/// One condition of the law's theory, judged for this run (`Law::preconditions`).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LawPrecondition {
+    /// Short name, e.g. `equal-gains`.
+    pub name: String,
+    /// Whether the run meets it; if not, the run is outside the law's theory.
+    pub holds: bool,
+    /// Why, one sentence.
+    pub reason: String,
 }
 
 /// The closest approach of two things over the run.
@@ -459,7 +518,10 @@ mod tests {
         let report: Report = serde_json::from_str(WRITTEN).unwrap();
         assert_eq!(serde_json::to_value(&report).unwrap(), before);
         assert_eq!(report.verdict, Verdict::Pass);
-        assert_eq!((report.law, report.mode), (Law::Fixed, ClockMode::Lockstep));
+        assert_eq!(
+            (report.law.as_str(), report.mode),
+            ("fixed", ClockMode::Lockstep)
+        );
         assert_eq!(report.faults[0].kind, "freeze");
         assert!(report.invariants.iter().all(|i| i.margin_series.is_some()
             || ["formation", "commands", "ticks"].contains(&i.name.as_str())));

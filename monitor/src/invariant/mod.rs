@@ -20,13 +20,14 @@
 //! gamma_minus are still measured (trajectory.csv, the summary, the plots).
 
 pub mod agreement;
+pub mod encircle;
 pub mod liveness;
 pub mod motion;
 pub mod safety;
 
 use enclose_core::config::Config;
 use enclose_core::contracts::report::{Closest, InvariantReport, Tolerances};
-use enclose_core::control::Law;
+use enclose_core::law::Promise;
 use enclose_core::Vec2;
 use nalgebra::Complex;
 
@@ -76,6 +77,8 @@ pub enum Step {
     Unpredicted,
     /// The law's prediction, from the truth of the ticks each agent acted on.
     Predicted(Prediction),
+    /// The law predicts no single step (it is not one of the paper's).
+    Free,
 }
 
 /// What the law predicts of one step (`enclose_core::closed_loop::law_step`).
@@ -134,6 +137,9 @@ pub struct RunView {
     pub commands_missed: u64,
     /// Ticks the monitor expected but did not see.
     pub ticks_missing: u64,
+    /// The team as a ring around the target at the newest tick (its angular speed over the
+    /// step into it).
+    pub last_ring: Option<enclose_core::ring::Ring>,
 }
 
 /// A fresh record for `rule`.
@@ -235,13 +241,29 @@ pub struct Promises {
 
 /// What the run's law promises, given its tolerances and its first tick.
 pub fn promises(config: &Config, tol: &Tolerances, first: &TickRecord) -> Promises {
-    match config.controller.law() {
+    match config.law.promise() {
         // Aranda et al.: Lemma 5.1, 5.2, Theorem 5.4, the cost's decay; eq. (36), (37), (40).
-        Law::Fixed | Law::Rotating | Law::RotatingSampled => Promises {
-            motion: motion::aranda(config, tol, first),
+        Promise::Similarity(controller) => Promises {
+            motion: motion::aranda(&controller, tol, first, inside_theory(config)),
+            estimates: agreement::aranda(tol),
+        },
+        // Franchi et al.: radius, gaps, angular speed; the harness's fits as for every law.
+        Promise::Encircle(p) => Promises {
+            motion: encircle::franchi(&p, config.n_agents()),
+            estimates: agreement::aranda(tol),
+        },
+        // The fallback: collisions and liveness (every run), and the agents' own fits
+        // against the truth's (eq. 36, 37, 40: the harness computes them for any law).
+        Promise::Nothing => Promises {
+            motion: Invariants::default(),
             estimates: agreement::aranda(tol),
         },
     }
+}
+
+/// Whether every precondition of the run's law holds.
+fn inside_theory(config: &Config) -> bool {
+    config.law_preconditions().iter().all(|p| p.holds)
 }
 
 /// Every invariant of a run, in report order.
