@@ -26,15 +26,14 @@ fn is_campaign(path: &Path) -> bool {
 
 /// Validate the config at `path` and print Theorem 5.5 for its initial configuration; a
 /// campaign file is checked as one (its base and every run's config).
-#[allow(clippy::print_stdout)]
 pub fn check(path: &Path) -> Result<(), Usage> {
     if is_campaign(path) {
         return crate::campaign::check(path);
     }
     let (config, _) = load(path)?;
     let c = &config;
-    println!("{}: valid", path.display());
-    println!(
+    say!("{}: valid", path.display());
+    say!(
         "  {} agents, law {} ({}), dt {} s, {} steps ({} s), {}",
         c.n_agents(),
         c.law.name(),
@@ -54,7 +53,7 @@ pub fn check(path: &Path) -> Result<(), Usage> {
         .path(c.clock.dt_secs, c.sensing.seed)
         .max_speed(c.clock.steps);
     for p in c.law_preconditions() {
-        println!(
+        say!(
             "  precondition {} of law {}: {} ({})",
             p.name,
             c.law.name(),
@@ -67,7 +66,7 @@ pub fn check(path: &Path) -> Result<(), Usage> {
         );
     }
     let Some(controller) = c.law.controller() else {
-        println!(
+        say!(
             "Theorem 5.5 is the paper's laws' (law {} has its own guarantees)",
             c.law.name()
         );
@@ -82,22 +81,24 @@ pub fn check(path: &Path) -> Result<(), Usage> {
         c.safety.target_radius,
     ) {
         Ok(s) => {
-            println!(
+            say!(
                 "Theorem 5.5 (agent radius {}, target radius {}):",
-                c.safety.agent_radius, c.safety.target_radius
+                c.safety.agent_radius,
+                c.safety.target_radius
             );
-            println!(
+            say!(
                 "  at t = 0: s_o = {:.6}, alpha_o = {:.6} rad",
-                s.s_o, s.alpha_o
+                s.s_o,
+                s.alpha_o
             );
             if s.initial_holds() {
-                println!(
+                say!(
                     "  initial condition HOLDS for all {} pairs (smallest margin {:.4})",
                     s.pairs.len(),
                     s.min_margin()
                 );
             } else {
-                println!(
+                say!(
                     "  initial condition FAILS for {} of {} pairs:",
                     s.failing_pairs().count(),
                     s.pairs.len()
@@ -108,9 +109,9 @@ pub fn check(path: &Path) -> Result<(), Usage> {
                     } else {
                         format!("agent {}", p.j)
                     };
-                    println!("    agent {} - {}: short by {:.4}", p.i, j, -p.margin);
+                    say!("    agent {} - {}: short by {:.4}", p.i, j, -p.margin);
                 }
-                println!("  (the theorem then does not rule collisions out; the monitor still checks them)");
+                say!("  (the theorem then does not rule collisions out; the monitor still checks them)");
             }
             let external = matches!(
                 c.target,
@@ -123,16 +124,16 @@ pub fn check(path: &Path) -> Result<(), Usage> {
             } else {
                 "FAILS"
             };
-            println!(
+            say!(
                 "  target speed bound K_c (s_o min|c_iN| - (r + r_t)) = {:.4}; the target's top speed over the run is {:.4}: {verdict}{}",
                 s.target_speed_bound,
                 max_speed,
                 if controller.variant() == enclose_core::control::Variant::Fixed { "" } else { " (the bound is proven for Controller 1 only)" }
             );
         }
-        Err(e) => println!(
-            "Theorem 5.5 cannot be evaluated: the initial configuration is degenerate ({e})"
-        ),
+        Err(e) => {
+            say!("Theorem 5.5 cannot be evaluated: the initial configuration is degenerate ({e})")
+        }
     }
     Ok(())
 }

@@ -22,6 +22,7 @@ use enclose_core::session::{DefaultRole, ZenohArgs};
 use crate::check;
 use crate::children;
 use crate::process_faults::{Process, Schedule};
+use crate::say::say;
 use crate::supervisor::{Binaries, Event, Lineup, Status, Supervisor};
 
 /// Arguments of `enclose run`.
@@ -97,13 +98,6 @@ fn sibling(name: &str) -> Result<PathBuf> {
         );
     }
     Ok(path)
-}
-
-/// A line for the user on stdout; a closed pipe (`enclose run ... | head`) is not an error.
-fn say(line: &str) {
-    use std::io::Write;
-    let mut out = std::io::stdout().lock();
-    let _ = writeln!(out, "{line}");
 }
 
 /// Validate the config and the arguments, then run.

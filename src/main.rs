@@ -5,6 +5,8 @@
 //! monitor's progress, and exits with the monitor's verdict. Every subcommand's outcome is
 //! mapped to its exit code here, in [`main`]; the codes are [`Exit`]'s.
 
+#[macro_use]
+mod say;
 mod agents;
 mod campaign;
 mod check;
@@ -116,7 +118,6 @@ fn run(command: Command) -> Result<Exit> {
     }
 }
 
-#[allow(clippy::print_stdout)]
 fn replay(recording: &std::path::Path, out: Option<PathBuf>) -> Result<Exit> {
     if !recording.is_file() {
         return Err(Usage(format!(
@@ -128,7 +129,7 @@ fn replay(recording: &std::path::Path, out: Option<PathBuf>) -> Result<Exit> {
     let out = out.unwrap_or_else(|| recording.with_file_name("replay"));
     let outcome = enclose_monitor::replay::replay(recording, &out)?;
     let pass = outcome == enclose_monitor::Outcome::Pass;
-    println!(
+    say!(
         "enclose: replayed {}: verdict {}; report in {}",
         recording.display(),
         if pass { "PASS" } else { "FAIL" },

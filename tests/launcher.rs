@@ -466,3 +466,22 @@ fn a_short_run_shows_a_progress_line_and_every_file_it_wrote() {
     }
     assert!(!files.contains("faults.json"), "{files}");
 }
+
+/// `enclose check CONFIG | head -0`: the reader closes the pipe before check writes (it
+/// is closed as soon as the process is spawned, before the config is even read); check's
+/// lines are dropped, not a panic (`println!` panics on a closed pipe).
+#[test]
+fn check_into_a_closed_pipe_does_not_panic() {
+    let mut child = enclose()
+        .arg("check")
+        .arg(repo().join("configs/fig2-example1.toml"))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(out.status.success(), "{:?}: {stderr}", out.status);
+}

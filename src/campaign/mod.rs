@@ -275,11 +275,7 @@ fn row_of(cell: &Cell, exit: Option<i32>, files: &RunFiles, dir: &Path, wall: f6
     }
 }
 
-pub(crate) fn say(line: &str) {
-    use std::io::Write;
-    let mut out = std::io::stdout().lock();
-    let _ = writeln!(out, "{line}");
-}
+pub(crate) use crate::say::say;
 
 /// Run the campaign: [`Exit::Success`] when every run passed its verdict,
 /// [`Exit::Failure`] when one failed it, [`Exit::RunError`] when one could not be carried
@@ -292,7 +288,6 @@ pub fn run(args: &CampaignArgs) -> Result<Exit> {
 
 /// `enclose check` on a campaign file: its base config and every run's config validated,
 /// nothing run; says what the campaign would run, then checks the base as a run config.
-#[allow(clippy::print_stdout)]
 pub fn check(path: &Path) -> Result<(), Usage> {
     let args = CampaignArgs {
         campaign: path.to_path_buf(),
@@ -303,7 +298,7 @@ pub fn check(path: &Path) -> Result<(), Usage> {
     };
     let plan = plan(&args).map_err(|e| Usage(format!("{e:#}")))?;
     let twins = plan.cells.iter().filter(|c| c.twin.is_some()).count();
-    println!(
+    say!(
         "{}: a campaign (run it with `enclose campaign {}`), valid: {} scenarios x {} laws x {} seeds = {} runs{}, every run's config valid",
         path.display(),
         path.display(),
@@ -317,7 +312,7 @@ pub fn check(path: &Path) -> Result<(), Usage> {
             String::new()
         }
     );
-    println!("its base config:");
+    say!("its base config:");
     crate::check::check(&plan.base)
 }
 
