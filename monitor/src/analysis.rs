@@ -16,67 +16,20 @@ use enclose_core::config::Config;
 use enclose_core::contracts::report::{
     Closest, FaultReport, InvariantReport, OffLaw, Preconditions, RingSummary, Summary, Tolerances,
 };
-use enclose_core::cost::costs;
 use enclose_core::faults::FaultKind;
 use enclose_core::ring::{self, Ring};
 use enclose_core::wire::{NodeId, State, Telemetry};
 use enclose_core::Vec2;
+use nalgebra::Complex;
 
 use crate::health::Health;
 use crate::invariant::{self, EstimateView, Invariants, RunView, Step, TickView};
 use crate::outcome::{FaultOutcome, FaultView};
 use crate::predict::{Past, Predictor};
 use crate::series::{Sample, Series};
+use crate::tick::closest;
+pub use crate::tick::TickRecord;
 use crate::tolerance;
-
-/// What the monitor derives from one tick, for `trajectory.csv` and the live view.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TickRecord {
-    /// Tick.
-    pub tick: u64,
-    /// Time, s.
-    pub t: f64,
-    /// Target position.
-    pub target: Vec2,
-    /// Agent positions.
-    pub agents: Vec<Vec2>,
-    /// Optimal rotation of the truth, eq. (9) (NaN if degenerate).
-    pub alpha_o: f64,
-    /// Optimal scale of the truth, eq. (11) (NaN if degenerate).
-    pub s_o: f64,
-    /// gamma, eq. (14).
-    pub gamma: f64,
-    /// gamma_minus, eq. (15).
-    pub gamma_minus: f64,
-    /// Distance from the agents' centroid to the target.
-    pub centroid_distance: f64,
-}
-
-impl TickRecord {
-    /// What the monitor derives from one tick's truth.
-    fn of(config: &Config, state: &State, agents: &[Vec2]) -> Self {
-        let target = v(state.target);
-        let centroid = agents.iter().sum::<Vec2>() / agents.len() as f64;
-        let c = costs(&config.pattern, agents, target).ok();
-        let (alpha_o, s_o) = c
-            .map(|c| (c.fit.alpha_o, c.fit.s_o))
-            .unwrap_or((f64::NAN, f64::NAN));
-        let (gamma, gamma_minus) = c
-            .map(|c| (c.gamma, c.gamma_minus))
-            .unwrap_or((f64::NAN, f64::NAN));
-        Self {
-            tick: state.header.tick,
-            t: state.t,
-            target,
-            agents: agents.to_vec(),
-            alpha_o,
-            s_o,
-            gamma,
-            gamma_minus,
-            centroid_distance: (centroid - target).norm(),
-        }
-    }
-}
 
 /// The analysis's two phases.
 #[derive(Debug)]
@@ -382,11 +335,33 @@ impl Analyzer {
             step: &step,
         });
         tracking.extremes.closer(closest_agents, closest_target);
+        self.sample(state, &record, &agents, ratio);
+        tracking.predictor.remember(past(
+            state,
+            &record,
+            agents,
+            centroid,
+            z,
+            (ratio, agent_scales),
+            (gamma_minus_predicted, disturbed),
+        ));
+        tracking.last = record.clone();
+        self.phase = Phase::Tracking(tracking);
+        self.match_telemetry();
+        self.ticks += 1;
+        if state.last {
+            self.complete = true;
+        }
+        record
+    }
+
+    /// One tick's sample of the plotted series.
+    fn sample(&mut self, state: &State, record: &TickRecord, agents: &[Vec2], ratio: f64) {
         self.series.push(Sample {
-            tick,
+            tick: record.tick,
             t: state.t,
-            agents: &agents,
-            target,
+            agents,
+            target: record.target,
             velocities: &state.velocities,
             gamma: record.gamma,
             gamma_minus: record.gamma_minus,
@@ -399,39 +374,6 @@ impl Analyzer {
                 .controller()
                 .map_or(f64::NAN, |c| c.gain_per_sec() * ratio),
         });
-        let mut ages = state.command_age.clone();
-        for &k in &state.missed {
-            ages[k as usize] = 0;
-        }
-        let mut applied: Vec<Option<Vec2>> = state.velocities.iter().map(|u| Some(v(*u))).collect();
-        for &k in &state.missed {
-            applied[k as usize] = None;
-        }
-        tracking.predictor.remember(Past {
-            applied,
-            tick,
-            t: state.t,
-            agents,
-            target,
-            centroid,
-            z,
-            s_o: record.s_o,
-            alpha_o: record.alpha_o,
-            gain_ratio: ratio,
-            agent_scales,
-            frames: state.frames.clone(),
-            ages,
-            gamma_minus_predicted,
-            disturbed,
-        });
-        tracking.last = record.clone();
-        self.phase = Phase::Tracking(tracking);
-        self.match_telemetry();
-        self.ticks += 1;
-        if state.last {
-            self.complete = true;
-        }
-        record
     }
 
     /// Follow the declared faults over one tick; whether one takes the motion outside the
@@ -605,34 +547,40 @@ impl Extremes {
     }
 }
 
-/// The closest two agents and the agent closest to the target (`j = n`), at one tick.
-fn closest(agents: &[Vec2], target: Vec2, tick: u64) -> (Option<Closest>, Option<Closest>) {
-    let n = agents.len();
-    let mut closest_target: Option<Closest> = None;
-    let mut closest_agents: Option<Closest> = None;
-    for i in 0..n {
-        let d = (agents[i] - target).norm();
-        if closest_target.is_none_or(|c| d < c.distance) {
-            closest_target = Some(Closest {
-                distance: d,
-                tick,
-                i,
-                j: n,
-            });
-        }
-        for j in (i + 1)..n {
-            let d = (agents[i] - agents[j]).norm();
-            if closest_agents.is_none_or(|c| d < c.distance) {
-                closest_agents = Some(Closest {
-                    distance: d,
-                    tick,
-                    i,
-                    j,
-                });
-            }
-        }
+/// What the predictor keeps of one tick to predict the next from: the commands applied (a
+/// missed one is none), their ages, the similarity and the gains.
+fn past(
+    state: &State,
+    record: &TickRecord,
+    agents: Vec<Vec2>,
+    centroid: Vec2,
+    z: Complex<f64>,
+    (gain_ratio, agent_scales): (f64, Vec<f64>),
+    (gamma_minus_predicted, disturbed): (f64, bool),
+) -> Past {
+    let mut ages = state.command_age.clone();
+    let mut applied: Vec<Option<Vec2>> = state.velocities.iter().map(|u| Some(v(*u))).collect();
+    for &k in &state.missed {
+        ages[k as usize] = 0;
+        applied[k as usize] = None;
     }
-    (closest_agents, closest_target)
+    Past {
+        applied,
+        tick: record.tick,
+        t: state.t,
+        agents,
+        target: record.target,
+        centroid,
+        z,
+        s_o: record.s_o,
+        alpha_o: record.alpha_o,
+        gain_ratio,
+        agent_scales,
+        frames: state.frames.clone(),
+        ages,
+        gamma_minus_predicted,
+        disturbed,
+    }
 }
 
 #[cfg(test)]

@@ -31,6 +31,7 @@ pub mod recording;
 pub mod replay;
 pub mod report;
 pub mod series;
+pub mod tick;
 pub mod tolerance;
 pub mod trajectory;
 
