@@ -46,12 +46,6 @@ pub fn check(path: &Path) -> Result<(), Usage> {
             enclose_core::config::ClockMode::Realtime => "realtime",
         }
     );
-    let mut path_at = c.target.path(c.clock.dt_secs, c.sensing.seed);
-    let target0: Vec2 = path_at.position(0);
-    let max_speed = c
-        .target
-        .path(c.clock.dt_secs, c.sensing.seed)
-        .max_speed(c.clock.steps);
     for p in c.law_preconditions() {
         say!(
             "  precondition {} of law {}: {} ({})",
@@ -65,14 +59,25 @@ pub fn check(path: &Path) -> Result<(), Usage> {
             p.reason
         );
     }
+    theorem_5_5(c);
+    Ok(())
+}
+
+/// Theorem 5.5 (collision avoidance) for the initial configuration of a paper law's run.
+fn theorem_5_5(c: &Config) {
     let Some(controller) = c.law.controller() else {
         say!(
             "Theorem 5.5 is the paper's laws' (law {} has its own guarantees)",
             c.law.name()
         );
-        return Ok(());
+        return;
     };
-    match safety_condition(
+    let target0: Vec2 = c.target.path(c.clock.dt_secs, c.sensing.seed).position(0);
+    let max_speed = c
+        .target
+        .path(c.clock.dt_secs, c.sensing.seed)
+        .max_speed(c.clock.steps);
+    let s = match safety_condition(
         &c.pattern,
         &c.initial,
         target0,
@@ -80,60 +85,59 @@ pub fn check(path: &Path) -> Result<(), Usage> {
         c.safety.agent_radius,
         c.safety.target_radius,
     ) {
-        Ok(s) => {
-            say!(
-                "Theorem 5.5 (agent radius {}, target radius {}):",
-                c.safety.agent_radius,
-                c.safety.target_radius
-            );
-            say!(
-                "  at t = 0: s_o = {:.6}, alpha_o = {:.6} rad",
-                s.s_o,
-                s.alpha_o
-            );
-            if s.initial_holds() {
-                say!(
-                    "  initial condition HOLDS for all {} pairs (smallest margin {:.4})",
-                    s.pairs.len(),
-                    s.min_margin()
-                );
-            } else {
-                say!(
-                    "  initial condition FAILS for {} of {} pairs:",
-                    s.failing_pairs().count(),
-                    s.pairs.len()
-                );
-                for p in s.failing_pairs() {
-                    let j = if p.j == c.n_agents() {
-                        "target".to_string()
-                    } else {
-                        format!("agent {}", p.j)
-                    };
-                    say!("    agent {} - {}: short by {:.4}", p.i, j, -p.margin);
-                }
-                say!("  (the theorem then does not rule collisions out; the monitor still checks them)");
-            }
-            let external = matches!(
-                c.target,
-                enclose_core::target::TargetMotion::External { .. }
-            );
-            let verdict = if external {
-                "unknown before the run (an external target)"
-            } else if s.speed_holds(max_speed) {
-                "HOLDS"
-            } else {
-                "FAILS"
-            };
-            say!(
-                "  target speed bound K_c (s_o min|c_iN| - (r + r_t)) = {:.4}; the target's top speed over the run is {:.4}: {verdict}{}",
-                s.target_speed_bound,
-                max_speed,
-                if controller.variant() == enclose_core::control::Variant::Fixed { "" } else { " (the bound is proven for Controller 1 only)" }
-            );
-        }
+        Ok(s) => s,
         Err(e) => {
-            say!("Theorem 5.5 cannot be evaluated: the initial configuration is degenerate ({e})")
+            say!("Theorem 5.5 cannot be evaluated: the initial configuration is degenerate ({e})");
+            return;
         }
+    };
+    say!(
+        "Theorem 5.5 (agent radius {}, target radius {}):",
+        c.safety.agent_radius,
+        c.safety.target_radius
+    );
+    say!(
+        "  at t = 0: s_o = {:.6}, alpha_o = {:.6} rad",
+        s.s_o,
+        s.alpha_o
+    );
+    if s.initial_holds() {
+        say!(
+            "  initial condition HOLDS for all {} pairs (smallest margin {:.4})",
+            s.pairs.len(),
+            s.min_margin()
+        );
+    } else {
+        say!(
+            "  initial condition FAILS for {} of {} pairs:",
+            s.failing_pairs().count(),
+            s.pairs.len()
+        );
+        for p in s.failing_pairs() {
+            let j = if p.j == c.n_agents() {
+                "target".to_string()
+            } else {
+                format!("agent {}", p.j)
+            };
+            say!("    agent {} - {}: short by {:.4}", p.i, j, -p.margin);
+        }
+        say!("  (the theorem then does not rule collisions out; the monitor still checks them)");
     }
-    Ok(())
+    let external = matches!(
+        c.target,
+        enclose_core::target::TargetMotion::External { .. }
+    );
+    let verdict = if external {
+        "unknown before the run (an external target)"
+    } else if s.speed_holds(max_speed) {
+        "HOLDS"
+    } else {
+        "FAILS"
+    };
+    say!(
+        "  target speed bound K_c (s_o min|c_iN| - (r + r_t)) = {:.4}; the target's top speed over the run is {:.4}: {verdict}{}",
+        s.target_speed_bound,
+        max_speed,
+        if controller.variant() == enclose_core::control::Variant::Fixed { "" } else { " (the bound is proven for Controller 1 only)" }
+    );
 }
