@@ -61,11 +61,18 @@ fn rule(id: &str, messages: &[&str], flows: &[&str], keys: &[String]) -> Value {
 }
 
 /// The router's access control: default deny, one subject per process.
-fn acl(keys: &Keys, n: usize) -> Value {
-    // Everyone: the liveliness tokens (start-up), the manifest (queries and replies).
-    let mut rules = vec![
+/// The rules every process gets: the liveliness tokens (start-up), the manifest (queries
+/// and replies).
+const COMMON: [&str; 3] = [
+    "everyone-liveliness",
+    "everyone-manifest-query",
+    "everyone-manifest-reply",
+];
+
+fn common_rules(keys: &Keys) -> Vec<Value> {
+    vec![
         rule(
-            "everyone-liveliness",
+            COMMON[0],
             &[
                 "liveliness_token",
                 "declare_liveliness_subscriber",
@@ -74,20 +81,15 @@ fn acl(keys: &Keys, n: usize) -> Value {
             &["ingress", "egress"],
             &[keys.alive_all()],
         ),
-        rule(
-            "everyone-manifest-query",
-            &["query"],
-            &["ingress"],
-            &[keys.manifest()],
-        ),
-        rule(
-            "everyone-manifest-reply",
-            &["reply"],
-            &["egress"],
-            &[keys.manifest()],
-        ),
-        // The world: publishes observations, the truth; serves the manifest; hears
-        // commands and an external target.
+        rule(COMMON[1], &["query"], &["ingress"], &[keys.manifest()]),
+        rule(COMMON[2], &["reply"], &["egress"], &[keys.manifest()]),
+    ]
+}
+
+/// The world publishes observations and the truth, serves the manifest, hears commands and
+/// an external target.
+fn world_rules(keys: &Keys) -> Vec<Value> {
+    vec![
         rule(
             "world-publish",
             &["put", "declare_queryable", "reply"],
@@ -106,10 +108,16 @@ fn acl(keys: &Keys, n: usize) -> Value {
             &["ingress", "egress"],
             &[keys.cmd_all(), keys.target(), keys.obs_all(), keys.state()],
         ),
-        // The monitor: hears everything, publishes only its status.
+    ]
+}
+
+/// The monitor hears everything and publishes only its status (its subscriptions go both
+/// ways; puts only to it).
+fn monitor_rules(keys: &Keys) -> Vec<Value> {
+    vec![
         rule(
             "monitor-hear",
-            &["put", "declare_subscriber"],
+            &["declare_subscriber"],
             &["egress", "ingress"],
             &[keys.all()],
         ),
@@ -119,53 +127,26 @@ fn acl(keys: &Keys, n: usize) -> Value {
             &["ingress"],
             &[keys.monitor_status()],
         ),
-    ];
-    let mut subjects = vec![
-        json!({"id": "world", "usernames": ["world"]}),
-        json!({"id": "monitor", "usernames": ["monitor"]}),
-    ];
-    let mut policies = vec![
-        json!({"id": "world", "subjects": ["world"], "rules": ["everyone-liveliness", "everyone-manifest-query", "everyone-manifest-reply", "world-publish", "world-hear", "world-subscribe"]}),
-        json!({"id": "monitor", "subjects": ["monitor"], "rules": ["everyone-liveliness", "everyone-manifest-query", "everyone-manifest-reply", "monitor-hear"]}),
-    ];
-    // The monitor's `put` ingress on everything would let it publish anything: narrow it.
-    if let Some(Value::Object(r)) = rules.iter_mut().find(|r| r["id"] == "monitor-hear") {
-        r.insert("messages".into(), json!(["declare_subscriber"]));
-    }
-    rules.push(rule(
-        "monitor-receive",
-        &["put"],
-        &["egress"],
-        &[keys.all()],
-    ));
-    if let Some(Value::Object(pol)) = policies.get_mut(1) {
-        pol.insert(
-            "rules".into(),
-            json!([
-                "everyone-liveliness",
-                "everyone-manifest-query",
-                "everyone-manifest-reply",
-                "monitor-hear",
-                "monitor-receive",
-                "monitor-publish"
-            ]),
-        );
-    }
-    for a in 0..n {
-        let id = format!("agent-{a}");
-        rules.push(rule(
+        rule("monitor-receive", &["put"], &["egress"], &[keys.all()]),
+    ]
+}
+
+/// Agent `a` publishes only its command and telemetry and hears only its observations.
+fn agent_rules(keys: &Keys, a: usize, id: &str) -> Vec<Value> {
+    vec![
+        rule(
             &format!("{id}-publish"),
             &["put"],
             &["ingress"],
             &[keys.cmd(a), keys.telemetry(a)],
-        ));
-        rules.push(rule(
+        ),
+        rule(
             &format!("{id}-hear"),
             &["put", "declare_subscriber"],
             &["egress", "ingress"],
             &[keys.obs(a)],
-        ));
-        rules.push(rule(
+        ),
+        rule(
             &format!("{id}-matching"),
             &["declare_subscriber"],
             &["egress"],
@@ -175,13 +156,44 @@ fn acl(keys: &Keys, n: usize) -> Value {
                 keys.telemetry(a),
                 keys.telemetry_all(),
             ],
-        ));
-        subjects.push(json!({"id": id, "usernames": [id]}));
-        policies.push(json!({"id": id, "subjects": [id], "rules": [
-            "everyone-liveliness", "everyone-manifest-query", "everyone-manifest-reply",
-            format!("{id}-publish"), format!("{id}-hear"), format!("{id}-matching")
-        ]}));
+        ),
+    ]
+}
+
+/// The user `id` and the policy giving it the common rules and `own`.
+fn subject_and_policy(id: &str, own: &[String]) -> (Value, Value) {
+    let rules: Vec<String> = COMMON
+        .iter()
+        .map(|r| r.to_string())
+        .chain(own.iter().cloned())
+        .collect();
+    (
+        json!({"id": id, "usernames": [id]}),
+        json!({"id": id, "subjects": [id], "rules": rules}),
+    )
+}
+
+/// The default-deny access control list for `n` agents.
+fn acl(keys: &Keys, n: usize) -> Value {
+    let mut rules = common_rules(keys);
+    rules.extend(world_rules(keys));
+    rules.extend(monitor_rules(keys));
+    let names = |v: &[Value]| -> Vec<String> {
+        v.iter()
+            .filter_map(|r| r["id"].as_str().map(str::to_string))
+            .collect()
+    };
+    let mut members = vec![
+        subject_and_policy("world", &names(&world_rules(keys))),
+        subject_and_policy("monitor", &names(&monitor_rules(keys))),
+    ];
+    for a in 0..n {
+        let id = format!("agent-{a}");
+        let own = agent_rules(keys, a, &id);
+        members.push(subject_and_policy(&id, &names(&own)));
+        rules.extend(own);
     }
+    let (subjects, policies): (Vec<Value>, Vec<Value>) = members.into_iter().unzip();
     json!({
         "enabled": true,
         "default_permission": "deny",
