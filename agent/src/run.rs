@@ -60,6 +60,75 @@ struct Responder {
 }
 
 impl Responder {
+    /// Answer the world's observations until the run's last tick is answered and the world
+    /// leaves, or the world's token is gone and nothing genuine came from it for `grace`.
+    /// Across a declared router restart the token vanishes for a while: a genuine
+    /// observation restarts the grace, whatever the liveliness says.
+    fn serve(&mut self, rx: &mpsc::Receiver<Event>, grace: Duration) -> Result<()> {
+        let mut world_gone: Option<Instant> = None;
+        'run: loop {
+            let first = match world_gone {
+                Some(since) => {
+                    match rx.recv_timeout((since + grace).saturating_duration_since(Instant::now()))
+                    {
+                        Ok(e) => e,
+                        Err(_) => {
+                            tracing::warn!(
+                                agent_id = self.agent_id,
+                                "the world's token is gone and nothing came from it for {grace:?}: leaving"
+                            );
+                            break 'run;
+                        }
+                    }
+                }
+                None => match rx.recv() {
+                    Ok(e) => e,
+                    Err(_) => break 'run,
+                },
+            };
+            // Realtime: take every observation waiting and answer only the newest.
+            let mut batch = Vec::new();
+            let mut next = Some(first);
+            while let Some(event) = next.take() {
+                match event {
+                    Event::Obs(obs) => {
+                        // A genuine observation while the token is gone: the world is alive,
+                        // whatever the liveliness says; wait the grace from this sign of life.
+                        if let Some(since) = world_gone.as_mut() {
+                            *since = Instant::now();
+                        }
+                        batch.push(obs);
+                        next = rx.try_recv().ok();
+                    }
+                    Event::World(present) => {
+                        if !present && self.answered_last {
+                            break 'run;
+                        }
+                        if !present {
+                            tracing::warn!(
+                                agent_id = self.agent_id,
+                                "the world's token is gone: waiting up to {grace:?} for it"
+                            );
+                            world_gone = Some(Instant::now());
+                            // Our last command may have been lost with the router: a lockstep
+                            // world sends that tick's observation again once it is back.
+                            self.intake.reopen_last();
+                        } else if world_gone.take().is_some() {
+                            tracing::info!(agent_id = self.agent_id, "the world is back");
+                        }
+                    }
+                }
+            }
+            if !batch.is_empty() {
+                self.on_batch(batch)?;
+                if self.answered_last && world_gone.is_some() {
+                    break 'run;
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Answer only the newest fresh observation of a batch the intake let in; older ones
     /// are skipped (realtime, or a paused agent catching up), and one that an answer
     /// overtook meanwhile is rejected as stale.
@@ -175,47 +244,9 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
             n - 1
         );
     }
-    let spec = config
-        .law
-        .with_overrides(args.law.as_deref(), args.gain, args.dalpha)
-        .context("the law, gain or dalpha given on the command line")?;
-    if spec != config.law {
-        tracing::warn!(agent_id = k, law = spec.name(), gain = ?spec.gain(), dalpha = ?spec.dalpha(), "running with overrides, unlike the manifest");
-    }
-    let law_name = spec.name();
-    let brain = Brain {
-        agent_id: k,
-        pattern: config.pattern.clone(),
-        law: spec
-            .build()
-            .context("building the law given on the command line")?,
-        normalise: config.normalise,
-        dt_secs: config.clock.dt_secs,
-    };
-    let realtime = config.clock.mode == ClockMode::Realtime;
-    let (congestion, priority) = if realtime {
-        (CongestionControl::Drop, Priority::RealTime)
-    } else {
-        (CongestionControl::Block, Priority::DataHigh)
-    };
-    let cmd_pub = session
-        .declare_publisher(keys.cmd(k))
-        .encoding(wire_encoding())
-        .congestion_control(congestion)
-        .priority(priority)
-        .express(true)
-        .wait()
-        .map_err(z)?;
-    // Like the commands: never dropped in lockstep (a flood that fills the monitor's link
-    // would otherwise push it out of Zenoh's queue), droppable in realtime (a slow monitor
-    // never slows the swarm); above the default priority in both.
-    let telemetry_pub = session
-        .declare_publisher(keys.telemetry(k))
-        .encoding(wire_encoding())
-        .congestion_control(congestion)
-        .priority(Priority::DataHigh)
-        .wait()
-        .map_err(z)?;
+    let (brain, law_name) = brain(args, &config, k)?;
+    let (cmd_pub, telemetry_pub) =
+        publishers(&session, &keys, k, config.clock.mode == ClockMode::Realtime)?;
     let intake = Arc::new(ObservationIntake::new(k, key, keys.obs(k), limits));
     let mut responder = Responder {
         agent_id: k,
@@ -260,70 +291,7 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
         config.clock.dt_secs,
     ))
     .max(MIN_WORLD_GRACE);
-    let mut world_gone: Option<Instant> = None;
-    let mut failure = None;
-    'run: loop {
-        let first = match world_gone {
-            Some(since) => {
-                match rx.recv_timeout((since + grace).saturating_duration_since(Instant::now())) {
-                    Ok(e) => e,
-                    Err(_) => {
-                        tracing::warn!(
-                            agent_id = k,
-                            "the world's token is gone and nothing came from it for {grace:?}: leaving"
-                        );
-                        break 'run;
-                    }
-                }
-            }
-            None => match rx.recv() {
-                Ok(e) => e,
-                Err(_) => break 'run,
-            },
-        };
-        // Realtime: take every observation waiting and answer only the newest.
-        let mut batch = Vec::new();
-        let mut next = Some(first);
-        while let Some(event) = next.take() {
-            match event {
-                Event::Obs(obs) => {
-                    // A genuine observation while the token is gone: the world is alive,
-                    // whatever the liveliness says; wait the grace from this sign of life.
-                    if let Some(since) = world_gone.as_mut() {
-                        *since = Instant::now();
-                    }
-                    batch.push(obs);
-                    next = rx.try_recv().ok();
-                }
-                Event::World(present) => {
-                    if !present && responder.answered_last {
-                        break 'run;
-                    }
-                    if !present {
-                        tracing::warn!(
-                            agent_id = k,
-                            "the world's token is gone: waiting up to {grace:?} for it"
-                        );
-                        world_gone = Some(Instant::now());
-                        // Our last command may have been lost with the router: a lockstep
-                        // world sends that tick's observation again once it is back.
-                        responder.intake.reopen_last();
-                    } else if world_gone.take().is_some() {
-                        tracing::info!(agent_id = k, "the world is back");
-                    }
-                }
-            }
-        }
-        if !batch.is_empty() {
-            if let Err(e) = responder.on_batch(batch) {
-                failure = Some(e);
-                break;
-            }
-            if responder.answered_last && world_gone.is_some() {
-                break 'run;
-            }
-        }
-    }
+    let failure = responder.serve(&rx, grace).err();
     drop(_obs_sub);
     if let Err(e) = session.close().wait() {
         tracing::debug!("closing the session: {e}");
@@ -334,4 +302,65 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
     let mut summary = responder.summary.clone();
     summary.rejected = responder.intake.rejected();
     Ok(summary)
+}
+
+/// The agent's brain: the run's law, or the one the command line overrides it with (named
+/// in the log), with the run's pattern and normalising pair.
+fn brain(
+    args: &AgentArgs,
+    config: &enclose_core::config::Config,
+    k: usize,
+) -> Result<(Brain, &'static str)> {
+    let spec = config
+        .law
+        .with_overrides(args.law.as_deref(), args.gain, args.dalpha)
+        .context("the law, gain or dalpha given on the command line")?;
+    if spec != config.law {
+        tracing::warn!(agent_id = k, law = spec.name(), gain = ?spec.gain(), dalpha = ?spec.dalpha(), "running with overrides, unlike the manifest");
+    }
+    let brain = Brain {
+        agent_id: k,
+        pattern: config.pattern.clone(),
+        law: spec
+            .build()
+            .context("building the law given on the command line")?,
+        normalise: config.normalise,
+        dt_secs: config.clock.dt_secs,
+    };
+    Ok((brain, spec.name()))
+}
+
+/// The agent's publishers of its command and telemetry. Lockstep: never dropped (a flood
+/// that fills a link would otherwise push them out of Zenoh's queue); realtime: droppable (a
+/// slow monitor never slows the swarm), commands at the highest priority.
+fn publishers(
+    session: &zenoh::Session,
+    keys: &Keys,
+    k: usize,
+    realtime: bool,
+) -> Result<(Publisher<'static>, Publisher<'static>)> {
+    let (congestion, priority) = if realtime {
+        (CongestionControl::Drop, Priority::RealTime)
+    } else {
+        (CongestionControl::Block, Priority::DataHigh)
+    };
+    let cmd_pub = session
+        .declare_publisher(keys.cmd(k))
+        .encoding(wire_encoding())
+        .congestion_control(congestion)
+        .priority(priority)
+        .express(true)
+        .wait()
+        .map_err(z)?;
+    // Like the commands: never dropped in lockstep (a flood that fills the monitor's link
+    // would otherwise push it out of Zenoh's queue), droppable in realtime (a slow monitor
+    // never slows the swarm); above the default priority in both.
+    let telemetry_pub = session
+        .declare_publisher(keys.telemetry(k))
+        .encoding(wire_encoding())
+        .congestion_control(congestion)
+        .priority(Priority::DataHigh)
+        .wait()
+        .map_err(z)?;
+    Ok((cmd_pub, telemetry_pub))
 }
