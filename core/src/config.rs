@@ -457,51 +457,10 @@ impl Config {
             .map_err(|e| invalid(&format!("target.{}", e.key), e.message))?;
 
         let sensing = validate_sensing(raw.sensing, n)?;
-        let c = raw.clock;
-        if c.steps == 0 {
-            return Err(invalid("clock.steps", "must be at least 1"));
-        }
-        if !(c.startup_timeout_s.is_finite() && c.startup_timeout_s > 0.0) {
-            return Err(invalid("clock.startup_timeout_s", "must be > 0"));
-        }
-        if c.command_timeout_ms == 0 {
-            return Err(invalid("clock.command_timeout_ms", "must be at least 1"));
-        }
-        let dt_ms = (c.dt * 1000.0).ceil() as u64;
-        let clock = Clock {
-            mode: c.mode,
-            dt_secs: c.dt,
-            steps: c.steps,
-            command_timeout: Duration::from_millis(c.command_timeout_ms),
-            agent_timeout: Duration::from_millis(
-                c.agent_timeout_ms.unwrap_or((20 * dt_ms).max(100)),
-            ),
-            startup_timeout: Duration::from_secs_f64(c.startup_timeout_s),
-            wait_for_monitor: c.wait_for_monitor,
-        };
+        let clock = validate_clock(raw.clock)?;
         let safety = raw.safety;
-        for (key, r) in [
-            ("safety.agent_radius", safety.agent_radius),
-            ("safety.target_radius", safety.target_radius),
-        ] {
-            if !(r.is_finite() && r >= 0.0) {
-                return Err(invalid(key, format!("must be >= 0, got {r}")));
-            }
-        }
         let m = raw.monitor;
-        for (key, v) in [
-            ("monitor.scale_tolerance", m.scale_tolerance),
-            ("monitor.angle_tolerance", m.angle_tolerance),
-            ("monitor.centroid_tolerance", m.centroid_tolerance),
-            ("monitor.formation_ratio", m.formation_ratio),
-            ("monitor.converged_error", m.converged_error),
-        ] {
-            if let Some(v) = v {
-                if !(v.is_finite() && v > 0.0) {
-                    return Err(invalid(key, format!("must be > 0, got {v}")));
-                }
-            }
-        }
+        validate_radii_and_tolerances(&safety, &m)?;
         let shape = RunShape {
             n_agents: n,
             dt_secs: clock.dt_secs,
@@ -530,6 +489,56 @@ impl Config {
             faults,
         })
     }
+}
+
+/// `[clock]`: steps, timeouts, and the agents' timeout defaulting to 20 ticks (100 ms at
+/// least).
+fn validate_clock(c: RawClock) -> Result<Clock, ConfigError> {
+    if c.steps == 0 {
+        return Err(invalid("clock.steps", "must be at least 1"));
+    }
+    if !(c.startup_timeout_s.is_finite() && c.startup_timeout_s > 0.0) {
+        return Err(invalid("clock.startup_timeout_s", "must be > 0"));
+    }
+    if c.command_timeout_ms == 0 {
+        return Err(invalid("clock.command_timeout_ms", "must be at least 1"));
+    }
+    let dt_ms = (c.dt * 1000.0).ceil() as u64;
+    Ok(Clock {
+        mode: c.mode,
+        dt_secs: c.dt,
+        steps: c.steps,
+        command_timeout: Duration::from_millis(c.command_timeout_ms),
+        agent_timeout: Duration::from_millis(c.agent_timeout_ms.unwrap_or((20 * dt_ms).max(100))),
+        startup_timeout: Duration::from_secs_f64(c.startup_timeout_s),
+        wait_for_monitor: c.wait_for_monitor,
+    })
+}
+
+/// `[safety]` radii and the `[monitor]` tolerances given.
+fn validate_radii_and_tolerances(safety: &Safety, m: &MonitorSettings) -> Result<(), ConfigError> {
+    for (key, r) in [
+        ("safety.agent_radius", safety.agent_radius),
+        ("safety.target_radius", safety.target_radius),
+    ] {
+        if !(r.is_finite() && r >= 0.0) {
+            return Err(invalid(key, format!("must be >= 0, got {r}")));
+        }
+    }
+    for (key, v) in [
+        ("monitor.scale_tolerance", m.scale_tolerance),
+        ("monitor.angle_tolerance", m.angle_tolerance),
+        ("monitor.centroid_tolerance", m.centroid_tolerance),
+        ("monitor.formation_ratio", m.formation_ratio),
+        ("monitor.converged_error", m.converged_error),
+    ] {
+        if let Some(v) = v {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(invalid(key, format!("must be > 0, got {v}")));
+            }
+        }
+    }
+    Ok(())
 }
 
 fn validate_sensing(s: RawSensing, n: usize) -> Result<Sensing, ConfigError> {
