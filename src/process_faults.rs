@@ -142,9 +142,9 @@ impl Schedule {
 mod tests {
     use super::*;
 
-    #[test]
-    fn actions_come_due_in_tick_order_once() {
-        let config = Config::from_toml_str(
+    /// Three agents, 500 steps of 0.01 s, and the given `[[faults]]`.
+    fn with_faults(faults: &str) -> Config {
+        Config::from_toml_str(&format!(
             r#"
 name = "p"
 [swarm]
@@ -157,6 +157,15 @@ motion = "static"
 start = [0.5, 0.3]
 [clock]
 steps = 500
+{faults}"#
+        ))
+        .unwrap()
+    }
+
+    #[test]
+    fn actions_come_due_in_tick_order_once() {
+        let config = with_faults(
+            r#"
 [[faults]]
 kind = "pause"
 start = 2.0
@@ -171,8 +180,7 @@ kind = "monitor-crash"
 start = 3.0
 restart_after = 0.2
 "#,
-        )
-        .unwrap();
+        );
         let mut s = Schedule::new(&config);
         let now = Instant::now();
         assert!(s.due(99, now).is_empty());
@@ -200,26 +208,14 @@ restart_after = 0.2
     /// whatever the ticks do meanwhile, and is planned for the newest tick seen then.
     #[test]
     fn the_router_comes_back_on_the_wall_clock() {
-        let config = Config::from_toml_str(
+        let config = with_faults(
             r#"
-name = "r"
-[swarm]
-law = "fixed"
-gain = 1.0
-pattern = [[0.0, 0.0], [1.0, 0.0], [0.5, 1.0]]
-initial = [[0.1, 0.2], [1.3, -0.1], [0.4, 1.5]]
-[target]
-motion = "static"
-start = [0.5, 0.3]
-[clock]
-steps = 500
 [[faults]]
 kind = "router-restart"
 start = 1.0
 duration = 0.5
 "#,
-        )
-        .unwrap();
+        );
         let mut s = Schedule::new(&config);
         let t0 = Instant::now();
         assert_eq!(s.next_wake(), None);
