@@ -7,6 +7,7 @@
 
 use enclose_core::contracts::report::Tolerances;
 use enclose_core::control::{Controller, Variant};
+use nalgebra::Complex;
 
 use super::{Bound, Invariant, Invariants, Measured, Prediction, RunView, Step, TickView};
 use crate::analysis::TickRecord;
@@ -53,6 +54,12 @@ fn predicted(step: &Step) -> Result<&Prediction, Measured> {
     }
 }
 
+/// The predicted step's drift of `z` relative to `z` itself: its real part is the relative
+/// error of `s_o`, its imaginary part the error of `alpha_o`'s turn (small-angle).
+fn relative_drift(v: &TickView<'_>) -> Result<Complex<f64>, Measured> {
+    predicted(v.step).map(|p| p.z_drift * v.z.conj() / v.z.norm_sqr())
+}
+
 /// `s_o` moves as the law says: constant for `fixed` (Lemma 5.1) and `rotating-sampled`,
 /// growing by `sqrt(1 + (K_c dt tan(dalpha))^2)` per tick for the printed Controller 2.
 /// Measured: the relative error of `s_o`, the drift of `z` along `z`.
@@ -92,8 +99,8 @@ impl Invariant<TickView<'_>> for Scale {
         Bound::AtMost(self.tolerance)
     }
     fn measure(&self, v: &TickView<'_>) -> Measured {
-        match predicted(v.step) {
-            Ok(p) => Measured::Value((p.z_drift * v.z.conj() / v.z.norm_sqr()).re.abs()),
+        match relative_drift(v) {
+            Ok(d) => Measured::Value(d.re.abs()),
             Err(m) => m,
         }
     }
@@ -141,8 +148,8 @@ impl Invariant<TickView<'_>> for Angle {
         Bound::AtMost(self.tolerance)
     }
     fn measure(&self, v: &TickView<'_>) -> Measured {
-        match predicted(v.step) {
-            Ok(p) => Measured::Value((p.z_drift * v.z.conj() / v.z.norm_sqr()).im.abs()),
+        match relative_drift(v) {
+            Ok(d) => Measured::Value(d.im.abs()),
             Err(m) => m,
         }
     }
