@@ -244,6 +244,15 @@ impl Report {
     /// The whole report as markdown.
     pub fn markdown(&self) -> String {
         let mut s = String::new();
+        self.heading(&mut s);
+        self.floor_and_lockstep(&mut s);
+        self.realtime_and_topology(&mut s);
+        self.processes(&mut s);
+        s
+    }
+
+    /// The run's stamp, the machine and the Zenoh runtimes.
+    fn heading(&self, s: &mut String) {
         let _ = writeln!(
             s,
             "## enclose-bench {}{}{}\n",
@@ -263,13 +272,12 @@ impl Report {
         if let Some(r) = &self.world_runtime {
             let _ = writeln!(s, "- world's ZENOH_RUNTIME: `{r}`");
         }
-        let p50 = |r: &Row| opt(r.time_us, |d| us(d.p50));
-        let p99 = |r: &Row| opt(r.time_us, |d| us(d.p99));
-        let max = |r: &Row| opt(r.time_us, |d| us(d.max));
-        let ratio = |r: &Row| opt(r.ratio(), |x| format!("{x:.2}x"));
-        let load = |r: &Row| format!("{:.1}", r.load);
+    }
+
+    /// The floor's table and the lockstep runs'.
+    fn floor_and_lockstep(&self, s: &mut String) {
         table(
-            &mut s,
+            s,
             "Floor: Zenoh round trip, two processes, 64 B",
             &["topology", "round trips", "p50", "p99", "max", "load"],
             self.section("floor").map(|r| {
@@ -284,7 +292,7 @@ impl Report {
             }),
         );
         table(
-            &mut s,
+            s,
             "Lockstep (peer-to-peer tcp): tick time = gap between consecutive states",
             &[
                 "agents",
@@ -317,8 +325,12 @@ impl Report {
                 ]
             }),
         );
+    }
+
+    /// The realtime runs' table and the topologies'.
+    fn realtime_and_topology(&self, s: &mut String) {
         table(
-            &mut s,
+            s,
             "Realtime (peer-to-peer tcp): observation-to-command latency, missed deadlines",
             &[
                 "agent",
@@ -354,7 +366,7 @@ impl Report {
             }),
         );
         table(
-            &mut s,
+            s,
             "Topologies: lockstep against each one's own floor",
             &[
                 "topology",
@@ -381,9 +393,13 @@ impl Report {
                 ]
             }),
         );
+    }
+
+    /// Every run's processes: RSS, threads, CPU share.
+    fn processes(&self, s: &mut String) {
         let k = |k: KindStats| format!("{:.1} MiB / {} / {:.2}", k.rss_mib, k.threads, k.cpu_share);
         table(
-            &mut s,
+            s,
             "Processes: peak RSS (VmHWM), most threads, CPU share of lifetime (1.0 = one core)",
             &[
                 "run",
@@ -401,7 +417,6 @@ impl Report {
                 Some(vec![what, r.n.to_string(), k(w), k(a), k(m)])
             }),
         );
-        s
     }
 
     /// Every row as CSV.
@@ -470,6 +485,23 @@ impl Report {
 }
 
 /// A markdown table under a heading; nothing when there are no rows.
+/// A row's p50, p99 and max time, its ratio to the floor, the load it was measured at.
+fn p50(r: &Row) -> String {
+    opt(r.time_us, |d| us(d.p50))
+}
+fn p99(r: &Row) -> String {
+    opt(r.time_us, |d| us(d.p99))
+}
+fn max(r: &Row) -> String {
+    opt(r.time_us, |d| us(d.max))
+}
+fn ratio(r: &Row) -> String {
+    opt(r.ratio(), |x| format!("{x:.2}x"))
+}
+fn load(r: &Row) -> String {
+    format!("{:.1}", r.load)
+}
+
 fn table(out: &mut String, title: &str, headers: &[&str], rows: impl Iterator<Item = Vec<String>>) {
     let rows: Vec<Vec<String>> = rows.collect();
     if rows.is_empty() {
