@@ -13,7 +13,8 @@ use enclose_core::contracts::status::Status;
 use enclose_core::keys::{Keys, Role, Topic};
 use enclose_core::wire::{State, Telemetry};
 
-use crate::analysis::Analyzer;
+use crate::analysis::{Analyzer, TickRecord};
+use crate::foxglove::{self, scene, Views};
 use crate::recording::{LivelinessRecord, Recorder, RecordingError};
 use crate::trajectory;
 
@@ -86,6 +87,8 @@ pub struct Feed {
     csv: BufWriter<File>,
     csv_path: PathBuf,
     recorder: Option<Recorder>,
+    /// The Foxglove views of the run, kept with the recording.
+    views: Option<Views>,
 }
 
 impl Feed {
@@ -103,7 +106,9 @@ impl Feed {
         };
         let mut csv = BufWriter::new(File::create(csv_path).map_err(csv_error)?);
         writeln!(csv, "{}", trajectory::header(analyzer.config().n_agents())).map_err(csv_error)?;
+        let views = recorder.as_ref().map(|_| Views::new(analyzer.config()));
         Ok(Self {
+            views,
             analyzer,
             keys,
             csv,
@@ -150,6 +155,7 @@ impl Feed {
                         source,
                     }
                 })?;
+                self.record_views(&row, state.last)?;
                 if state.last {
                     return Ok(Fed::LastTick);
                 }
@@ -165,6 +171,21 @@ impl Feed {
             _ => {}
         }
         Ok(Fed::More)
+    }
+
+    /// Record the Foxglove views of the tick just analysed (with a recording only).
+    fn record_views(&mut self, row: &TickRecord, last: bool) -> Result<(), FeedError> {
+        let (Some(recorder), Some(views)) = (self.recorder.as_mut(), self.views.as_mut()) else {
+            return Ok(());
+        };
+        let v = views.tick(row, last, &self.analyzer.invariants(false));
+        let (name, schema) = (scene::SCENE_UPDATE_NAME, scene::SCENE_UPDATE_SCHEMA);
+        recorder.record_well_known(foxglove::SCENE_TOPIC, name, schema, &v.scene)?;
+        if let Some(paths) = &v.paths {
+            recorder.record_well_known(foxglove::PATHS_TOPIC, name, schema, paths)?;
+        }
+        recorder.record(foxglove::INVARIANTS_TOPIC, &v.invariants)?;
+        Ok(())
     }
 
     /// The run is over: flush `trajectory.csv`, finish the recording, and give the

@@ -14,12 +14,14 @@
 //! ([`predict`]), the declared faults (`outcome`), then every invariant of the run
 //! ([`invariant`]) measures the tick and its [`check::Check`] keeps the record; the row goes
 //! to `trajectory.csv`. `enclose replay` ([`replay`]) feeds a recording through the same
-//! [`feed::Feed::feed`]. [`report`] and [`markdown`] are views of the checks: the live
+//! [`feed::Feed::feed`]; with a recording the feed also writes each tick's Foxglove views
+//! ([`foxglove`]: a `foxglove.SceneUpdate` and the invariants as JSON). [`report`] and [`markdown`] are views of the checks: the live
 //! status, `report.json` and `report.md`, as the types of `enclose_core::contracts`.
 
 pub mod analysis;
 pub mod check;
 pub mod feed;
+pub mod foxglove;
 pub mod health;
 pub mod intake;
 pub mod invariant;

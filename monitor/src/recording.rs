@@ -5,6 +5,10 @@
 //! wire (encoding [`RAW_ENCODING`], the wire's own schema name), which is cheap and keeps
 //! garbage as garbage. The run's config and swarm are in a metadata record named `enclose`, so that `enclose replay` can re-run the analysis.
 //!
+//! Next to them, for Foxglove with no setup, the scene of each tick as a well-known
+//! `foxglove.SceneUpdate` and the invariants as plottable JSON ([`crate::foxglove`]), on
+//! `/enclose/...` topics outside the run's key space, which replay skips.
+//!
 //! Messages are written in the order the monitor processed them, which is the order replay
 //! feeds them back: replay reproduces the report.
 
@@ -138,6 +142,44 @@ impl Recorder {
         };
         self.sequence = self.sequence.wrapping_add(1);
         Ok(self.writer.write_to_known_channel(&header, data)?)
+    }
+
+    /// Record one message of a well-known Foxglove schema on `topic` (JSON, encoding
+    /// `jsonschema`): `schema_name` as Foxglove names it (`foxglove.SceneUpdate`), `schema`
+    /// its official JSON Schema.
+    pub fn record_well_known<T: Serialize>(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        schema: &str,
+        msg: &T,
+    ) -> Result<()> {
+        let channel_id = match self.channels.get(topic) {
+            Some(&id) => id,
+            None => {
+                let schema_id = match self.schemas.get(schema_name) {
+                    Some(&id) => id,
+                    None => {
+                        let id =
+                            self.writer
+                                .add_schema(schema_name, "jsonschema", schema.as_bytes())?;
+                        self.schemas.insert(schema_name.to_string(), id);
+                        id
+                    }
+                };
+                let id = self
+                    .writer
+                    .add_channel(schema_id, topic, "json", &BTreeMap::new())?;
+                self.channels.insert(topic.to_string(), id);
+                id
+            }
+        };
+        let mut buf = std::mem::take(&mut self.buf);
+        buf.clear();
+        serde_json::to_writer(&mut buf, msg)?;
+        let written = self.write(channel_id, &buf);
+        self.buf = buf;
+        written
     }
 
     /// Record the raw bytes of a wire message (postcard, as it crossed the wire, valid or
