@@ -1,0 +1,207 @@
+//! Foxglove's view of a recording, checked with validators we did not write: a real
+//! `enclose run` over Zenoh on loopback, its `recording.mcap` read with the `mcap` crate, and
+//! every message on a `jsonschema` channel validated by `tests/foxglove/validate.js` (Node,
+//! ajv) against the official JSON Schemas of the npm package `@foxglove/schemas`.
+//!
+//! Needs Node and the packages in `target/npm` (`npm install --prefix target/npm
+//! @foxglove/schemas@2.1.0 ajv@8.20.0`). Without them the test says so on stderr and passes,
+//! unless `ENCLOSE_REQUIRE_NPM=1` (set by .ci/run), which turns that into a failure.
+
+mod common;
+
+use std::collections::HashMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Duration;
+
+use common::*;
+
+/// `target/npm/node_modules` with the packages the validator needs, or `None` (skip) where
+/// they are missing and not required.
+fn npm_modules() -> Option<PathBuf> {
+    let modules = repo().join("target/npm/node_modules");
+    let have = |p: &str| modules.join(p).join("package.json").exists();
+    let node = Command::new("node").arg("--version").output();
+    let missing = match node {
+        Err(e) => Some(format!("node cannot be run ({e})")),
+        Ok(_) if !(have("@foxglove/schemas") && have("ajv")) => Some(format!(
+            "{} lacks @foxglove/schemas or ajv (npm install --prefix target/npm \
+             @foxglove/schemas@2.1.0 ajv@8.20.0)",
+            modules.display()
+        )),
+        Ok(_) => None,
+    };
+    let Some(why) = missing else {
+        return Some(modules);
+    };
+    let msg = format!("{why}: the Foxglove schema validation did NOT run");
+    if std::env::var("ENCLOSE_REQUIRE_NPM").as_deref() == Ok("1") {
+        panic!("{msg} (ENCLOSE_REQUIRE_NPM=1)");
+    }
+    eprintln!("SKIPPED: {msg}");
+    None
+}
+
+/// One recorded message of a `jsonschema` channel.
+struct Recorded {
+    schema: String,
+    topic: String,
+    recorded_schema: serde_json::Value,
+    data: serde_json::Value,
+}
+
+/// Every message of `recording`'s `jsonschema` channels, in order.
+fn jsonschema_messages(recording: &Path) -> Vec<Recorded> {
+    let bytes = std::fs::read(recording).unwrap();
+    let mut schemas: HashMap<String, serde_json::Value> = HashMap::new();
+    let mut out = Vec::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        let Some(schema) = m.channel.schema.as_ref() else {
+            continue;
+        };
+        if schema.encoding != "jsonschema" {
+            continue;
+        }
+        assert_eq!(m.channel.message_encoding, "json", "{}", m.channel.topic);
+        let recorded_schema = schemas
+            .entry(schema.name.clone())
+            .or_insert_with(|| serde_json::from_slice(&schema.data).unwrap())
+            .clone();
+        out.push(Recorded {
+            schema: schema.name.clone(),
+            topic: m.channel.topic.clone(),
+            recorded_schema,
+            data: serde_json::from_slice(&m.data).unwrap(),
+        });
+    }
+    out
+}
+
+/// Run the Node validator over `messages`; its summary and whether it passed.
+fn validate(modules: &Path, dir: &Path, messages: &[Recorded]) -> (serde_json::Value, bool) {
+    let input = dir.join("messages.ndjson");
+    let mut f = std::io::BufWriter::new(std::fs::File::create(&input).unwrap());
+    for m in messages {
+        let line = serde_json::json!({
+            "schema": m.schema, "topic": m.topic,
+            "recorded_schema": m.recorded_schema, "data": m.data,
+        });
+        writeln!(f, "{line}").unwrap();
+    }
+    f.flush().unwrap();
+    drop(f);
+    let mut cmd = Command::new("node");
+    cmd.arg(repo().join("tests/foxglove/validate.js"))
+        .arg(&input)
+        .env("NODE_PATH", modules);
+    let o = run_with_timeout(cmd, Duration::from_secs(120));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let summary = serde_json::from_str(stdout.trim()).unwrap_or_else(|e| {
+        panic!(
+            "validator output is not JSON ({e}): {stdout}\n{}",
+            String::from_utf8_lossy(&o.stderr)
+        )
+    });
+    (summary, o.status.success())
+}
+
+fn point(v: &serde_json::Value) -> (f64, f64) {
+    (v["x"].as_f64().unwrap(), v["y"].as_f64().unwrap())
+}
+
+/// The largest distance between an agent and its place in the pattern placed at the fit,
+/// in one recorded `SceneUpdate`.
+fn off_pattern(scene: &serde_json::Value) -> f64 {
+    let entity = |id: &str| {
+        scene["entities"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|e| e["id"] == id)
+            .unwrap_or_else(|| panic!("no entity {id}"))["spheres"]
+            .as_array()
+            .unwrap()
+            .clone()
+    };
+    let (agents, pattern) = (entity("agents"), entity("pattern"));
+    assert_eq!(agents.len(), 3);
+    assert_eq!(pattern.len(), 4, "3 pattern places and the centroid");
+    agents
+        .iter()
+        .zip(&pattern)
+        .map(|(a, p)| {
+            let (a, p) = (point(&a["pose"]["position"]), point(&p["pose"]["position"]));
+            (a.0 - p.0).hypot(a.1 - p.1)
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn every_recorded_foxglove_message_meets_the_official_schema() {
+    let Some(modules) = npm_modules() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let config = write_config(
+        dir.path(),
+        "fox.toml",
+        &three_agents("fox", "fixed", 0.0, 400, "", ""),
+    );
+    let out = dir.path().join("out");
+    let report = run_passing(&config, &out, "foxglove");
+    let ticks = report["ticks"].as_u64().unwrap();
+    assert_eq!(ticks, 401);
+    let messages = jsonschema_messages(&out.join("recording.mcap"));
+    let on = |topic: &'static str| messages.iter().filter(move |m| m.topic == topic);
+    let scenes: Vec<_> = on("/enclose/scene").collect();
+    assert_eq!(scenes.len() as u64, ticks, "one scene per tick");
+    assert!(scenes.iter().all(|m| m.schema == "foxglove.SceneUpdate"));
+    let paths = on("/enclose/paths").count();
+    assert!((2..=258).contains(&paths), "{paths} path updates");
+    assert_eq!(on("/enclose/invariants").count() as u64, ticks);
+
+    let (summary, ok) = validate(&modules, dir.path(), &messages);
+    assert!(ok, "validation failed: {summary:#}");
+    assert_eq!(summary["valid"].as_u64(), Some(messages.len() as u64));
+    assert_eq!(
+        summary["by_schema"]["foxglove.SceneUpdate"].as_u64(),
+        Some(ticks + paths as u64)
+    );
+
+    // The validator is not vacuous: one scene without its frame fails.
+    let mut broken = Recorded {
+        schema: scenes[0].schema.clone(),
+        topic: scenes[0].topic.clone(),
+        recorded_schema: scenes[0].recorded_schema.clone(),
+        data: scenes[0].data.clone(),
+    };
+    broken.data["entities"][0]
+        .as_object_mut()
+        .unwrap()
+        .remove("frame_id");
+    let (summary, ok) = validate(&modules, dir.path(), &[broken]);
+    assert!(!ok && summary["invalid"] == 1, "{summary:#}");
+
+    // As the formation converges the agents come onto the pattern placed at the fit.
+    let (first, last) = (
+        off_pattern(&scenes[0].data),
+        off_pattern(&scenes.last().unwrap().data),
+    );
+    eprintln!("agents off their placed pattern: {first} at tick 0, {last} at the end");
+    assert!(last < 0.05 * first && last < 0.01, "{first} -> {last}");
+    // The invariants as the report has them at the end.
+    let frame = &on("/enclose/invariants").last().unwrap().data;
+    assert_eq!(frame["tick"].as_u64(), Some(ticks - 1));
+    for inv in report["invariants"].as_array().unwrap() {
+        let key = inv["name"].as_str().unwrap().replace('-', "_");
+        let status = frame["checks"][&key]["status"].as_i64();
+        let want = match inv["status"].as_str().unwrap() {
+            "holds" => 1,
+            "violated" => -1,
+            _ => 0,
+        };
+        assert_eq!(status, Some(want), "{key}: {frame:#}");
+    }
+}
