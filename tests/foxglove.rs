@@ -192,7 +192,7 @@ fn every_recorded_foxglove_message_meets_the_official_schema() {
     eprintln!("agents off their placed pattern: {first} at tick 0, {last} at the end");
     assert!(last < 0.05 * first && last < 0.01, "{first} -> {last}");
     // The invariants as the report has them at the end.
-    let frame = &on("/enclose/invariants").last().unwrap().data;
+    let frame = &on("/enclose/invariants").next_back().unwrap().data;
     assert_eq!(frame["tick"].as_u64(), Some(ticks - 1));
     for inv in report["invariants"].as_array().unwrap() {
         let key = inv["name"].as_str().unwrap().replace('-', "_");
