@@ -159,7 +159,7 @@ fn every_recorded_foxglove_message_meets_the_official_schema() {
     assert_eq!(scenes.len() as u64, ticks, "one scene per tick");
     assert!(scenes.iter().all(|m| m.schema == "foxglove.SceneUpdate"));
     let paths = on("/enclose/paths").count();
-    assert!((2..=258).contains(&paths), "{paths} path updates");
+    assert!((2..=130).contains(&paths), "{paths} path updates");
     assert_eq!(on("/enclose/invariants").count() as u64, ticks);
 
     let (summary, ok) = validate(&modules, dir.path(), &messages);

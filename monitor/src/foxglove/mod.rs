@@ -37,7 +37,7 @@ pub const FRAME: &str = "world";
 
 /// Most points a path keeps (and most path updates a run writes): the recording stays
 /// linear in the run's length.
-const PATH_POINTS: u64 = 256;
+const PATH_POINTS: u64 = 128;
 
 const AGENT: Color = Color {
     r: 0.2,
@@ -374,7 +374,7 @@ steps = 1000
         let config = Config::from_toml_str(CONFIG).unwrap();
         let mut views = Views::new(&config);
         let stride = views.path_stride();
-        assert_eq!(stride, 4);
+        assert_eq!(stride, 8);
         let agents = vec![
             Vec2::new(0.0, 0.0),
             Vec2::new(1.0, 0.0),
@@ -393,6 +393,6 @@ steps = 1000
                 assert_eq!(lines[0].points.len(), written);
             }
         }
-        assert_eq!(written, 251);
+        assert_eq!(written, 126);
     }
 }
