@@ -57,6 +57,10 @@ pub struct RunArgs {
     /// `q` stops the run. Needs a terminal: otherwise the plain lines are shown.
     #[arg(long)]
     pub tui: bool,
+    /// Serve the run live to Foxglove at ADDR (the monitor's `--foxglove`) [default ADDR:
+    /// 127.0.0.1:8765, Foxglove's "Open connection" default; port 0 picks a free one].
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = enclose_monitor::foxglove::live::DEFAULT_ADDR)]
+    pub foxglove: Option<std::net::SocketAddr>,
     /// Run agent K with PROGRAM instead of enclose-agent, e.g.
     /// `--agent '2=python3 python/examples/controller1.py'` (a law of your own; repeatable).
     /// PROGRAM is split on spaces and given `--id K --swarm S --connect ENDPOINT`.
@@ -200,6 +204,7 @@ fn plan(args: &RunArgs, config: &Config) -> Result<Lineup> {
         out,
         logs,
         programs,
+        foxglove: args.foxglove,
     })
 }
 

@@ -56,6 +56,8 @@ pub struct Lineup {
     /// Agents run by a program of the user's (`--agent K=PROGRAM`) instead of
     /// `enclose-agent`: the program and its arguments.
     pub programs: std::collections::BTreeMap<usize, Vec<String>>,
+    /// Where the monitor serves the run live to Foxglove, if it does.
+    pub foxglove: Option<std::net::SocketAddr>,
 }
 
 impl Lineup {
@@ -101,6 +103,9 @@ impl Lineup {
                 c.args(["--swarm", swarm, "--connect", endpoint])
                     .arg("--out")
                     .arg(&self.out);
+                if let Some(addr) = self.foxglove {
+                    c.arg("--foxglove").arg(addr.to_string());
+                }
                 (c, true)
             }
             Process::Injector => {

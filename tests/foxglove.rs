@@ -3,8 +3,11 @@
 //! every message on a `jsonschema` channel validated by `tests/foxglove/validate.js` (Node,
 //! ajv) against the official JSON Schemas of the npm package `@foxglove/schemas`.
 //!
+//! Live, a run served with `--foxglove` is read by `tests/foxglove/live.js`, a client on the
+//! npm package `@foxglove/ws-protocol`, and what it received goes through the same validator.
+//!
 //! Needs Node and the packages in `target/npm` (`npm install --prefix target/npm
-//! @foxglove/schemas@2.1.0 ajv@8.20.0`). Without them the test says so on stderr and passes,
+//! @foxglove/schemas@2.1.0 ajv@8.20.0 @foxglove/ws-protocol@0.8.0 ws@8.18.3`). Without them the test says so on stderr and passes,
 //! unless `ENCLOSE_REQUIRE_NPM=1` (set by .ci/run), which turns that into a failure.
 
 mod common;
@@ -17,6 +20,10 @@ use std::time::Duration;
 
 use common::*;
 
+/// What the Node side needs: the official schemas and a validator; a Foxglove WebSocket
+/// client and the WebSocket it runs on.
+const PACKAGES: [&str; 4] = ["@foxglove/schemas", "ajv", "@foxglove/ws-protocol", "ws"];
+
 /// `target/npm/node_modules` with the packages the validator needs, or `None` (skip) where
 /// they are missing and not required.
 fn npm_modules() -> Option<PathBuf> {
@@ -25,9 +32,9 @@ fn npm_modules() -> Option<PathBuf> {
     let node = Command::new("node").arg("--version").output();
     let missing = match node {
         Err(e) => Some(format!("node cannot be run ({e})")),
-        Ok(_) if !(have("@foxglove/schemas") && have("ajv")) => Some(format!(
-            "{} lacks @foxglove/schemas or ajv (npm install --prefix target/npm \
-             @foxglove/schemas@2.1.0 ajv@8.20.0)",
+        Ok(_) if !PACKAGES.iter().all(|p| have(p)) => Some(format!(
+            "{} lacks one of {PACKAGES:?} (npm install --prefix target/npm \
+             @foxglove/schemas@2.1.0 ajv@8.20.0 @foxglove/ws-protocol@0.8.0 ws@8.18.3)",
             modules.display()
         )),
         Ok(_) => None,
@@ -204,4 +211,122 @@ fn every_recorded_foxglove_message_meets_the_official_schema() {
         };
         assert_eq!(status, Some(want), "{key}: {frame:#}");
     }
+}
+
+/// What `live.js` received, as validator input.
+fn received(path: &Path) -> Vec<Recorded> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+            Recorded {
+                schema: v["schema"].as_str().unwrap().to_string(),
+                topic: v["topic"].as_str().unwrap().to_string(),
+                recorded_schema: v["recorded_schema"].clone(),
+                data: v["data"].clone(),
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn a_foxglove_client_subscribes_to_a_live_run_and_what_it_gets_meets_the_official_schema() {
+    let Some(modules) = npm_modules() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    // 8 s at 100 Hz: the client needs 1 s of it.
+    let config = write_config(
+        dir.path(),
+        "live.toml",
+        &three_agents("foxlive", "fixed", 0.0, 800, "mode = \"realtime\"", ""),
+    );
+    let out = dir.path().join("out");
+    let mut cmd = enclose();
+    cmd.arg("run").arg(&config).arg("--out").arg(&out).args([
+        "--swarm",
+        &swarm("foxglove-live"),
+        "--timeout",
+        "120",
+        "--foxglove",
+        "127.0.0.1:0",
+    ]);
+    let mut run = Proc::start("enclose run", cmd, &dir.path().join("run.log"));
+    let mut lines = run.lines();
+    // The monitor says where it serves (port 0: the one it got) before the first tick.
+    let url = lines
+        .by_ref()
+        .map_while(Result::ok)
+        .find_map(|l| {
+            l.split_whitespace()
+                .find(|w| w.starts_with("ws://"))
+                .map(str::to_string)
+        })
+        .expect("the run ended without saying where Foxglove is served");
+    let got = dir.path().join("live.ndjson");
+    let mut node = Command::new("node");
+    node.arg(repo().join("tests/foxglove/live.js"))
+        .arg(&url)
+        .arg(&got)
+        .arg("100")
+        .env("NODE_PATH", &modules);
+    let o = run_with_timeout(node, Duration::from_secs(150));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "the client did not get its messages from {url}: {stdout}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let summary: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
+    eprintln!("live client: {summary}");
+    assert_eq!(summary["undecodable"], 0);
+    for (topic, schema, schema_encoding) in [
+        ("/enclose/scene", "foxglove.SceneUpdate", "jsonschema"),
+        ("/enclose/paths", "foxglove.SceneUpdate", "jsonschema"),
+        (
+            "/enclose/invariants",
+            "enclose.InvariantsFrame",
+            "jsonschema",
+        ),
+    ] {
+        let ch = summary["advertised"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["topic"] == topic)
+            .unwrap_or_else(|| panic!("{topic} not advertised: {summary}"));
+        assert_eq!(ch["encoding"], "json", "{ch}");
+        assert_eq!(ch["schemaName"], schema, "{ch}");
+        assert_eq!(ch["schemaEncoding"], schema_encoding, "{ch}");
+    }
+
+    // Every message the client got meets the official schema, and the scene is this run's.
+    let messages = received(&got);
+    let (checked, ok) = validate(&modules, dir.path(), &messages);
+    assert!(ok, "validation failed: {checked:#}");
+    assert_eq!(checked["valid"].as_u64(), Some(messages.len() as u64));
+    let ticks: Vec<u64> = messages
+        .iter()
+        .filter(|m| m.topic == "/enclose/invariants")
+        .map(|m| m.data["tick"].as_u64().unwrap())
+        .collect();
+    assert!(ticks.len() >= 100, "{} invariant frames", ticks.len());
+    assert!(
+        ticks.windows(2).all(|w| w[0] < w[1]),
+        "ticks not increasing"
+    );
+    let scene = &messages
+        .iter()
+        .rfind(|m| m.topic == "/enclose/scene")
+        .unwrap()
+        .data;
+    let off = off_pattern(scene);
+    assert!(off.is_finite(), "{scene:#}");
+
+    // The run goes on to pass with the client gone.
+    for _ in lines.by_ref() {}
+    let status = run.wait(Duration::from_secs(150));
+    assert_eq!(status.code(), Some(0), "{}", out.display());
+    assert_eq!(report(&out)["verdict"], "pass");
 }

@@ -14,7 +14,7 @@ use enclose_core::keys::{Keys, Role, Topic};
 use enclose_core::wire::{State, Telemetry};
 
 use crate::analysis::{Analyzer, TickRecord};
-use crate::foxglove::{self, scene, Views};
+use crate::foxglove::{self, live::Live, scene, Views};
 use crate::recording::{LivelinessRecord, Recorder, RecordingError};
 use crate::trajectory;
 
@@ -87,8 +87,10 @@ pub struct Feed {
     csv: BufWriter<File>,
     csv_path: PathBuf,
     recorder: Option<Recorder>,
-    /// The Foxglove views of the run, kept with the recording.
+    /// The Foxglove views of the run, kept with the recording or the live server.
     views: Option<Views>,
+    /// The live Foxglove server, if serving.
+    live: Option<Live>,
 }
 
 impl Feed {
@@ -114,7 +116,17 @@ impl Feed {
             csv,
             csv_path: csv_path.to_path_buf(),
             recorder,
+            live: None,
         })
+    }
+
+    /// Also serve each tick's Foxglove views live on `live`.
+    pub fn serve_live(mut self, live: Live) -> Self {
+        if self.views.is_none() {
+            self.views = Some(Views::new(self.analyzer.config()));
+        }
+        self.live = Some(live);
+        self
     }
 
     /// The analysis so far.
@@ -173,12 +185,19 @@ impl Feed {
         Ok(Fed::More)
     }
 
-    /// Record the Foxglove views of the tick just analysed (with a recording only).
+    /// Record the Foxglove views of the tick just analysed and serve them live (with a
+    /// recording or a live server only).
     fn record_views(&mut self, row: &TickRecord, last: bool) -> Result<(), FeedError> {
-        let (Some(recorder), Some(views)) = (self.recorder.as_mut(), self.views.as_mut()) else {
+        let Some(views) = self.views.as_mut() else {
             return Ok(());
         };
         let v = views.tick(row, last, &self.analyzer.invariants(false));
+        if let Some(live) = self.live.as_mut() {
+            live.publish(&v);
+        }
+        let Some(recorder) = self.recorder.as_mut() else {
+            return Ok(());
+        };
         let (name, schema) = (scene::SCENE_UPDATE_NAME, scene::SCENE_UPDATE_SCHEMA);
         recorder.record_well_known(foxglove::SCENE_TOPIC, name, schema, &v.scene)?;
         if let Some(paths) = &v.paths {
@@ -196,8 +215,12 @@ impl Feed {
             mut csv,
             csv_path,
             recorder,
+            live,
             ..
         } = self;
+        if let Some(live) = live {
+            live.stop();
+        }
         csv.flush().map_err(|source| FeedError::Trajectory {
             path: csv_path,
             source,

@@ -73,6 +73,11 @@ pub struct MonitorArgs {
     /// JSON status messages per second on `enclose/<swarm>/monitor/status` (0: none).
     #[arg(long, default_value_t = 10.0)]
     pub status_hz: f64,
+    /// Serve the run live to Foxglove over its WebSocket protocol at ADDR (HOST:PORT; port
+    /// 0 picks a free one, printed at start) [default ADDR: 127.0.0.1:8765, Foxglove's own
+    /// "Open connection" default].
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = foxglove::live::DEFAULT_ADDR)]
+    pub foxglove: Option<std::net::SocketAddr>,
     /// Zenoh session settings.
     #[command(flatten)]
     pub zenoh: ZenohArgs,

@@ -65,6 +65,16 @@ pub enum RecordingError {
 
 type Result<T> = std::result::Result<T, RecordingError>;
 
+/// The name (`enclose.<Type>`) and JSON Schema of a JSON message type, as recording.mcap and
+/// the live Foxglove server declare it.
+pub fn json_schema<T: JsonSchema>() -> (String, Vec<u8>) {
+    let schema = schemars::schema_for!(T);
+    (
+        format!("enclose.{}", T::schema_name()),
+        schema.as_value().to_string().into_bytes(),
+    )
+}
+
 impl Recorder {
     /// Create the file and write the run's metadata.
     pub fn create(path: &Path, swarm: &str, config_toml: &str) -> Result<Self> {
@@ -102,10 +112,8 @@ impl Recorder {
         let schema_id = match self.schemas.get(&name) {
             Some(&id) => id,
             None => {
-                let schema = serde_json::to_vec(&schemars::schema_for!(T))?;
-                let id =
-                    self.writer
-                        .add_schema(&format!("enclose.{name}"), "jsonschema", &schema)?;
+                let (full_name, schema) = json_schema::<T>();
+                let id = self.writer.add_schema(&full_name, "jsonschema", &schema)?;
                 self.schemas.insert(name, id);
                 id
             }

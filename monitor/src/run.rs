@@ -20,6 +20,7 @@ use zenoh::{Session, Wait};
 
 use crate::analysis::Analyzer;
 use crate::feed::{Fed, Feed, Message};
+use crate::foxglove::live::Live;
 use crate::intake::Intake;
 use crate::recording::{LivelinessRecord, Recorder};
 use crate::report::{status, ticks_per_sec, write_outputs};
@@ -163,6 +164,8 @@ fn hear(session: &Session, intake: &Arc<Intake<Event>>, key: String) -> Result<S
 /// Watch one run to its end and write the report.
 pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
     let keys = Keys::new(&args.swarm)?;
+    // First, so that a port in use fails at once, and the URL is known before the run.
+    let live = args.foxglove.map(serve_foxglove).transpose()?;
     let wait = Duration::from_secs_f64(args.wait_world.max(0.1));
     let deadline = Instant::now() + wait;
     let session = args
@@ -192,7 +195,7 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
         .out
         .clone()
         .unwrap_or_else(|| default_run_dir(&args.swarm, std::time::SystemTime::now()));
-    let feed = open_outputs(
+    let mut feed = open_outputs(
         &out,
         &config,
         &keys,
@@ -200,6 +203,9 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
         &args.swarm,
         &manifest.config_toml,
     )?;
+    if let Some(live) = live {
+        feed = feed.serve_live(live);
+    }
     let token = session
         .liveliness()
         .declare_token(keys.alive(Role::Monitor, 0))
@@ -222,6 +228,16 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
         tracing::debug!("closing the session: {e}");
     }
     Ok(outcome)
+}
+
+/// Start the live Foxglove server and say where it is.
+fn serve_foxglove(addr: std::net::SocketAddr) -> Result<Live> {
+    let live = Live::serve(addr)?;
+    progress(&format!(
+        "foxglove: serving ws://{} (in Foxglove: Open connection, Foxglove WebSocket, this URL)",
+        live.addr()
+    ));
+    Ok(live)
 }
 
 /// Create the run's folder, `config.toml`, and what the feed writes into it.

@@ -3,13 +3,16 @@
 //! well-known `foxglove.SceneUpdate`, the paths as another, and the invariants' current values
 //! against their tolerances as a plottable JSON message. Pure: [`Views::tick`] turns what the
 //! analysis derived from one tick into messages; the recorder writes them into
-//! `recording.mcap` next to the raw channels (which replay reads; it ignores these).
+//! `recording.mcap` next to the raw channels (which replay reads; it ignores these), and
+//! [`live`] serves the same messages over the Foxglove WebSocket protocol.
 //!
 //! The messages are JSON with the `jsonschema` encoding, which Foxglove reads for its
 //! well-known schemas: the `foxglove` SDK crate writes its well-known messages as protobuf and
 //! into an MCAP file of its own, while the recording is one `mcap::Writer` whose order replay
-//! depends on.
+//! depends on; live, the SDK's server carries our JSON on raw channels, so a recorded and a
+//! live message of a tick are the same bytes.
 
+pub mod live;
 pub mod scene;
 
 use std::collections::BTreeMap;
