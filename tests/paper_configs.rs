@@ -195,6 +195,24 @@ fn fig3_compare_paper_side_reaches_its_ring_at_the_predicted_time() {
     assert!((t[k] - predicted).abs() <= 0.011, "{} vs {predicted}", t[k]);
 }
 
+/// Unicycles through their offset points (sampled-exact inputs), within their limits:
+/// Controller 1 keeps s_o and alpha_o of the offset points to rounding, as for single
+/// integrators, while the robots turn.
+#[test]
+fn unicycle_offset_points_hold_s_o_and_alpha_o_exactly() {
+    let (_d, report, header, rows) = run_paper_config("unicycle");
+    assert_eq!(report["saturation"]["ticks"], 0, "{}", report["saturation"]);
+    let (max_rel_s, max_da) = drift(&header, &rows);
+    assert!(max_rel_s <= 1e-12, "s_o drifted by {max_rel_s:e}");
+    assert!(max_da <= 1e-12, "alpha_o drifted by {max_da:e}");
+    let h = column(&header, "heading3");
+    let turned = rows
+        .iter()
+        .map(|r| (r[h] - rows[0][h]).abs())
+        .fold(0.0, f64::max);
+    assert!(turned > 0.5, "robot 3 turned by at most {turned} rad");
+}
+
 /// A config added to configs/ must get a test here (and so must run and pass).
 #[test]
 fn every_config_in_configs_is_covered() {
@@ -216,7 +234,8 @@ fn every_config_in_configs_is_covered() {
             "fig2-example2",
             "fig2-example3",
             "fig3-circle",
-            "fig3-compare"
+            "fig3-compare",
+            "unicycle"
         ],
         "add a test for each new config"
     );

@@ -1,18 +1,23 @@
 //! From one observation to one command, with no I/O: rescale (section 6.1) if the run says
 //! so, fit the pattern (eq. 9, 11), apply the run's law (`enclose_core::law`; eq. 17 for the
-//! paper's laws).
+//! paper's laws). A unicycle (`swarm.model = "unicycle"`) senses from its axle centre, so its
+//! own entry is its offset point, which gives its heading in its own frame; positions are
+//! re-centred on that point, the law runs on the offset points, and its velocity becomes
+//! the inputs `[v, omega]` that move the point by exactly `dt u` ([`Unicycle::inputs`]).
 
 use enclose_core::law::{Law, LawError, Sight};
 use enclose_core::pattern::Pattern;
 use enclose_core::pattern_fit::fit;
 use enclose_core::sensing::{normalise_pair, NormaliseError};
+use enclose_core::unicycle::Unicycle;
 use enclose_core::wire::Observation;
 use enclose_core::Vec2;
 
 /// What an agent makes of one observation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Response {
-    /// The command, in the agent's frame.
+    /// The command: the velocity in the agent's frame, or for a unicycle its inputs
+    /// `[v, omega]` (m/s, rad/s).
     pub velocity: Vec2,
     /// The agent's own fit, `(alpha_o, s_o)` in its frame and scale (after any rescaling),
     /// for its telemetry; none when the configuration is degenerate.
@@ -47,6 +52,8 @@ pub struct Brain {
     pub normalise: Option<[usize; 2]>,
     /// The tick period, s.
     pub dt_secs: f64,
+    /// The robot, if the agents are unicycles.
+    pub robot: Option<Unicycle>,
 }
 
 impl Brain {
@@ -59,6 +66,11 @@ impl Brain {
         scratch.clear();
         scratch.extend(obs.agents.iter().map(|p| Vec2::new(p[0], p[1])));
         let mut target = Vec2::new(obs.target[0], obs.target[1]);
+        // Relative to this agent's own point (a unicycle's own entry is its offset point;
+        // a single integrator's is zero, and this changes nothing).
+        let own = scratch[self.agent_id];
+        scratch.iter_mut().for_each(|m| *m -= own);
+        target -= own;
         if let Some(pair) = self.normalise {
             normalise_pair(scratch, &mut target, pair)?;
         }
@@ -71,6 +83,13 @@ impl Brain {
             target,
             fit: &f,
         })?;
+        let velocity = match &self.robot {
+            None => velocity,
+            Some(robot) => {
+                let i = robot.inputs(own.y.atan2(own.x), velocity, self.dt_secs);
+                Vec2::new(i.v, i.omega)
+            }
+        };
         if !(velocity.x.is_finite() && velocity.y.is_finite()) {
             return Err(RespondError::NotFinite);
         }
@@ -105,6 +124,7 @@ mod tests {
             law,
             normalise,
             dt_secs: 0.01,
+            robot: None,
         }
     }
 

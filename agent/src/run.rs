@@ -326,6 +326,7 @@ fn brain(
             .context("building the law given on the command line")?,
         normalise: config.normalise,
         dt_secs: config.clock.dt_secs,
+        robot: config.model.unicycle().copied(),
     };
     Ok((brain, spec.name()))
 }

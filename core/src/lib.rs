@@ -18,6 +18,7 @@
 //! - [`collision`]: the collision-avoidance conditions of Theorem 5.5.
 //! - [`target`]: target motions evaluated at each tick.
 //! - [`sensing`]: what an agent senses: frame rotation, unknown scale, noise.
+//! - [`unicycle`]: unicycle robots through an offset point, with sampled-exact inputs.
 //! - [`config`]: the run's TOML configuration, parsed and validated.
 //! - [`contracts`]: the JSON files and streams one process writes and another reads.
 //! - [`faults`]: the declared faults of a run, `[[faults]]`, and who applies each.
@@ -49,6 +50,7 @@ pub mod sensing;
 #[cfg(feature = "process")]
 pub mod session;
 pub mod target;
+pub mod unicycle;
 pub mod wire;
 
 /// A 2-D vector (a relative position, a velocity) in some frame.

@@ -177,6 +177,11 @@ impl SensingModel {
         }
     }
 
+    /// A world-frame vector as agent k senses it at `t_secs`, without noise: `r_k R(theta_k) v`.
+    pub fn to_local(&self, agent_id: usize, t_secs: f64, v: Vec2) -> Vec2 {
+        rotate(v, self.frames_rad[agent_id]) * self.scale(agent_id, t_secs)
+    }
+
     /// Agent k's command, given in its own frame, in the world frame: `R(theta_k)^T u`.
     pub fn to_world(&self, agent_id: usize, u_local: Vec2) -> Vec2 {
         rotate(u_local, -self.frames_rad[agent_id])

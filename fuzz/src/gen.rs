@@ -95,6 +95,14 @@ pub fn state(rng: &mut ChaCha8Rng, limits: &Limits) -> State {
             .collect(),
         command_age: (0..n).map(|_| rng.random_range(0..5)).collect(),
         rejected: rng.random(),
+        headings: if rng.random() {
+            (0..n).map(|_| num(rng)).collect()
+        } else {
+            Vec::new()
+        },
+        saturated: (0..rng.random_range(0..=n))
+            .map(|_| rng.random_range(0..n as u32))
+            .collect(),
         last: t == limits.steps,
     }
 }
@@ -221,20 +229,23 @@ pub fn bad_state(rng: &mut ChaCha8Rng, limits: &Limits, how: Invalid) -> State {
     let mut m = state(rng, limits);
     let n = limits.n_agents;
     match how {
-        Invalid::NotFinite => match rng.random_range(0..4) {
+        Invalid::NotFinite => match rng.random_range(0..5) {
             0 => m.t = bad_number(rng),
             1 => m.velocities[rng.random_range(0..n)][1] = bad_number(rng),
             2 => m.scales[rng.random_range(0..n)] = bad_number(rng),
+            3 => m.headings = (0..n).map(|_| bad_number(rng)).collect(),
             _ => m.frames[rng.random_range(0..n)] = bad_number(rng),
         },
         Invalid::LateTick => late(&mut m.header, rng, limits),
         Invalid::LastFlag => m.last = !m.last,
         Invalid::Sender => m.header.sender = agent(rng, limits),
-        Invalid::Length => match rng.random_range(0..3) {
+        Invalid::Length => match rng.random_range(0..5) {
             0 => m.scales.push(1.0),
             1 => {
                 m.command_age.pop();
             }
+            2 => m.headings = vec![0.0; n + 1],
+            3 => m.saturated.push(n as u32 + rng.random_range(0..10)),
             _ => m.missed.push(n as u32 + rng.random_range(0..10)),
         },
     }

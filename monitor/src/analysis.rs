@@ -10,6 +10,7 @@
 //! run's invariants and Theorem 5.5's preconditions, and what to predict from. A monitor that
 //! joins a run late starts from the first tick it sees.
 
+use crate::saturation::Saturation;
 use enclose_core::closed_loop::z_of;
 use enclose_core::collision::safety_condition;
 use enclose_core::config::Config;
@@ -136,6 +137,8 @@ pub struct Analyzer {
     pub ticks_unchecked: u64,
     /// Whether the last tick of the run was seen.
     pub complete: bool,
+    /// Unicycle runs: when the robots' limits were active.
+    pub saturation: Option<Saturation>,
 }
 
 fn v(p: [f64; 2]) -> Vec2 {
@@ -174,6 +177,7 @@ impl Analyzer {
             ticks_missing_excused: 0,
             ticks_unchecked: 0,
             complete: false,
+            saturation: Saturation::of(&config),
             config,
         }
     }
@@ -292,6 +296,9 @@ impl Analyzer {
         let tick = record.tick;
         let target = record.target;
         self.health.state(state);
+        if let Some(s) = &mut self.saturation {
+            s.push(state);
+        }
         tracking.extremes.max_centroid_distance = tracking
             .extremes
             .max_centroid_distance
@@ -614,6 +621,8 @@ steps = 3
             missed: vec![],
             command_age: vec![0; agents.len()],
             rejected: 0,
+            headings: Vec::new(),
+            saturated: Vec::new(),
             last,
         }
     }

@@ -107,7 +107,9 @@ impl Feed {
             source,
         };
         let mut csv = BufWriter::new(File::create(csv_path).map_err(csv_error)?);
-        writeln!(csv, "{}", trajectory::header(analyzer.config().n_agents())).map_err(csv_error)?;
+        let config = analyzer.config();
+        let unicycles = config.model.unicycle().is_some();
+        writeln!(csv, "{}", trajectory::header(config.n_agents(), unicycles)).map_err(csv_error)?;
         let views = recorder.as_ref().map(|_| Views::new(analyzer.config()));
         Ok(Self {
             views,

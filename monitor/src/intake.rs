@@ -246,6 +246,8 @@ mod tests {
             missed: vec![],
             command_age: vec![0; 2],
             rejected: 0,
+            headings: Vec::new(),
+            saturated: Vec::new(),
             last: tick == LIMITS.steps,
         }
     }

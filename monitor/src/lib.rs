@@ -32,6 +32,7 @@ pub mod predict;
 pub mod recording;
 pub mod replay;
 pub mod report;
+pub mod saturation;
 pub mod series;
 pub mod tick;
 pub mod tolerance;

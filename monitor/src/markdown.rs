@@ -4,7 +4,9 @@
 use std::fmt::Write;
 
 use enclose_core::config::{ClockMode, Config};
-use enclose_core::contracts::report::{FaultReport, InvariantReport, InvariantStatus, Report};
+use enclose_core::contracts::report::{
+    FaultReport, InvariantReport, InvariantStatus, Report, SaturationReport,
+};
 
 /// `report.md` of `report`, for the run of `config`.
 pub fn markdown(report: &Report, config: &Config) -> String {
@@ -80,9 +82,18 @@ fn heading(md: &mut String, report: &Report, cfg: &Config) {
 /// Then the agents whose commands departed from the law (not outside the theory: a failure).
 fn preconditions(md: &mut String, report: &Report) {
     for o in &report.summary.off_law {
+        let clamped = report
+            .saturation
+            .as_ref()
+            .is_some_and(|s| s.per_agent.get(o.agent).is_some_and(|&n| n > 0));
+        let why = if clamped {
+            "its robot's limits clamped its inputs (below), not a condition of the law"
+        } else {
+            "an override or a bug, not a condition of the theory"
+        };
         let _ = writeln!(
             md,
-            "**agent {}'s commands do not match law `{}`**: from tick {}, on {} ticks, by up to {:.3e} (the noise explains {:.3e}); an override or a bug, not a condition of the theory.\n",
+            "**agent {}'s commands do not match law `{}`**: from tick {}, on {} ticks, by up to {:.3e} (the noise explains {:.3e}); {why}.\n",
             o.agent, report.law, o.first_tick, o.ticks, o.worst, o.bound
         );
     }
@@ -105,6 +116,25 @@ fn preconditions(md: &mut String, report: &Report) {
     for p in report.law_preconditions.iter().filter(|p| p.holds) {
         let _ = writeln!(md, "Precondition `{}` holds: {}.\n", p.name, p.reason);
     }
+    if let Some(s) = &report.saturation {
+        saturation(md, s);
+    }
+}
+
+/// Unicycles: how long their limits were active, and what that means for the checks.
+fn saturation(md: &mut String, s: &SaturationReport) {
+    let _ = match (s.first_tick, s.last_tick) {
+        (Some(first), Some(last)) => writeln!(
+            md,
+            "**The robots' limits were active on {} ticks ({:.2} s, from tick {first} to {last}; per robot {:?})** (v_max {} m/s, omega_max {} rad/s): on those ticks the offset points were not single integrators, and the invariants' worst errors below include what that cost.\n",
+            s.ticks, s.secs, s.per_agent, s.v_max, s.omega_max
+        ),
+        _ => writeln!(
+            md,
+            "Unicycles: no limit (v_max {} m/s, omega_max {} rad/s) was hit, so the offset points moved exactly as single integrators and the theory applies to them as it stands.\n",
+            s.v_max, s.omega_max
+        ),
+    };
 }
 
 /// One row per invariant.

@@ -147,6 +147,7 @@ pub fn report(
         config: config_toml.to_string(),
         plots,
         monitor,
+        saturation: analyzer.saturation.as_ref().map(|s| s.report().clone()),
     }
 }
 

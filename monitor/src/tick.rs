@@ -29,6 +29,9 @@ pub struct TickRecord {
     pub gamma_minus: f64,
     /// Distance from the agents' centroid to the target.
     pub centroid_distance: f64,
+    /// Unicycles: the robots' headings, world frame, rad (`agents` are their offset
+    /// points); empty for single integrators.
+    pub headings: Vec<f64>,
 }
 
 impl TickRecord {
@@ -53,6 +56,7 @@ impl TickRecord {
             gamma,
             gamma_minus,
             centroid_distance: (centroid - target).norm(),
+            headings: state.headings.clone(),
         }
     }
 }

@@ -5,13 +5,18 @@ use std::io::Write;
 
 use crate::analysis::TickRecord;
 
-/// The header line for `n` agents.
-pub fn header(n: usize) -> String {
+/// The header line for `n` agents (with their headings, for unicycles).
+pub fn header(n: usize, unicycles: bool) -> String {
     let mut h = String::from("step,t,target_x,target_y");
     for k in 0..n {
         h.push_str(&format!(",agent{k}_x,agent{k}_y"));
     }
     h.push_str(",alpha_o,s_o,gamma,gamma_minus");
+    if unicycles {
+        for k in 0..n {
+            h.push_str(&format!(",heading{k}"));
+        }
+    }
     h
 }
 
@@ -21,11 +26,15 @@ pub fn write_row(out: &mut impl Write, r: &TickRecord) -> std::io::Result<()> {
     for a in &r.agents {
         write!(out, ",{},{}", a.x, a.y)?;
     }
-    writeln!(
+    write!(
         out,
         ",{},{},{},{}",
         r.alpha_o, r.s_o, r.gamma, r.gamma_minus
-    )
+    )?;
+    for h in &r.headings {
+        write!(out, ",{h}")?;
+    }
+    writeln!(out)
 }
 
 #[cfg(test)]
@@ -45,12 +54,13 @@ mod tests {
             gamma: 1e-17,
             gamma_minus: 0.0,
             centroid_distance: 0.0,
+            headings: vec![0.25],
         };
         let mut buf = Vec::new();
         write_row(&mut buf, &r).unwrap();
         let line = String::from_utf8(buf).unwrap();
         let fields: Vec<f64> = line.trim().split(',').map(|f| f.parse().unwrap()).collect();
-        assert_eq!(fields.len(), header(1).split(',').count());
+        assert_eq!(fields.len(), header(1, true).split(',').count());
         assert_eq!(fields[2].to_bits(), (0.1f64 + 0.2).to_bits());
         assert_eq!(fields[4].to_bits(), (1.0f64 / 3.0).to_bits());
         assert_eq!(fields[5].to_bits(), 2.0f64.sqrt().to_bits());

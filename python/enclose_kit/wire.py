@@ -1,4 +1,4 @@
-"""The wire of enclose, schema version 2, written from docs/wire.md (not generated from the
+"""The wire of enclose, schema version 3, written from docs/wire.md (not generated from the
 Rust code): postcard's byte layout, the seal, and the checks a receiver makes, in the order
 the spec gives them.
 
@@ -14,8 +14,8 @@ import math
 import struct
 from dataclasses import dataclass, field
 
-SCHEMA_VERSION = 2
-SCHEMA_NAME = "enclose.postcard.v2"
+SCHEMA_VERSION = 3
+SCHEMA_NAME = "enclose.postcard.v3"
 ENCODING = "application/octet-stream;" + SCHEMA_NAME
 MAX_MESSAGE_BYTES = 1 << 20
 TAG_BYTES = 16
@@ -82,6 +82,8 @@ class State:
     missed: list[int]
     command_age: list[int]
     rejected: int
+    headings: list[float]
+    saturated: list[int]
     last: bool
 
 
@@ -289,7 +291,11 @@ def decode_state(buf: bytes, run_key: bytes, key_expr: str, limits: Limits) -> S
     frames = [r.f64() for _ in range(r.length(8))]
     missed = [r.varint(_U32) for _ in range(r.length(1))]
     command_age = [r.varint(_U64) for _ in range(r.length(1))]
-    m = State(h, t, target, agents, velocities, scales, frames, missed, command_age, r.varint(_U64), r.boolean())
+    rejected = r.varint(_U64)
+    headings = [r.f64() for _ in range(r.length(8))]
+    saturated = [r.varint(_U32) for _ in range(r.length(1))]
+    m = State(h, t, target, agents, velocities, scales, frames, missed, command_age, rejected,
+              headings, saturated, r.boolean())
     r.end()
     _tick(h, m.last, limits)
     _from_world(h)
@@ -302,8 +308,12 @@ def decode_state(buf: bytes, run_key: bytes, key_expr: str, limits: Limits) -> S
     _finite("velocities", _flat(velocities))
     _finite("scales", scales)
     _finite("frames", frames)
-    if any(k >= n for k in missed):
-        raise WireError("field `missed` names an agent out of range")
+    if headings:
+        _length("headings", len(headings), n)
+    _finite("headings", headings)
+    for name, ids in (("missed", missed), ("saturated", saturated)):
+        if any(k >= n for k in ids):
+            raise WireError(f"field `{name}` names an agent out of range")
     return m
 
 

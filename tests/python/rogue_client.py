@@ -23,7 +23,7 @@ import time
 
 import zenoh
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 TAG_BYTES = 16
 
 

@@ -20,6 +20,7 @@ pub mod faults;
 pub mod intake;
 pub mod link;
 pub mod presence;
+pub mod robots;
 pub mod sim;
 pub mod zenoh_link;
 

@@ -1,11 +1,15 @@
 //! The simulation itself, with no I/O: positions, the target's path, the sensing model, and
-//! the zero-order-hold integrator `q_i(t_k+1) = q_i(t_k) + dt u_i`.
+//! the zero-order-hold integrator `q_i(t_k+1) = q_i(t_k) + dt u_i`. For unicycles
+//! ([`Robots`]) the positions are the offset points, which the robots' inputs move exactly
+//! as a single integrator would (while no limit is hit).
 
 use enclose_core::config::Config;
 use enclose_core::sensing::SensingModel;
 use enclose_core::target::TargetPath;
 use enclose_core::wire::{Header, NodeId, Observation, Point, State};
 use enclose_core::Vec2;
+
+use crate::robots::Robots;
 
 /// What the world did with one tick's commands, as the state reports it.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -28,6 +32,7 @@ pub struct Simulation {
     scratch: Vec<Vec2>,
     target_offset: Vec2,
     non_finite: u64,
+    robots: Option<Robots>,
 }
 
 fn point(v: Vec2) -> Point {
@@ -38,9 +43,14 @@ impl Simulation {
     /// The simulation at t = 0 for a validated config.
     pub fn new(config: &Config) -> Self {
         let s = &config.sensing;
+        let (robots, agents) = match Robots::new(&config.model, &config.initial) {
+            Some((robots, points)) => (Some(robots), points),
+            None => (None, config.initial.clone()),
+        };
         Self {
             dt_secs: config.clock.dt_secs,
-            agents: config.initial.clone(),
+            agents,
+            robots,
             target: config.target.path(config.clock.dt_secs, s.seed),
             sensing: SensingModel::new(
                 config.n_agents(),
@@ -93,9 +103,15 @@ impl Simulation {
         let target = self.target_at(tick);
         (0..self.agents.len())
             .map(|k| {
-                let target_rel =
+                let mut target_rel =
                     self.sensing
                         .observe(k, t, &self.agents, target, &mut self.scratch);
+                if let Some(robots) = &self.robots {
+                    // Seen from its axle centre, which shows the robot its own heading.
+                    let own = self.sensing.to_local(k, t, robots.own_offset(k));
+                    self.scratch.iter_mut().for_each(|m| *m += own);
+                    target_rel += own;
+                }
                 Observation {
                     header: Header::new(NodeId::World, tick, seq),
                     agents: self.scratch.iter().map(|v| point(*v)).collect(),
@@ -107,8 +123,12 @@ impl Simulation {
     }
 
     /// Turn each agent's command (in its own frame; `None` if missed) into the world-frame
-    /// velocity it gets: `R(theta_k)^T u`, or zero.
-    pub fn world_velocities(&self, commands: &[Option<Vec2>]) -> Vec<Vec2> {
+    /// velocity it gets: `R(theta_k)^T u`, or zero. For unicycles a command is the inputs
+    /// `[v, omega]` and the velocity is its offset point's over the tick, after the limits.
+    pub fn world_velocities(&mut self, commands: &[Option<Vec2>]) -> Vec<Vec2> {
+        if let Some(robots) = &mut self.robots {
+            return robots.velocities(commands, self.dt_secs);
+        }
         commands
             .iter()
             .enumerate()
@@ -142,6 +162,14 @@ impl Simulation {
             missed: account.missed,
             command_age: account.command_age,
             rejected: account.rejected,
+            headings: self
+                .robots
+                .as_ref()
+                .map_or_else(Vec::new, |r| r.headings().to_vec()),
+            saturated: self
+                .robots
+                .as_ref()
+                .map_or_else(Vec::new, |r| r.saturated().to_vec()),
             last,
         }
     }
@@ -155,6 +183,9 @@ impl Simulation {
             } else {
                 self.non_finite += 1;
             }
+        }
+        if let Some(robots) = &mut self.robots {
+            robots.step();
         }
     }
 }

@@ -19,8 +19,11 @@ use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
 
+mod model;
 mod sensing;
 
+pub use model::Model;
+use model::{validate_model, ModelName, RawUnicycle};
 pub use sensing::Sensing;
 use sensing::{validate_sensing, RawSensing};
 
@@ -105,6 +108,8 @@ struct RawConfig {
     faults: Vec<RawFault>,
     #[serde(default)]
     law: toml::Table,
+    #[serde(default)]
+    unicycle: Option<RawUnicycle>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -119,6 +124,8 @@ struct RawSwarm {
     initial: Vec<[f64; 2]>,
     #[serde(default)]
     normalise: Option<[usize; 2]>,
+    #[serde(default)]
+    model: ModelName,
 }
 
 #[derive(Debug, Deserialize)]
@@ -278,8 +285,10 @@ pub struct Config {
     pub pattern_points: Vec<Vec2>,
     /// The prescribed pattern, centred.
     pub pattern: Pattern,
-    /// World-frame start positions.
+    /// World-frame start positions (of the axle centres, for unicycles).
     pub initial: Vec<Vec2>,
+    /// What the agents are (`swarm.model`, `[unicycle]`).
+    pub model: Model,
     /// The agreed pair every agent rescales to unit length (section 6.1), if any.
     pub normalise: Option<[usize; 2]>,
     /// The target's motion.
@@ -393,6 +402,12 @@ impl Config {
 
         let sensing = validate_sensing(raw.sensing, n)?;
         let clock = validate_clock(raw.clock)?;
+        let target_speed = || {
+            raw.target
+                .path(clock.dt_secs, sensing.seed)
+                .max_speed(clock.steps)
+        };
+        let model = validate_model(s.model, raw.unicycle, n, target_speed)?;
         let safety = raw.safety;
         let m = raw.monitor;
         validate_radii_and_tolerances(&safety, &m)?;
@@ -415,6 +430,7 @@ impl Config {
             pattern_points,
             pattern,
             initial,
+            model,
             normalise: s.normalise,
             target: raw.target,
             sensing,

@@ -56,6 +56,30 @@ pub struct Report {
     /// What watching cost the monitor (live runs only; absent from a replay's report).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub monitor: Option<MonitorCost>,
+    /// Unicycle runs: how long the robots' limits were active.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub saturation: Option<SaturationReport>,
+}
+
+/// How long the unicycles' limits (`unicycle.v_max`, `unicycle.omega_max`) were active: while
+/// none is, the offset points are exact single integrators and the theory holds for them;
+/// the invariants' worst errors include what saturation cost.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SaturationReport {
+    /// `unicycle.v_max`, m/s.
+    pub v_max: f64,
+    /// `unicycle.omega_max`, rad/s.
+    pub omega_max: f64,
+    /// Ticks on which any robot's inputs were clamped.
+    pub ticks: u64,
+    /// The same, s.
+    pub secs: f64,
+    /// The first and the last of them.
+    pub first_tick: Option<u64>,
+    /// The last.
+    pub last_tick: Option<u64>,
+    /// Ticks each robot was clamped.
+    pub per_agent: Vec<u64>,
 }
 
 /// The verdict of a run.

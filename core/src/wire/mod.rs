@@ -32,10 +32,11 @@ use serde::{Deserialize, Serialize};
 /// Version of the wire format; bump on any change of a message's layout.
 ///
 /// 2: every message but the manifest is sealed with a tag; the manifest carries the run key.
-pub const SCHEMA_VERSION: u16 = 2;
+/// 3: the state carries the unicycles' headings and saturated robots.
+pub const SCHEMA_VERSION: u16 = 3;
 
 /// Name of the format, for the Zenoh encoding's schema field.
-pub const SCHEMA_NAME: &str = "enclose.postcard.v2";
+pub const SCHEMA_NAME: &str = "enclose.postcard.v3";
 
 /// Largest message [`decode`] accepts, bytes.
 pub const MAX_MESSAGE_BYTES: usize = 1 << 20;
@@ -411,7 +412,7 @@ mod tests {
             velocity: [1.0, -0.5],
         };
         let bytes = encode(&c, &KEY, CMD_2).unwrap();
-        let mut body = vec![2u8, 1, 2, 5, 7];
+        let mut body = vec![SCHEMA_VERSION as u8, 1, 2, 5, 7];
         body.extend_from_slice(&1.0f64.to_le_bytes());
         body.extend_from_slice(&(-0.5f64).to_le_bytes());
         assert_eq!(&bytes[..body.len()], &body[..]);

@@ -33,6 +33,13 @@ pub struct State {
     pub command_age: Vec<u64>,
     /// Commands the world rejected so far (undecodable, invalid, wrong sender).
     pub rejected: u64,
+    /// Unicycles (`swarm.model = "unicycle"`): each robot's world-frame heading at `t_k`,
+    /// rad (`agents` are then the offset points the law runs on); empty for single
+    /// integrators.
+    pub headings: Vec<f64>,
+    /// Unicycles: the robots whose inputs over `[t_k, t_k+1)` hit `v_max` or `omega_max`
+    /// (what was applied is the clamped input).
+    pub saturated: Vec<u32>,
     /// The last tick of the run.
     pub last: bool,
 }
@@ -57,12 +64,18 @@ impl Message for State {
         check_finite("velocities", flat(&self.velocities))?;
         check_finite("scales", self.scales.iter().copied())?;
         check_finite("frames", self.frames.iter().copied())?;
-        if let Some(&k) = self.missed.iter().find(|&&k| k as usize >= n) {
-            return Err(WireError::WrongLength {
-                field: "missed",
-                expected: n,
-                got: k as usize,
-            });
+        if !self.headings.is_empty() {
+            check_len("headings", self.headings.len(), n)?;
+        }
+        check_finite("headings", self.headings.iter().copied())?;
+        for (field, ids) in [("missed", &self.missed), ("saturated", &self.saturated)] {
+            if let Some(&k) = ids.iter().find(|&&k| k as usize >= n) {
+                return Err(WireError::WrongLength {
+                    field,
+                    expected: n,
+                    got: k as usize,
+                });
+            }
         }
         Ok(())
     }

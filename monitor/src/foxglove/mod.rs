@@ -347,6 +347,7 @@ steps = 1000
             gamma: 0.0,
             gamma_minus: 0.0,
             centroid_distance: f64::NAN,
+            headings: Vec::new(),
         }
     }
 
