@@ -48,6 +48,7 @@ pub mod ring;
 pub mod sensing;
 #[cfg(feature = "process")]
 pub mod session;
+pub mod steer;
 pub mod target;
 pub mod wire;
 
