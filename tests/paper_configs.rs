@@ -195,6 +195,80 @@ fn fig3_compare_paper_side_reaches_its_ring_at_the_predicted_time() {
     assert!((t[k] - predicted).abs() <= 0.011, "{} vs {predicted}", t[k]);
 }
 
+/// The worst relative error of `s_o` against Remark 5's closed form `s_star + (s_o(0) -
+/// s_star)(1 - dt k_s)^k`, and of `alpha_o` against `alpha_o(0) + k turn`.
+fn steered(header: &[String], rows: &[Vec<f64>], s_star: f64, a: f64, turn: f64) -> (f64, f64) {
+    let s = series(header, rows, "s_o");
+    let al = unwrap(&series(header, rows, "alpha_o"));
+    let mut worst = (0.0f64, 0.0f64);
+    for k in 0..rows.len() {
+        let closed = s_star + (s[0] - s_star) * (1.0 - a).powi(k as i32);
+        worst.0 = worst.0.max((s[k] - closed).abs() / closed);
+        worst.1 = worst.1.max((al[k] - al[0] - turn * k as f64).abs());
+    }
+    worst
+}
+
+/// Remark 5: agent 0 knows distances and steers s_o from about 1.08 to s_star = 1.5 under
+/// Controller 1; s_o follows the closed form and alpha_o stays where it was, recomputed
+/// here from the CSV alone, and the monitor checked the same tick by tick.
+#[test]
+fn remark5_scale_one_agent_steers_s_o_in_closed_form() {
+    let (_d, report, header, rows) = run_paper_config("remark5-scale");
+    let (ds, da) = steered(&header, &rows, 1.5, 0.8 * 0.01, 0.0);
+    eprintln!("remark5-scale fixed: s_o vs closed form {ds:e}, alpha_o constant to {da:e}");
+    assert!(ds <= 1e-12 && da <= 1e-12, "s_o {ds:e}, alpha_o {da:e}");
+    let s = series(&header, &rows, "s_o");
+    assert!((s[0] - 1.076).abs() < 1e-3 && (s.last().unwrap() - 1.5).abs() < 1e-3);
+    for name in ["steered-scale", "scale", "angle", "centroid", "formation"] {
+        assert_eq!(invariant(&report, name)["status"], "holds", "{name}");
+    }
+    assert!(
+        invariant(&report, "steered-scale")["measured"]
+            .as_f64()
+            .unwrap()
+            < 1e-12
+    );
+}
+
+/// The same steering under the sampled-exact Controller 2 (alpha_o turns dt K_c tan(dalpha)
+/// per tick as without it, s_o follows the same closed form), and under Controller 1 with
+/// the other agents' scales unknown, every agent normalising to an agreed pair (the steering
+/// agent still measures metrically).
+#[test]
+fn remark5_scale_under_controller_2_and_with_unknown_scales_elsewhere() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(repo().join("configs/remark5-scale.toml")).unwrap();
+    let rotating = text.replace(
+        "law = \"fixed\"",
+        "law = \"rotating-sampled\"\ndalpha = 0.5",
+    );
+    let normalised = text
+        .replace(
+            "scales = \"unit\"",
+            "scales = [1.0, 1.7, 0.6, 2.2, 0.9, 1.3]",
+        )
+        .replace("initial =", "normalise = [0, 1]\ninitial =")
+        .replace("steps = 1000", "steps = 2000");
+    for (case, config, turn) in [
+        ("rotating-sampled", rotating, 0.01 * 0.5f64.tan()),
+        ("normalised", normalised, 0.0),
+    ] {
+        let name = format!("remark5-{case}");
+        let config = write_config(dir.path(), &format!("{case}.toml"), &config);
+        let out = dir.path().join(case);
+        let report = run_passing(&config, &out, &name);
+        let (header, rows) = trajectory(&out);
+        let (ds, da) = steered(&header, &rows, 1.5, 0.8 * 0.01, turn);
+        eprintln!("remark5-scale {case}: s_o vs closed form {ds:e}, alpha_o vs its turn {da:e}");
+        assert!(
+            ds <= 1e-12 && da <= 1e-11,
+            "{case}: s_o {ds:e}, alpha_o {da:e}"
+        );
+        assert_eq!(invariant(&report, "steered-scale")["status"], "holds");
+    }
+}
+
 /// A config added to configs/ must get a test here (and so must run and pass).
 #[test]
 fn every_config_in_configs_is_covered() {
@@ -216,7 +290,8 @@ fn every_config_in_configs_is_covered() {
             "fig2-example2",
             "fig2-example3",
             "fig3-circle",
-            "fig3-compare"
+            "fig3-compare",
+            "remark5-scale"
         ],
         "add a test for each new config"
     );

@@ -2,10 +2,12 @@
 //! so, fit the pattern (eq. 9, 11), apply the run's law (`enclose_core::law`; eq. 17 for the
 //! paper's laws).
 
+use enclose_core::control::Controller;
 use enclose_core::law::{Law, LawError, Sight};
 use enclose_core::pattern::Pattern;
 use enclose_core::pattern_fit::fit;
 use enclose_core::sensing::{normalise_pair, NormaliseError};
+use enclose_core::steer::Steer;
 use enclose_core::wire::Observation;
 use enclose_core::Vec2;
 
@@ -47,6 +49,9 @@ pub struct Brain {
     pub normalise: Option<[usize; 2]>,
     /// The tick period, s.
     pub dt_secs: f64,
+    /// If this agent steers the team's scale (Remark 5): the term, and the law's controller
+    /// whose turn per tick the term follows.
+    pub steer: Option<(Steer, Controller)>,
 }
 
 impl Brain {
@@ -59,18 +64,30 @@ impl Brain {
         scratch.clear();
         scratch.extend(obs.agents.iter().map(|p| Vec2::new(p[0], p[1])));
         let mut target = Vec2::new(obs.target[0], obs.target[1]);
-        if let Some(pair) = self.normalise {
-            normalise_pair(scratch, &mut target, pair)?;
-        }
+        // The steering term from the metric measurements (the config checks this agent's
+        // scale is 1), before any normalising.
+        let metric_fit = self.steer.map(|_| fit(&self.pattern, scratch));
+        let gain_ratio = match self.normalise {
+            Some(pair) => normalise_pair(scratch, &mut target, pair)?,
+            None => 1.0,
+        };
+        let extra = match (self.steer, metric_fit) {
+            (Some((steer, controller)), Some(metric)) => {
+                let metric = metric.map_err(LawError::Fit)?;
+                steer.command(&controller, &self.pattern, &metric, gain_ratio)
+            }
+            _ => Vec2::zeros(),
+        };
         let f = fit(&self.pattern, scratch);
-        let velocity = self.law.command(&Sight {
-            agent_id: self.agent_id,
-            tick: obs.header.tick,
-            dt_secs: self.dt_secs,
-            agents: scratch,
-            target,
-            fit: &f,
-        })?;
+        let velocity = extra
+            + self.law.command(&Sight {
+                agent_id: self.agent_id,
+                tick: obs.header.tick,
+                dt_secs: self.dt_secs,
+                agents: scratch,
+                target,
+                fit: &f,
+            })?;
         if !(velocity.x.is_finite() && velocity.y.is_finite()) {
             return Err(RespondError::NotFinite);
         }
@@ -84,6 +101,7 @@ impl Brain {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use enclose_core::control::Variant;
     use enclose_core::law::LawSpec;
     use enclose_core::pattern_fit::FitError;
     use enclose_core::wire::{Header, NodeId};
@@ -105,6 +123,7 @@ mod tests {
             law,
             normalise,
             dt_secs: 0.01,
+            steer: None,
         }
     }
 
@@ -135,6 +154,27 @@ mod tests {
         let a = b.respond(&obs(1.0), &mut s).unwrap();
         let c = b.respond(&obs(7.5), &mut s).unwrap();
         assert!((a.velocity * 7.5 - c.velocity).norm() < 1e-12);
+    }
+
+    /// Remark 5: the steering agent adds its term, from its metric measurements, to the
+    /// law's command on the normalised ones; the others do not.
+    #[test]
+    fn the_steering_agent_adds_its_term_from_metric_distances() {
+        let mut plain = brain(Some([0, 2]));
+        let mut s = Vec::new();
+        let law = plain.respond(&obs(1.0), &mut s).unwrap();
+        let controller = Controller::new(Variant::Fixed, 1.0, 0.0, 0.01).unwrap();
+        let steer = Steer::new(1, 2.5, 0.8, 0.01).unwrap();
+        let mut steering = brain(Some([0, 2]));
+        steering.steer = Some((steer, controller));
+        let steered = steering.respond(&obs(1.0), &mut s).unwrap();
+        let o = obs(1.0);
+        let metric: Vec<Vec2> = o.agents.iter().map(|p| Vec2::new(p[0], p[1])).collect();
+        let f = fit(&steering.pattern, &metric).unwrap();
+        let term = steer.command(&controller, &steering.pattern, &f, 1.0);
+        assert!(term.norm() > 0.1, "{term}");
+        assert!((steered.velocity - law.velocity - term).norm() < 1e-12);
+        assert_eq!(steered.fit, law.fit, "the telemetry's fit is the law's");
     }
 
     #[test]

@@ -326,6 +326,11 @@ fn brain(
             .context("building the law given on the command line")?,
         normalise: config.normalise,
         dt_secs: config.clock.dt_secs,
+        // Remark 5: only the steering agent adds the term, following the law it runs.
+        steer: config
+            .steer
+            .filter(|s| s.agent_id() == k)
+            .zip(spec.controller()),
     };
     Ok((brain, spec.name()))
 }

@@ -8,12 +8,14 @@
 //! alpha_o)}` is the law's reference factor. Agent i, acting with gain ratio `r` on the
 //! truth of some tick, commands `u_i = K_c r (q_target - q_i + (w z / c_s) c_i)` (eq. 17), and
 //! over one tick of length `dt` the team moves `z` by `2N dt sum_i u_i conj(c_i)` and the
-//! centroid by `dt / n sum_i u_i`.
+//! centroid by `dt / n sum_i u_i`. A steering agent (Remark 5, [`crate::steer`]) adds its
+//! term to its command.
 
 use nalgebra::Complex;
 
 use crate::control::Controller;
 use crate::pattern::Pattern;
+use crate::steer::Steer;
 use crate::Vec2;
 
 fn c(v: Vec2) -> Complex<f64> {
@@ -54,21 +56,38 @@ pub struct LawStep {
     pub dcentroid: Vec2,
 }
 
-/// Agent i's command in world terms (eq. 17 with its effective gain), acting on `src`.
+/// Agent i's command in world terms (eq. 17 with its effective gain), acting on `src`; with
+/// the steering term if agent i steers (Remark 5: from the truth's `s_o` and `alpha_o`, which
+/// the steering agent, sensing distances, measures in its own frame).
 pub fn law_command(
     controller: &Controller,
     pattern: &Pattern,
+    steer: Option<&Steer>,
     i: usize,
     src: &TickView<'_>,
 ) -> Complex<f64> {
     let (factor, offset) = controller.reference_factor();
     let w = Complex::from_polar(factor, offset);
     let reference = w * src.z / pattern.c_s() * c(pattern.offset(i));
-    (c(src.target - src.agents[i]) + reference) * (controller.gain_per_sec() * src.gain_ratio)
+    let law =
+        (c(src.target - src.agents[i]) + reference) * (controller.gain_per_sec() * src.gain_ratio);
+    match steer.filter(|s| s.agent_id() == i) {
+        Some(s) => {
+            let turn = controller.step_prediction(src.gain_ratio).turn_rad;
+            law + c(s.velocity(pattern, src.z.norm() / pattern.c_s(), src.z.arg() + turn))
+        }
+        None => law,
+    }
 }
 
-/// The predicted change over one tick when agent i acts on `sources[i]`.
-pub fn law_step(controller: &Controller, pattern: &Pattern, sources: &[TickView<'_>]) -> LawStep {
+/// The predicted change over one tick when agent i acts on `sources[i]` (and `steer`'s
+/// agent adds its term).
+pub fn law_step(
+    controller: &Controller,
+    pattern: &Pattern,
+    steer: Option<&Steer>,
+    sources: &[TickView<'_>],
+) -> LawStep {
     let n = pattern.n_agents();
     let two_n = 2.0 * pattern.n_elements() as f64;
     let dt = controller.dt_secs();
@@ -76,7 +95,7 @@ pub fn law_step(controller: &Controller, pattern: &Pattern, sources: &[TickView<
     let mut sum_u = Vec2::zeros();
     for (i, src) in sources.iter().enumerate().take(n) {
         let ci = c(pattern.offset(i));
-        let u = law_command(controller, pattern, i, src);
+        let u = law_command(controller, pattern, steer, i, src);
         dz += u * ci.conj() * (two_n * dt);
         sum_u += Vec2::new(u.re, u.im);
     }
@@ -110,7 +129,8 @@ mod tests {
         assert!((z.re - f.p).abs() < 1e-12 && (z.im - f.p_perp).abs() < 1e-12);
     }
 
-    /// Agents acting on observations of mixed ages: the prediction equals what happens.
+    /// Agents acting on observations of mixed ages, with and without a steering agent
+    /// (Remark 5): the prediction equals what happens.
     #[test]
     fn law_step_predicts_the_team_with_delays() {
         let pattern = Pattern::new(&[
@@ -120,7 +140,11 @@ mod tests {
             Vec2::new(-1.0, 1.0),
         ])
         .unwrap();
-        for law in [Variant::Fixed, Variant::Rotating, Variant::RotatingSampled] {
+        let steering = Steer::new(2, 1.8, 0.9, 0.02).unwrap();
+        for (law, steer) in [Variant::Fixed, Variant::Rotating, Variant::RotatingSampled]
+            .into_iter()
+            .flat_map(|law| [(law, None), (law, Some(&steering))])
+        {
             let ctrl = Controller::new(law, 1.3, 0.4, 0.02).unwrap();
             let mut history: Vec<Vec<Vec2>> = vec![vec![
                 Vec2::new(0.1, 0.0),
@@ -138,8 +162,11 @@ mod tests {
                     let j = k.saturating_sub(*age);
                     let q = &history[j];
                     let rel: Vec<Vec2> = q.iter().map(|p| p - q[i]).collect();
-                    let u =
-                        ctrl.command(&pattern, i, &fit(&pattern, &rel).unwrap(), target(j) - q[i]);
+                    let f = fit(&pattern, &rel).unwrap();
+                    let mut u = ctrl.command(&pattern, i, &f, target(j) - q[i]);
+                    if let Some(s) = steer.filter(|s| s.agent_id() == i) {
+                        u += s.command(&ctrl, &pattern, &f, 1.0);
+                    }
                     next[i] += u * ctrl.dt_secs();
                     views.push(j);
                 }
@@ -152,7 +179,7 @@ mod tests {
                         gain_ratio: 1.0,
                     })
                     .collect();
-                let step = law_step(&ctrl, &pattern, &sources);
+                let step = law_step(&ctrl, &pattern, steer, &sources);
                 let z_next = z_of(&pattern, &next);
                 let z_pred = z_of(&pattern, &now) + step.dz;
                 assert!((z_next - z_pred).norm() < 1e-10, "{law} tick {k}");

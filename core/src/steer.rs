@@ -125,12 +125,19 @@ impl Steer {
         law_factor * s_o + self.dt_secs * self.gain_per_sec * (self.s_star - s_o)
     }
 
-    /// `s_o` after `ticks` ticks from `s_0`, in closed form:
-    /// `s_fix + (s_0 - s_fix) (f - dt k_s)^k`, `s_fix = dt k_s s_star / (1 - f + dt k_s)`.
-    pub fn scale_after(&self, s_0: f64, ticks: u64, law_factor: f64) -> f64 {
+    /// Where `s_o` settles under a law whose own factor per tick is `law_factor`:
+    /// `s_fix = dt k_s s_star / (1 - f + dt k_s)`, `s_star` for `f = 1`.
+    pub fn settles_at(&self, law_factor: f64) -> f64 {
         let a = self.dt_secs * self.gain_per_sec;
-        let s_fix = a * self.s_star / (1.0 - law_factor + a);
-        s_fix + (s_0 - s_fix) * (law_factor - a).powi(ticks as i32)
+        a * self.s_star / (1.0 - law_factor + a)
+    }
+
+    /// `s_o` after `ticks` ticks from `s_0`, in closed form:
+    /// `s_fix + (s_0 - s_fix) (f - dt k_s)^k` ([`Steer::settles_at`]).
+    pub fn scale_after(&self, s_0: f64, ticks: u64, law_factor: f64) -> f64 {
+        let s_fix = self.settles_at(law_factor);
+        let base = law_factor - self.dt_secs * self.gain_per_sec;
+        s_fix + (s_0 - s_fix) * base.powf(ticks as f64)
     }
 }
 

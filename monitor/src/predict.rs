@@ -8,6 +8,12 @@
 //! (eq. 15) is predicted to shrink by `(1 - K_c dt r)^2` per tick from there. In lockstep this
 //! reproduces the closed forms of DESIGN.md; a missed command is predicted as if the agent
 //! had acted, so a fault shows as a violation.
+//!
+//! With a steering agent (Remark 5, `[swarm.steer]`) its term is part of each step's
+//! prediction, and `s_o` is also predicted from the anchor on, without looking at the truth
+//! again: `s_o(k+1) = f s_o(k) + dt k_s (s_star - s_o(k))`, `f` the law's own factor at the
+//! tick's gain ratio; with one gain ratio throughout this is the closed form
+//! `enclose_core::steer::Steer::scale_after`.
 
 use std::collections::VecDeque;
 
@@ -15,6 +21,7 @@ use enclose_core::closed_loop::{law_command, law_step, TickView as Source};
 use enclose_core::config::Config;
 use enclose_core::control::Controller;
 use enclose_core::pattern::Pattern;
+use enclose_core::steer::Steer;
 use enclose_core::Vec2;
 use nalgebra::Complex;
 
@@ -74,6 +81,10 @@ pub struct Predictor {
     /// `|u_k - u_law|` of each agent over the last predicted step (world velocity), where
     /// its command was applied.
     departures: Vec<Option<f64>>,
+    /// The agent steering the scale, if any (Remark 5).
+    steer: Option<Steer>,
+    /// `s_o` as the steering's closed form predicts it from the anchor.
+    steered_s_o: f64,
 }
 
 impl Predictor {
@@ -89,6 +100,8 @@ impl Predictor {
             history: VecDeque::with_capacity(HISTORY),
             z_drift: Complex::new(0.0, 0.0),
             departures: Vec::new(),
+            steer: config.steer,
+            steered_s_o: 0.0,
         }
     }
 
@@ -118,9 +131,11 @@ impl Predictor {
     /// gap) the predictions are anchored again here.
     pub fn step(&mut self, tick: u64, z: Complex<f64>, gamma_minus: f64) -> (Step, f64) {
         self.departures.clear();
+        let s_o = z.norm() / self.pattern.c_s();
         let Some(prev) = self.history.back().filter(|p| p.tick + 1 == tick) else {
             self.history.clear();
             self.z_drift = Complex::new(0.0, 0.0);
+            self.steered_s_o = s_o;
             return (Step::Anchored, gamma_minus);
         };
         let Some(controller) = &self.controller else {
@@ -129,6 +144,7 @@ impl Predictor {
         if prev.disturbed {
             // A declared fault moved the swarm outside the theory: no prediction; the next
             // one starts from what we see now.
+            self.steered_s_o = s_o;
             return (Step::Disturbed, gamma_minus);
         }
         let gm_pred = prev.gamma_minus_predicted * (1.0 - self.gain_dt * prev.gain_ratio).powi(2);
@@ -147,19 +163,27 @@ impl Predictor {
             })
             .collect();
         let Some(sources) = sources else {
+            self.steered_s_o = s_o;
             return (Step::Unpredicted, gm_pred);
         };
-        let step = law_step(controller, &self.pattern, &sources);
+        let steer = self.steer.as_ref();
+        let step = law_step(controller, &self.pattern, steer, &sources);
         self.departures = sources
             .iter()
             .enumerate()
             .map(|(i, src)| {
-                let u = law_command(controller, &self.pattern, i, src);
+                let u = law_command(controller, &self.pattern, steer, i, src);
                 prev.applied[i].map(|a| (a - Vec2::new(u.re, u.im)).norm())
             })
             .collect();
         self.z_drift += z - (prev.z + step.dz);
+        let steered_s_o = steer.map(|s| {
+            let f = controller.step_prediction(prev.gain_ratio).scale_factor;
+            self.steered_s_o = s.next_scale(self.steered_s_o, f);
+            self.steered_s_o
+        });
         let prediction = Prediction {
+            steered_s_o,
             z_drift: self.z_drift,
             previous_centroid: prev.centroid,
             previous_target: prev.target,

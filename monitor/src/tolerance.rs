@@ -33,6 +33,20 @@ fn min_scale(config: &Config) -> f64 {
     }
 }
 
+/// Half the rate at which gamma_minus decays, `K_c` (it shrinks by `(1 - K_c dt)^2` per
+/// tick). With a steering agent (Remark 5) its term decays at `k_s` and disturbs the
+/// formation until `s_o` settles, and when the agents normalise their common gain ratio
+/// shrinks as `s_o` grows to `s_star`: `min(K_c r min(1, s_o / s_star), k_s)`.
+fn decay_rate(config: &Config, gain: f64, s_o: f64, gain_ratio: f64) -> f64 {
+    match (config.steer, config.normalise) {
+        (None, _) => gain,
+        (Some(st), None) => gain.min(st.gain_per_sec()),
+        (Some(st), Some(_)) => {
+            (gain * gain_ratio * (s_o / st.s_star()).min(1.0)).min(st.gain_per_sec())
+        }
+    }
+}
+
 /// Defaults for a run, given its initial `s_o` and gain ratio, then the overrides.
 pub fn for_run(config: &Config, s_o: f64, gain_ratio: f64) -> Tolerances {
     // The paper's gain; a law that is not one of the paper's predicts no step, and its
@@ -63,10 +77,16 @@ pub fn for_run(config: &Config, s_o: f64, gain_ratio: f64) -> Tolerances {
         angle_rad: base + walk,
         centroid: base * (1.0 + size) + 8.0 * kick,
         formation_rel: 1e-6,
-        formation_ratio: (-gain * steps * config.clock.dt_secs).exp().max(1e-12),
+        formation_ratio: (-decay_rate(config, gain, s_o, gain_ratio)
+            * steps
+            * config.clock.dt_secs)
+            .exp()
+            .max(1e-12),
         formation_floor: 1e-18 * s_o * s_o * c_s + 5.0 * n * n * a * gain_ratio * sigma_w * sigma_w,
+        // A steering agent's term is no similarity motion: gamma_minus decays, not exactly.
         formation_exact: !realtime
             && sigma_w == 0.0
+            && config.steer.is_none()
             && controller.is_some_and(|c| c.variant() == enclose_core::control::Variant::Fixed),
         agreement_rel: base + estimate,
         agreement_rad: base + estimate,

@@ -20,9 +20,11 @@ use std::time::Duration;
 use serde::{Deserialize, Serialize};
 
 mod sensing;
+mod steer;
 
 pub use sensing::Sensing;
 use sensing::{validate_sensing, RawSensing};
+use steer::{validate_steer, RawSteer};
 
 use crate::faults::{Fault, RawFault, RunShape};
 use crate::law::{Conditions, LawSpec, Precondition};
@@ -119,6 +121,8 @@ struct RawSwarm {
     initial: Vec<[f64; 2]>,
     #[serde(default)]
     normalise: Option<[usize; 2]>,
+    #[serde(default)]
+    steer: Option<RawSteer>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -294,6 +298,8 @@ pub struct Config {
     pub monitor: MonitorSettings,
     /// Declared faults, in config order.
     pub faults: Vec<Fault>,
+    /// The agent that steers the team's scale, if any (`[swarm.steer]`, Remark 5).
+    pub steer: Option<crate::steer::Steer>,
 }
 
 /// Whether `name` may be used as a run or swarm name (it goes into key expressions and
@@ -393,6 +399,10 @@ impl Config {
 
         let sensing = validate_sensing(raw.sensing, n)?;
         let clock = validate_clock(raw.clock)?;
+        let steer = s
+            .steer
+            .map(|st| validate_steer(st, n, &law, &sensing.scales, clock.dt_secs))
+            .transpose()?;
         let safety = raw.safety;
         let m = raw.monitor;
         validate_radii_and_tolerances(&safety, &m)?;
@@ -422,6 +432,7 @@ impl Config {
             safety,
             monitor: m,
             faults,
+            steer,
         })
     }
 }
@@ -507,7 +518,7 @@ dt = 0.01
 steps = 2000
 "#;
 
-    fn key_of(text: &str) -> String {
+    pub(super) fn key_of(text: &str) -> String {
         match Config::from_toml_str(text) {
             Err(ConfigError::Invalid { key, .. }) => key,
             other => panic!("expected an invalid key, got {other:?}"),

@@ -96,6 +96,9 @@ pub struct Prediction {
     pub dcentroid: Vec2,
     /// gamma_minus as the law predicts it, `(1 - K_c dt r)^2` per tick from the anchor.
     pub gamma_minus: f64,
+    /// With a steering agent (Remark 5), `s_o` as its closed form predicts it from the
+    /// anchor.
+    pub steered_s_o: Option<f64>,
 }
 
 /// One agent's own estimate of the optimal similarity (its telemetry), with the truth of
@@ -244,7 +247,16 @@ pub fn promises(config: &Config, tol: &Tolerances, first: &TickRecord) -> Promis
     match config.law.promise() {
         // Aranda et al.: Lemma 5.1, 5.2, Theorem 5.4, the cost's decay; eq. (36), (37), (40).
         Promise::Similarity(controller) => Promises {
-            motion: motion::aranda(&controller, tol, first, inside_theory(config)),
+            motion: motion::aranda(
+                &controller,
+                tol,
+                first,
+                inside_theory(config),
+                motion::Steering {
+                    steer: config.steer,
+                    closed_form: config.clock.mode == enclose_core::config::ClockMode::Lockstep,
+                },
+            ),
             estimates: agreement::aranda(tol),
         },
         // Franchi et al.: radius, gaps, angular speed; the harness's fits as for every law.

@@ -7,10 +7,21 @@
 
 use enclose_core::contracts::report::Tolerances;
 use enclose_core::control::{Controller, Variant};
+use enclose_core::steer::Steer;
 use nalgebra::Complex;
 
 use super::{Bound, Invariant, Invariants, Measured, Prediction, RunView, Step, TickView};
 use crate::analysis::TickRecord;
+
+/// How the run is steered, for [`aranda`]: the steering agent (Remark 5), and whether its
+/// closed form for `s_o` is claimed (lockstep: every command answers its own tick).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Steering {
+    /// The steering agent, if any.
+    pub steer: Option<Steer>,
+    /// Claim the closed form.
+    pub closed_form: bool,
+}
 
 /// The motion invariants of the `fixed`, `rotating` and `rotating-sampled` laws.
 ///
@@ -22,13 +33,26 @@ pub fn aranda(
     tol: &Tolerances,
     first: &TickRecord,
     inside: bool,
+    steering: Steering,
 ) -> Invariants {
-    let set = Invariants::default()
-        .every_tick(Scale::new(controller, tol.scale_rel))
+    let mut set = Invariants::default()
+        .every_tick(Scale::new(
+            controller,
+            steering.steer.as_ref(),
+            tol.scale_rel,
+        ))
         .every_tick(Angle::new(controller, tol.angle_rad))
         .every_tick(Centroid {
             tolerance: tol.centroid,
         });
+    if let Some(steer) = steering.steer.filter(|_| steering.closed_form) {
+        set = set.every_tick(SteeredScale::new(
+            controller,
+            &steer,
+            first.s_o,
+            tol.scale_rel,
+        ));
+    }
     if !inside {
         set
     } else if tol.formation_exact {
@@ -70,16 +94,22 @@ pub struct Scale {
 }
 
 impl Scale {
-    /// For the run's controller.
-    pub fn new(controller: &Controller, tolerance: f64) -> Self {
+    /// For the run's controller, and its steering agent if any.
+    pub fn new(controller: &Controller, steer: Option<&Steer>, tolerance: f64) -> Self {
         let p = controller.step_prediction(1.0);
-        let prediction = match controller.variant() {
-            Variant::Fixed => "s_o constant (Lemma 5.1)".to_string(),
-            Variant::Rotating => format!(
+        let prediction = match (controller.variant(), steer) {
+            (_, Some(s)) => format!(
+                "s_o moves as the law and agent {}'s steering term predict, step by step (Remark 5)",
+                s.agent_id()
+            ),
+            (Variant::Fixed, None) => "s_o constant (Lemma 5.1)".to_string(),
+            (Variant::Rotating, None) => format!(
                 "s_o grows by {:.12} per tick (the printed Controller 2, sampled; DESIGN.md)",
                 p.scale_factor
             ),
-            Variant::RotatingSampled => "s_o constant (sampled-exact Controller 2)".to_string(),
+            (Variant::RotatingSampled, None) => {
+                "s_o constant (sampled-exact Controller 2)".to_string()
+            }
         };
         Self {
             prediction,
@@ -150,6 +180,53 @@ impl Invariant<TickView<'_>> for Angle {
     fn measure(&self, v: &TickView<'_>) -> Measured {
         match relative_drift(v) {
             Ok(d) => Measured::Value(d.im.abs()),
+            Err(m) => m,
+        }
+    }
+}
+
+/// One agent steers the scale (Remark 5, `enclose_core::steer`): from the anchor on,
+/// `s_o(k) = s_fix + (s_o(0) - s_fix) (f - dt k_s)^k`, `s_fix = dt k_s s_star / (1 - f + dt
+/// k_s)`, `f` the law's own factor per tick (1 for Controller 1 and the sampled-exact
+/// Controller 2, so `s_fix = s_star`). Measured: the relative error of `s_o` against it.
+#[derive(Debug)]
+pub struct SteeredScale {
+    prediction: String,
+    tolerance: f64,
+}
+
+impl SteeredScale {
+    /// For the run's controller and steering agent, from the first tick's `s_o`.
+    pub fn new(controller: &Controller, steer: &Steer, s_0: f64, tolerance: f64) -> Self {
+        let f = controller.step_prediction(1.0).scale_factor;
+        let prediction = format!(
+            "s_o(k) = s_fix + (s_o(0) - s_fix) (f - dt k_s)^k with s_o(0) = {s_0:.6}, s_star = {}, k_s = {} 1/s, f = {f:.12}, s_fix = {:.6} (agent {} steers, Remark 5)",
+            steer.s_star(),
+            steer.gain_per_sec(),
+            steer.settles_at(f),
+            steer.agent_id(),
+        );
+        Self {
+            prediction,
+            tolerance,
+        }
+    }
+}
+
+impl Invariant<TickView<'_>> for SteeredScale {
+    fn name(&self) -> &'static str {
+        "steered-scale"
+    }
+    fn prediction(&self) -> String {
+        self.prediction.clone()
+    }
+    fn bound(&self) -> Bound {
+        Bound::AtMost(self.tolerance)
+    }
+    fn measure(&self, v: &TickView<'_>) -> Measured {
+        match predicted(v.step).map(|p| p.steered_s_o) {
+            Ok(Some(s)) => Measured::Value((v.record.s_o - s).abs() / s),
+            Ok(None) => Measured::Nothing,
             Err(m) => m,
         }
     }
