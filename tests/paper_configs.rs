@@ -269,6 +269,36 @@ fn remark5_scale_under_controller_2_and_with_unknown_scales_elsewhere() {
     }
 }
 
+/// Remark 5: Controller 1 -> 2 -> 1 -> 2 (the other way) at t = 3, 6, 8 s. From the CSV
+/// alone: s_o never moves, and alpha_o turns by each stretch's angle per tick, changing at
+/// exactly the switch ticks; the monitor checked both around every switch.
+#[test]
+fn remark5_switch_is_seamless_and_changes_the_rate_at_the_switch_tick() {
+    let (_d, report, header, rows) = run_paper_config("remark5-switch");
+    let (ds, _) = drift(&header, &rows);
+    let al = unwrap(&series(&header, &rows, "alpha_o"));
+    let phi = |dalpha: f64| 0.01 * dalpha.tan();
+    let stretches = [(0, 0.0), (300, phi(0.6)), (600, 0.0), (800, phi(-0.4))];
+    let mut worst_turn = 0.0f64;
+    for k in 0..rows.len() - 1 {
+        // The step from k to k + 1 answers the observation of tick k.
+        let turn = stretches.iter().rev().find(|(t, _)| *t <= k).unwrap().1;
+        worst_turn = worst_turn.max((al[k + 1] - al[k] - turn).abs());
+    }
+    eprintln!("remark5-switch: s_o drift {ds:e}, alpha_o turn error {worst_turn:e}");
+    assert!(ds <= 1e-12, "s_o moved by {ds:e}");
+    assert!(
+        worst_turn <= 1e-12,
+        "alpha_o turned {worst_turn:e} off the law in force"
+    );
+    for name in ["switch-scale", "switch-turn", "scale", "angle"] {
+        let inv = invariant(&report, name);
+        assert_eq!(inv["status"], "holds", "{name}");
+    }
+    // Two steps around each of the three switches.
+    assert_eq!(invariant(&report, "switch-turn")["checked"], 6);
+}
+
 /// A config added to configs/ must get a test here (and so must run and pass).
 #[test]
 fn every_config_in_configs_is_covered() {
@@ -291,7 +321,8 @@ fn every_config_in_configs_is_covered() {
             "fig2-example3",
             "fig3-circle",
             "fig3-compare",
-            "remark5-scale"
+            "remark5-scale",
+            "remark5-switch"
         ],
         "add a test for each new config"
     );

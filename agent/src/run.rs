@@ -321,9 +321,17 @@ fn brain(
     let brain = Brain {
         agent_id: k,
         pattern: config.pattern.clone(),
-        law: spec
-            .build()
-            .context("building the law given on the command line")?,
+        // Remark 5: with a schedule every agent switches laws at its own observations' ticks
+        // (an override on the command line replaces the schedule too).
+        law: match config.schedule.clone().filter(|_| spec == config.law) {
+            Some(schedule) => Box::new(enclose_core::schedule::Scheduled {
+                schedule,
+                pattern: config.pattern.clone(),
+            }),
+            None => spec
+                .build()
+                .context("building the law given on the command line")?,
+        },
         normalise: config.normalise,
         dt_secs: config.clock.dt_secs,
         // Remark 5: only the steering agent adds the term, following the law it runs.

@@ -45,6 +45,9 @@ pub struct TickView<'a> {
     pub z: Complex<f64>,
     /// The common gain ratio the agents act with at that tick.
     pub gain_ratio: f64,
+    /// The law in force for an observation of that tick (the run's, or its schedule's;
+    /// [`crate::schedule`]).
+    pub controller: Controller,
 }
 
 /// What the law predicts for one tick.
@@ -60,12 +63,12 @@ pub struct LawStep {
 /// the steering term if agent i steers (Remark 5: from the truth's `s_o` and `alpha_o`, which
 /// the steering agent, sensing distances, measures in its own frame).
 pub fn law_command(
-    controller: &Controller,
     pattern: &Pattern,
     steer: Option<&Steer>,
     i: usize,
     src: &TickView<'_>,
 ) -> Complex<f64> {
+    let controller = &src.controller;
     let (factor, offset) = controller.reference_factor();
     let w = Complex::from_polar(factor, offset);
     let reference = w * src.z / pattern.c_s() * c(pattern.offset(i));
@@ -82,20 +85,20 @@ pub fn law_command(
 
 /// The predicted change over one tick when agent i acts on `sources[i]` (and `steer`'s
 /// agent adds its term).
-pub fn law_step(
-    controller: &Controller,
-    pattern: &Pattern,
-    steer: Option<&Steer>,
-    sources: &[TickView<'_>],
-) -> LawStep {
+pub fn law_step(pattern: &Pattern, steer: Option<&Steer>, sources: &[TickView<'_>]) -> LawStep {
     let n = pattern.n_agents();
     let two_n = 2.0 * pattern.n_elements() as f64;
-    let dt = controller.dt_secs();
+    let Some(dt) = sources.first().map(|s| s.controller.dt_secs()) else {
+        return LawStep {
+            dz: Complex::new(0.0, 0.0),
+            dcentroid: Vec2::zeros(),
+        };
+    };
     let mut dz = Complex::new(0.0, 0.0);
     let mut sum_u = Vec2::zeros();
     for (i, src) in sources.iter().enumerate().take(n) {
         let ci = c(pattern.offset(i));
-        let u = law_command(controller, pattern, steer, i, src);
+        let u = law_command(pattern, steer, i, src);
         dz += u * ci.conj() * (two_n * dt);
         sum_u += Vec2::new(u.re, u.im);
     }
@@ -177,9 +180,10 @@ mod tests {
                         target: target(j),
                         z: z_of(&pattern, &history[j]),
                         gain_ratio: 1.0,
+                        controller: ctrl,
                     })
                     .collect();
-                let step = law_step(&ctrl, &pattern, steer, &sources);
+                let step = law_step(&pattern, steer, &sources);
                 let z_next = z_of(&pattern, &next);
                 let z_pred = z_of(&pattern, &now) + step.dz;
                 assert!((z_next - z_pred).norm() < 1e-10, "{law} tick {k}");

@@ -45,6 +45,7 @@ pub mod logging;
 pub mod pattern;
 pub mod pattern_fit;
 pub mod ring;
+pub mod schedule;
 pub mod sensing;
 #[cfg(feature = "process")]
 pub mod session;

@@ -21,6 +21,7 @@ use enclose_core::closed_loop::{law_command, law_step, TickView as Source};
 use enclose_core::config::Config;
 use enclose_core::control::Controller;
 use enclose_core::pattern::Pattern;
+use enclose_core::schedule::Schedule;
 use enclose_core::steer::Steer;
 use enclose_core::Vec2;
 use nalgebra::Complex;
@@ -85,6 +86,8 @@ pub struct Predictor {
     steer: Option<Steer>,
     /// `s_o` as the steering's closed form predicts it from the anchor.
     steered_s_o: f64,
+    /// The laws the team switches to, if any (Remark 5).
+    schedule: Option<Schedule>,
 }
 
 impl Predictor {
@@ -102,7 +105,15 @@ impl Predictor {
             departures: Vec::new(),
             steer: config.steer,
             steered_s_o: 0.0,
+            schedule: config.schedule.clone(),
         }
+    }
+
+    /// The law in force for an observation of `tick`: the run's, or its schedule's.
+    fn controller_at(&self, tick: u64, run: Controller) -> Controller {
+        self.schedule
+            .as_ref()
+            .map_or(run, |s| s.controller_at(tick))
     }
 
     /// How far each agent's applied command was from the law's over the last predicted step
@@ -138,7 +149,7 @@ impl Predictor {
             self.steered_s_o = s_o;
             return (Step::Anchored, gamma_minus);
         };
-        let Some(controller) = &self.controller else {
+        let Some(run_law) = self.controller else {
             return (Step::Free, gamma_minus);
         };
         if prev.disturbed {
@@ -159,6 +170,7 @@ impl Predictor {
                     // Each agent's own effective gain `K_c r_k`: exact whether or not the
                     // agents' gains are equal (the theory assumes they are).
                     gain_ratio: src.agent_scales[i],
+                    controller: self.controller_at(j, run_law),
                 })
             })
             .collect();
@@ -167,23 +179,29 @@ impl Predictor {
             return (Step::Unpredicted, gm_pred);
         };
         let steer = self.steer.as_ref();
-        let step = law_step(controller, &self.pattern, steer, &sources);
+        let step = law_step(&self.pattern, steer, &sources);
         self.departures = sources
             .iter()
             .enumerate()
             .map(|(i, src)| {
-                let u = law_command(controller, &self.pattern, steer, i, src);
+                let u = law_command(&self.pattern, steer, i, src);
                 prev.applied[i].map(|a| (a - Vec2::new(u.re, u.im)).norm())
             })
             .collect();
         self.z_drift += z - (prev.z + step.dz);
+        // The law's own step from `prev`, as if every agent answered it (lockstep).
+        let own = self
+            .controller_at(prev.tick, run_law)
+            .step_prediction(prev.gain_ratio);
         let steered_s_o = steer.map(|s| {
-            let f = controller.step_prediction(prev.gain_ratio).scale_factor;
+            let f = own.scale_factor;
             self.steered_s_o = s.next_scale(self.steered_s_o, f);
             self.steered_s_o
         });
         let prediction = Prediction {
             steered_s_o,
+            own_step: own,
+            previous_similarity: (prev.s_o, prev.alpha_o),
             z_drift: self.z_drift,
             previous_centroid: prev.centroid,
             previous_target: prev.target,

@@ -21,10 +21,12 @@ use serde::{Deserialize, Serialize};
 
 mod sensing;
 mod steer;
+mod switch;
 
 pub use sensing::Sensing;
 use sensing::{validate_sensing, RawSensing};
 use steer::{validate_steer, RawSteer};
+use switch::{validate_switches, RawSwitch};
 
 use crate::faults::{Fault, RawFault, RunShape};
 use crate::law::{Conditions, LawSpec, Precondition};
@@ -123,6 +125,8 @@ struct RawSwarm {
     normalise: Option<[usize; 2]>,
     #[serde(default)]
     steer: Option<RawSteer>,
+    #[serde(default)]
+    switch: Vec<RawSwitch>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -300,6 +304,8 @@ pub struct Config {
     pub faults: Vec<Fault>,
     /// The agent that steers the team's scale, if any (`[swarm.steer]`, Remark 5).
     pub steer: Option<crate::steer::Steer>,
+    /// The laws the team switches to and when, if any (`[[swarm.switch]]`, Remark 5).
+    pub schedule: Option<crate::schedule::Schedule>,
 }
 
 /// Whether `name` may be used as a run or swarm name (it goes into key expressions and
@@ -403,6 +409,8 @@ impl Config {
             .steer
             .map(|st| validate_steer(st, n, &law, &sensing.scales, clock.dt_secs))
             .transpose()?;
+        let schedule =
+            validate_switches(s.switch, &law, steer.is_some(), clock.dt_secs, clock.steps)?;
         let safety = raw.safety;
         let m = raw.monitor;
         validate_radii_and_tolerances(&safety, &m)?;
@@ -433,6 +441,7 @@ impl Config {
             monitor: m,
             faults,
             steer,
+            schedule,
         })
     }
 }

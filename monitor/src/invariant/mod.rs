@@ -24,6 +24,7 @@ pub mod encircle;
 pub mod liveness;
 pub mod motion;
 pub mod safety;
+pub mod switch;
 
 use enclose_core::config::Config;
 use enclose_core::contracts::report::{Closest, InvariantReport, Tolerances};
@@ -99,6 +100,11 @@ pub struct Prediction {
     /// With a steering agent (Remark 5), `s_o` as its closed form predicts it from the
     /// anchor.
     pub steered_s_o: Option<f64>,
+    /// The law's own change of `s_o` and `alpha_o` over the step, from the law in force at
+    /// the previous tick (`Controller::step_prediction`; the schedule's, if any).
+    pub own_step: enclose_core::control::StepPrediction,
+    /// `(s_o, alpha_o)` at the previous tick.
+    pub previous_similarity: (f64, f64),
 }
 
 /// One agent's own estimate of the optimal similarity (its telemetry), with the truth of
@@ -252,9 +258,16 @@ pub fn promises(config: &Config, tol: &Tolerances, first: &TickRecord) -> Promis
                 tol,
                 first,
                 inside_theory(config),
-                motion::Steering {
+                motion::Remark5 {
                     steer: config.steer,
-                    closed_form: config.clock.mode == enclose_core::config::ClockMode::Lockstep,
+                    closed_form: lockstep(config),
+                    switched: config.schedule.is_some(),
+                },
+            )
+            .then(
+                match config.schedule.as_ref().filter(|_| lockstep(config)) {
+                    Some(s) => switch::seamless(s, tol.scale_rel, tol.angle_rad),
+                    None => Invariants::default(),
                 },
             ),
             estimates: agreement::aranda(tol),
@@ -271,6 +284,10 @@ pub fn promises(config: &Config, tol: &Tolerances, first: &TickRecord) -> Promis
             estimates: agreement::aranda(tol),
         },
     }
+}
+
+fn lockstep(config: &Config) -> bool {
+    config.clock.mode == enclose_core::config::ClockMode::Lockstep
 }
 
 /// Whether every precondition of the run's law holds.

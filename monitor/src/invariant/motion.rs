@@ -13,14 +13,18 @@ use nalgebra::Complex;
 use super::{Bound, Invariant, Invariants, Measured, Prediction, RunView, Step, TickView};
 use crate::analysis::TickRecord;
 
-/// How the run is steered, for [`aranda`]: the steering agent (Remark 5), and whether its
-/// closed form for `s_o` is claimed (lockstep: every command answers its own tick).
+/// What Remark 5 adds to a run, for [`aranda`]: the steering agent, whether its closed
+/// form for `s_o` is claimed (lockstep: every command answers its own tick), and whether the
+/// team switches laws.
 #[derive(Debug, Clone, Copy, Default)]
-pub struct Steering {
+pub struct Remark5 {
     /// The steering agent, if any.
     pub steer: Option<Steer>,
     /// Claim the closed form.
     pub closed_form: bool,
+    /// The team switches laws (`[[swarm.switch]]`): the one-step checks follow the law in
+    /// force.
+    pub switched: bool,
 }
 
 /// The motion invariants of the `fixed`, `rotating` and `rotating-sampled` laws.
@@ -33,15 +37,21 @@ pub fn aranda(
     tol: &Tolerances,
     first: &TickRecord,
     inside: bool,
-    steering: Steering,
+    steering: Remark5,
 ) -> Invariants {
+    let mut scale = Scale::new(controller, steering.steer.as_ref(), tol.scale_rel);
+    let mut angle = Angle::new(controller, tol.angle_rad);
+    if steering.switched {
+        for (text, what) in [
+            (&mut scale.prediction, "s_o"),
+            (&mut angle.prediction, "alpha_o"),
+        ] {
+            *text = format!("{what} moves as the law in force ([[swarm.switch]]) predicts, step by step; in the first stretch: {text}");
+        }
+    }
     let mut set = Invariants::default()
-        .every_tick(Scale::new(
-            controller,
-            steering.steer.as_ref(),
-            tol.scale_rel,
-        ))
-        .every_tick(Angle::new(controller, tol.angle_rad))
+        .every_tick(scale)
+        .every_tick(angle)
         .every_tick(Centroid {
             tolerance: tol.centroid,
         });
@@ -70,7 +80,7 @@ pub fn aranda(
 }
 
 /// The step's prediction, or why there is none.
-fn predicted(step: &Step) -> Result<&Prediction, Measured> {
+pub(super) fn predicted(step: &Step) -> Result<&Prediction, Measured> {
     match step {
         Step::Predicted(p) => Ok(p),
         Step::Disturbed => Err(Measured::Excused),

@@ -1,0 +1,165 @@
+//! `[[swarm.switch]]`: the laws the team switches to at given times (Remark 5;
+//! [`crate::schedule`]).
+//!
+//! ```toml
+//! [[swarm.switch]]
+//! t = 3.0                    # s; must increase from one switch to the next, within the run
+//! law = "rotating-sampled"   # one of the paper's laws
+//! dalpha = 0.5               # rad, for the rotating laws
+//! ```
+
+use serde::Deserialize;
+
+use super::{invalid, ConfigError};
+use crate::control::{ControlError, Controller};
+use crate::law::LawSpec;
+use crate::schedule::{Schedule, Switch};
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawSwitch {
+    t: f64,
+    law: String,
+    #[serde(default)]
+    dalpha: Option<f64>,
+}
+
+/// Validate the switches of a run under `law`, `steps` ticks of `dt_secs`; none gives no
+/// schedule.
+pub(super) fn validate_switches(
+    raw: Vec<RawSwitch>,
+    law: &LawSpec,
+    steering: bool,
+    dt_secs: f64,
+    steps: u64,
+) -> Result<Option<Schedule>, ConfigError> {
+    if raw.is_empty() {
+        return Ok(None);
+    }
+    let Some(base) = law.controller() else {
+        return Err(invalid(
+            "swarm.switch",
+            format!(
+                "switches between Aranda et al.'s laws, not from `{}`",
+                law.name()
+            ),
+        ));
+    };
+    if steering {
+        return Err(invalid(
+            "swarm.switch",
+            "cannot be combined with `[swarm.steer]` (the monitor predicts either, not both)",
+        ));
+    }
+    let mut switches: Vec<Switch> = Vec::with_capacity(raw.len());
+    for (i, s) in raw.into_iter().enumerate() {
+        let key = |k: &str| format!("swarm.switch[{i}].{k}");
+        let run_secs = steps as f64 * dt_secs;
+        let tick = (s.t / dt_secs).round();
+        if !(s.t.is_finite() && tick >= 1.0 && tick <= steps as f64) {
+            return Err(invalid(
+                &key("t"),
+                format!(
+                    "{} s is outside the run: use a time in (0, {run_secs}] s",
+                    s.t
+                ),
+            ));
+        }
+        let tick = tick as u64;
+        if let Some(prev) = switches.last().filter(|p| p.tick >= tick) {
+            return Err(invalid(
+                &key("t"),
+                format!(
+                    "{} s (tick {tick}) must come after the previous switch (tick {}): times must increase",
+                    s.t, prev.tick
+                ),
+            ));
+        }
+        let variant = Schedule::variant(&s.law).ok_or_else(|| {
+            invalid(
+                &key("law"),
+                format!(
+                    "unknown law `{}`: use `fixed`, `rotating` or `rotating-sampled`",
+                    s.law
+                ),
+            )
+        })?;
+        let controller = Controller::new(
+            variant,
+            base.gain_per_sec(),
+            s.dalpha.unwrap_or(0.0),
+            dt_secs,
+        )
+        .map_err(|e| match e {
+            ControlError::Dalpha(_) => invalid(&key("dalpha"), e.to_string()),
+            other => invalid("swarm.gain", other.to_string()),
+        })?;
+        switches.push(Switch { tick, controller });
+    }
+    Ok(Some(Schedule::new(base, switches)))
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::config::tests::key_of;
+    use crate::config::Config;
+    use crate::control::Variant;
+
+    const BASE: &str = r#"
+name = "switch"
+[swarm]
+law = "fixed"
+gain = 1.0
+pattern = [[0.0, 0.0], [1.0, 0.0], [0.5, 1.0]]
+initial = [[0.1, 0.2], [1.3, -0.1], [0.4, 1.5]]
+[[swarm.switch]]
+t = 2.0
+law = "rotating-sampled"
+dalpha = 0.5
+[[swarm.switch]]
+t = 6.0
+law = "fixed"
+[target]
+motion = "static"
+start = [0.5, 0.3]
+"#;
+
+    #[test]
+    fn a_schedule_parses_into_ticks() {
+        let c = Config::from_toml_str(BASE).unwrap();
+        let s = c.schedule.unwrap();
+        let at = |k| s.controller_at(k).variant();
+        assert_eq!(
+            [at(199), at(200), at(599), at(600)],
+            [
+                Variant::Fixed,
+                Variant::RotatingSampled,
+                Variant::RotatingSampled,
+                Variant::Fixed
+            ]
+        );
+        assert!(Config::from_toml_str(&BASE.replace("t = 2.0", "")).is_err());
+    }
+
+    #[test]
+    fn bad_schedules_name_the_key() {
+        for (from, to, key) in [
+            ("t = 6.0", "t = 2.0", "swarm.switch[1].t"),
+            ("t = 6.0", "t = 1.0", "swarm.switch[1].t"),
+            ("t = 2.0", "t = 0.0", "swarm.switch[0].t"),
+            ("t = 6.0", "t = 10.5", "swarm.switch[1].t"),
+            ("t = 2.0", "t = nan", "swarm.switch[0].t"),
+            (
+                "law = \"rotating-sampled\"",
+                "law = \"spinning\"",
+                "swarm.switch[0].law",
+            ),
+            ("dalpha = 0.5", "dalpha = 2.0", "swarm.switch[0].dalpha"),
+            ("dalpha = 0.5", "", "swarm.switch[0].dalpha"),
+        ] {
+            assert_eq!(key_of(&BASE.replacen(from, to, 1)), key, "{to}");
+        }
+        let steered = format!("{BASE}[swarm.steer]\nagent = 0\ns_star = 1.0\ngain = 1.0\n");
+        assert_eq!(key_of(&steered), "swarm.switch");
+    }
+}

@@ -1,0 +1,100 @@
+//! What switching between Controller 1 and 2 promises (Remark 5, `[[swarm.switch]]`,
+//! `enclose_core::schedule`): the switch is seamless. At a switch at tick `k` the step from
+//! `k - 1` to `k` is still the old law's and the step from `k` to `k + 1` already the new
+//! law's: `s_o` moves by each law's own factor (1 for `fixed` and `rotating-sampled`, so it
+//! is constant across the switch) and `alpha_o`'s rate changes at exactly that tick. Both are
+//! measured on those two steps only, in lockstep (in realtime a command answers an older
+//! tick, and the one-step `scale` and `angle` checks, which follow each agent's law in force,
+//! hold instead).
+
+use enclose_core::schedule::Schedule;
+use enclose_core::wrap_angle;
+
+use super::{Bound, Invariant, Invariants, Measured, Prediction, TickView};
+use crate::invariant::motion::predicted;
+
+/// The two checks of a schedule's switches.
+pub fn seamless(schedule: &Schedule, scale_rel: f64, angle_rad: f64) -> Invariants {
+    let ticks: Vec<u64> = schedule.switches().iter().map(|s| s.tick).collect();
+    Invariants::default()
+        .every_tick(SwitchScale {
+            ticks: ticks.clone(),
+            tolerance: scale_rel,
+        })
+        .every_tick(SwitchTurn {
+            ticks,
+            tolerance: angle_rad,
+        })
+}
+
+/// The step into `v`'s tick, if it is one of the two steps around a switch.
+fn around_a_switch<'a>(ticks: &[u64], v: &'a TickView<'_>) -> Result<&'a Prediction, Measured> {
+    if !ticks.iter().any(|&k| v.tick == k || v.tick == k + 1) {
+        return Err(Measured::Nothing);
+    }
+    predicted(v.step)
+}
+
+/// `s_o` across each switch: `s_o(k+1) / s_o(k)` is the factor of the law in force at `k`
+/// (1 for `fixed` and `rotating-sampled`). Measured: its error, on the two steps around
+/// each switch.
+#[derive(Debug)]
+pub struct SwitchScale {
+    ticks: Vec<u64>,
+    tolerance: f64,
+}
+
+impl Invariant<TickView<'_>> for SwitchScale {
+    fn name(&self) -> &'static str {
+        "switch-scale"
+    }
+    fn prediction(&self) -> String {
+        format!(
+            "s_o does not jump at the switches (ticks {:?}): each step moves it by the law in force's own factor, 1 for fixed and rotating-sampled (Remark 5)",
+            self.ticks
+        )
+    }
+    fn bound(&self) -> Bound {
+        Bound::AtMost(self.tolerance)
+    }
+    fn measure(&self, v: &TickView<'_>) -> Measured {
+        match around_a_switch(&self.ticks, v) {
+            Ok(p) => Measured::Value(
+                (v.record.s_o / p.previous_similarity.0 - p.own_step.scale_factor).abs(),
+            ),
+            Err(m) => m,
+        }
+    }
+}
+
+/// `alpha_o`'s rate changes at exactly each switch tick: the step into the switch tick
+/// turns by the old law's angle, the step out of it by the new law's. Measured: the turn's
+/// error on those two steps.
+#[derive(Debug)]
+pub struct SwitchTurn {
+    ticks: Vec<u64>,
+    tolerance: f64,
+}
+
+impl Invariant<TickView<'_>> for SwitchTurn {
+    fn name(&self) -> &'static str {
+        "switch-turn"
+    }
+    fn prediction(&self) -> String {
+        format!(
+            "alpha_o's rate changes at exactly the switch ticks {:?}: the old law's turn into each, the new law's out of it (Remark 5)",
+            self.ticks
+        )
+    }
+    fn bound(&self) -> Bound {
+        Bound::AtMost(self.tolerance)
+    }
+    fn measure(&self, v: &TickView<'_>) -> Measured {
+        match around_a_switch(&self.ticks, v) {
+            Ok(p) => Measured::Value(
+                wrap_angle(v.record.alpha_o - p.previous_similarity.1 - p.own_step.turn_rad).abs(),
+            ),
+            Err(m) => m,
+        }
+    }
+}
