@@ -299,6 +299,64 @@ fn remark5_switch_is_seamless_and_changes_the_rate_at_the_switch_tick() {
     assert_eq!(invariant(&report, "switch-turn")["checked"], 6);
 }
 
+/// Remark 5 on measurements: every agent runs Controller 2 while its own estimate of the
+/// target's speed is below 0.15. Noise-free, all switch on the same ticks (read back from
+/// the CSV: the turn starts and stops together, s_o never moves); with noise the estimates
+/// split the agents near the threshold, and the monitor says when and what it cost.
+#[test]
+fn remark5_rule_switches_together_noise_free_and_splits_with_noise() {
+    let (_d, quiet, header, rows) = run_paper_config("remark5-rule");
+    let (ds, _) = drift(&header, &rows);
+    let al = unwrap(&series(&header, &rows, "alpha_o"));
+    let phi = 0.01 * 0.6f64.tan();
+    let turning: Vec<bool> = al
+        .windows(2)
+        .map(|w| (w[1] - w[0] - phi).abs() < 1e-12)
+        .collect();
+    let still = al
+        .windows(2)
+        .filter(|w| (w[1] - w[0]).abs() < 1e-12)
+        .count();
+    assert_eq!(
+        turning.iter().filter(|t| **t).count() + still,
+        rows.len() - 1
+    );
+    let switches = turning.windows(2).filter(|w| w[0] != w[1]).count();
+    eprintln!("remark5-rule: {switches} switches, s_o drift {ds:e}");
+    assert!(
+        switches >= 2 && ds <= 1e-12,
+        "{switches} switches, s_o {ds:e}"
+    );
+    for name in ["rule-unanimous", "rule-scale", "scale", "angle"] {
+        assert_eq!(invariant(&quiet, name)["status"], "holds", "{name}");
+    }
+
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(repo().join("configs/remark5-rule.toml")).unwrap();
+    let noisy = write_config(
+        dir.path(),
+        "noisy.toml",
+        &text.replace("seed = 11", "seed = 11\nnoise_std = 0.0001"),
+    );
+    let out = dir.path().join("noisy");
+    let o = run_config(&noisy, &out, "remark5-rule-noisy");
+    assert_ne!(o.status.code(), Some(0), "a split fails the run");
+    let noisy = report(&out);
+    let split = invariant(&noisy, "rule-unanimous");
+    eprintln!(
+        "remark5-rule noisy: split on {} ticks, first {:?}; rule-scale worst {}, formation {}",
+        split["violations"],
+        split["violation_intervals"][0],
+        invariant(&noisy, "rule-scale")["measured"],
+        invariant(&noisy, "formation")["measured"]
+    );
+    assert_eq!(split["status"], "violated");
+    // The monitor still predicts every step from the law each agent ran.
+    for name in ["scale", "angle", "centroid"] {
+        assert_eq!(invariant(&noisy, name)["status"], "holds", "{name}");
+    }
+}
+
 /// A config added to configs/ must get a test here (and so must run and pass).
 #[test]
 fn every_config_in_configs_is_covered() {
@@ -321,6 +379,7 @@ fn every_config_in_configs_is_covered() {
             "fig2-example3",
             "fig3-circle",
             "fig3-compare",
+            "remark5-rule",
             "remark5-scale",
             "remark5-switch"
         ],

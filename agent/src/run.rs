@@ -321,16 +321,24 @@ fn brain(
     let brain = Brain {
         agent_id: k,
         pattern: config.pattern.clone(),
-        // Remark 5: with a schedule every agent switches laws at its own observations' ticks
-        // (an override on the command line replaces the schedule too).
+        // Remark 5: with a schedule every agent switches laws at its own observations' ticks,
+        // with a rule on its own estimate of the target's speed (an override on the command
+        // line replaces either).
         law: match config.schedule.clone().filter(|_| spec == config.law) {
             Some(schedule) => Box::new(enclose_core::schedule::Scheduled {
                 schedule,
                 pattern: config.pattern.clone(),
             }),
-            None => spec
-                .build()
-                .context("building the law given on the command line")?,
+            None => match config.rule.filter(|_| spec == config.law) {
+                Some(rule) => Box::new(enclose_core::schedule::Ruled {
+                    rule,
+                    pattern: config.pattern.clone(),
+                    estimate: Default::default(),
+                }),
+                None => spec
+                    .build()
+                    .context("building the law given on the command line")?,
+            },
         },
         normalise: config.normalise,
         dt_secs: config.clock.dt_secs,

@@ -8,9 +8,15 @@
 //! uses the same function for its predictions. The switch at tick `k` changes the step from
 //! `k` to `k + 1`: `alpha_o`'s rate changes there, and `s_o` stays what it was (for
 //! `fixed` and `rotating-sampled`; the printed Controller 2 makes it grow as it always does).
+//!
+//! A [`Rule`] switches on what each agent measures instead (`[swarm.rule]`): the rule's law
+//! while the target's estimated speed ([`crate::law::TargetEstimate`], in the agent's own
+//! units) is below a threshold, the run's law otherwise and at the first tick. Noise-free
+//! and metric, every agent estimates the same speed and all switch on the same tick; with
+//! noise (or unknown scales, which change the units of the threshold) they may not.
 
 use crate::control::{Controller, Variant};
-use crate::law::{LawError, Promise, Sight};
+use crate::law::{LawError, Promise, Sight, TargetEstimate};
 use crate::pattern::Pattern;
 use crate::Vec2;
 
@@ -86,6 +92,56 @@ impl crate::law::Law for Scheduled {
     }
 }
 
+/// Switch on each agent's own measurements: `below` while the target's estimated speed is
+/// below `speed`, the run's law otherwise.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rule {
+    /// The run's law.
+    pub base: Controller,
+    /// The law while the target is slow.
+    pub below: Controller,
+    /// The threshold, length units per s (the agent's own units).
+    pub speed: f64,
+}
+
+impl Rule {
+    /// The law for an estimated target speed (none at the first tick: the run's law).
+    pub fn controller_for(&self, target_speed: Option<f64>) -> Controller {
+        match target_speed {
+            Some(v) if v < self.speed => self.below,
+            _ => self.base,
+        }
+    }
+}
+
+/// The agent's law under a [`Rule`]: it estimates the target's speed from its own
+/// observations and commands, and runs the law the rule gives.
+#[derive(Debug, Clone)]
+pub struct Ruled {
+    /// The rule.
+    pub rule: Rule,
+    /// The prescribed pattern.
+    pub pattern: Pattern,
+    /// What it saw and did last tick.
+    pub estimate: TargetEstimate,
+}
+
+impl crate::law::Law for Ruled {
+    fn command(&mut self, sight: &Sight<'_>) -> Result<Vec2, LawError> {
+        let fit = sight.fit.as_ref().map_err(|e| LawError::Fit(e.clone()))?;
+        let speed = self.estimate.velocity(sight).map(|v| v.norm());
+        let controller = self.rule.controller_for(speed);
+        let u = controller.command(&self.pattern, sight.agent_id, fit, sight.target);
+        self.estimate.answered(sight, u);
+        Ok(u)
+    }
+
+    /// The run's law; the monitor reads the rule from the config.
+    fn promise(&self) -> Promise {
+        Promise::Similarity(self.rule.base)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -117,6 +173,14 @@ mod tests {
         assert_eq!(s.controllers().count(), 3);
         assert_eq!(Schedule::variant("rotating"), Some(Variant::Rotating));
         assert_eq!(Schedule::variant("encircle"), None);
+        let rule = Rule {
+            base: fixed,
+            below: rot,
+            speed: 0.2,
+        };
+        assert_eq!(rule.controller_for(None), fixed);
+        assert_eq!(rule.controller_for(Some(0.1)), rot);
+        assert_eq!(rule.controller_for(Some(0.3)), fixed);
     }
 
     /// The scheduled law is the controller in force, bit for bit.

@@ -21,12 +21,12 @@ use enclose_core::closed_loop::{law_command, law_step, TickView as Source};
 use enclose_core::config::Config;
 use enclose_core::control::Controller;
 use enclose_core::pattern::Pattern;
-use enclose_core::schedule::Schedule;
+use enclose_core::schedule::{Rule, Schedule};
 use enclose_core::steer::Steer;
 use enclose_core::Vec2;
 use nalgebra::Complex;
 
-use crate::invariant::{Prediction, Step};
+use crate::invariant::{Prediction, RuledStep, Step};
 
 /// How many past ticks are kept for commands that answer old observations and for
 /// telemetry that arrives late.
@@ -88,6 +88,8 @@ pub struct Predictor {
     steered_s_o: f64,
     /// The laws the team switches to, if any (Remark 5).
     schedule: Option<Schedule>,
+    /// The rule the agents switch by, if any (Remark 5).
+    rule: Option<Rule>,
 }
 
 impl Predictor {
@@ -106,6 +108,7 @@ impl Predictor {
             steer: config.steer,
             steered_s_o: 0.0,
             schedule: config.schedule.clone(),
+            rule: config.rule,
         }
     }
 
@@ -174,10 +177,18 @@ impl Predictor {
                 })
             })
             .collect();
-        let Some(sources) = sources else {
+        let Some(mut sources) = sources else {
             self.steered_s_o = s_o;
             return (Step::Unpredicted, gm_pred);
         };
+        let ruled = self.rule.map(|rule| {
+            let speed = |tick: u64| {
+                let (now, before) = (self.find(tick)?, self.find(tick.checked_sub(1)?)?);
+                Some((now.target - before.target).norm() / (now.t - before.t))
+            };
+            let truth = rule.controller_for(speed(prev.tick));
+            ruled_laws(&rule, &self.pattern, &mut sources, &prev.applied, truth)
+        });
         let steer = self.steer.as_ref();
         let step = law_step(&self.pattern, steer, &sources);
         self.departures = sources
@@ -190,8 +201,8 @@ impl Predictor {
             .collect();
         self.z_drift += z - (prev.z + step.dz);
         // The law's own step from `prev`, as if every agent answered it (lockstep).
-        let own = self
-            .controller_at(prev.tick, run_law)
+        let own = ruled
+            .map_or(self.controller_at(prev.tick, run_law), |r| r.majority)
             .step_prediction(prev.gain_ratio);
         let steered_s_o = steer.map(|s| {
             let f = own.scale_factor;
@@ -201,6 +212,7 @@ impl Predictor {
         let prediction = Prediction {
             steered_s_o,
             own_step: own,
+            ruled,
             previous_similarity: (prev.s_o, prev.alpha_o),
             z_drift: self.z_drift,
             previous_centroid: prev.centroid,
@@ -217,5 +229,50 @@ impl Predictor {
             self.history.pop_front();
         }
         self.history.push_back(past);
+    }
+}
+
+/// Under a rule (Remark 5), set each source's law to the one its agent ran: of the run's law
+/// and the rule's, the one whose command is nearer the velocity applied (for a command not
+/// applied, `truth`, the rule's decision on the truth). Returns how the agents chose.
+fn ruled_laws(
+    rule: &Rule,
+    pattern: &Pattern,
+    sources: &mut [Source<'_>],
+    applied: &[Option<Vec2>],
+    truth: Controller,
+) -> RuledStep {
+    let mut below = 0;
+    for (i, src) in sources.iter_mut().enumerate() {
+        src.controller = match applied.get(i).copied().flatten() {
+            Some(a) => {
+                let off = |c: Controller| {
+                    let u = law_command(
+                        pattern,
+                        None,
+                        i,
+                        &Source {
+                            controller: c,
+                            ..*src
+                        },
+                    );
+                    (a - Vec2::new(u.re, u.im)).norm()
+                };
+                if off(rule.below) < off(rule.base) {
+                    rule.below
+                } else {
+                    rule.base
+                }
+            }
+            None => truth,
+        };
+        below += usize::from(src.controller == rule.below);
+    }
+    let n = sources.len();
+    RuledStep {
+        below,
+        agents: n,
+        majority: if 2 * below > n { rule.below } else { rule.base },
+        truth_below: truth == rule.below,
     }
 }

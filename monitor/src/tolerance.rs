@@ -88,6 +88,7 @@ pub fn for_run(config: &Config, s_o: f64, gain_ratio: f64) -> Tolerances {
             && sigma_w == 0.0
             && config.steer.is_none()
             && config.schedule.is_none()
+            && config.rule.is_none()
             && controller.is_some_and(|c| c.variant() == enclose_core::control::Variant::Fixed),
         agreement_rel: base + estimate,
         agreement_rad: base + estimate,

@@ -26,7 +26,7 @@ mod switch;
 pub use sensing::Sensing;
 use sensing::{validate_sensing, RawSensing};
 use steer::{validate_steer, RawSteer};
-use switch::{validate_switches, RawSwitch};
+use switch::{validate_rule, validate_switches, RawRule, RawSwitch};
 
 use crate::faults::{Fault, RawFault, RunShape};
 use crate::law::{Conditions, LawSpec, Precondition};
@@ -127,6 +127,8 @@ struct RawSwarm {
     steer: Option<RawSteer>,
     #[serde(default)]
     switch: Vec<RawSwitch>,
+    #[serde(default)]
+    rule: Option<RawRule>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -306,6 +308,8 @@ pub struct Config {
     pub steer: Option<crate::steer::Steer>,
     /// The laws the team switches to and when, if any (`[[swarm.switch]]`, Remark 5).
     pub schedule: Option<crate::schedule::Schedule>,
+    /// The law the agents switch to on their own measurements, if any (`[swarm.rule]`).
+    pub rule: Option<crate::schedule::Rule>,
 }
 
 /// Whether `name` may be used as a run or swarm name (it goes into key expressions and
@@ -411,6 +415,10 @@ impl Config {
             .transpose()?;
         let schedule =
             validate_switches(s.switch, &law, steer.is_some(), clock.dt_secs, clock.steps)?;
+        let rule = s
+            .rule
+            .map(|r| validate_rule(r, &law, steer.is_some(), schedule.is_some(), clock.dt_secs))
+            .transpose()?;
         let safety = raw.safety;
         let m = raw.monitor;
         validate_radii_and_tolerances(&safety, &m)?;
@@ -442,6 +450,7 @@ impl Config {
             faults,
             steer,
             schedule,
+            rule,
         })
     }
 }

@@ -6,6 +6,11 @@
 //! t = 3.0                    # s; must increase from one switch to the next, within the run
 //! law = "rotating-sampled"   # one of the paper's laws
 //! dalpha = 0.5               # rad, for the rotating laws
+//!
+//! [swarm.rule]               # or: switch on each agent's own measurements
+//! target_speed_below = 0.2   # the agent's own length units per s, > 0
+//! law = "rotating-sampled"   # the law while the target is slower
+//! dalpha = 0.5
 //! ```
 
 use serde::Deserialize;
@@ -13,7 +18,7 @@ use serde::Deserialize;
 use super::{invalid, ConfigError};
 use crate::control::{ControlError, Controller};
 use crate::law::LawSpec;
-use crate::schedule::{Schedule, Switch};
+use crate::schedule::{Rule, Schedule, Switch};
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -22,6 +27,84 @@ pub(super) struct RawSwitch {
     law: String,
     #[serde(default)]
     dalpha: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawRule {
+    target_speed_below: f64,
+    law: String,
+    #[serde(default)]
+    dalpha: Option<f64>,
+}
+
+/// The paper's law named `name` with `dalpha`, the gain of `base`; errors name `prefix.law`
+/// and `prefix.dalpha`.
+fn paper_law(
+    prefix: &str,
+    name: &str,
+    dalpha: Option<f64>,
+    base: &Controller,
+    dt_secs: f64,
+) -> Result<Controller, ConfigError> {
+    let variant = Schedule::variant(name).ok_or_else(|| {
+        invalid(
+            &format!("{prefix}.law"),
+            format!("unknown law `{name}`: use `fixed`, `rotating` or `rotating-sampled`"),
+        )
+    })?;
+    Controller::new(variant, base.gain_per_sec(), dalpha.unwrap_or(0.0), dt_secs).map_err(|e| {
+        match e {
+            ControlError::Dalpha(_) => invalid(&format!("{prefix}.dalpha"), e.to_string()),
+            other => invalid("swarm.gain", other.to_string()),
+        }
+    })
+}
+
+/// The run's law, for a switch or a rule keyed `key`: one of the paper's, unsteered.
+fn base_law(key: &str, law: &LawSpec, steering: bool) -> Result<Controller, ConfigError> {
+    let Some(base) = law.controller() else {
+        return Err(invalid(
+            key,
+            format!(
+                "switches between Aranda et al.'s laws, not from `{}`",
+                law.name()
+            ),
+        ));
+    };
+    if steering {
+        return Err(invalid(
+            key,
+            "cannot be combined with `[swarm.steer]` (the monitor predicts either, not both)",
+        ));
+    }
+    Ok(base)
+}
+
+/// Validate `[swarm.rule]`; it cannot be combined with a schedule.
+pub(super) fn validate_rule(
+    raw: RawRule,
+    law: &LawSpec,
+    steering: bool,
+    scheduled: bool,
+    dt_secs: f64,
+) -> Result<Rule, ConfigError> {
+    let base = base_law("swarm.rule", law, steering)?;
+    if scheduled {
+        return Err(invalid(
+            "swarm.rule",
+            "cannot be combined with `[[swarm.switch]]`: switch by time or by the rule",
+        ));
+    }
+    let speed = raw.target_speed_below;
+    if !(speed.is_finite() && speed > 0.0) {
+        return Err(invalid(
+            "swarm.rule.target_speed_below",
+            format!("must be a finite number > 0 (length units per s), got {speed}"),
+        ));
+    }
+    let below = paper_law("swarm.rule", &raw.law, raw.dalpha, &base, dt_secs)?;
+    Ok(Rule { base, below, speed })
 }
 
 /// Validate the switches of a run under `law`, `steps` ticks of `dt_secs`; none gives no
@@ -36,21 +119,7 @@ pub(super) fn validate_switches(
     if raw.is_empty() {
         return Ok(None);
     }
-    let Some(base) = law.controller() else {
-        return Err(invalid(
-            "swarm.switch",
-            format!(
-                "switches between Aranda et al.'s laws, not from `{}`",
-                law.name()
-            ),
-        ));
-    };
-    if steering {
-        return Err(invalid(
-            "swarm.switch",
-            "cannot be combined with `[swarm.steer]` (the monitor predicts either, not both)",
-        ));
-    }
+    let base = base_law("swarm.switch", law, steering)?;
     let mut switches: Vec<Switch> = Vec::with_capacity(raw.len());
     for (i, s) in raw.into_iter().enumerate() {
         let key = |k: &str| format!("swarm.switch[{i}].{k}");
@@ -75,25 +144,13 @@ pub(super) fn validate_switches(
                 ),
             ));
         }
-        let variant = Schedule::variant(&s.law).ok_or_else(|| {
-            invalid(
-                &key("law"),
-                format!(
-                    "unknown law `{}`: use `fixed`, `rotating` or `rotating-sampled`",
-                    s.law
-                ),
-            )
-        })?;
-        let controller = Controller::new(
-            variant,
-            base.gain_per_sec(),
-            s.dalpha.unwrap_or(0.0),
+        let controller = paper_law(
+            &format!("swarm.switch[{i}]"),
+            &s.law,
+            s.dalpha,
+            &base,
             dt_secs,
-        )
-        .map_err(|e| match e {
-            ControlError::Dalpha(_) => invalid(&key("dalpha"), e.to_string()),
-            other => invalid("swarm.gain", other.to_string()),
-        })?;
+        )?;
         switches.push(Switch { tick, controller });
     }
     Ok(Some(Schedule::new(base, switches)))
@@ -161,5 +218,35 @@ start = [0.5, 0.3]
         }
         let steered = format!("{BASE}[swarm.steer]\nagent = 0\ns_star = 1.0\ngain = 1.0\n");
         assert_eq!(key_of(&steered), "swarm.switch");
+    }
+
+    #[test]
+    fn a_rule_parses_and_bad_rules_name_the_key() {
+        let start = BASE.find("[[swarm.switch]]").unwrap();
+        let end = BASE.find("[target]").unwrap();
+        let rule =
+            "[swarm.rule]\ntarget_speed_below = 0.2\nlaw = \"rotating-sampled\"\ndalpha = 0.5\n";
+        let text = format!("{}{rule}{}", &BASE[..start], &BASE[end..]);
+        let r = Config::from_toml_str(&text).unwrap().rule.unwrap();
+        assert_eq!(r.speed, 0.2);
+        assert_eq!(r.below.variant(), Variant::RotatingSampled);
+        for (from, to, key) in [
+            (
+                "below = 0.2",
+                "below = 0.0",
+                "swarm.rule.target_speed_below",
+            ),
+            (
+                "below = 0.2",
+                "below = inf",
+                "swarm.rule.target_speed_below",
+            ),
+            ("\"rotating-sampled\"", "\"spin\"", "swarm.rule.law"),
+            ("dalpha = 0.5", "dalpha = 1.6", "swarm.rule.dalpha"),
+        ] {
+            assert_eq!(key_of(&text.replacen(from, to, 1)), key, "{to}");
+        }
+        let both = format!("{}{rule}{}", &BASE[..end], &BASE[end..]);
+        assert_eq!(key_of(&both), "swarm.rule");
     }
 }

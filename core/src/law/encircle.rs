@@ -40,7 +40,7 @@ use std::f64::consts::TAU;
 
 use super::{
     Conditions, Law, LawConfigError, LawError, LawSetup, Params, Precondition, Promise,
-    Registration, Sight,
+    Registration, Sight, TargetEstimate,
 };
 use crate::sensing::ScaleSpec;
 use crate::{perp, Vec2};
@@ -110,7 +110,7 @@ fn build(setup: &LawSetup<'_>) -> Result<Box<dyn Law>, LawConfigError> {
             k_phase,
             feedforward,
         },
-        last: None,
+        estimate: TargetEstimate::default(),
     }))
 }
 
@@ -118,19 +118,16 @@ fn build(setup: &LawSetup<'_>) -> Result<Box<dyn Law>, LawConfigError> {
 #[derive(Debug, Clone)]
 pub struct EncircleLaw {
     params: Encircle,
-    /// `(tick, target relative to the agent, the command sent)` of the last answered tick.
-    last: Option<(u64, Vec2, Vec2)>,
+    /// What it saw and did last tick, for the target's velocity.
+    estimate: TargetEstimate,
 }
 
 impl EncircleLaw {
     /// The target's velocity in the agent's frame, from the last tick's observation and
     /// command (zero without one).
     fn target_velocity(&self, sight: &Sight<'_>) -> Vec2 {
-        match self.last {
-            Some((tick, target, u)) if sight.tick > tick && self.params.feedforward => {
-                let ticks = (sight.tick - tick) as f64;
-                (sight.target - target) / (ticks * sight.dt_secs) + u
-            }
+        match self.estimate.velocity(sight) {
+            Some(v) if self.params.feedforward => v,
             _ => Vec2::zeros(),
         }
     }
@@ -164,7 +161,7 @@ impl Law for EncircleLaw {
         let u = self.target_velocity(sight)
             + e_r * (k_radius * (radius - rho))
             + e_t * (rho * phase_rate);
-        self.last = Some((sight.tick, sight.target, u));
+        self.estimate.answered(sight, u);
         Ok(u)
     }
 

@@ -46,6 +46,33 @@ pub struct Sight<'a> {
     pub fit: &'a Result<PatternFit, FitError>,
 }
 
+/// The target's velocity in an agent's own frame, from two successive observations and the
+/// agent's own command between them: `v_t^ = (d_k - d_k-1) / (m dt) + u_k-1`, `d` the target
+/// relative to the agent, `m` the ticks between (exact when the command was applied).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct TargetEstimate {
+    /// `(tick, target relative to the agent, the command sent)` of the last answered tick.
+    last: Option<(u64, Vec2, Vec2)>,
+}
+
+impl TargetEstimate {
+    /// The estimate at `sight`, if an earlier tick was answered.
+    pub fn velocity(&self, sight: &Sight<'_>) -> Option<Vec2> {
+        match self.last {
+            Some((tick, target, u)) if sight.tick > tick => {
+                let ticks = (sight.tick - tick) as f64;
+                Some((sight.target - target) / (ticks * sight.dt_secs) + u)
+            }
+            _ => None,
+        }
+    }
+
+    /// Remember this tick's observation and the command sent for it.
+    pub fn answered(&mut self, sight: &Sight<'_>, command: Vec2) {
+        self.last = Some((sight.tick, sight.target, command));
+    }
+}
+
 /// Why a law gives no command this tick.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LawError {

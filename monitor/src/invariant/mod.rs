@@ -105,6 +105,22 @@ pub struct Prediction {
     pub own_step: enclose_core::control::StepPrediction,
     /// `(s_o, alpha_o)` at the previous tick.
     pub previous_similarity: (f64, f64),
+    /// Under a rule (`[swarm.rule]`), which law the agents ran over the step.
+    pub ruled: Option<RuledStep>,
+}
+
+/// How the agents chose under a rule over one step (Remark 5), as their applied commands
+/// show.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RuledStep {
+    /// Agents that ran the rule's law.
+    pub below: usize,
+    /// Agents.
+    pub agents: usize,
+    /// The law most of them ran.
+    pub majority: enclose_core::control::Controller,
+    /// The rule's decision on the truth (the target's true speed).
+    pub truth_below: bool,
 }
 
 /// One agent's own estimate of the optimal similarity (its telemetry), with the truth of
@@ -261,7 +277,7 @@ pub fn promises(config: &Config, tol: &Tolerances, first: &TickRecord) -> Promis
                 motion::Remark5 {
                     steer: config.steer,
                     closed_form: lockstep(config),
-                    switched: config.schedule.is_some(),
+                    switched: config.schedule.is_some() || config.rule.is_some(),
                 },
             )
             .then(
@@ -269,7 +285,11 @@ pub fn promises(config: &Config, tol: &Tolerances, first: &TickRecord) -> Promis
                     Some(s) => switch::seamless(s, tol.scale_rel, tol.angle_rad),
                     None => Invariants::default(),
                 },
-            ),
+            )
+            .then(match config.rule.filter(|_| lockstep(config)) {
+                Some(_) => switch::ruled(tol.scale_rel),
+                None => Invariants::default(),
+            }),
             estimates: agreement::aranda(tol),
         },
         // Franchi et al.: radius, gaps, angular speed; the harness's fits as for every law.

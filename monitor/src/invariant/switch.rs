@@ -6,11 +6,17 @@
 //! measured on those two steps only, in lockstep (in realtime a command answers an older
 //! tick, and the one-step `scale` and `angle` checks, which follow each agent's law in force,
 //! hold instead).
+//!
+//! Under a rule (`[swarm.rule]`) each agent decides on its own measurements; which law it
+//! ran is read from its applied command. The theory's seamless switch needs all agents to
+//! switch on the same tick: `rule-unanimous` counts the agents off the majority at each
+//! step (its violation intervals are the ticks they split), and `rule-scale` measures what
+//! a split costs: `s_o`'s change over the step against the majority law's own factor.
 
 use enclose_core::schedule::Schedule;
 use enclose_core::wrap_angle;
 
-use super::{Bound, Invariant, Invariants, Measured, Prediction, TickView};
+use super::{Bound, Invariant, Invariants, Measured, Prediction, RuledStep, TickView};
 use crate::invariant::motion::predicted;
 
 /// The two checks of a schedule's switches.
@@ -33,6 +39,11 @@ fn around_a_switch<'a>(ticks: &[u64], v: &'a TickView<'_>) -> Result<&'a Predict
         return Err(Measured::Nothing);
     }
     predicted(v.step)
+}
+
+/// `s_o(k) / s_o(k-1)` against the own factor of the law the step ran.
+fn own_scale_error(v: &TickView<'_>, p: &Prediction) -> f64 {
+    (v.record.s_o / p.previous_similarity.0 - p.own_step.scale_factor).abs()
 }
 
 /// `s_o` across each switch: `s_o(k+1) / s_o(k)` is the factor of the law in force at `k`
@@ -59,9 +70,7 @@ impl Invariant<TickView<'_>> for SwitchScale {
     }
     fn measure(&self, v: &TickView<'_>) -> Measured {
         match around_a_switch(&self.ticks, v) {
-            Ok(p) => Measured::Value(
-                (v.record.s_o / p.previous_similarity.0 - p.own_step.scale_factor).abs(),
-            ),
+            Ok(p) => Measured::Value(own_scale_error(v, p)),
             Err(m) => m,
         }
     }
@@ -94,6 +103,68 @@ impl Invariant<TickView<'_>> for SwitchTurn {
             Ok(p) => Measured::Value(
                 wrap_angle(v.record.alpha_o - p.previous_similarity.1 - p.own_step.turn_rad).abs(),
             ),
+            Err(m) => m,
+        }
+    }
+}
+
+/// The two checks of a rule (lockstep).
+pub fn ruled(scale_rel: f64) -> Invariants {
+    Invariants::default()
+        .every_tick(RuleUnanimous)
+        .every_tick(RuleScale {
+            tolerance: scale_rel,
+        })
+}
+
+/// The agents' choices over the step into `v`'s tick, under a rule.
+fn choices<'a>(v: &'a TickView<'_>) -> Result<(&'a Prediction, RuledStep), Measured> {
+    let p = predicted(v.step)?;
+    p.ruled.map(|r| (p, r)).ok_or(Measured::Nothing)
+}
+
+/// Every agent runs the same law at every step: the agents off the majority, 0.
+#[derive(Debug)]
+pub struct RuleUnanimous;
+
+impl Invariant<TickView<'_>> for RuleUnanimous {
+    fn name(&self) -> &'static str {
+        "rule-unanimous"
+    }
+    fn prediction(&self) -> String {
+        "every agent's rule, on its own measurements, picks the same law at every tick (Remark 5: the switch is seamless only if all switch together)".into()
+    }
+    fn bound(&self) -> Bound {
+        Bound::AtMost(0.0)
+    }
+    fn measure(&self, v: &TickView<'_>) -> Measured {
+        match choices(v) {
+            Ok((_, r)) => Measured::Value(r.below.min(r.agents - r.below) as f64),
+            Err(m) => m,
+        }
+    }
+}
+
+/// `s_o` moves by the majority law's own factor (1 for `fixed` and `rotating-sampled`) at
+/// every step; a split moves it. Measured: the relative error.
+#[derive(Debug)]
+pub struct RuleScale {
+    tolerance: f64,
+}
+
+impl Invariant<TickView<'_>> for RuleScale {
+    fn name(&self) -> &'static str {
+        "rule-scale"
+    }
+    fn prediction(&self) -> String {
+        "s_o moves by the law in force's own factor at every step, switches included (constant for fixed and rotating-sampled); a split costs its departure".into()
+    }
+    fn bound(&self) -> Bound {
+        Bound::AtMost(self.tolerance)
+    }
+    fn measure(&self, v: &TickView<'_>) -> Measured {
+        match choices(v) {
+            Ok((p, _)) => Measured::Value(own_scale_error(v, p)),
             Err(m) => m,
         }
     }
