@@ -59,8 +59,41 @@ pub fn check(path: &Path) -> Result<(), Usage> {
             p.reason
         );
     }
+    remark_5(c);
     theorem_5_5(c);
     Ok(())
+}
+
+/// What Remark 5 adds to the run: a steering agent, a schedule of switches, a rule.
+fn remark_5(c: &Config) {
+    if let Some(s) = &c.steer {
+        say!(
+            "  Remark 5: agent {} steers s_o to s_star = {} with k_s = {} 1/s (it senses distances)",
+            s.agent_id(),
+            s.s_star(),
+            s.gain_per_sec()
+        );
+    }
+    if let Some(schedule) = &c.schedule {
+        for sw in schedule.switches() {
+            say!(
+                "  Remark 5: at tick {} (t = {} s) every agent switches to {} (dalpha {} rad)",
+                sw.tick,
+                sw.tick as f64 * c.clock.dt_secs,
+                sw.controller.variant(),
+                sw.controller.dalpha_rad()
+            );
+        }
+    }
+    if let Some(rule) = &c.rule {
+        say!(
+            "  Remark 5: each agent runs {} (dalpha {} rad) while its estimate of the target's speed is below {}, {} otherwise",
+            rule.below.variant(),
+            rule.below.dalpha_rad(),
+            rule.speed,
+            rule.base.variant()
+        );
+    }
 }
 
 /// Theorem 5.5 (collision avoidance) for the initial configuration of a paper law's run.

@@ -145,6 +145,69 @@ fn check_prints_the_theorem_5_5_condition() {
 
 /// `enclose check` on a campaign file checks it as one: every run's config and its base
 /// (not `unknown field base`); a bad scenario is a usage error naming it.
+/// `enclose check` says what Remark 5 adds to a run, checks the Remark 5 campaign, and
+/// refuses a bad steering or schedule naming the key.
+#[test]
+fn check_describes_remark5_runs_and_names_bad_keys() {
+    let check = |path: &std::path::Path| {
+        let mut c = enclose();
+        c.arg("check").arg(path);
+        let o = run_with_timeout(c, Duration::from_secs(30));
+        let text = format!(
+            "{}{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        (o.status.code(), text)
+    };
+    for (file, says) in [
+        (
+            "remark5-scale.toml",
+            "Remark 5: agent 0 steers s_o to s_star = 1.5",
+        ),
+        (
+            "remark5-switch.toml",
+            "at tick 600 (t = 6 s) every agent switches to fixed",
+        ),
+        (
+            "remark5-rule.toml",
+            "while its estimate of the target's speed is below 0.15",
+        ),
+        (
+            "campaigns/remark5.toml",
+            "5 scenarios x 2 laws x 2 seeds = 20 runs",
+        ),
+    ] {
+        let (code, text) = check(&repo().join("configs").join(file));
+        assert_eq!(code, Some(0), "{file}: {text}");
+        assert!(text.contains(says), "{file}: {text}");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let scale = std::fs::read_to_string(repo().join("configs/remark5-scale.toml")).unwrap();
+    let switch = std::fs::read_to_string(repo().join("configs/remark5-switch.toml")).unwrap();
+    for (name, text, key) in [
+        (
+            "s_star",
+            scale.replace("s_star = 1.5", "s_star = -1.0"),
+            "swarm.steer.s_star",
+        ),
+        (
+            "times",
+            switch.replace("t = 6.0", "t = 2.0"),
+            "swarm.switch[1].t",
+        ),
+        (
+            "law",
+            switch.replace("law = \"fixed\"\n\n", "law = \"spin\"\n\n"),
+            "swarm.switch[1].law",
+        ),
+    ] {
+        let (code, out) = check(&write_config(dir.path(), &format!("{name}.toml"), &text));
+        assert_eq!(code, Some(2), "{name}: {out}");
+        assert!(out.contains(&format!("`{key}`")), "{name}: {out}");
+    }
+}
+
 #[test]
 fn check_recognises_a_campaign_file() {
     let check = |path: &std::path::Path| {
