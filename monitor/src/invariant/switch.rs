@@ -169,3 +169,107 @@ impl Invariant<TickView<'_>> for RuleScale {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::TickRecord;
+    use crate::invariant::Step;
+    use enclose_core::control::{Controller, Variant};
+    use enclose_core::schedule::Switch;
+    use enclose_core::Vec2;
+    use nalgebra::Complex;
+
+    fn record(tick: u64, s_o: f64, alpha_o: f64) -> TickRecord {
+        TickRecord {
+            tick,
+            t: tick as f64 * 0.01,
+            target: Vec2::zeros(),
+            agents: vec![Vec2::zeros(); 3],
+            alpha_o,
+            s_o,
+            gamma: 0.0,
+            gamma_minus: 0.0,
+            centroid_distance: 0.0,
+        }
+    }
+
+    /// A step into `tick` from `(1, 0.2)` that ran `law`, with the agents' choices `ruled`.
+    fn step(law: &Controller, ruled: Option<RuledStep>) -> Step {
+        Step::Predicted(Prediction {
+            z_drift: Complex::new(0.0, 0.0),
+            previous_centroid: Vec2::zeros(),
+            previous_target: Vec2::zeros(),
+            dcentroid: Vec2::zeros(),
+            gamma_minus: 0.0,
+            steered_s_o: None,
+            own_step: law.step_prediction(1.0),
+            previous_similarity: (1.0, 0.2),
+            ruled,
+        })
+    }
+
+    fn measure(rule: &dyn for<'v> Invariant<TickView<'v>>, r: &TickRecord, s: &Step) -> Measured {
+        rule.measure(&TickView {
+            tick: r.tick,
+            record: r,
+            z: Complex::new(1.0, 0.0),
+            centroid: Vec2::zeros(),
+            closest_agents: None,
+            closest_target: None,
+            step: s,
+        })
+    }
+
+    /// A team that switched one tick late (still not turning out of the switch tick) is
+    /// caught; one that switched on time is not; ticks away from a switch are not measured.
+    #[test]
+    fn a_late_switch_violates_switch_turn() {
+        let fixed = Controller::new(Variant::Fixed, 1.0, 0.0, 0.01).unwrap();
+        let rot = Controller::new(Variant::RotatingSampled, 1.0, 0.5, 0.01).unwrap();
+        let schedule = Schedule::new(
+            fixed,
+            vec![Switch {
+                tick: 100,
+                controller: rot,
+            }],
+        );
+        let phi = 0.01 * 0.5f64.tan();
+        let turn = SwitchTurn {
+            ticks: schedule.switches().iter().map(|s| s.tick).collect(),
+            tolerance: 1e-9,
+        };
+        let into_101 = step(&schedule.controller_at(100), None);
+        let on_time = measure(&turn, &record(101, 1.0, 0.2 + phi), &into_101);
+        let late = measure(&turn, &record(101, 1.0, 0.2), &into_101);
+        assert!(
+            matches!(on_time, Measured::Value(v) if v < 1e-15),
+            "{on_time:?}"
+        );
+        assert!(
+            matches!(late, Measured::Value(v) if (v - phi).abs() < 1e-15),
+            "{late:?}"
+        );
+        let away = measure(&turn, &record(50, 1.0, 0.2), &step(&fixed, None));
+        assert_eq!(away, Measured::Nothing);
+    }
+
+    #[test]
+    fn a_split_counts_the_agents_off_the_majority() {
+        let fixed = Controller::new(Variant::Fixed, 1.0, 0.0, 0.01).unwrap();
+        let split = RuledStep {
+            below: 2,
+            agents: 5,
+            majority: fixed,
+            truth_below: false,
+        };
+        let s = step(&fixed, Some(split));
+        let m = measure(&RuleUnanimous, &record(7, 1.0, 0.2), &s);
+        assert_eq!(m, Measured::Value(2.0));
+        let cost = measure(&RuleScale { tolerance: 1e-9 }, &record(7, 1.001, 0.2), &s);
+        assert!(
+            matches!(cost, Measured::Value(v) if (v - 1e-3).abs() < 1e-12),
+            "{cost:?}"
+        );
+    }
+}
