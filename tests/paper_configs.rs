@@ -357,6 +357,45 @@ fn remark5_rule_switches_together_noise_free_and_splits_with_noise() {
     }
 }
 
+/// The Remark 5 configs on the wall clock: every command answers an observation a tick or
+/// so old, and the monitor predicts each step from the tick and the law in force of each
+/// command (and the steering term); the closed forms and the switch checks, which assume
+/// every command answers its own tick, are not claimed.
+#[test]
+fn remark5_configs_hold_their_one_step_predictions_in_realtime() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["remark5-scale", "remark5-switch", "remark5-rule"] {
+        let text = std::fs::read_to_string(repo().join(format!("configs/{name}.toml"))).unwrap();
+        let config = write_config(
+            dir.path(),
+            &format!("{name}.toml"),
+            &text.replace("mode = \"lockstep\"", "mode = \"realtime\""),
+        );
+        let out = dir.path().join(name);
+        let report = run_passing(&config, &out, &format!("{name}-realtime"));
+        assert_eq!(report["mode"], "realtime");
+        for inv in ["scale", "angle", "centroid"] {
+            assert_eq!(invariant(&report, inv)["status"], "holds", "{name}: {inv}");
+        }
+        let names: Vec<&str> = report["invariants"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(|i| i["name"].as_str())
+            .collect();
+        for lockstep_only in ["steered-scale", "switch-turn", "rule-unanimous"] {
+            assert!(!names.contains(&lockstep_only), "{name}: {names:?}");
+        }
+    }
+    let (header, rows) = trajectory(&dir.path().join("remark5-scale"));
+    let s = series(&header, &rows, "s_o");
+    assert!(
+        (s.last().unwrap() - 1.5).abs() < 1e-3,
+        "s_o ends at {}",
+        s.last().unwrap()
+    );
+}
+
 /// A config added to configs/ must get a test here (and so must run and pass).
 #[test]
 fn every_config_in_configs_is_covered() {
