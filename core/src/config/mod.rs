@@ -346,13 +346,20 @@ impl Config {
 
     /// What the law's theory assumes of the run, judged for this config.
     pub fn law_preconditions(&self) -> Vec<Precondition> {
-        self.law.preconditions(&Conditions {
+        let mut p = self.law.preconditions(&Conditions {
             frames: &self.sensing.frames,
             scales: &self.sensing.scales,
             normalise: self.normalise,
             noise_std: self.sensing.noise_std,
             mode: self.clock.mode,
-        })
+        });
+        if self.rule.is_some() {
+            p.push(switch::rule_precondition(
+                &self.sensing.scales,
+                self.normalise,
+            ));
+        }
+        p
     }
 
     fn validate(raw: RawConfig) -> Result<Self, ConfigError> {

@@ -17,8 +17,9 @@ use serde::Deserialize;
 
 use super::{invalid, ConfigError};
 use crate::control::{ControlError, Controller};
-use crate::law::LawSpec;
+use crate::law::{LawSpec, Precondition};
 use crate::schedule::{Rule, Schedule, Switch};
+use crate::sensing::ScaleSpec;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -105,6 +106,28 @@ pub(super) fn validate_rule(
     }
     let below = paper_law("swarm.rule", &raw.law, raw.dalpha, &base, dt_secs)?;
     Ok(Rule { base, below, speed })
+}
+
+/// `[swarm.rule]`'s condition: every agent measures the target's speed in the same units
+/// (metric or equal scales, or all normalising to one pair), or one threshold means
+/// different speeds to different agents and they need not switch together.
+pub(super) fn rule_precondition(scales: &ScaleSpec, normalise: Option<[usize; 2]>) -> Precondition {
+    let (holds, reason) = match (normalise, scales) {
+        (Some([i, j]), _) => (true, format!("every agent measures in units of the pair ({i}, {j})")),
+        (None, ScaleSpec::Unit) => (true, "metric sensing: one threshold for all".to_string()),
+        (None, ScaleSpec::Given(v)) if v.iter().all(|r| *r == v[0]) => {
+            (true, format!("every agent's scale is {}", v[0]))
+        }
+        (None, _) => (
+            false,
+            "unequal measurement scales without `swarm.normalise`: `swarm.rule.target_speed_below` is in each agent's own units, so the agents compare different speeds and need not switch together".to_string(),
+        ),
+    };
+    Precondition {
+        name: "rule-one-unit",
+        holds,
+        reason,
+    }
 }
 
 /// Validate the switches of a run under `law`, `steps` ticks of `dt_secs`; none gives no
@@ -248,5 +271,14 @@ start = [0.5, 0.3]
         }
         let both = format!("{}{rule}{}", &BASE[..end], &BASE[end..]);
         assert_eq!(key_of(&both), "swarm.rule");
+        let unequal = format!("{text}[sensing]\nscales = [1.0, 2.0, 1.0]\n");
+        let c = Config::from_toml_str(&unequal).unwrap();
+        let p = c.law_preconditions();
+        assert!(
+            p.iter().any(|p| p.name == "rule-one-unit" && !p.holds),
+            "{p:?}"
+        );
+        let c = Config::from_toml_str(&text).unwrap();
+        assert!(c.law_preconditions().iter().all(|p| p.holds));
     }
 }
