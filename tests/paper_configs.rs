@@ -195,6 +195,207 @@ fn fig3_compare_paper_side_reaches_its_ring_at_the_predicted_time() {
     assert!((t[k] - predicted).abs() <= 0.011, "{} vs {predicted}", t[k]);
 }
 
+/// The worst relative error of `s_o` against Remark 5's closed form `s_star + (s_o(0) -
+/// s_star)(1 - dt k_s)^k`, and of `alpha_o` against `alpha_o(0) + k turn`.
+fn steered(header: &[String], rows: &[Vec<f64>], s_star: f64, a: f64, turn: f64) -> (f64, f64) {
+    let s = series(header, rows, "s_o");
+    let al = unwrap(&series(header, rows, "alpha_o"));
+    let mut worst = (0.0f64, 0.0f64);
+    for k in 0..rows.len() {
+        let closed = s_star + (s[0] - s_star) * (1.0 - a).powi(k as i32);
+        worst.0 = worst.0.max((s[k] - closed).abs() / closed);
+        worst.1 = worst.1.max((al[k] - al[0] - turn * k as f64).abs());
+    }
+    worst
+}
+
+/// Remark 5: agent 0 knows distances and steers s_o from about 1.08 to s_star = 1.5 under
+/// Controller 1; s_o follows the closed form and alpha_o stays where it was, recomputed
+/// here from the CSV alone, and the monitor checked the same tick by tick.
+#[test]
+fn remark5_scale_one_agent_steers_s_o_in_closed_form() {
+    let (_d, report, header, rows) = run_paper_config("remark5-scale");
+    let (ds, da) = steered(&header, &rows, 1.5, 0.8 * 0.01, 0.0);
+    eprintln!("remark5-scale fixed: s_o vs closed form {ds:e}, alpha_o constant to {da:e}");
+    assert!(ds <= 1e-12 && da <= 1e-12, "s_o {ds:e}, alpha_o {da:e}");
+    let s = series(&header, &rows, "s_o");
+    assert!((s[0] - 1.076).abs() < 1e-3 && (s.last().unwrap() - 1.5).abs() < 1e-3);
+    for name in ["steered-scale", "scale", "angle", "centroid", "formation"] {
+        assert_eq!(invariant(&report, name)["status"], "holds", "{name}");
+    }
+    assert!(
+        invariant(&report, "steered-scale")["measured"]
+            .as_f64()
+            .unwrap()
+            < 1e-12
+    );
+}
+
+/// The same steering under the sampled-exact Controller 2 (alpha_o turns dt K_c tan(dalpha)
+/// per tick as without it, s_o follows the same closed form), and under Controller 1 with
+/// the other agents' scales unknown, every agent normalising to an agreed pair (the steering
+/// agent still measures metrically).
+#[test]
+fn remark5_scale_under_controller_2_and_with_unknown_scales_elsewhere() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(repo().join("configs/remark5-scale.toml")).unwrap();
+    let rotating = text.replace(
+        "law = \"fixed\"",
+        "law = \"rotating-sampled\"\ndalpha = 0.5",
+    );
+    let normalised = text
+        .replace(
+            "scales = \"unit\"",
+            "scales = [1.0, 1.7, 0.6, 2.2, 0.9, 1.3]",
+        )
+        .replace("initial =", "normalise = [0, 1]\ninitial =")
+        .replace("steps = 1000", "steps = 2000");
+    for (case, config, turn) in [
+        ("rotating-sampled", rotating, 0.01 * 0.5f64.tan()),
+        ("normalised", normalised, 0.0),
+    ] {
+        let name = format!("remark5-{case}");
+        let config = write_config(dir.path(), &format!("{case}.toml"), &config);
+        let out = dir.path().join(case);
+        let report = run_passing(&config, &out, &name);
+        let (header, rows) = trajectory(&out);
+        let (ds, da) = steered(&header, &rows, 1.5, 0.8 * 0.01, turn);
+        eprintln!("remark5-scale {case}: s_o vs closed form {ds:e}, alpha_o vs its turn {da:e}");
+        assert!(
+            ds <= 1e-12 && da <= 1e-11,
+            "{case}: s_o {ds:e}, alpha_o {da:e}"
+        );
+        assert_eq!(invariant(&report, "steered-scale")["status"], "holds");
+    }
+}
+
+/// Remark 5: Controller 1 -> 2 -> 1 -> 2 (the other way) at t = 3, 6, 8 s. From the CSV
+/// alone: s_o never moves, and alpha_o turns by each stretch's angle per tick, changing at
+/// exactly the switch ticks; the monitor checked both around every switch.
+#[test]
+fn remark5_switch_is_seamless_and_changes_the_rate_at_the_switch_tick() {
+    let (_d, report, header, rows) = run_paper_config("remark5-switch");
+    let (ds, _) = drift(&header, &rows);
+    let al = unwrap(&series(&header, &rows, "alpha_o"));
+    let phi = |dalpha: f64| 0.01 * dalpha.tan();
+    let stretches = [(0, 0.0), (300, phi(0.6)), (600, 0.0), (800, phi(-0.4))];
+    let mut worst_turn = 0.0f64;
+    for k in 0..rows.len() - 1 {
+        // The step from k to k + 1 answers the observation of tick k.
+        let turn = stretches.iter().rev().find(|(t, _)| *t <= k).unwrap().1;
+        worst_turn = worst_turn.max((al[k + 1] - al[k] - turn).abs());
+    }
+    eprintln!("remark5-switch: s_o drift {ds:e}, alpha_o turn error {worst_turn:e}");
+    assert!(ds <= 1e-12, "s_o moved by {ds:e}");
+    assert!(
+        worst_turn <= 1e-12,
+        "alpha_o turned {worst_turn:e} off the law in force"
+    );
+    for name in ["switch-scale", "switch-turn", "scale", "angle"] {
+        let inv = invariant(&report, name);
+        assert_eq!(inv["status"], "holds", "{name}");
+    }
+    // Two steps around each of the three switches.
+    assert_eq!(invariant(&report, "switch-turn")["checked"], 6);
+}
+
+/// Remark 5 on measurements: every agent runs Controller 2 while its own estimate of the
+/// target's speed is below 0.15. Noise-free, all switch on the same ticks (read back from
+/// the CSV: the turn starts and stops together, s_o never moves); with noise the estimates
+/// split the agents near the threshold, and the monitor says when and what it cost.
+#[test]
+fn remark5_rule_switches_together_noise_free_and_splits_with_noise() {
+    let (_d, quiet, header, rows) = run_paper_config("remark5-rule");
+    let (ds, _) = drift(&header, &rows);
+    let al = unwrap(&series(&header, &rows, "alpha_o"));
+    let phi = 0.01 * 0.6f64.tan();
+    let turning: Vec<bool> = al
+        .windows(2)
+        .map(|w| (w[1] - w[0] - phi).abs() < 1e-12)
+        .collect();
+    let still = al
+        .windows(2)
+        .filter(|w| (w[1] - w[0]).abs() < 1e-12)
+        .count();
+    assert_eq!(
+        turning.iter().filter(|t| **t).count() + still,
+        rows.len() - 1
+    );
+    let switches = turning.windows(2).filter(|w| w[0] != w[1]).count();
+    eprintln!("remark5-rule: {switches} switches, s_o drift {ds:e}");
+    assert!(
+        switches >= 2 && ds <= 1e-12,
+        "{switches} switches, s_o {ds:e}"
+    );
+    for name in ["rule-unanimous", "rule-scale", "scale", "angle"] {
+        assert_eq!(invariant(&quiet, name)["status"], "holds", "{name}");
+    }
+
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(repo().join("configs/remark5-rule.toml")).unwrap();
+    let noisy = write_config(
+        dir.path(),
+        "noisy.toml",
+        &text.replace("seed = 11", "seed = 11\nnoise_std = 0.0001"),
+    );
+    let out = dir.path().join("noisy");
+    let o = run_config(&noisy, &out, "remark5-rule-noisy");
+    assert_ne!(o.status.code(), Some(0), "a split fails the run");
+    let noisy = report(&out);
+    let split = invariant(&noisy, "rule-unanimous");
+    eprintln!(
+        "remark5-rule noisy: split on {} ticks, first {:?}; rule-scale worst {}, formation {}",
+        split["violations"],
+        split["violation_intervals"][0],
+        invariant(&noisy, "rule-scale")["measured"],
+        invariant(&noisy, "formation")["measured"]
+    );
+    assert_eq!(split["status"], "violated");
+    // The monitor still predicts every step from the law each agent ran.
+    for name in ["scale", "angle", "centroid"] {
+        assert_eq!(invariant(&noisy, name)["status"], "holds", "{name}");
+    }
+}
+
+/// The Remark 5 configs on the wall clock: every command answers an observation a tick or
+/// so old, and the monitor predicts each step from the tick and the law in force of each
+/// command (and the steering term); the closed forms and the switch checks, which assume
+/// every command answers its own tick, are not claimed.
+#[test]
+fn remark5_configs_hold_their_one_step_predictions_in_realtime() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["remark5-scale", "remark5-switch", "remark5-rule"] {
+        let text = std::fs::read_to_string(repo().join(format!("configs/{name}.toml"))).unwrap();
+        let config = write_config(
+            dir.path(),
+            &format!("{name}.toml"),
+            &text.replace("mode = \"lockstep\"", "mode = \"realtime\""),
+        );
+        let out = dir.path().join(name);
+        let report = run_passing(&config, &out, &format!("{name}-realtime"));
+        assert_eq!(report["mode"], "realtime");
+        for inv in ["scale", "angle", "centroid"] {
+            assert_eq!(invariant(&report, inv)["status"], "holds", "{name}: {inv}");
+        }
+        let names: Vec<&str> = report["invariants"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(|i| i["name"].as_str())
+            .collect();
+        for lockstep_only in ["steered-scale", "switch-turn", "rule-unanimous"] {
+            assert!(!names.contains(&lockstep_only), "{name}: {names:?}");
+        }
+    }
+    let (header, rows) = trajectory(&dir.path().join("remark5-scale"));
+    let s = series(&header, &rows, "s_o");
+    assert!(
+        (s.last().unwrap() - 1.5).abs() < 1e-3,
+        "s_o ends at {}",
+        s.last().unwrap()
+    );
+}
+
 /// Unicycles through their offset points (sampled-exact inputs), within their limits:
 /// Controller 1 keeps s_o and alpha_o of the offset points to rounding, as for single
 /// integrators, while the robots turn.
@@ -235,6 +436,9 @@ fn every_config_in_configs_is_covered() {
             "fig2-example3",
             "fig3-circle",
             "fig3-compare",
+            "remark5-rule",
+            "remark5-scale",
+            "remark5-switch",
             "unicycle"
         ],
         "add a test for each new config"

@@ -46,9 +46,11 @@ pub mod logging;
 pub mod pattern;
 pub mod pattern_fit;
 pub mod ring;
+pub mod schedule;
 pub mod sensing;
 #[cfg(feature = "process")]
 pub mod session;
+pub mod steer;
 pub mod target;
 pub mod unicycle;
 pub mod wire;

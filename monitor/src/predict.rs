@@ -8,6 +8,12 @@
 //! (eq. 15) is predicted to shrink by `(1 - K_c dt r)^2` per tick from there. In lockstep this
 //! reproduces the closed forms of DESIGN.md; a missed command is predicted as if the agent
 //! had acted, so a fault shows as a violation.
+//!
+//! With a steering agent (Remark 5, `[swarm.steer]`) its term is part of each step's
+//! prediction, and `s_o` is also predicted from the anchor on, without looking at the truth
+//! again: `s_o(k+1) = f s_o(k) + dt k_s (s_star - s_o(k))`, `f` the law's own factor at the
+//! tick's gain ratio; with one gain ratio throughout this is the closed form
+//! `enclose_core::steer::Steer::scale_after`.
 
 use std::collections::VecDeque;
 
@@ -15,10 +21,12 @@ use enclose_core::closed_loop::{law_command, law_step, TickView as Source};
 use enclose_core::config::Config;
 use enclose_core::control::Controller;
 use enclose_core::pattern::Pattern;
+use enclose_core::schedule::{Rule, Schedule};
+use enclose_core::steer::Steer;
 use enclose_core::Vec2;
 use nalgebra::Complex;
 
-use crate::invariant::{Prediction, Step};
+use crate::invariant::{Prediction, RuledStep, Step};
 
 /// How many past ticks are kept for commands that answer old observations and for
 /// telemetry that arrives late.
@@ -74,6 +82,14 @@ pub struct Predictor {
     /// `|u_k - u_law|` of each agent over the last predicted step (world velocity), where
     /// its command was applied.
     departures: Vec<Option<f64>>,
+    /// The agent steering the scale, if any (Remark 5).
+    steer: Option<Steer>,
+    /// `s_o` as the steering's closed form predicts it from the anchor.
+    steered_s_o: f64,
+    /// The laws the team switches to, if any (Remark 5).
+    schedule: Option<Schedule>,
+    /// The rule the agents switch by, if any (Remark 5).
+    rule: Option<Rule>,
 }
 
 impl Predictor {
@@ -89,7 +105,18 @@ impl Predictor {
             history: VecDeque::with_capacity(HISTORY),
             z_drift: Complex::new(0.0, 0.0),
             departures: Vec::new(),
+            steer: config.steer,
+            steered_s_o: 0.0,
+            schedule: config.schedule.clone(),
+            rule: config.rule,
         }
+    }
+
+    /// The law in force for an observation of `tick`: the run's, or its schedule's.
+    fn controller_at(&self, tick: u64, run: Controller) -> Controller {
+        self.schedule
+            .as_ref()
+            .map_or(run, |s| s.controller_at(tick))
     }
 
     /// How far each agent's applied command was from the law's over the last predicted step
@@ -118,17 +145,20 @@ impl Predictor {
     /// gap) the predictions are anchored again here.
     pub fn step(&mut self, tick: u64, z: Complex<f64>, gamma_minus: f64) -> (Step, f64) {
         self.departures.clear();
+        let s_o = z.norm() / self.pattern.c_s();
         let Some(prev) = self.history.back().filter(|p| p.tick + 1 == tick) else {
             self.history.clear();
             self.z_drift = Complex::new(0.0, 0.0);
+            self.steered_s_o = s_o;
             return (Step::Anchored, gamma_minus);
         };
-        let Some(controller) = &self.controller else {
+        let Some(run_law) = self.controller else {
             return (Step::Free, gamma_minus);
         };
         if prev.disturbed {
             // A declared fault moved the swarm outside the theory: no prediction; the next
             // one starts from what we see now.
+            self.steered_s_o = s_o;
             return (Step::Disturbed, gamma_minus);
         }
         let gm_pred = prev.gamma_minus_predicted * (1.0 - self.gain_dt * prev.gain_ratio).powi(2);
@@ -143,23 +173,47 @@ impl Predictor {
                     // Each agent's own effective gain `K_c r_k`: exact whether or not the
                     // agents' gains are equal (the theory assumes they are).
                     gain_ratio: src.agent_scales[i],
+                    controller: self.controller_at(j, run_law),
                 })
             })
             .collect();
-        let Some(sources) = sources else {
+        let Some(mut sources) = sources else {
+            self.steered_s_o = s_o;
             return (Step::Unpredicted, gm_pred);
         };
-        let step = law_step(controller, &self.pattern, &sources);
+        let ruled = self.rule.map(|rule| {
+            let speed = |tick: u64| {
+                let (now, before) = (self.find(tick)?, self.find(tick.checked_sub(1)?)?);
+                Some((now.target - before.target).norm() / (now.t - before.t))
+            };
+            let truth = rule.controller_for(speed(prev.tick));
+            ruled_laws(&rule, &self.pattern, &mut sources, &prev.applied, truth)
+        });
+        let steer = self.steer.as_ref();
+        let step = law_step(&self.pattern, steer, &sources);
         self.departures = sources
             .iter()
             .enumerate()
             .map(|(i, src)| {
-                let u = law_command(controller, &self.pattern, i, src);
+                let u = law_command(&self.pattern, steer, i, src);
                 prev.applied[i].map(|a| (a - Vec2::new(u.re, u.im)).norm())
             })
             .collect();
         self.z_drift += z - (prev.z + step.dz);
+        // The law's own step from `prev`, as if every agent answered it (lockstep).
+        let own = ruled
+            .map_or(self.controller_at(prev.tick, run_law), |r| r.majority)
+            .step_prediction(prev.gain_ratio);
+        let steered_s_o = steer.map(|s| {
+            let f = own.scale_factor;
+            self.steered_s_o = s.next_scale(self.steered_s_o, f);
+            self.steered_s_o
+        });
         let prediction = Prediction {
+            steered_s_o,
+            own_step: own,
+            ruled,
+            previous_similarity: (prev.s_o, prev.alpha_o),
             z_drift: self.z_drift,
             previous_centroid: prev.centroid,
             previous_target: prev.target,
@@ -175,5 +229,50 @@ impl Predictor {
             self.history.pop_front();
         }
         self.history.push_back(past);
+    }
+}
+
+/// Under a rule (Remark 5), set each source's law to the one its agent ran: of the run's law
+/// and the rule's, the one whose command is nearer the velocity applied (for a command not
+/// applied, `truth`, the rule's decision on the truth). Returns how the agents chose.
+fn ruled_laws(
+    rule: &Rule,
+    pattern: &Pattern,
+    sources: &mut [Source<'_>],
+    applied: &[Option<Vec2>],
+    truth: Controller,
+) -> RuledStep {
+    let mut below = 0;
+    for (i, src) in sources.iter_mut().enumerate() {
+        src.controller = match applied.get(i).copied().flatten() {
+            Some(a) => {
+                let off = |c: Controller| {
+                    let u = law_command(
+                        pattern,
+                        None,
+                        i,
+                        &Source {
+                            controller: c,
+                            ..*src
+                        },
+                    );
+                    (a - Vec2::new(u.re, u.im)).norm()
+                };
+                if off(rule.below) < off(rule.base) {
+                    rule.below
+                } else {
+                    rule.base
+                }
+            }
+            None => truth,
+        };
+        below += usize::from(src.controller == rule.below);
+    }
+    let n = sources.len();
+    RuledStep {
+        below,
+        agents: n,
+        majority: if 2 * below > n { rule.below } else { rule.base },
+        truth_below: truth == rule.below,
     }
 }

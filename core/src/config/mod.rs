@@ -21,11 +21,15 @@ use serde::{Deserialize, Serialize};
 
 mod model;
 mod sensing;
+mod steer;
+mod switch;
 
 pub use model::Model;
 use model::{validate_model, ModelName, RawUnicycle};
 pub use sensing::Sensing;
 use sensing::{validate_sensing, RawSensing};
+use steer::{validate_steer, RawSteer};
+use switch::{validate_rule, validate_switches, RawRule, RawSwitch};
 
 use crate::faults::{Fault, RawFault, RunShape};
 use crate::law::{Conditions, LawSpec, Precondition};
@@ -126,6 +130,12 @@ struct RawSwarm {
     normalise: Option<[usize; 2]>,
     #[serde(default)]
     model: ModelName,
+    #[serde(default)]
+    steer: Option<RawSteer>,
+    #[serde(default)]
+    switch: Vec<RawSwitch>,
+    #[serde(default)]
+    rule: Option<RawRule>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -303,6 +313,12 @@ pub struct Config {
     pub monitor: MonitorSettings,
     /// Declared faults, in config order.
     pub faults: Vec<Fault>,
+    /// The agent that steers the team's scale, if any (`[swarm.steer]`, Remark 5).
+    pub steer: Option<crate::steer::Steer>,
+    /// The laws the team switches to and when, if any (`[[swarm.switch]]`, Remark 5).
+    pub schedule: Option<crate::schedule::Schedule>,
+    /// The law the agents switch to on their own measurements, if any (`[swarm.rule]`).
+    pub rule: Option<crate::schedule::Rule>,
 }
 
 /// Whether `name` may be used as a run or swarm name (it goes into key expressions and
@@ -339,13 +355,20 @@ impl Config {
 
     /// What the law's theory assumes of the run, judged for this config.
     pub fn law_preconditions(&self) -> Vec<Precondition> {
-        self.law.preconditions(&Conditions {
+        let mut p = self.law.preconditions(&Conditions {
             frames: &self.sensing.frames,
             scales: &self.sensing.scales,
             normalise: self.normalise,
             noise_std: self.sensing.noise_std,
             mode: self.clock.mode,
-        })
+        });
+        if self.rule.is_some() {
+            p.push(switch::rule_precondition(
+                &self.sensing.scales,
+                self.normalise,
+            ));
+        }
+        p
     }
 
     fn validate(raw: RawConfig) -> Result<Self, ConfigError> {
@@ -408,6 +431,16 @@ impl Config {
                 .max_speed(clock.steps)
         };
         let model = validate_model(s.model, raw.unicycle, n, target_speed)?;
+        let steer = s
+            .steer
+            .map(|st| validate_steer(st, n, &law, &sensing.scales, clock.dt_secs))
+            .transpose()?;
+        let schedule =
+            validate_switches(s.switch, &law, steer.is_some(), clock.dt_secs, clock.steps)?;
+        let rule = s
+            .rule
+            .map(|r| validate_rule(r, &law, steer.is_some(), schedule.is_some(), clock.dt_secs))
+            .transpose()?;
         let safety = raw.safety;
         let m = raw.monitor;
         validate_radii_and_tolerances(&safety, &m)?;
@@ -438,6 +471,9 @@ impl Config {
             safety,
             monitor: m,
             faults,
+            steer,
+            schedule,
+            rule,
         })
     }
 }
@@ -523,7 +559,7 @@ dt = 0.01
 steps = 2000
 "#;
 
-    fn key_of(text: &str) -> String {
+    pub(super) fn key_of(text: &str) -> String {
         match Config::from_toml_str(text) {
             Err(ConfigError::Invalid { key, .. }) => key,
             other => panic!("expected an invalid key, got {other:?}"),

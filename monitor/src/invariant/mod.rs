@@ -24,6 +24,7 @@ pub mod encircle;
 pub mod liveness;
 pub mod motion;
 pub mod safety;
+pub mod switch;
 
 use enclose_core::config::Config;
 use enclose_core::contracts::report::{Closest, InvariantReport, Tolerances};
@@ -96,6 +97,30 @@ pub struct Prediction {
     pub dcentroid: Vec2,
     /// gamma_minus as the law predicts it, `(1 - K_c dt r)^2` per tick from the anchor.
     pub gamma_minus: f64,
+    /// With a steering agent (Remark 5), `s_o` as its closed form predicts it from the
+    /// anchor.
+    pub steered_s_o: Option<f64>,
+    /// The law's own change of `s_o` and `alpha_o` over the step, from the law in force at
+    /// the previous tick (`Controller::step_prediction`; the schedule's, if any).
+    pub own_step: enclose_core::control::StepPrediction,
+    /// `(s_o, alpha_o)` at the previous tick.
+    pub previous_similarity: (f64, f64),
+    /// Under a rule (`[swarm.rule]`), which law the agents ran over the step.
+    pub ruled: Option<RuledStep>,
+}
+
+/// How the agents chose under a rule over one step (Remark 5), as their applied commands
+/// show.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RuledStep {
+    /// Agents that ran the rule's law.
+    pub below: usize,
+    /// Agents.
+    pub agents: usize,
+    /// The law most of them ran.
+    pub majority: enclose_core::control::Controller,
+    /// The rule's decision on the truth (the target's true speed).
+    pub truth_below: bool,
 }
 
 /// One agent's own estimate of the optimal similarity (its telemetry), with the truth of
@@ -244,7 +269,27 @@ pub fn promises(config: &Config, tol: &Tolerances, first: &TickRecord) -> Promis
     match config.law.promise() {
         // Aranda et al.: Lemma 5.1, 5.2, Theorem 5.4, the cost's decay; eq. (36), (37), (40).
         Promise::Similarity(controller) => Promises {
-            motion: motion::aranda(&controller, tol, first, inside_theory(config)),
+            motion: motion::aranda(
+                &controller,
+                tol,
+                first,
+                inside_theory(config),
+                motion::Remark5 {
+                    steer: config.steer,
+                    closed_form: lockstep(config),
+                    switched: config.schedule.is_some() || config.rule.is_some(),
+                },
+            )
+            .then(
+                match config.schedule.as_ref().filter(|_| lockstep(config)) {
+                    Some(s) => switch::seamless(s, tol.scale_rel, tol.angle_rad),
+                    None => Invariants::default(),
+                },
+            )
+            .then(match config.rule.filter(|_| lockstep(config)) {
+                Some(_) => switch::ruled(tol.scale_rel),
+                None => Invariants::default(),
+            }),
             estimates: agreement::aranda(tol),
         },
         // Franchi et al.: radius, gaps, angular speed; the harness's fits as for every law.
@@ -259,6 +304,10 @@ pub fn promises(config: &Config, tol: &Tolerances, first: &TickRecord) -> Promis
             estimates: agreement::aranda(tol),
         },
     }
+}
+
+fn lockstep(config: &Config) -> bool {
+    config.clock.mode == enclose_core::config::ClockMode::Lockstep
 }
 
 /// Whether every precondition of the run's law holds.
