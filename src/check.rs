@@ -112,7 +112,7 @@ fn theorem_5_5(c: &Config) {
         .max_speed(c.clock.steps);
     let s = match safety_condition(
         &c.pattern,
-        &c.initial,
+        &c.model.points(&c.initial),
         target0,
         controller.gain_per_sec(),
         c.safety.agent_radius,

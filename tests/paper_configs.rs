@@ -369,11 +369,19 @@ fn remark5_configs_hold_their_one_step_predictions_in_realtime() {
         let config = write_config(
             dir.path(),
             &format!("{name}.toml"),
-            &text.replace("mode = \"lockstep\"", "mode = \"realtime\""),
+            &text.replace(
+                "mode = \"lockstep\"",
+                "mode = \"realtime\"\nagent_timeout_ms = 1000",
+            ),
         );
         let out = dir.path().join(name);
-        let report = run_passing(&config, &out, &format!("{name}-realtime"));
+        // Not the verdict: in real time the agents switch on the ticks of observations of
+        // different ages, so a rule's switch can split them (and the formation pays for
+        // it, more on a loaded machine); what is claimed is each step's prediction.
+        run_config(&config, &out, &format!("{name}-realtime"));
+        let report = report(&out);
         assert_eq!(report["mode"], "realtime");
+        assert_eq!(report["complete"], true, "{name}");
         for inv in ["scale", "angle", "centroid"] {
             assert_eq!(invariant(&report, inv)["status"], "holds", "{name}: {inv}");
         }

@@ -62,7 +62,10 @@ fn unicycles_by_hand_in_real_time_deviate_only_as_much_as_their_commands_lag() {
     // Realtime, with tolerances for the lag: a command computed for the heading of its
     // observation is applied a tick or so later, after the robot has turned by omega dt.
     let config = unicycle_config(dir.path(), |t| {
-        t.replace("mode = \"lockstep\"", "mode = \"realtime\"")
+        t.replace(
+            "mode = \"lockstep\"",
+            "mode = \"realtime\"\nagent_timeout_ms = 1000",
+        )
             .replace("steps = 2000", "steps = 300")
             + "\n[monitor]\nscale_tolerance = 0.01\nangle_tolerance = 0.05\ncentroid_tolerance = 0.01\n"
     });

@@ -86,7 +86,13 @@ def main():
         else:
             print(json.dumps({"error": f"captured only {len(captured)} of {len(keys)} keys"}))
             return 1
-        pubs = {key: session.declare_publisher(key) for key in keys.values()}
+        # Block, not drop, when the queues are full: every message counted as sent must reach
+        # its receiver, which must count it as rejected (on a loaded machine a dropping
+        # publisher lost hundreds of the 24 000, and the counts no longer matched).
+        pubs = {
+            key: session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
+            for key in keys.values()
+        }
         sent = 0
         by_kind = {"obs": [0] * n, "cmd": [0] * n, "telemetry": [0] * n, "state": 0}
         started = time.monotonic()

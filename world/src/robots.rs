@@ -25,11 +25,7 @@ impl Robots {
         let Model::Unicycle { robot, headings } = model else {
             return None;
         };
-        let points = initial
-            .iter()
-            .zip(headings)
-            .map(|(c, h)| robot.offset_point(*c, *h))
-            .collect();
+        let points = model.points(initial);
         let robots = Self {
             robot: *robot,
             headings: headings.clone(),

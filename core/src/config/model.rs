@@ -64,6 +64,19 @@ impl Model {
             Model::Unicycle { robot, .. } => Some(robot),
         }
     }
+
+    /// The points the law runs on at t = 0, from `swarm.initial`: the agents themselves, or
+    /// the unicycles' offset points.
+    pub fn points(&self, initial: &[crate::Vec2]) -> Vec<crate::Vec2> {
+        match self {
+            Model::SingleIntegrator => initial.to_vec(),
+            Model::Unicycle { robot, headings } => initial
+                .iter()
+                .zip(headings)
+                .map(|(c, h)| robot.offset_point(*c, *h))
+                .collect(),
+        }
+    }
 }
 
 /// `swarm.model` with `[unicycle]`, for `n` agents and a target that moves at up to
