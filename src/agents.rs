@@ -75,6 +75,9 @@ fn forward(cmd: &mut Command, z: &ZenohArgs) {
     if z.multicast_scouting {
         cmd.arg("--multicast-scouting");
     }
+    if z.lowlatency {
+        cmd.arg("--lowlatency");
+    }
 }
 
 /// Start the agents and wait for them: whether every one ended well.

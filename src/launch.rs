@@ -199,6 +199,7 @@ fn plan(args: &RunArgs, config: &Config) -> Result<Lineup> {
         endpoint,
         out,
         logs,
+        lowlatency: config.transport.lowlatency,
         programs,
     })
 }
@@ -234,12 +235,17 @@ fn start(args: &RunArgs, config: &Config, lineup: Lineup) -> Result<Running> {
     let sup = Supervisor::start(lineup)?;
     let (swarm, endpoint) = (&sup.lineup().swarm, &sup.lineup().endpoint);
     let schedule = Schedule::new(config);
+    let zenoh = ZenohArgs {
+        connect: vec![endpoint.to_string()],
+        lowlatency: config.transport.lowlatency,
+        ..Default::default()
+    };
     if !schedule.is_empty() {
-        follow_ticks(sup.sender(), swarm, endpoint, config.clock.startup_timeout);
+        follow_ticks(sup.sender(), swarm, &zenoh, config.clock.startup_timeout);
     }
     let tui = if args.tui {
         if std::io::stdout().is_terminal() {
-            Some(start_tui(sup.sender(), swarm, endpoint)?)
+            Some(start_tui(sup.sender(), swarm, &zenoh)?)
         } else {
             tracing::warn!("--tui needs a terminal on stdout: showing plain progress lines");
             None
@@ -491,11 +497,13 @@ fn written(dir: &Path) -> String {
 
 /// Follow the world's ticks from a thread of our own, as [`Event::Tick`]s: the process
 /// faults act on them. The session lives as long as the launcher.
-fn follow_ticks(tx: Sender<children::Event>, swarm: &str, endpoint: &str, connect_wait: Duration) {
-    let zenoh = ZenohArgs {
-        connect: vec![endpoint.to_string()],
-        ..Default::default()
-    };
+fn follow_ticks(
+    tx: Sender<children::Event>,
+    swarm: &str,
+    zenoh: &ZenohArgs,
+    connect_wait: Duration,
+) {
+    let (zenoh, lowlatency) = (zenoh.clone(), zenoh.lowlatency);
     let swarm = swarm.to_string();
     std::thread::spawn(move || {
         let keys = match Keys::new(&swarm) {
@@ -507,11 +515,15 @@ fn follow_ticks(tx: Sender<children::Event>, swarm: &str, endpoint: &str, connec
             Err(e) => return tracing::error!("the fault plan cannot follow the run: {e}"),
         };
         // The world's key is in its manifest: join the run like any process.
-        let joined =
-            match enclose_core::session::join_run(&session, &keys, Instant::now() + connect_wait) {
-                Ok(j) => j,
-                Err(e) => return tracing::error!("the fault plan cannot follow the run: {e}"),
-            };
+        let joined = match enclose_core::session::join_run(
+            &session,
+            &keys,
+            Instant::now() + connect_wait,
+            lowlatency,
+        ) {
+            Ok(j) => j,
+            Err(e) => return tracing::error!("the fault plan cannot follow the run: {e}"),
+        };
         let _sub =
             match enclose_core::session::follow_ticks(&session, &keys, &joined, move |t, _| {
                 let _ = tx.send(children::Event::Tick(t));
@@ -530,13 +542,9 @@ fn follow_ticks(tx: Sender<children::Event>, swarm: &str, endpoint: &str, connec
 fn start_tui(
     tx: Sender<children::Event>,
     swarm: &str,
-    endpoint: &str,
+    zenoh: &ZenohArgs,
 ) -> Result<(Arc<AtomicBool>, std::thread::JoinHandle<()>)> {
-    let zenoh = ZenohArgs {
-        connect: vec![endpoint.to_string()],
-        ..Default::default()
-    };
-    let (session, statuses) = crate::watch::follow(&zenoh, swarm)?;
+    let (session, statuses) = crate::watch::follow(zenoh, swarm)?;
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     let view = std::thread::spawn(move || {

@@ -17,6 +17,10 @@ pub struct RouterArgs {
     /// A stock Zenoh JSON5 configuration file (ACLs, TLS...); `--listen` applies on top.
     #[arg(long, value_name = "FILE")]
     pub zenoh_config: Option<std::path::PathBuf>,
+    /// Zenoh's low-latency transport on every link (for a run whose config says
+    /// `[transport] lowlatency = true`; every client must use it too).
+    #[arg(long)]
+    pub lowlatency: bool,
 }
 
 /// Run a router until Ctrl-C or SIGTERM.
@@ -29,6 +33,7 @@ pub fn run(args: &RouterArgs) -> Result<()> {
         mode: Some("router".into()),
         listen,
         zenoh_config: args.zenoh_config.clone(),
+        lowlatency: args.lowlatency,
         ..Default::default()
     };
     let config = zenoh.to_config(DefaultRole::Listener, Duration::from_secs(5))?;

@@ -53,6 +53,9 @@ pub struct Lineup {
     pub out: PathBuf,
     /// Its `logs/`, one log per process.
     pub logs: PathBuf,
+    /// Every process on Zenoh's low-latency transport (`[transport] lowlatency`): each of
+    /// ours is given `--lowlatency`; a program of the user's is not (it must be told).
+    pub lowlatency: bool,
     /// Agents run by a program of the user's (`--agent K=PROGRAM`) instead of
     /// `enclose-agent`: the program and its arguments.
     pub programs: std::collections::BTreeMap<usize, Vec<String>>,
@@ -77,6 +80,15 @@ impl Lineup {
     /// The command that starts `process`, and whether its stdout is forwarded (the
     /// monitor's progress lines).
     fn command(&self, process: Process) -> (Command, bool) {
+        let (mut c, forwarded) = self.command_without_transport(process);
+        let ours = !matches!(process, Process::Agent(k) if self.programs.contains_key(&k));
+        if self.lowlatency && ours {
+            c.arg("--lowlatency");
+        }
+        (c, forwarded)
+    }
+
+    fn command_without_transport(&self, process: Process) -> (Command, bool) {
         let b = &self.binaries;
         let (swarm, endpoint) = (self.swarm.as_str(), self.endpoint.as_str());
         match process {

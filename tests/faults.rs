@@ -327,18 +327,29 @@ fn a_crashed_agent_is_restarted_and_rejoins() {
 
 #[test]
 fn a_paused_agent_stalls_then_catches_up() {
+    paused_agent("pause", "");
+}
+
+/// The same on Zenoh's low-latency transport: a stalled agent must not wedge it either.
+#[test]
+fn a_paused_agent_stalls_then_catches_up_on_the_lowlatency_transport() {
+    paused_agent("pause-ll", "[transport]\nlowlatency = true\n");
+}
+
+/// A pause of agent 3 for 6 ticks; `extra` TOML appended to the config.
+fn paused_agent(name: &str, extra: &str) {
     let dir = tempfile::tempdir().unwrap();
     // A paused agent costs one command timeout per tick: 500 ms (long enough for the live
     // agents of a loaded machine), over the 6 ticks of the pause.
     let text = square(
-        "pause",
+        name,
         400,
         "command_timeout_ms = 500",
         "[[faults]]\nkind = \"pause\"\nstart = 1.0\nduration = 0.06\nagents = [3]\n",
     );
-    let config = write_config(dir.path(), "pause.toml", &text);
+    let config = write_config(dir.path(), "pause.toml", &format!("{text}{extra}"));
     let out = dir.path().join("run");
-    let r = run_passing(&config, &out, "pause");
+    let r = run_passing(&config, &out, name);
     let world = json(&out.join("world.json"));
     // The world timed out on agent 3 (alive, but stopped) while it was paused: the launcher
     // stops it a few ticks after tick 100 and continues it once it sees tick 106.

@@ -234,7 +234,7 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
         let _ = world_tx.send(Event::World(present));
     })
     .map_err(z)?;
-    let joined = join_run(&session, &keys, deadline)?;
+    let joined = join_run(&session, &keys, deadline, args.zenoh.lowlatency)?;
     let (key, limits) = (joined.run_key(), joined.limits());
     let Joined { config, .. } = joined;
     let n = config.n_agents();

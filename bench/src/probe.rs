@@ -106,9 +106,10 @@ impl Probe {
             }
         }
         let joiner = session.clone();
+        let lowlatency = zenoh.lowlatency;
         let joined = std::thread::spawn(move || {
             let deadline = Instant::now() + Duration::from_secs(60);
-            enclose_core::session::join_run(&joiner, &keys, deadline)
+            enclose_core::session::join_run(&joiner, &keys, deadline, lowlatency)
                 .map_err(|e| anyhow!("the probe could not join the run: {e}"))
         });
         Ok(Self {

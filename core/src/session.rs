@@ -38,7 +38,16 @@ pub struct ZenohArgs {
     /// Turn multicast scouting on (off by default: endpoints are named, not discovered).
     #[arg(long)]
     pub multicast_scouting: bool,
+    /// Zenoh's low-latency unicast transport (`transport/unicast/lowlatency` on,
+    /// `transport/unicast/qos/enabled` off): about half the round trip, but one priority for
+    /// everything and no fragmentation (a message over [`LOWLATENCY_MAX_MESSAGE_BYTES`] is
+    /// lost). Every process of a run must be given it, and the run's config must say
+    /// `[transport] lowlatency = true`; a process that disagrees with the run refuses to join.
+    #[arg(long, env = "ENCLOSE_LOWLATENCY")]
+    pub lowlatency: bool,
 }
+
+pub use crate::wire::LOWLATENCY_MAX_MESSAGE_BYTES;
 
 /// Why a session could not be configured or opened.
 #[derive(Debug, thiserror::Error)]
@@ -135,6 +144,12 @@ impl ZenohArgs {
                 "scouting/multicast/enabled",
                 self.multicast_scouting.to_string(),
             )?;
+        }
+        if self.lowlatency {
+            // Zenoh refuses `lowlatency` with `qos` on ("'qos' and 'lowlatency' options are
+            // incompatible"): the low-latency transport has one priority.
+            set(&mut config, "transport/unicast/lowlatency", "true".into())?;
+            set(&mut config, "transport/unicast/qos/enabled", "false".into())?;
         }
         if !from_file {
             set(&mut config, "scouting/gossip/enabled", "false".into())?;
@@ -293,6 +308,34 @@ mod tests {
     }
 
     #[test]
+    fn lowlatency_turns_the_low_latency_transport_on_and_qos_off() {
+        let key = |c: &Config, k: &str| c.get_json(k).unwrap();
+        let default = ZenohArgs::default()
+            .to_config(DefaultRole::Connector, Duration::from_secs(1))
+            .unwrap();
+        assert_eq!(key(&default, "transport/unicast/lowlatency"), "false");
+        assert_eq!(key(&default, "transport/unicast/qos/enabled"), "true");
+        let args = ZenohArgs {
+            lowlatency: true,
+            ..Default::default()
+        };
+        for role in [DefaultRole::Listener, DefaultRole::Connector] {
+            let c = args.to_config(role, Duration::from_secs(1)).unwrap();
+            assert_eq!(key(&c, "transport/unicast/lowlatency"), "true");
+            assert_eq!(key(&c, "transport/unicast/qos/enabled"), "false");
+        }
+    }
+
+    #[test]
+    fn a_lowlatency_mismatch_names_the_flag_and_the_config_key() {
+        for run in [true, false] {
+            let e = ManifestError::Lowlatency { run }.to_string();
+            assert!(e.contains("--lowlatency"), "{e}");
+            assert!(e.contains("[transport]"), "{e}");
+        }
+    }
+
+    #[test]
     fn a_bad_endpoint_names_the_setting() {
         let args = ZenohArgs {
             connect: vec!["not an endpoint".into()],
@@ -386,10 +429,15 @@ impl Joined {
 
 /// Join a run: wait for the world's liveliness token (an event, with history, so a world
 /// that is already up counts), then fetch the manifest and validate its config.
+/// `lowlatency` is whether this process's session uses the low-latency transport
+/// ([`ZenohArgs::lowlatency`]): if the run's `[transport] lowlatency` differs, joining fails.
+/// Zenoh itself does not fail: a link between a low-latency end and a default one opens
+/// with the default transport and no QoS, and nothing says so.
 pub fn join_run(
     session: &zenoh::Session,
     keys: &crate::keys::Keys,
     deadline: std::time::Instant,
+    lowlatency: bool,
 ) -> Result<Joined, ManifestError> {
     use zenoh::Wait;
     let watch = session
@@ -414,6 +462,11 @@ pub fn join_run(
     let manifest = fetch_manifest(session, keys, deadline)?;
     let config = crate::config::Config::from_toml_str(&manifest.config_toml)
         .map_err(ManifestError::BadConfig)?;
+    if config.transport.lowlatency != lowlatency {
+        return Err(ManifestError::Lowlatency {
+            run: config.transport.lowlatency,
+        });
+    }
     Ok(Joined { manifest, config })
 }
 
@@ -507,4 +560,18 @@ pub enum ManifestError {
     /// The manifest's config does not validate (a world of another version?).
     #[error("the world's manifest holds an invalid config: {0}")]
     BadConfig(crate::config::ConfigError),
+    /// This process's `--lowlatency` differs from the run's `[transport] lowlatency`.
+    #[error("{}", lowlatency_mismatch(*run))]
+    Lowlatency {
+        /// The run's `[transport] lowlatency` (this process has the other value).
+        run: bool,
+    },
+}
+
+fn lowlatency_mismatch(run: bool) -> &'static str {
+    if run {
+        "the run uses Zenoh's low-latency transport (`[transport] lowlatency = true` in its config) and this process was started without `--lowlatency`: start it with `--lowlatency` (or ENCLOSE_LOWLATENCY=true)"
+    } else {
+        "this process was started with `--lowlatency` and the run does not use the low-latency transport (its config has no `[transport] lowlatency = true`): drop `--lowlatency`, or set `lowlatency = true` under `[transport]` in the config and give `--lowlatency` to every process"
+    }
 }

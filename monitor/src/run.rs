@@ -175,7 +175,7 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
     }));
     let mut links = Links::declare(&session, &keys, &intake, &tx)?;
     drop(tx);
-    let joined = join_run(&session, &keys, deadline)?;
+    let joined = join_run(&session, &keys, deadline, args.zenoh.lowlatency)?;
     intake.open(joined.run_key(), joined.limits());
     let Joined { manifest, config } = joined;
     let record = args.record.unwrap_or(config.monitor.record);

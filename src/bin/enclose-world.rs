@@ -4,12 +4,14 @@ use std::process::ExitCode;
 
 use clap::Parser;
 use enclose_core::exit::Exit;
-use enclose_world::{load_config, run_world, WorldArgs};
+use enclose_world::{load_config, run_world, with_transport, WorldArgs};
 
 fn main() -> ExitCode {
     enclose_core::logging::init("info");
     let args = WorldArgs::parse();
-    let (config, text) = match load_config(&args.config) {
+    let loaded = load_config(&args.config)
+        .and_then(|(config, text)| Ok((with_transport(args, &config)?, config, text)));
+    let (args, config, text) = match loaded {
         Ok(c) => c,
         Err(e) => {
             tracing::error!("{e:#}");

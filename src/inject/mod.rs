@@ -303,8 +303,13 @@ pub fn run(args: &InjectArgs) -> Result<Sent> {
         .zenoh
         .open(DefaultRole::Connector, wait)
         .context("opening the injector's Zenoh session")?;
-    let joined = enclose_core::session::join_run(&session, &keys, Instant::now() + wait)
-        .context("joining the run")?;
+    let joined = enclose_core::session::join_run(
+        &session,
+        &keys,
+        Instant::now() + wait,
+        args.zenoh.lowlatency,
+    )
+    .context("joining the run")?;
     let (key, limits) = (joined.run_key(), joined.limits());
     let mut windows = windows(&joined.config);
     if windows.is_empty() {

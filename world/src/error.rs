@@ -28,6 +28,12 @@ pub enum ConfigFileError {
         /// What is wrong, with the key to fix.
         error: ConfigError,
     },
+    /// `--lowlatency` was given and the config does not ask for it.
+    #[error("--lowlatency: config {} does not set `lowlatency = true` under `[transport]`, and the agents and the monitor learn the run's transport from the config: set it there (then `--lowlatency` may be left out here; every other process needs it), or drop --lowlatency", path.display())]
+    Lowlatency {
+        /// The file.
+        path: PathBuf,
+    },
 }
 
 /// The swarm did not come together before tick 0.

@@ -33,6 +33,6 @@ mod world;
 pub use enclose_core::contracts::world::{LivelinessChange, WorldSummary};
 pub use error::{ConfigFileError, RouterGone, StartupError, WorldError};
 pub use link::{Event, Link, LinkError, Probe, RouterId};
-pub use run::{load_config, run_world, WorldArgs};
+pub use run::{load_config, run_world, with_transport, WorldArgs};
 pub use world::World;
 pub use zenoh_link::WorldLink;

@@ -53,6 +53,17 @@ pub fn load_config(path: &std::path::Path) -> Result<(Config, String), ConfigFil
     Ok((config, text))
 }
 
+/// The world's arguments with the run's transport: the low-latency one if the config asks
+/// for it (`[transport] lowlatency`), with or without `--lowlatency`. `--lowlatency` with a
+/// config that does not ask for it is refused: the other processes would not know.
+pub fn with_transport(mut args: WorldArgs, config: &Config) -> Result<WorldArgs, ConfigFileError> {
+    if args.zenoh.lowlatency && !config.transport.lowlatency {
+        return Err(ConfigFileError::Lowlatency { path: args.config });
+    }
+    args.zenoh.lowlatency = config.transport.lowlatency;
+    Ok(args)
+}
+
 /// How long the world waits after its last tick for the monitor to write its report.
 const MONITOR_PATIENCE: Duration = Duration::from_secs(60);
 

@@ -20,9 +20,11 @@ use std::time::Duration;
 use serde::{Deserialize, Serialize};
 
 mod sensing;
+mod transport;
 
 pub use sensing::Sensing;
 use sensing::{validate_sensing, RawSensing};
+pub use transport::Transport;
 
 use crate::faults::{Fault, RawFault, RunShape};
 use crate::law::{Conditions, LawSpec, Precondition};
@@ -101,6 +103,8 @@ struct RawConfig {
     safety: Safety,
     #[serde(default)]
     monitor: MonitorSettings,
+    #[serde(default)]
+    transport: Transport,
     #[serde(default)]
     faults: Vec<RawFault>,
     #[serde(default)]
@@ -292,6 +296,8 @@ pub struct Config {
     pub safety: Safety,
     /// Monitor tolerance overrides.
     pub monitor: MonitorSettings,
+    /// What every process's Zenoh session must agree on (`[transport]`).
+    pub transport: Transport,
     /// Declared faults, in config order.
     pub faults: Vec<Fault>,
 }
@@ -320,7 +326,9 @@ impl Config {
     /// Parse and validate a TOML document.
     pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
         let raw: RawConfig = toml::from_str(text).map_err(parse_error)?;
-        Self::validate(raw)
+        let config = Self::validate(raw)?;
+        config.transport.check_sizes(text, config.n_agents())?;
+        Ok(config)
     }
 
     /// Number of agents.
@@ -421,6 +429,7 @@ impl Config {
             clock,
             safety,
             monitor: m,
+            transport: raw.transport,
             faults,
         })
     }

@@ -40,6 +40,13 @@ pub const SCHEMA_NAME: &str = "enclose.postcard.v2";
 /// Largest message [`decode`] accepts, bytes.
 pub const MAX_MESSAGE_BYTES: usize = 1 << 20;
 
+/// The largest message (payload plus Zenoh's own headers) Zenoh's low-latency transport
+/// carries (`[transport] lowlatency`): it does not fragment, so a message must fit in one
+/// batch, whose size is a 16-bit length (`transport/link/tx/batch_size`, at most and by
+/// default 65535 bytes). Zenoh's frame, key expression and encoding take some of it: we
+/// keep 1 KiB for them. A larger message is lost without an error on the sending side.
+pub const LOWLATENCY_MAX_MESSAGE_BYTES: usize = 65535 - 1024;
+
 /// Who sent a message.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
