@@ -79,6 +79,10 @@ pub struct Args {
     /// Folder for `<date>[-label].md` and `.csv` [default: bench/results].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Run every lockstep and realtime row twice, side by side: Zenoh's default transport,
+    /// then its low-latency one (`[transport] lowlatency`), each against its own floor.
+    #[arg(long)]
+    pub lowlatency: bool,
     /// Keep the temp folder with every run's config, logs and outputs.
     #[arg(long)]
     pub keep: bool,
@@ -223,44 +227,47 @@ fn suite(
     if want("python") && !plan.python_n.is_empty() {
         check_python(&args.python)?;
     }
-    // The floor first, so that every ratio of this run has its own floor.
-    let floor_p2p = measure_floor(me, Topology::PeerToPeer, dir, None, plan.pings)?;
-    report.push(Row::floor(Topology::PeerToPeer, &floor_p2p));
+    // The floors first, so that every ratio of this run has its own floor.
+    let floors = floors(me, dir, plan.pings, args.lowlatency, &mut report)?;
 
     if want("lockstep") {
         for &n in &plan.lockstep_n {
-            let s = spec(
-                n,
-                Clock::Lockstep { steps: plan.steps },
-                Topology::PeerToPeer,
-                AgentProgram::Ours,
-            );
-            tracing::info!(n, "lockstep");
-            let o = scenario::run(&s, bins, dir, None)?;
-            report.push(Row::run("lockstep", &o, Some(&floor_p2p)));
+            for (topology, floor) in &floors {
+                let clock = Clock::Lockstep { steps: plan.steps };
+                let s = spec(n, clock, *topology, AgentProgram::Ours);
+                tracing::info!(n, topology = topology.name(), "lockstep");
+                let o = scenario::run(&s, bins, dir, None)?;
+                report.push(Row::run("lockstep", &o, Some(floor)));
+            }
         }
     }
-    let realtime = |report: &mut Report, agent: AgentProgram, sizes: &[usize]| -> Result<()> {
+    let realtime = |report: &mut Report,
+                    agent: AgentProgram,
+                    sizes: &[usize],
+                    floors: &[(Topology, Dist)]|
+     -> Result<()> {
         for &hz in &plan.rates {
             for &n in sizes {
-                tracing::info!(n, hz, agent = agent.name(), secs = plan.secs, "realtime");
-                let s = spec(
-                    n,
-                    Clock::Realtime {
+                for (topology, floor) in floors {
+                    tracing::info!(
+                        n,
                         hz,
-                        secs: plan.secs,
-                    },
-                    Topology::PeerToPeer,
-                    agent.clone(),
-                );
-                let o = scenario::run(&s, bins, dir, None)?;
-                report.push(Row::run("realtime", &o, Some(&floor_p2p)));
+                        agent = agent.name(),
+                        topology = topology.name(),
+                        secs = plan.secs,
+                        "realtime"
+                    );
+                    let secs = plan.secs;
+                    let s = spec(n, Clock::Realtime { hz, secs }, *topology, agent.clone());
+                    let o = scenario::run(&s, bins, dir, None)?;
+                    report.push(Row::run("realtime", &o, Some(floor)));
+                }
             }
         }
         Ok(())
     };
     if want("realtime") {
-        realtime(&mut report, AgentProgram::Ours, &plan.realtime_n)?;
+        realtime(&mut report, AgentProgram::Ours, &plan.realtime_n, &floors)?;
     }
     if want("python") && !plan.python_n.is_empty() {
         // The kit's Controller 1 example: what a researcher writing a law in Python runs.
@@ -272,7 +279,7 @@ fn suite(
             python: args.python.clone(),
             script: script.clone(),
         };
-        realtime(&mut report, program, &plan.python_n)?;
+        realtime(&mut report, program, &plan.python_n, &floors[..1])?;
         // The same run with both programs, at 100 Hz: the kit against enclose-agent under
         // the same load.
         let mixed = spec(
@@ -338,6 +345,28 @@ fn suite(
     }
     tracing::info!("wrote {} and {}", md.display(), csv.display());
     Ok(())
+}
+
+/// The floor of peer-to-peer TCP, and with `lowlatency` that of the low-latency transport
+/// too: the transports each lockstep and realtime row runs on, with their floors.
+fn floors(
+    me: &std::path::Path,
+    dir: &std::path::Path,
+    pings: usize,
+    lowlatency: bool,
+    report: &mut Report,
+) -> Result<Vec<(Topology, Dist)>> {
+    let mut transports = vec![Topology::PeerToPeer];
+    if lowlatency {
+        transports.push(Topology::LowLatency);
+    }
+    let mut floors = Vec::new();
+    for topology in transports {
+        let f = measure_floor(me, topology, dir, None, pings)?;
+        report.push(Row::floor(topology, &f));
+        floors.push((topology, f));
+    }
+    Ok(floors)
 }
 
 /// The floor over `topology`: a pong child process, the ping side here.

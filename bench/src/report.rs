@@ -296,6 +296,7 @@ impl Report {
             "Lockstep (peer-to-peer tcp): tick time = gap between consecutive states",
             &[
                 "agents",
+                "transport",
                 "ticks",
                 "ticks/s",
                 "tick p50",
@@ -311,6 +312,7 @@ impl Report {
             self.section("lockstep").map(|r| {
                 vec![
                     r.n.to_string(),
+                    transport(r),
                     r.ticks.to_string(),
                     format!("{:.0}", r.ticks_per_sec),
                     p50(r),
@@ -336,6 +338,7 @@ impl Report {
                 "agent",
                 "rate",
                 "agents",
+                "transport",
                 "ticks",
                 "achieved Hz",
                 "latency p50",
@@ -352,6 +355,7 @@ impl Report {
                     r.agent.into(),
                     format!("{:.0} Hz", r.rate_hz.unwrap_or(0.0)),
                     r.n.to_string(),
+                    transport(r),
                     r.ticks.to_string(),
                     format!("{:.1}", r.ticks_per_sec),
                     p50(r),
@@ -411,7 +415,7 @@ impl Report {
             self.rows.iter().filter_map(|r| {
                 let [w, a, m] = r.procs?;
                 let what = match r.rate_hz {
-                    Some(hz) => format!("{} {} {:.0} Hz", r.section, r.agent, hz),
+                    Some(hz) => format!("{} {} {:.0} Hz {}", r.section, r.agent, hz, transport(r)),
                     None => format!("{} {}", r.section, r.topology.name()),
                 };
                 Some(vec![what, r.n.to_string(), k(w), k(a), k(m)])
@@ -486,6 +490,16 @@ impl Report {
 
 /// A markdown table under a heading; nothing when there are no rows.
 /// A row's p50, p99 and max time, its ratio to the floor, the load it was measured at.
+/// Zenoh's transport of the row: `default` or `lowlatency` (`enclose-bench --lowlatency`).
+fn transport(r: &Row) -> String {
+    if r.topology.lowlatency() {
+        "lowlatency"
+    } else {
+        "default"
+    }
+    .into()
+}
+
 fn p50(r: &Row) -> String {
     opt(r.time_us, |d| us(d.p50))
 }

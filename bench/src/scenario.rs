@@ -23,6 +23,9 @@ pub enum Topology {
     UnixSocket,
     /// Every process a client of a Zenoh router (opened in the bench process).
     Router,
+    /// Peer-to-peer TCP on Zenoh's low-latency transport (`[transport] lowlatency`,
+    /// `--lowlatency` on every process).
+    LowLatency,
 }
 
 impl Topology {
@@ -32,7 +35,13 @@ impl Topology {
             Topology::PeerToPeer => "peer-to-peer tcp",
             Topology::UnixSocket => "unix socket",
             Topology::Router => "router tcp",
+            Topology::LowLatency => "peer-to-peer tcp (lowlatency)",
         }
+    }
+
+    /// Whether every process runs Zenoh's low-latency transport.
+    pub fn lowlatency(self) -> bool {
+        self == Topology::LowLatency
     }
 }
 
@@ -57,11 +66,18 @@ impl Endpoints {
             ..ZenohArgs::default()
         };
         Ok(match topology {
-            Topology::PeerToPeer => {
+            Topology::PeerToPeer | Topology::LowLatency => {
                 let ep = format!("tcp/127.0.0.1:{}", free_port()?);
+                let lowlatency = topology.lowlatency();
                 Self {
-                    world: listen(ep.clone()),
-                    client: connect(ep),
+                    world: ZenohArgs {
+                        lowlatency,
+                        ..listen(ep.clone())
+                    },
+                    client: ZenohArgs {
+                        lowlatency,
+                        ..connect(ep)
+                    },
                 }
             }
             Topology::UnixSocket => {
@@ -98,6 +114,9 @@ pub fn zenoh_flags(args: &ZenohArgs) -> Vec<String> {
     }
     for l in &args.listen {
         v.extend(["--listen".to_string(), l.clone()]);
+    }
+    if args.lowlatency {
+        v.push("--lowlatency".to_string());
     }
     v
 }
@@ -327,7 +346,11 @@ pub fn run(spec: &Spec, bins: &Bins, dir: &Path, router: Option<&str>) -> Result
     let run_dir = dir.join(&swarm);
     std::fs::create_dir_all(&run_dir)?;
     let config_path = run_dir.join("config.toml");
-    std::fs::write(&config_path, config_toml(&swarm, spec.n, spec.clock))?;
+    let mut config = config_toml(&swarm, spec.n, spec.clock);
+    if spec.topology.lowlatency() {
+        config.push_str("\n[transport]\nlowlatency = true\n");
+    }
+    std::fs::write(&config_path, config)?;
     let endpoints = Endpoints::new(spec.topology, &run_dir, router)?;
     let (realtime, expect_ticks, run_secs) = match spec.clock {
         Clock::Lockstep { steps } => (false, steps as usize + 1, steps as f64 * 0.05),
