@@ -308,43 +308,76 @@ fn mutual_tls_over_quic_refuses_a_client_without_the_swarms_certificate_and_plai
 #[test]
 fn a_swarm_runs_through_mutual_tls() {
     let dir = tempfile::tempdir().unwrap();
-    let swarm = "sec-tls-run";
     let endpoint = format!("quic/127.0.0.1:{}", free_port());
-    secure_config(dir.path(), swarm, &endpoint, &["--tls"]);
-    let mut router = start_router(dir.path());
-    let config = write_config(
-        dir.path(),
-        "run.toml",
-        &CONFIG.replace("realtime", "lockstep"),
+    secure_config(dir.path(), "sec-tls-run", &endpoint, &["--tls"]);
+    let router = start_router(dir.path());
+    secure_run(dir.path(), "sec-tls-run", router, &[]);
+}
+
+/// The secure profile (user/password, the ACL) on Zenoh's low-latency transport: the
+/// router and every process given `--lowlatency`, and every link the router opens is one.
+#[test]
+fn a_secure_swarm_runs_on_the_lowlatency_transport() {
+    let dir = tempfile::tempdir().unwrap();
+    let swarm = "sec-ll-run";
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    secure_config(dir.path(), swarm, &endpoint, &[]);
+    let mut c = enclose();
+    c.args(["router", "--zenoh-config", "router.json5", "--lowlatency"])
+        .env("RUST_LOG", "info,zenoh_transport::unicast::manager=debug")
+        .current_dir(dir.path());
+    let mut router = Proc::start("router", c, &dir.path().join("router.log"));
+    let line = router.lines().next().unwrap().unwrap();
+    assert!(line.contains("listening"), "{line}");
+    secure_run(dir.path(), swarm, router, &["--lowlatency"]);
+    let log = std::fs::read_to_string(dir.path().join("router.log")).unwrap();
+    let opened: Vec<&str> = log
+        .lines()
+        .filter(|l| l.contains("New transport opened"))
+        .collect();
+    assert!(opened.len() >= 5, "world, 3 agents, monitor: {opened:?}");
+    assert!(
+        opened.iter().all(|l| l.contains("lowlatency: true")),
+        "{opened:?}"
     );
-    let out = dir.path().join("out");
-    let cfg = |name: &str| {
-        dir.path()
-            .join(format!("{name}.json5"))
-            .display()
-            .to_string()
+}
+
+/// A lockstep run of 3 agents through `router`, every process with its client config of
+/// `dir` and `flags`; it must pass with no command missed and no link lost.
+fn secure_run(dir: &Path, swarm: &str, mut router: Proc, flags: &[&str]) {
+    let text = CONFIG.replace("realtime", "lockstep");
+    let text = if flags.contains(&"--lowlatency") {
+        format!("{text}[transport]\nlowlatency = true\n")
+    } else {
+        text
     };
+    let config = write_config(dir, "run.toml", &text);
+    let out = dir.join("out");
+    let cfg = |name: &str| dir.join(format!("{name}.json5")).display().to_string();
     let mut w = world();
     w.arg(&config)
         .args(["--swarm", swarm, "--zenoh-config", &cfg("world"), "--out"])
-        .arg(&out);
-    let mut world = Proc::start("world", w, &dir.path().join("world.log"));
+        .arg(&out)
+        .args(flags);
+    let mut world = Proc::start("world", w, &dir.join("world.log"));
     let _agents: Vec<Proc> = (0..3)
         .map(|k| {
             let mut c = agent();
             c.args(["--id", &k.to_string(), "--swarm", swarm])
-                .args(["--zenoh-config", &cfg(&format!("agent-{k}"))]);
+                .args(["--zenoh-config", &cfg(&format!("agent-{k}"))])
+                .args(flags);
             Proc::start(
                 &format!("agent-{k}"),
                 c,
-                &dir.path().join(format!("agent-{k}.log")),
+                &dir.join(format!("agent-{k}.log")),
             )
         })
         .collect();
     let mut m = monitor();
     m.args(["--swarm", swarm, "--zenoh-config", &cfg("monitor"), "--out"])
-        .arg(&out);
-    let mut monitor = Proc::start("monitor", m, &dir.path().join("monitor.log"));
+        .arg(&out)
+        .args(flags);
+    let mut monitor = Proc::start("monitor", m, &dir.join("monitor.log"));
     assert_eq!(
         monitor.wait(Duration::from_secs(120)).code(),
         Some(0),
