@@ -23,6 +23,7 @@ mod model;
 mod sensing;
 mod steer;
 mod switch;
+mod transport;
 
 pub use model::Model;
 use model::{validate_model, ModelName, RawUnicycle};
@@ -30,6 +31,7 @@ pub use sensing::Sensing;
 use sensing::{validate_sensing, RawSensing};
 use steer::{validate_steer, RawSteer};
 use switch::{validate_rule, validate_switches, RawRule, RawSwitch};
+pub use transport::Transport;
 
 use crate::faults::{Fault, RawFault, RunShape};
 use crate::law::{Conditions, LawSpec, Precondition};
@@ -108,6 +110,8 @@ struct RawConfig {
     safety: Safety,
     #[serde(default)]
     monitor: MonitorSettings,
+    #[serde(default)]
+    transport: Transport,
     #[serde(default)]
     faults: Vec<RawFault>,
     #[serde(default)]
@@ -311,6 +315,8 @@ pub struct Config {
     pub safety: Safety,
     /// Monitor tolerance overrides.
     pub monitor: MonitorSettings,
+    /// What every process's Zenoh session must agree on (`[transport]`).
+    pub transport: Transport,
     /// Declared faults, in config order.
     pub faults: Vec<Fault>,
     /// The agent that steers the team's scale, if any (`[swarm.steer]`, Remark 5).
@@ -345,7 +351,9 @@ impl Config {
     /// Parse and validate a TOML document.
     pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
         let raw: RawConfig = toml::from_str(text).map_err(parse_error)?;
-        Self::validate(raw)
+        let config = Self::validate(raw)?;
+        config.transport.check_sizes(text, config.n_agents())?;
+        Ok(config)
     }
 
     /// Number of agents.
@@ -470,6 +478,7 @@ impl Config {
             clock,
             safety,
             monitor: m,
+            transport: raw.transport,
             faults,
             steer,
             schedule,
