@@ -58,7 +58,13 @@ fn start_router(dir: &Path) -> Proc {
     c.args(["router", "--zenoh-config", "router.json5"])
         .current_dir(dir);
     let mut router = Proc::start("router", c, &dir.join("router.log"));
-    let line = router.lines().next().unwrap().unwrap();
+    let line = match router.lines().next() {
+        Some(Ok(line)) => line,
+        other => panic!(
+            "the router said nothing ({other:?}); its log:\n{}",
+            std::fs::read_to_string(dir.join("router.log")).unwrap_or_default()
+        ),
+    };
     assert!(line.contains("listening"), "{line}");
     router
 }
