@@ -403,30 +403,7 @@ impl Config {
         let law = LawSpec::new(&s.law, &pattern, raw.clock.dt, s.gain, s.dalpha, raw.law)
             .map_err(|e| invalid(&e.key, e.message))?;
         let n = pattern.n_agents();
-        if s.initial.len() != n {
-            return Err(invalid(
-                "swarm.initial",
-                format!(
-                    "has {} entries but swarm.pattern has {n}: give one start position per agent",
-                    s.initial.len()
-                ),
-            ));
-        }
-        let initial = to_vecs(&s.initial);
-        if initial
-            .iter()
-            .any(|p| !(p.x.is_finite() && p.y.is_finite()))
-        {
-            return Err(invalid("swarm.initial", "must be finite numbers"));
-        }
-        if let Some([i, j]) = s.normalise {
-            if i >= n || j >= n || i == j {
-                return Err(invalid(
-                    "swarm.normalise",
-                    format!("[{i}, {j}] must be two different agent ids below {n}"),
-                ));
-            }
-        }
+        let initial = validate_initial(&s.initial, n, s.normalise)?;
         raw.target
             .validate()
             .map_err(|e| invalid(&format!("target.{}", e.key), e.message))?;
@@ -485,6 +462,39 @@ impl Config {
             rule,
         })
     }
+}
+
+/// `swarm.initial`, one finite position per agent, and `swarm.normalise`, two different ids.
+fn validate_initial(
+    raw: &[[f64; 2]],
+    n: usize,
+    normalise: Option<[usize; 2]>,
+) -> Result<Vec<Vec2>, ConfigError> {
+    if raw.len() != n {
+        return Err(invalid(
+            "swarm.initial",
+            format!(
+                "has {} entries but swarm.pattern has {n}: give one start position per agent",
+                raw.len()
+            ),
+        ));
+    }
+    let initial: Vec<Vec2> = raw.iter().map(|p| Vec2::new(p[0], p[1])).collect();
+    if initial
+        .iter()
+        .any(|p| !(p.x.is_finite() && p.y.is_finite()))
+    {
+        return Err(invalid("swarm.initial", "must be finite numbers"));
+    }
+    if let Some([i, j]) = normalise {
+        if i >= n || j >= n || i == j {
+            return Err(invalid(
+                "swarm.normalise",
+                format!("[{i}, {j}] must be two different agent ids below {n}"),
+            ));
+        }
+    }
+    Ok(initial)
 }
 
 /// `[clock]`: steps, timeouts, and the agents' timeout defaulting to 20 ticks (100 ms at
