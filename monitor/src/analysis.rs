@@ -380,6 +380,7 @@ impl Analyzer {
                 .law
                 .controller()
                 .map_or(f64::NAN, |c| c.gain_per_sec() * ratio),
+            headings: &state.headings,
         });
     }
 

@@ -131,7 +131,14 @@ pub fn draw(series: &Series, title: &str, path: &Path) -> Result<(), PlotError> 
     let root = root.titled(title, ("sans-serif", 26)).map_err(draw_err)?;
     let panels = root.split_evenly((2, 3));
     paths(series, &panels[0])?;
-    speeds(series, &panels[1])?;
+    if series.headings.is_empty() {
+        speeds(series, &panels[1])?;
+    } else {
+        // Unicycles: their headings under the speeds.
+        let (upper, lower) = panels[1].split_vertically(panels[1].dim_in_pixel().1 / 2);
+        speeds(series, &upper)?;
+        headings(series, &lower)?;
+    }
     costs(series, &panels[2])?;
     angle(series, &panels[3])?;
     scale(series, &panels[4])?;
@@ -310,6 +317,21 @@ fn speeds(s: &Series, area: &Area) -> Result<(), PlotError> {
     chart
         .draw_series(DashedLineSeries::new(target, 6, 4, BLACK.stroke_width(2)))
         .map_err(draw_err)?;
+    Ok(())
+}
+
+/// Unicycles: each robot's heading (world frame, unwrapped).
+fn headings(s: &Series, area: &Area) -> Result<(), PlotError> {
+    let yr = range(s.headings.iter().flatten().copied());
+    let mut chart = time_chart(area, s, "robots' headings", "heading (rad)", yr)?;
+    for k in 0..s.headings[0].len() {
+        chart
+            .draw_series(LineSeries::new(
+                s.t.iter().zip(&s.headings).map(|(t, h)| (*t, h[k])),
+                color(k).stroke_width(2),
+            ))
+            .map_err(draw_err)?;
+    }
     Ok(())
 }
 

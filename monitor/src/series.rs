@@ -37,6 +37,8 @@ pub struct Series {
     pub agent_s: Vec<Vec<(f64, f64)>>,
     /// Declared fault windows, `(start, end)` in s, shaded in the plots.
     pub fault_windows: Vec<(f64, f64)>,
+    /// Unicycles: each robot's heading at each kept point, unwrapped (empty otherwise).
+    pub headings: Vec<Vec<f64>>,
 }
 
 /// One tick's values, as [`Series::push`] takes them.
@@ -64,6 +66,8 @@ pub struct Sample<'a> {
     pub centroid_distance: f64,
     /// Effective gain.
     pub gain: f64,
+    /// Unicycles: the robots' headings (wrapped; empty for single integrators).
+    pub headings: &'a [f64],
 }
 
 impl Series {
@@ -102,6 +106,17 @@ impl Series {
         self.s_o.push(s.s_o);
         self.centroid_distance.push(s.centroid_distance);
         self.gain.push(s.gain);
+        if !s.headings.is_empty() {
+            let unwrapped = match self.headings.last() {
+                Some(prev) => prev
+                    .iter()
+                    .zip(s.headings)
+                    .map(|(p, h)| p + enclose_core::wrap_angle(h - p))
+                    .collect(),
+                None => s.headings.to_vec(),
+            };
+            self.headings.push(unwrapped);
+        }
     }
 
     /// Keep one agent's estimate, in world terms, near the truth's unwrapped angle.

@@ -230,6 +230,7 @@ fn series(tr: &Trajectory) -> Series {
             s_o: f64::NAN,
             centroid_distance: f64::NAN,
             gain: f64::NAN,
+            headings: &[],
         });
     }
     s
