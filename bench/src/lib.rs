@@ -198,55 +198,104 @@ fn suite(
     dir: &std::path::Path,
 ) -> Result<()> {
     let want = |s: &str| args.only.is_empty() || args.only.iter().any(|o| o == s);
-    let mut report = Report::new(
-        args.quick,
-        args.label.clone(),
-        &args.agent_runtime,
-        &args.world_runtime,
-    );
-    let agent_env: Vec<(String, String)> = args
-        .agent_runtime
-        .iter()
-        .map(|r| ("ZENOH_RUNTIME".to_string(), r.clone()))
-        .collect();
-    let world_env: Vec<(String, String)> = args
-        .world_runtime
-        .iter()
-        .map(|r| ("ZENOH_RUNTIME".to_string(), r.clone()))
-        .collect();
-    let spec = |n: usize, clock: Clock, topology: Topology, agent: AgentProgram| Spec {
-        n,
-        clock,
-        topology,
-        agent,
-        agent_env: agent_env.clone(),
-        world_env: world_env.clone(),
+    let env = |runtime: &Option<String>| -> Vec<(String, String)> {
+        runtime
+            .iter()
+            .map(|r| ("ZENOH_RUNTIME".to_string(), r.clone()))
+            .collect()
     };
-
+    let mut suite = Suite {
+        plan,
+        bins,
+        dir,
+        report: Report::new(
+            args.quick,
+            args.label.clone(),
+            &args.agent_runtime,
+            &args.world_runtime,
+        ),
+        agent_env: env(&args.agent_runtime),
+        world_env: env(&args.world_runtime),
+    };
     // Fail now rather than after the other sections if the Python agent cannot run.
     if want("python") && !plan.python_n.is_empty() {
         check_python(&args.python)?;
     }
     // The floors first, so that every ratio of this run has its own floor.
-    let floors = floors(me, dir, plan.pings, args.lowlatency, &mut report)?;
-
+    let floors = floors(me, dir, plan.pings, args.lowlatency, &mut suite.report)?;
     if want("lockstep") {
-        for &n in &plan.lockstep_n {
-            for (topology, floor) in &floors {
-                let clock = Clock::Lockstep { steps: plan.steps };
-                let s = spec(n, clock, *topology, AgentProgram::Ours);
-                tracing::info!(n, topology = topology.name(), "lockstep");
-                let o = scenario::run(&s, bins, dir, None)?;
-                report.push(Row::run("lockstep", &o, Some(floor)));
-            }
+        suite.lockstep(&floors)?;
+    }
+    if want("realtime") {
+        suite.realtime(AgentProgram::Ours, &plan.realtime_n, &floors)?;
+    }
+    if want("python") && !plan.python_n.is_empty() {
+        suite.python(&args.python, &floors[..1])?;
+    }
+    if want("topology") {
+        suite.topologies(me)?;
+    }
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/results")));
+    let (md, csv) = suite.report.write(&out)?;
+    #[allow(clippy::print_stdout)]
+    {
+        println!("{}", suite.report.markdown());
+    }
+    tracing::info!("wrote {} and {}", md.display(), csv.display());
+    Ok(())
+}
+
+/// What every section of one suite run shares: the plan, the binaries, the folder, the
+/// report being filled, and the environment of the agents and the world.
+struct Suite<'a> {
+    plan: &'a Plan,
+    bins: &'a Bins,
+    dir: &'a std::path::Path,
+    report: Report,
+    agent_env: Vec<(String, String)>,
+    world_env: Vec<(String, String)>,
+}
+
+impl Suite<'_> {
+    fn spec(&self, n: usize, clock: Clock, topology: Topology, agent: AgentProgram) -> Spec {
+        Spec {
+            n,
+            clock,
+            topology,
+            agent,
+            agent_env: self.agent_env.clone(),
+            world_env: self.world_env.clone(),
         }
     }
-    let realtime = |report: &mut Report,
-                    agent: AgentProgram,
-                    sizes: &[usize],
-                    floors: &[(Topology, Dist)]|
-     -> Result<()> {
-        for &hz in &plan.rates {
+
+    /// Lockstep at every size, on every transport with its floor.
+    fn lockstep(&mut self, floors: &[(Topology, Dist)]) -> Result<()> {
+        for &n in &self.plan.lockstep_n {
+            for (topology, floor) in floors {
+                let clock = Clock::Lockstep {
+                    steps: self.plan.steps,
+                };
+                let s = self.spec(n, clock, *topology, AgentProgram::Ours);
+                tracing::info!(n, topology = topology.name(), "lockstep");
+                let o = scenario::run(&s, self.bins, self.dir, None)?;
+                self.report.push(Row::run("lockstep", &o, Some(floor)));
+            }
+        }
+        Ok(())
+    }
+
+    /// Realtime at every rate and size, with `agent`, on every transport in `floors`.
+    fn realtime(
+        &mut self,
+        agent: AgentProgram,
+        sizes: &[usize],
+        floors: &[(Topology, Dist)],
+    ) -> Result<()> {
+        let secs = self.plan.secs;
+        for &hz in &self.plan.rates {
             for &n in sizes {
                 for (topology, floor) in floors {
                     tracing::info!(
@@ -254,58 +303,53 @@ fn suite(
                         hz,
                         agent = agent.name(),
                         topology = topology.name(),
-                        secs = plan.secs,
+                        secs,
                         "realtime"
                     );
-                    let secs = plan.secs;
-                    let s = spec(n, Clock::Realtime { hz, secs }, *topology, agent.clone());
-                    let o = scenario::run(&s, bins, dir, None)?;
-                    report.push(Row::run("realtime", &o, Some(floor)));
+                    let s = self.spec(n, Clock::Realtime { hz, secs }, *topology, agent.clone());
+                    let o = scenario::run(&s, self.bins, self.dir, None)?;
+                    self.report.push(Row::run("realtime", &o, Some(floor)));
                 }
             }
         }
         Ok(())
-    };
-    if want("realtime") {
-        realtime(&mut report, AgentProgram::Ours, &plan.realtime_n, &floors)?;
     }
-    if want("python") && !plan.python_n.is_empty() {
-        // The kit's Controller 1 example: what a researcher writing a law in Python runs.
+
+    /// The kit's Controller 1 example (what a researcher writing a law in Python runs), then
+    /// the same run with both programs at 100 Hz: the kit against enclose-agent under the
+    /// same load.
+    fn python(&mut self, python: &std::path::Path, floors: &[(Topology, Dist)]) -> Result<()> {
         let script = PathBuf::from(concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/../python/examples/controller1.py"
         ));
         let program = AgentProgram::Python {
-            python: args.python.clone(),
+            python: python.to_path_buf(),
             script: script.clone(),
         };
-        realtime(&mut report, program, &plan.python_n, &floors[..1])?;
-        // The same run with both programs, at 100 Hz: the kit against enclose-agent under
-        // the same load.
-        let mixed = spec(
+        let sizes = self.plan.python_n.clone();
+        self.realtime(program, &sizes, floors)?;
+        let secs = self.plan.secs;
+        let mixed = self.spec(
             4,
-            Clock::Realtime {
-                hz: 100.0,
-                secs: plan.secs,
-            },
+            Clock::Realtime { hz: 100.0, secs },
             Topology::PeerToPeer,
             AgentProgram::Mixed {
-                python: args.python.clone(),
+                python: python.to_path_buf(),
                 script,
             },
         );
-        tracing::info!(
-            n = 4,
-            hz = 100,
-            secs = plan.secs,
-            "realtime, python and enclose-agent"
-        );
-        let o = scenario::run(&mixed, bins, dir, None)?;
+        tracing::info!(n = 4, hz = 100, secs, "realtime, python and enclose-agent");
+        let o = scenario::run(&mixed, self.bins, self.dir, None)?;
         let (python, ours) = o.latency_by_program.unwrap_or_default();
-        report.push(Row::part(&o, "python (same run)", python));
-        report.push(Row::part(&o, "enclose-agent (same run)", ours));
+        self.report.push(Row::part(&o, "python (same run)", python));
+        self.report
+            .push(Row::part(&o, "enclose-agent (same run)", ours));
+        Ok(())
     }
-    if want("topology") {
+
+    /// Lockstep peer to peer, over a Unix socket and through a router, each with its floor.
+    fn topologies(&mut self, me: &std::path::Path) -> Result<()> {
         let port = procs::free_port()?;
         let router_ep = format!("tcp/127.0.0.1:{port}");
         let router_args = ZenohArgs {
@@ -316,35 +360,24 @@ fn suite(
         let router = router_args
             .open(DefaultRole::Listener, Duration::from_secs(5))
             .context("opening the bench's router session")?;
+        let n = self.plan.topology_n;
         for topology in [Topology::PeerToPeer, Topology::UnixSocket, Topology::Router] {
             let ep = (topology == Topology::Router).then_some(router_ep.as_str());
-            let f = measure_floor(me, topology, dir, ep, plan.pings)?;
-            report.push(Row::floor(topology, &f));
-            let s = spec(
-                plan.topology_n,
-                Clock::Lockstep { steps: plan.steps },
-                topology,
-                AgentProgram::Ours,
-            );
-            tracing::info!(topology = topology.name(), n = plan.topology_n, "lockstep");
-            let o = scenario::run(&s, bins, dir, ep)?;
-            report.push(Row::run("topology", &o, Some(&f)));
+            let f = measure_floor(me, topology, self.dir, ep, self.plan.pings)?;
+            self.report.push(Row::floor(topology, &f));
+            let clock = Clock::Lockstep {
+                steps: self.plan.steps,
+            };
+            let s = self.spec(n, clock, topology, AgentProgram::Ours);
+            tracing::info!(topology = topology.name(), n, "lockstep");
+            let o = scenario::run(&s, self.bins, self.dir, ep)?;
+            self.report.push(Row::run("topology", &o, Some(&f)));
         }
         if let Err(e) = router.close().wait() {
             tracing::debug!("closing the router: {e}");
         }
+        Ok(())
     }
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/results")));
-    let (md, csv) = report.write(&out)?;
-    #[allow(clippy::print_stdout)]
-    {
-        println!("{}", report.markdown());
-    }
-    tracing::info!("wrote {} and {}", md.display(), csv.display());
-    Ok(())
 }
 
 /// The floor of peer-to-peer TCP, and with `lowlatency` that of the low-latency transport
