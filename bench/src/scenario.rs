@@ -10,7 +10,7 @@ use anyhow::{Context, Result};
 use enclose_core::contracts::world::WorldSummary;
 use enclose_core::session::ZenohArgs;
 
-use crate::probe::{self, Probe};
+use crate::probe::{self, Heard, Probe};
 use crate::procs::{clock_ticks_per_sec, free_port, Kind, ProcStats, Procs};
 use crate::stats::{dist, Dist};
 
@@ -376,37 +376,7 @@ pub fn run(spec: &Spec, bins: &Bins, dir: &Path, router: Option<&str>) -> Result
         realtime,
         expect_ticks,
     )?;
-    let mut monitor = Command::new(&bins.monitor);
-    monitor
-        .args([
-            "--swarm",
-            &swarm,
-            "--record",
-            "none",
-            "--progress-secs",
-            "3600",
-        ])
-        .args(zenoh_flags(&endpoints.client))
-        .arg("--out")
-        .arg(&out);
-    procs.spawn("monitor", Kind::Monitor, monitor)?;
-    for k in 0..spec.n {
-        let mut agent = match &spec.agent {
-            AgentProgram::Python { python, script } | AgentProgram::Mixed { python, script }
-                if spec.agent.is_python(k) =>
-            {
-                let mut c = Command::new(python);
-                c.arg(script);
-                c
-            }
-            _ => Command::new(&bins.agent),
-        };
-        agent
-            .args(["--id", &k.to_string(), "--swarm", &swarm])
-            .args(zenoh_flags(&endpoints.client))
-            .envs(spec.agent_env.iter().map(|(k, v)| (k, v)));
-        procs.spawn(&format!("agent-{k}"), Kind::Agent, agent)?;
-    }
+    spawn_monitor_and_agents(spec, bins, &swarm, &endpoints, &out, &mut procs)?;
     let started = Instant::now();
     // Generous: start-up of 64 processes on 2 cores, the run, the monitor's report.
     let timeout = Duration::from_secs_f64(120.0 + 3.0 * run_secs);
@@ -434,28 +404,10 @@ pub fn run(spec: &Spec, bins: &Bins, dir: &Path, router: Option<&str>) -> Result
         rest?;
     }
     tracing::debug!(secs = started.elapsed().as_secs_f64(), "run done");
-    let world_path = out.join("world.json");
-    let world_json: WorldSummary = serde_json::from_str(
-        &std::fs::read_to_string(&world_path)
-            .with_context(|| format!("reading {}", world_path.display()))?,
-    )
-    .with_context(|| format!("{} is not a world.json", world_path.display()))?;
+    let world_json = read_world(&out.join("world.json"))?;
     let (late, slots) = probe::deadlines(&heard, spec.n);
     let hz = clock_ticks_per_sec();
-    // CPU per tick over the timed window (from the 6th state to the last), at least a
-    // second long so that the 10 ms granularity of /proc does not dominate.
-    let timed: Vec<_> = heard.states.iter().filter(|s| s.0 >= 5).collect();
-    let cpu_per_tick_us = match (timed.first(), timed.last()) {
-        (Some(a), Some(b)) if (b.1 - a.1) >= Duration::from_secs(1) && b.0 > a.0 => {
-            let ticks: u64 = procs
-                .list
-                .iter()
-                .map(|p| p.cpu_ticks_between(a.1, b.1))
-                .sum();
-            Some(ticks as f64 / hz * 1e6 / (b.0 - a.0) as f64)
-        }
-        _ => None,
-    };
+    let cpu_per_tick_us = cpu_per_tick_us(&heard, &procs, hz);
     Ok(Outcome {
         spec: spec.clone(),
         tick_us: if realtime {
@@ -484,4 +436,73 @@ pub fn run(spec: &Spec, bins: &Bins, dir: &Path, router: Option<&str>) -> Result
         cpu_per_tick_us,
         verdict: procs.verdict(),
     })
+}
+
+/// The world's account of the run, `world.json`.
+fn read_world(path: &Path) -> Result<WorldSummary> {
+    serde_json::from_str(
+        &std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?,
+    )
+    .with_context(|| format!("{} is not a world.json", path.display()))
+}
+
+/// The monitor (no recording, no progress lines), then every agent: ours, or the Python
+/// kit's program where the spec says so.
+fn spawn_monitor_and_agents(
+    spec: &Spec,
+    bins: &Bins,
+    swarm: &str,
+    endpoints: &Endpoints,
+    out: &Path,
+    procs: &mut Procs,
+) -> Result<()> {
+    let mut monitor = Command::new(&bins.monitor);
+    monitor
+        .args([
+            "--swarm",
+            swarm,
+            "--record",
+            "none",
+            "--progress-secs",
+            "3600",
+        ])
+        .args(zenoh_flags(&endpoints.client))
+        .arg("--out")
+        .arg(out);
+    procs.spawn("monitor", Kind::Monitor, monitor)?;
+    for k in 0..spec.n {
+        let mut agent = match &spec.agent {
+            AgentProgram::Python { python, script } | AgentProgram::Mixed { python, script }
+                if spec.agent.is_python(k) =>
+            {
+                let mut c = Command::new(python);
+                c.arg(script);
+                c
+            }
+            _ => Command::new(&bins.agent),
+        };
+        agent
+            .args(["--id", &k.to_string(), "--swarm", swarm])
+            .args(zenoh_flags(&endpoints.client))
+            .envs(spec.agent_env.iter().map(|(k, v)| (k, v)));
+        procs.spawn(&format!("agent-{k}"), Kind::Agent, agent)?;
+    }
+    Ok(())
+}
+
+/// CPU per tick of every process over the timed window (from the 6th state to the last),
+/// at least a second long so that the 10 ms granularity of /proc does not dominate.
+fn cpu_per_tick_us(heard: &Heard, procs: &Procs, hz: f64) -> Option<f64> {
+    let timed: Vec<_> = heard.states.iter().filter(|s| s.0 >= 5).collect();
+    match (timed.first(), timed.last()) {
+        (Some(a), Some(b)) if (b.1 - a.1) >= Duration::from_secs(1) && b.0 > a.0 => {
+            let ticks: u64 = procs
+                .list
+                .iter()
+                .map(|p| p.cpu_ticks_between(a.1, b.1))
+                .sum();
+            Some(ticks as f64 / hz * 1e6 / (b.0 - a.0) as f64)
+        }
+        _ => None,
+    }
 }
