@@ -149,6 +149,10 @@ impl Simulation {
         last: bool,
     ) -> State {
         let t = tick as f64 * self.dt_secs;
+        let (headings, saturated) = match &self.robots {
+            Some(r) => (r.headings().to_vec(), r.saturated().to_vec()),
+            None => (Vec::new(), Vec::new()),
+        };
         State {
             header: Header::new(NodeId::World, tick, tick),
             t,
@@ -162,14 +166,8 @@ impl Simulation {
             missed: account.missed,
             command_age: account.command_age,
             rejected: account.rejected,
-            headings: self
-                .robots
-                .as_ref()
-                .map_or_else(Vec::new, |r| r.headings().to_vec()),
-            saturated: self
-                .robots
-                .as_ref()
-                .map_or_else(Vec::new, |r| r.saturated().to_vec()),
+            headings,
+            saturated,
             last,
         }
     }
