@@ -1,6 +1,6 @@
 //! The agent's process loop: join, then observation in, command out, until the world goes.
 
-use std::sync::{mpsc, Arc};
+use std::sync::{mpsc, Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
@@ -25,23 +25,28 @@ pub struct AgentSummary {
     pub rejected: u64,
     /// Observations with no command (degenerate configuration).
     pub degenerate: u64,
-    /// Realtime: observations skipped because a newer one was already waiting.
-    pub skipped: u64,
 }
 
+/// What reaches the main thread. Observations do not: they are answered in Zenoh's callback.
 enum Event {
-    /// A genuine observation the intake let in, for the main thread.
-    Obs(Observation),
+    /// The world's token appeared or went.
     World(bool),
+    /// The run's last observation was answered.
+    AnsweredLast,
+    /// Publishing a command failed: the agent stops (the error is in the responder).
+    Failed,
 }
 
 fn z(e: zenoh::Error) -> anyhow::Error {
     anyhow::anyhow!("{e}")
 }
 
-/// Everything one observation needs, with buffers reused from tick to tick. The main thread
-/// answers, after taking every observation waiting and skipping to the newest, so that an
-/// agent that fell behind does not work through a backlog of stale ones.
+/// Everything one observation needs, with buffers reused from tick to tick. It answers in
+/// Zenoh's subscriber callback, on the agent's one Zenoh worker (`crate::ZENOH_RUNTIME`):
+/// the observation is received, answered and its command handed to the transmit task
+/// without waking another thread. The command's put never blocks (`CongestionControl::Drop`,
+/// [`publishers`]): a blocking put on the only worker would wait for the transmit task that
+/// needs that worker, and after a stall Zenoh would close the transport.
 struct Responder {
     agent_id: usize,
     brain: Brain,
@@ -57,107 +62,33 @@ struct Responder {
     buf: Vec<u8>,
     /// The run's last observation was answered: the agent may leave with the world.
     answered_last: bool,
+    /// When the last genuine observation came: a sign of life of the world whatever its
+    /// token says.
+    last_heard: Instant,
+    /// Why answering stopped, if it did.
+    failure: Option<anyhow::Error>,
+    /// The main thread's events.
+    events: mpsc::Sender<Event>,
 }
 
 impl Responder {
-    /// Answer the world's observations until the run's last tick is answered and the world
-    /// leaves, or the world's token is gone and nothing genuine came from it for `grace`.
-    /// Across a declared router restart the token vanishes for a while: a genuine
-    /// observation restarts the grace, whatever the liveliness says.
-    fn serve(&mut self, rx: &mpsc::Receiver<Event>, grace: Duration) -> Result<()> {
-        let mut world_gone: Option<Instant> = None;
-        'run: loop {
-            let first = match world_gone {
-                Some(since) => {
-                    match rx.recv_timeout((since + grace).saturating_duration_since(Instant::now()))
-                    {
-                        Ok(e) => e,
-                        Err(_) => {
-                            tracing::warn!(
-                                agent_id = self.agent_id,
-                                "the world's token is gone and nothing came from it for {grace:?}: leaving"
-                            );
-                            break 'run;
-                        }
-                    }
-                }
-                None => match rx.recv() {
-                    Ok(e) => e,
-                    Err(_) => break 'run,
-                },
-            };
-            // Realtime: take every observation waiting and answer only the newest.
-            let mut batch = Vec::new();
-            let mut next = Some(first);
-            while let Some(event) = next.take() {
-                match event {
-                    Event::Obs(obs) => {
-                        // A genuine observation while the token is gone: the world is alive,
-                        // whatever the liveliness says; wait the grace from this sign of life.
-                        if let Some(since) = world_gone.as_mut() {
-                            *since = Instant::now();
-                        }
-                        batch.push(obs);
-                        next = rx.try_recv().ok();
-                    }
-                    Event::World(present) => {
-                        if !present && self.answered_last {
-                            break 'run;
-                        }
-                        if !present {
-                            tracing::warn!(
-                                agent_id = self.agent_id,
-                                "the world's token is gone: waiting up to {grace:?} for it"
-                            );
-                            world_gone = Some(Instant::now());
-                            // Our last command may have been lost with the router: a lockstep
-                            // world sends that tick's observation again once it is back.
-                            self.intake.reopen_last();
-                        } else if world_gone.take().is_some() {
-                            tracing::info!(agent_id = self.agent_id, "the world is back");
-                        }
-                    }
-                }
-            }
-            if !batch.is_empty() {
-                self.on_batch(batch)?;
-                if self.answered_last && world_gone.is_some() {
-                    break 'run;
-                }
-            }
+    /// An observation the intake let in (genuine, and newer than the last answered): answer
+    /// it, and tell the main thread only what it waits for (the last tick, a failure).
+    fn on_observation(&mut self, obs: &Observation) {
+        self.last_heard = Instant::now();
+        if self.failure.is_some() {
+            return;
         }
-        Ok(())
-    }
-
-    /// Answer only the newest fresh observation of a batch the intake let in; older ones
-    /// are skipped (realtime, or a paused agent catching up), and one that an answer
-    /// overtook meanwhile is rejected as stale.
-    fn on_batch(&mut self, batch: Vec<Observation>) -> Result<()> {
-        let mut best: Option<Observation> = None;
-        for obs in batch {
-            match &best {
-                Some(b) if b.header.tick == obs.header.tick => {
-                    self.intake
-                        .reject::<()>(Some(obs.header.tick), "dropped a duplicate observation");
-                }
-                Some(b) if b.header.tick > obs.header.tick => self.summary.skipped += 1,
-                Some(_) => {
-                    self.summary.skipped += 1;
-                    best = Some(obs);
-                }
-                None => best = Some(obs),
+        let was_last = self.answered_last;
+        match self.answer(obs) {
+            Ok(()) if self.answered_last && !was_last => {
+                let _ = self.events.send(Event::AnsweredLast);
             }
-        }
-        match best {
-            Some(obs) if self.intake.is_fresh(obs.header.tick) => self.answer(&obs),
-            Some(obs) => {
-                self.intake.reject::<()>(
-                    Some(obs.header.tick),
-                    "dropped an observation not newer than one already answered",
-                );
-                Ok(())
+            Ok(()) => {}
+            Err(e) => {
+                self.failure = Some(e);
+                let _ = self.events.send(Event::Failed);
             }
-            None => Ok(()),
         }
     }
 
@@ -212,6 +143,78 @@ impl Responder {
     }
 }
 
+/// The responder, shared by Zenoh's callback (which answers) and the main thread (which
+/// watches the world's token and reads the summary at the end).
+type Shared = Arc<Mutex<Responder>>;
+
+fn lock(shared: &Shared) -> MutexGuard<'_, Responder> {
+    shared.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// Wait until the run's last tick is answered and the world leaves, or the world's token
+/// is gone and nothing genuine came from it for `grace`. Across a declared router restart
+/// the token vanishes for a while: a genuine observation restarts the grace, whatever the
+/// liveliness says.
+fn serve(shared: &Shared, rx: &mpsc::Receiver<Event>, grace: Duration) -> Result<()> {
+    let mut world_gone: Option<Instant> = None;
+    loop {
+        let event = match world_gone {
+            None => match rx.recv() {
+                Ok(e) => e,
+                Err(_) => return Ok(()),
+            },
+            Some(since) => {
+                let (agent_id, heard) = {
+                    let r = lock(shared);
+                    (r.agent_id, r.last_heard)
+                };
+                let until = since.max(heard) + grace;
+                let now = Instant::now();
+                if now >= until {
+                    tracing::warn!(
+                        agent_id,
+                        "the world's token is gone and nothing came from it for {grace:?}: leaving"
+                    );
+                    return Ok(());
+                }
+                match rx.recv_timeout(until - now) {
+                    Ok(e) => e,
+                    // Look again: an observation may have come meanwhile.
+                    Err(mpsc::RecvTimeoutError::Timeout) => continue,
+                    Err(mpsc::RecvTimeoutError::Disconnected) => return Ok(()),
+                }
+            }
+        };
+        let mut r = lock(shared);
+        match event {
+            Event::Failed => {
+                return Err(r
+                    .failure
+                    .take()
+                    .unwrap_or_else(|| anyhow::anyhow!("answering failed")))
+            }
+            Event::AnsweredLast if world_gone.is_some() => return Ok(()),
+            Event::AnsweredLast => {}
+            Event::World(false) if r.answered_last => return Ok(()),
+            Event::World(false) => {
+                tracing::warn!(
+                    agent_id = r.agent_id,
+                    "the world's token is gone: waiting up to {grace:?} for it"
+                );
+                world_gone = Some(Instant::now());
+                // Our last command may have been lost with the router: a lockstep world
+                // sends that tick's observation again once it is back.
+                r.intake.reopen_last();
+            }
+            Event::World(true) => {
+                if world_gone.take().is_some() {
+                    tracing::info!(agent_id = r.agent_id, "the world is back");
+                }
+            }
+        }
+    }
+}
+
 /// The shortest wait for a vanished world token before an agent that has not answered the
 /// run's last tick leaves: a genuine observation in the meantime proves the world is
 /// still there (a liveliness token is not authenticated, see ARCHITECTURE.md).
@@ -248,7 +251,7 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
     let (cmd_pub, telemetry_pub) =
         publishers(&session, &keys, k, config.clock.mode == ClockMode::Realtime)?;
     let intake = Arc::new(ObservationIntake::new(k, key, keys.obs(k), limits));
-    let mut responder = Responder {
+    let shared: Shared = Arc::new(Mutex::new(Responder {
         agent_id: k,
         brain,
         key,
@@ -262,16 +265,17 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
         scratch: Vec::with_capacity(n),
         buf: Vec::with_capacity(64),
         answered_last: false,
-    };
-    let obs_tx = tx;
+        last_heard: Instant::now(),
+        failure: None,
+        events: tx,
+    }));
+    let responder = shared.clone();
     let _obs_sub = session
         .declare_subscriber(keys.obs(k))
-        // Answered on the main thread, never in Zenoh's callback: with the one-worker runtime
-        // a blocking put from the callback starves Zenoh's own transmit task, and after a
-        // stall (a paused process catching up) Zenoh closes the transport.
+        // Answered right here, in Zenoh's callback: see `Responder`.
         .callback(move |s| {
             if let Some(obs) = intake.admit(&s.payload().to_bytes()) {
-                let _ = obs_tx.send(Event::Obs(obs));
+                lock(&responder).on_observation(&obs);
             }
         })
         .wait()
@@ -291,7 +295,7 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
         config.clock.dt_secs,
     ))
     .max(MIN_WORLD_GRACE);
-    let failure = responder.serve(&rx, grace).err();
+    let failure = serve(&shared, &rx, grace).err();
     drop(_obs_sub);
     if let Err(e) = session.close().wait() {
         tracing::debug!("closing the session: {e}");
@@ -299,8 +303,9 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
     if let Some(e) = failure {
         return Err(e);
     }
-    let mut summary = responder.summary.clone();
-    summary.rejected = responder.intake.rejected();
+    let r = lock(&shared);
+    let mut summary = r.summary.clone();
+    summary.rejected = r.intake.rejected();
     Ok(summary)
 }
 
@@ -352,35 +357,36 @@ fn brain(
     Ok((brain, spec.name()))
 }
 
-/// The agent's publishers of its command and telemetry. Lockstep: never dropped (a flood
-/// that fills a link would otherwise push them out of Zenoh's queue); realtime: droppable (a
-/// slow monitor never slows the swarm), commands at the highest priority.
+/// The agent's publishers of its command and telemetry. Both are droppable, in every mode:
+/// they are put from Zenoh's callback on the agent's only Zenoh worker ([`Responder`]), where
+/// a blocking put could wait for ever for the transmit task that needs that worker. Nothing
+/// else uses the agent's link, so they are dropped only if the link itself is jammed (the
+/// world stalled); the world's command timeout counts a lost command. Lockstep at
+/// `DataHigh`, realtime commands at `RealTime`, telemetry at `DataHigh`: above a flood at the
+/// default priority.
 fn publishers(
     session: &zenoh::Session,
     keys: &Keys,
     k: usize,
     realtime: bool,
 ) -> Result<(Publisher<'static>, Publisher<'static>)> {
-    let (congestion, priority) = if realtime {
-        (CongestionControl::Drop, Priority::RealTime)
+    let priority = if realtime {
+        Priority::RealTime
     } else {
-        (CongestionControl::Block, Priority::DataHigh)
+        Priority::DataHigh
     };
     let cmd_pub = session
         .declare_publisher(keys.cmd(k))
         .encoding(wire_encoding())
-        .congestion_control(congestion)
+        .congestion_control(CongestionControl::Drop)
         .priority(priority)
         .express(true)
         .wait()
         .map_err(z)?;
-    // Like the commands: never dropped in lockstep (a flood that fills the monitor's link
-    // would otherwise push it out of Zenoh's queue), droppable in realtime (a slow monitor
-    // never slows the swarm); above the default priority in both.
     let telemetry_pub = session
         .declare_publisher(keys.telemetry(k))
         .encoding(wire_encoding())
-        .congestion_control(congestion)
+        .congestion_control(CongestionControl::Drop)
         .priority(Priority::DataHigh)
         .wait()
         .map_err(z)?;

@@ -19,6 +19,7 @@ pub mod error;
 pub mod faults;
 pub mod intake;
 pub mod link;
+pub mod mailbox;
 pub mod presence;
 pub mod robots;
 pub mod sim;

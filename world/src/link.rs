@@ -92,6 +92,15 @@ pub trait Link {
     /// `deadline` is now or past).
     fn next_event(&mut self, deadline: Instant) -> Option<Event>;
 
+    /// Like [`Link::next_event`], for a waiter that needs `commands` more commands: the link
+    /// may hold commands back until that many are in (or anything else comes, or the
+    /// deadline passes), so that a lockstep tick wakes the world once rather than once per
+    /// agent ([`crate::mailbox`]).
+    fn next_event_for(&mut self, deadline: Instant, commands: usize) -> Option<Event> {
+        let _ = commands;
+        self.next_event(deadline)
+    }
+
     /// Wait until every observation publisher, and the state publisher if `with_state`,
     /// has a matching subscriber, or `deadline`. Returns the agents still unmatched.
     fn wait_matching(

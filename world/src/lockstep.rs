@@ -93,10 +93,16 @@ impl<L: Link> World<L> {
         let mut waiting = expecting(self);
         let mut answers: Vec<Option<Received>> = vec![None; n];
         let mut deadline = self.link.now() + timeout;
-        while (0..n).any(|k| self.presence.agents[k] && waiting[k] && answers[k].is_none()) {
+        loop {
+            let missing = (0..n)
+                .filter(|&k| self.presence.agents[k] && waiting[k] && answers[k].is_none())
+                .count();
+            if missing == 0 {
+                break;
+            }
             let event = match held.pop_front() {
                 Some(e) => Some(e),
-                None => self.link.next_event(deadline),
+                None => self.link.next_event_for(deadline, missing),
             };
             let router_lost = match event {
                 Some(Event::Command {

@@ -4,7 +4,6 @@
 //! on one thing; they reach it only through the [`Link`] trait.
 
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -22,6 +21,7 @@ use zenoh::{Session, Wait};
 
 use crate::intake::{CommandIntake, Dropped};
 use crate::link::{Event, Link, LinkError, Probe, RouterId};
+use crate::mailbox::Mailbox;
 
 /// How the world publishes: nothing may be dropped in lockstep; in realtime the newest
 /// observation is the only one that matters.
@@ -68,7 +68,7 @@ pub struct WorldLink {
     state_key: String,
     intake: Arc<CommandIntake>,
     state: Publisher<'static>,
-    events: Receiver<Event>,
+    events: Arc<Mailbox>,
     tick: Arc<AtomicU64>,
     _manifest: Queryable<()>,
     _commands: Subscriber<()>,
@@ -84,7 +84,7 @@ fn liveliness_watcher(
     session: &Session,
     keys: &Keys,
     role: Role,
-    tx: Sender<Event>,
+    tx: Arc<Mailbox>,
 ) -> Result<Subscriber<()>, LinkError> {
     session
         .liveliness()
@@ -93,7 +93,7 @@ fn liveliness_watcher(
         .callback(move |sample| {
             if let Some(id) = Keys::trailing_id(sample.key_expr().as_str()) {
                 let present = sample.kind() == SampleKind::Put;
-                let _ = tx.send(Event::Liveliness { role, id, present });
+                tx.push(Event::Liveliness { role, id, present });
             }
         })
         .wait()
@@ -155,7 +155,7 @@ fn command_subscriber(
     session: &Session,
     keys: &Keys,
     intake: Arc<CommandIntake>,
-    tx: Sender<Event>,
+    tx: Arc<Mailbox>,
 ) -> Result<Subscriber<()>, LinkError> {
     session
         .declare_subscriber(keys.cmd_all())
@@ -163,7 +163,7 @@ fn command_subscriber(
             let received = Instant::now();
             let payload = sample.payload().to_bytes();
             if let Some((agent_id, command)) = intake.admit(sample.key_expr().as_str(), &payload) {
-                let _ = tx.send(Event::Command {
+                tx.push(Event::Command {
                     agent_id,
                     command,
                     received,
@@ -224,7 +224,8 @@ impl WorldLink {
     ) -> Result<Self, LinkError> {
         let n = manifest.n_agents as usize;
         let key = manifest.run_key;
-        let (tx, events) = mpsc::channel();
+        let events = Arc::new(Mailbox::default());
+        let tx = events.clone();
         let obs = (0..n)
             .map(|k| {
                 publisher(
@@ -325,15 +326,11 @@ impl Link for WorldLink {
     }
 
     fn next_event(&mut self, deadline: Instant) -> Option<Event> {
-        let wait = deadline.saturating_duration_since(Instant::now());
-        if wait.is_zero() {
-            return self.events.try_recv().ok();
-        }
-        match self.events.recv_timeout(wait) {
-            Ok(e) => Some(e),
-            Err(RecvTimeoutError::Timeout) => None,
-            Err(RecvTimeoutError::Disconnected) => None,
-        }
+        self.events.next(deadline, 1)
+    }
+
+    fn next_event_for(&mut self, deadline: Instant, commands: usize) -> Option<Event> {
+        self.events.next(deadline, commands)
     }
 
     fn wait_matching(
