@@ -23,6 +23,11 @@ pub struct AgentsArgs {
     /// Folder for one log per agent [default: logs-agents/].
     #[arg(long, value_name = "DIR")]
     pub logs: Option<PathBuf>,
+    /// Agents per process [default: 1]: with K > 1, each `enclose-agent` hosts K agents
+    /// (`--id a,b,..`), each with its own Zenoh session and keys; fewer processes and less
+    /// CPU per tick (BENCHMARKS.md), but a crash takes the whole host down.
+    #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..))]
+    pub per_process: u16,
     /// How long each agent waits for the world at start, s.
     #[arg(long, default_value_t = 60.0)]
     pub wait_world: f64,
@@ -98,17 +103,14 @@ fn batch(args: &AgentsArgs, ids: &[usize]) -> Result<bool> {
         .unwrap_or_else(|| PathBuf::from("logs-agents"));
     std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
     let mut children = Children::new()?;
-    for &k in ids {
+    for host in ids.chunks(usize::from(args.per_process)) {
+        let list: Vec<String> = host.iter().map(usize::to_string).collect();
+        let name = format!("agent-{}", list.join("-"));
         let mut c = Command::new(&agent);
-        c.args(["--id", &k.to_string(), "--swarm", &args.swarm])
+        c.args(["--id", &list.join(","), "--swarm", &args.swarm])
             .args(["--wait-world", &args.wait_world.to_string()]);
         forward(&mut c, &args.zenoh);
-        children.spawn(
-            &format!("agent-{k}"),
-            c,
-            &logs.join(format!("agent-{k}.log")),
-            false,
-        )?;
+        children.spawn(&name, c, &logs.join(format!("{name}.log")), false)?;
     }
     tracing::info!(
         "started agents {ids:?} of swarm {}; logs in {}",

@@ -352,3 +352,53 @@ fn a_batch_of_agents_joins_a_world_started_later() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("empty range"));
 }
+
+/// `enclose agents --per-process 3` hosts the three agents in one enclose-agent process, each
+/// with its own session: they join, the run passes with no command missed, and the lockstep
+/// trajectory is the one three processes give.
+#[test]
+fn a_host_process_runs_several_agents_and_changes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut trajectories = Vec::new();
+    for per_process in ["1", "3"] {
+        let tag = format!("host{per_process}");
+        let config = write_config(
+            dir.path(),
+            &format!("{tag}.toml"),
+            &three_agents(&tag, "fixed", 0.0, 300, "", "frames = \"random\"\nseed = 4"),
+        );
+        let run = ByHand::new(dir.path(), &tag);
+        let out = dir.path().join(&tag);
+        let out_arg = out.to_str().unwrap();
+        let logs = dir.path().join(format!("{tag}-logs"));
+        let mut batch = {
+            let mut c = enclose();
+            c.args(["agents", "--ids", "0..2", "--per-process", per_process])
+                .args(["--swarm", &run.swarm, "--connect", &run.listen])
+                .arg("--logs")
+                .arg(&logs);
+            Proc::start("agents", c, &dir.path().join(format!("{tag}.log")))
+        };
+        let mut mon = run.monitor(&["--out", out_arg]);
+        let mut wor = run.world(&config, &["--out", out_arg]);
+        assert_eq!(mon.wait(Duration::from_secs(120)).code(), Some(0));
+        assert_eq!(wor.wait(Duration::from_secs(60)).code(), Some(0));
+        assert_eq!(batch.wait(Duration::from_secs(60)).code(), Some(0));
+        let world: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("world.json")).unwrap()).unwrap();
+        assert_eq!(world["missed"], serde_json::json!([0, 0, 0]), "{world}");
+        let logs: Vec<_> = std::fs::read_dir(&logs).unwrap().flatten().collect();
+        if per_process == "3" {
+            assert_eq!(logs.len(), 1, "one process, one log");
+            let log = std::fs::read_to_string(logs[0].path()).unwrap();
+            assert_eq!(log.matches("agent joined").count(), 3, "{log}");
+        } else {
+            assert_eq!(logs.len(), 3, "a process per agent");
+        }
+        trajectories.push(std::fs::read(out.join("trajectory.csv")).unwrap());
+    }
+    assert!(
+        trajectories[0] == trajectories[1],
+        "the host changed the trajectory"
+    );
+}

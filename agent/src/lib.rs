@@ -10,7 +10,7 @@ mod run;
 use clap::Parser;
 use enclose_core::session::ZenohArgs;
 
-pub use run::{run_agent, AgentSummary};
+pub use run::{run_agent, run_agents, AgentSummary};
 
 /// The Zenoh runtime an agent uses unless `ZENOH_RUNTIME` says otherwise: every Zenoh
 /// task (receive, transmit, accept, network) on one worker thread. An agent has one link
@@ -36,9 +36,18 @@ pub fn default_zenoh_runtime() {
     about = "One agent of an enclose swarm: fetches the run's manifest, then turns each observation into a command."
 )]
 pub struct AgentArgs {
-    /// This agent's id, 0-based (its place in the pattern).
-    #[arg(long)]
-    pub id: usize,
+    /// This agent's id, 0-based (its place in the pattern). Several, comma-separated
+    /// (`--id 0,1,2,3`), run that many agents in this one process (a host, like a ROS 2
+    /// component container): each on a thread of its own with its own Zenoh session, its
+    /// own keys and no state shared with the others; they share the process's Zenoh worker.
+    /// One process per agent is what `enclose run` starts.
+    #[arg(
+        long = "id",
+        value_name = "K[,K...]",
+        value_delimiter = ',',
+        required = true
+    )]
+    pub ids: Vec<usize>,
     /// Swarm name: every key is under `enclose/<swarm>/`.
     #[arg(long, env = "ENCLOSE_SWARM", default_value = "default")]
     pub swarm: String,

@@ -220,10 +220,33 @@ fn serve(shared: &Shared, rx: &mpsc::Receiver<Event>, grace: Duration) -> Result
 /// still there (a liveliness token is not authenticated, see ARCHITECTURE.md).
 const MIN_WORLD_GRACE: Duration = Duration::from_secs(1);
 
-/// Run one agent until the world leaves.
-pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
+/// Run every agent of `args.ids`, each on a thread of its own (one: on this thread), until
+/// the world leaves; each agent's outcome, in the order of the ids.
+pub fn run_agents(args: &AgentArgs) -> Vec<(usize, Result<AgentSummary>)> {
+    if let [k] = args.ids[..] {
+        return vec![(k, run_agent(args, k))];
+    }
+    std::thread::scope(|scope| {
+        let running: Vec<_> = args
+            .ids
+            .iter()
+            .map(|&k| (k, scope.spawn(move || run_agent(args, k))))
+            .collect();
+        running
+            .into_iter()
+            .map(|(k, h)| {
+                let outcome = h
+                    .join()
+                    .unwrap_or_else(|_| Err(anyhow::anyhow!("agent {k}'s thread panicked")));
+                (k, outcome)
+            })
+            .collect()
+    })
+}
+
+/// Run agent `k` until the world leaves.
+pub fn run_agent(args: &AgentArgs, k: usize) -> Result<AgentSummary> {
     let keys = Keys::new(&args.swarm)?;
-    let k = args.id;
     let wait = Duration::from_secs_f64(args.wait_world.max(0.1));
     let deadline = Instant::now() + wait;
     let session = args

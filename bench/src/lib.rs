@@ -83,6 +83,11 @@ pub struct Args {
     /// then its low-latency one (`[transport] lowlatency`), each against its own floor.
     #[arg(long)]
     pub lowlatency: bool,
+    /// Run enclose-agent as hosts of this many agents each (`enclose-agent --id 0,1,..`:
+    /// a thread and a Zenoh session per agent, one Zenoh worker per process) instead of one
+    /// process per agent.
+    #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..))]
+    pub agents_per_process: u16,
     /// Keep the temp folder with every run's config, logs and outputs.
     #[arg(long)]
     pub keep: bool,
@@ -215,6 +220,7 @@ fn suite(
             &args.world_runtime,
         ),
         agent_env: env(&args.agent_runtime),
+        per_process: usize::from(args.agents_per_process),
         world_env: env(&args.world_runtime),
     };
     // Fail now rather than after the other sections if the Python agent cannot run.
@@ -257,6 +263,7 @@ struct Suite<'a> {
     report: Report,
     agent_env: Vec<(String, String)>,
     world_env: Vec<(String, String)>,
+    per_process: usize,
 }
 
 impl Suite<'_> {
@@ -268,6 +275,7 @@ impl Suite<'_> {
             agent,
             agent_env: self.agent_env.clone(),
             world_env: self.world_env.clone(),
+            per_process: self.per_process,
         }
     }
 

@@ -198,6 +198,9 @@ pub struct Spec {
     pub agent: AgentProgram,
     /// Extra environment for agent processes (e.g. `ZENOH_RUNTIME`).
     pub agent_env: Vec<(String, String)>,
+    /// enclose-agent processes host this many agents each (`--id 0,1,..`; 1: one process
+    /// per agent, as `enclose run` starts them).
+    pub per_process: usize,
     /// Extra environment for the world process.
     pub world_env: Vec<(String, String)>,
 }
@@ -470,7 +473,17 @@ fn spawn_monitor_and_agents(
         .arg("--out")
         .arg(out);
     procs.spawn("monitor", Kind::Monitor, monitor)?;
-    for k in 0..spec.n {
+    let hosts = matches!(spec.agent, AgentProgram::Ours) && spec.per_process > 1;
+    let groups: Vec<Vec<usize>> = if hosts {
+        let ids: Vec<usize> = (0..spec.n).collect();
+        ids.chunks(spec.per_process)
+            .map(<[usize]>::to_vec)
+            .collect()
+    } else {
+        (0..spec.n).map(|k| vec![k]).collect()
+    };
+    for ids in groups {
+        let k = ids[0];
         let mut agent = match &spec.agent {
             AgentProgram::Python { python, script } | AgentProgram::Mixed { python, script }
                 if spec.agent.is_python(k) =>
@@ -481,11 +494,12 @@ fn spawn_monitor_and_agents(
             }
             _ => Command::new(&bins.agent),
         };
+        let list: Vec<String> = ids.iter().map(usize::to_string).collect();
         agent
-            .args(["--id", &k.to_string(), "--swarm", swarm])
+            .args(["--id", &list.join(","), "--swarm", swarm])
             .args(zenoh_flags(&endpoints.client))
             .envs(spec.agent_env.iter().map(|(k, v)| (k, v)));
-        procs.spawn(&format!("agent-{k}"), Kind::Agent, agent)?;
+        procs.spawn(&format!("agent-{}", list.join("-")), Kind::Agent, agent)?;
     }
     Ok(())
 }

@@ -1,29 +1,38 @@
-//! `enclose-agent --id K`: see the library docs; its exit codes are [`Exit`]'s.
+//! `enclose-agent --id K[,K...]`: see the library docs; its exit codes are [`Exit`]'s.
 
 use std::process::ExitCode;
 
 use clap::Parser;
-use enclose_agent::{run_agent, AgentArgs};
+use enclose_agent::{run_agents, AgentArgs};
 use enclose_core::exit::Exit;
 
 fn main() -> ExitCode {
     enclose_agent::default_zenoh_runtime();
     enclose_core::logging::init("info");
     let args = AgentArgs::parse();
-    match run_agent(&args) {
-        Ok(summary) => {
-            tracing::info!(
-                agent_id = args.id,
+    let mut ids = args.ids.clone();
+    ids.sort_unstable();
+    if let Some(w) = ids.windows(2).find(|w| w[0] == w[1]) {
+        tracing::error!(
+            "--id {} is given twice: each agent id once (e.g. --id 0,1,2)",
+            w[0]
+        );
+        return Exit::Usage.into();
+    }
+    let mut exit = Exit::Success;
+    for (k, outcome) in run_agents(&args) {
+        match outcome {
+            Ok(summary) => tracing::info!(
+                agent_id = k,
                 commands = summary.commands,
                 rejected = summary.rejected,
                 "agent done"
-            );
-            Exit::Success
-        }
-        Err(e) => {
-            tracing::error!(agent_id = args.id, "{e:#}");
-            Exit::Failure
+            ),
+            Err(e) => {
+                tracing::error!(agent_id = k, "{e:#}");
+                exit = Exit::Failure;
+            }
         }
     }
-    .into()
+    exit.into()
 }
