@@ -88,6 +88,10 @@ pub struct Args {
     /// process per agent.
     #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..))]
     pub agents_per_process: u16,
+    /// What the monitor records into recording.mcap in every run: `none`, `truth` (the
+    /// state and telemetry) or `all` (observations and commands too).
+    #[arg(long, value_name = "WHAT", default_value = "none")]
+    pub record: enclose_core::config::Record,
     /// Keep the temp folder with every run's config, logs and outputs.
     #[arg(long)]
     pub keep: bool,
@@ -221,6 +225,11 @@ fn suite(
         ),
         agent_env: env(&args.agent_runtime),
         per_process: usize::from(args.agents_per_process),
+        record: match args.record {
+            enclose_core::config::Record::All => "all",
+            enclose_core::config::Record::Truth => "truth",
+            enclose_core::config::Record::None => "none",
+        },
         world_env: env(&args.world_runtime),
     };
     // Fail now rather than after the other sections if the Python agent cannot run.
@@ -264,6 +273,7 @@ struct Suite<'a> {
     agent_env: Vec<(String, String)>,
     world_env: Vec<(String, String)>,
     per_process: usize,
+    record: &'static str,
 }
 
 impl Suite<'_> {
@@ -276,6 +286,7 @@ impl Suite<'_> {
             agent_env: self.agent_env.clone(),
             world_env: self.world_env.clone(),
             per_process: self.per_process,
+            record: self.record,
         }
     }
 

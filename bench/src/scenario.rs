@@ -201,6 +201,8 @@ pub struct Spec {
     /// enclose-agent processes host this many agents each (`--id 0,1,..`; 1: one process
     /// per agent, as `enclose run` starts them).
     pub per_process: usize,
+    /// What the monitor records (`none`, `truth`, `all`).
+    pub record: &'static str,
     /// Extra environment for the world process.
     pub world_env: Vec<(String, String)>,
 }
@@ -465,7 +467,7 @@ fn spawn_monitor_and_agents(
             "--swarm",
             swarm,
             "--record",
-            "none",
+            spec.record,
             "--progress-secs",
             "3600",
         ])
