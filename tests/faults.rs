@@ -415,13 +415,10 @@ fn garbage_on_the_wire_is_rejected_and_counted_exactly() {
         let sent_k = sent["obs_per_agent"][k.to_string()].as_u64().unwrap_or(0);
         assert_eq!(rejected[k].as_u64(), Some(sent_k), "agent {k}: {r}");
     }
-    // The monitor rejected every mutated state and telemetry message.
+    // The monitor rejected every mutated state; the telemetry it relays was all fresh.
     let by_topic = &r["transport"]["rejected_by_monitor_per_topic"];
     assert_eq!(by_topic["state"], sent["state"], "{by_topic} {sent}");
-    assert_eq!(
-        by_topic["telemetry"], sent["telemetry"],
-        "{by_topic} {sent}"
-    );
+    assert_eq!(by_topic["telemetry"], 0, "{by_topic} {sent}");
     assert_eq!(sent["state"], 4, "{sent}");
     // Nothing got through: the invariants held, unsuspended, right through the window.
     for i in r["invariants"].as_array().unwrap() {

@@ -131,12 +131,9 @@ fn a_mutation_fuzzer_we_did_not_write_changes_nothing() {
     );
     let by_topic = &r["transport"]["rejected_by_monitor_per_topic"];
     assert_eq!(by_topic["state"], sent["by_kind"]["state"], "{by_topic}");
-    let telemetry: u64 = per_kind("telemetry").iter().sum();
-    assert_eq!(
-        by_topic["telemetry"].as_u64(),
-        Some(telemetry),
-        "{by_topic}"
-    );
+    // The agents' telemetry rides in their commands: a mutated state is rejected whole, and
+    // what the world relays is fresh.
+    assert_eq!(by_topic["telemetry"].as_u64(), Some(0), "{by_topic}");
     for log in ["world.log", "monitor.log", "agent-0.log", "agent-6.log"] {
         let text = std::fs::read_to_string(dir.path().join(log)).unwrap();
         assert!(!text.contains("panicked"), "{log}: {text}");

@@ -50,6 +50,7 @@ fn run_paper_config(
     ] {
         assert!(out.join(f).exists(), "{name}: {f} missing");
     }
+    assert_every_agent_reported(name, &report);
     let (header, rows) = trajectory(&out);
     let steps = report["ticks"].as_u64().unwrap() - 1;
     assert_eq!(rows.len() as u64, steps + 1, "one row per tick");
@@ -58,6 +59,32 @@ fn run_paper_config(
         assert_eq!(row.len(), header.len());
     }
     (dir, report, header, rows)
+}
+
+/// The agents' telemetry, relayed by the world in its state, reached the monitor from
+/// every agent: in lockstep once per tick, the last included, none of it unmatched.
+fn assert_every_agent_reported(name: &str, report: &serde_json::Value) {
+    let transport = &report["transport"];
+    let ticks = report["ticks"].as_u64().unwrap();
+    let per_agent = transport["telemetry_per_agent"].as_array().unwrap();
+    assert_eq!(per_agent.len() as u64, report["n_agents"].as_u64().unwrap());
+    for (k, a) in transport["agents"].as_array().unwrap().iter().enumerate() {
+        let got = a["telemetry"].as_u64().unwrap();
+        assert!(got > 0, "{name}: no telemetry from agent {k}");
+        assert_eq!(per_agent[k].as_u64(), Some(got), "{name}: agent {k}");
+        if report["mode"] == "lockstep" {
+            assert_eq!(got, ticks, "{name}: agent {k}'s telemetry, lockstep");
+            assert_eq!(
+                (a["seq_gaps"].as_u64(), a["seq_repeats"].as_u64()),
+                (Some(0), Some(0))
+            );
+        }
+    }
+    assert_eq!(transport["telemetry_unmatched"], 0, "{name}");
+    assert_eq!(
+        transport["rejected_by_monitor_per_topic"]["telemetry"], 0,
+        "{name}"
+    );
 }
 
 fn series(header: &[String], rows: &[Vec<f64>], name: &str) -> Vec<f64> {

@@ -12,7 +12,7 @@ use std::time::Duration;
 
 use common::*;
 use enclose_core::config::Config;
-use enclose_core::wire::{self, Limits, Message, Observation, RunKey, State, Telemetry};
+use enclose_core::wire::{self, Limits, Message, Observation, RunKey, State};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{json, Value};
@@ -35,7 +35,6 @@ fn rust_accepts(kind: &str, bytes: &[u8], key: &RunKey, on: &str, limits: &Limit
     match kind {
         "observation" => ok::<Observation>(bytes, key, on, limits),
         "command" => ok::<wire::Command>(bytes, key, on, limits),
-        "telemetry" => ok::<Telemetry>(bytes, key, on, limits),
         "state" => ok::<State>(bytes, key, on, limits),
         "manifest" => wire::decode_manifest(bytes).is_ok(),
         other => panic!("{other}"),

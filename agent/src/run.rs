@@ -7,7 +7,7 @@ use anyhow::{bail, Context, Result};
 use enclose_core::config::ClockMode;
 use enclose_core::keys::{Keys, Role};
 use enclose_core::session::{join_run, watch_world, wire_encoding, DefaultRole, Joined};
-use enclose_core::wire::{self, Command, Header, NodeId, Observation, RunKey, Telemetry};
+use enclose_core::wire::{self, Command, Header, NodeId, Observation, Report, RunKey};
 use zenoh::pubsub::Publisher;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::Wait;
@@ -47,10 +47,8 @@ struct Responder {
     brain: Brain,
     key: RunKey,
     cmd_key: String,
-    telemetry_key: String,
     intake: Arc<ObservationIntake>,
     cmd_pub: Publisher<'static>,
-    telemetry_pub: Publisher<'static>,
     summary: AgentSummary,
     seq: u64,
     scratch: Vec<enclose_core::Vec2>,
@@ -178,9 +176,19 @@ impl Responder {
                 return Ok(());
             }
         };
+        self.summary.rejected = self.intake.rejected();
+        // The agent's own fit is the monitor's yardstick for every law (the world relays it
+        // in the state); a law that commands from a degenerate configuration has none.
+        let report = response.fit.map(|(alpha_o, s_o)| Report {
+            alpha_o,
+            s_o,
+            rejected: self.summary.rejected,
+            degenerate: self.summary.degenerate,
+        });
         let command = Command {
             header: Header::new(NodeId::Agent(k as u32), obs.header.tick, self.seq),
             velocity: [response.velocity.x, response.velocity.y],
+            report,
         };
         wire::encode_into(&command, &self.key, &self.cmd_key, &mut self.buf)?;
         self.cmd_pub
@@ -188,24 +196,6 @@ impl Responder {
             .wait()
             .map_err(z)
             .context("publishing a command")?;
-        self.summary.rejected = self.intake.rejected();
-        // The agent's own fit is the monitor's yardstick for every law; a law that commands
-        // from a degenerate configuration has none to report.
-        if let Some((alpha_o, s_o)) = response.fit {
-            let telemetry = Telemetry {
-                header: Header::new(NodeId::Agent(k as u32), obs.header.tick, self.seq),
-                alpha_o,
-                s_o,
-                rejected: self.summary.rejected,
-                degenerate: self.summary.degenerate,
-            };
-            wire::encode_into(&telemetry, &self.key, &self.telemetry_key, &mut self.buf)?;
-            self.telemetry_pub
-                .put(self.buf.as_slice())
-                .wait()
-                .map_err(z)
-                .context("publishing telemetry")?;
-        }
         self.seq += 1;
         self.summary.commands += 1;
         Ok(())
@@ -245,18 +235,15 @@ pub fn run_agent(args: &AgentArgs) -> Result<AgentSummary> {
         );
     }
     let (brain, law_name) = brain(args, &config, k)?;
-    let (cmd_pub, telemetry_pub) =
-        publishers(&session, &keys, k, config.clock.mode == ClockMode::Realtime)?;
+    let cmd_pub = publishers(&session, &keys, k, config.clock.mode == ClockMode::Realtime)?;
     let intake = Arc::new(ObservationIntake::new(k, key, keys.obs(k), limits));
     let mut responder = Responder {
         agent_id: k,
         brain,
         key,
         cmd_key: keys.cmd(k),
-        telemetry_key: keys.telemetry(k),
         intake: intake.clone(),
         cmd_pub,
-        telemetry_pub,
         summary: AgentSummary::default(),
         seq: 0,
         scratch: Vec::with_capacity(n),
@@ -352,15 +339,15 @@ fn brain(
     Ok((brain, spec.name()))
 }
 
-/// The agent's publishers of its command and telemetry. Lockstep: never dropped (a flood
-/// that fills a link would otherwise push them out of Zenoh's queue); realtime: droppable (a
-/// slow monitor never slows the swarm), commands at the highest priority.
+/// The agent's publisher of its commands (which carry its telemetry). Lockstep: never
+/// dropped (a flood that fills a link would otherwise push them out of Zenoh's queue);
+/// realtime: droppable, at the highest priority.
 fn publishers(
     session: &zenoh::Session,
     keys: &Keys,
     k: usize,
     realtime: bool,
-) -> Result<(Publisher<'static>, Publisher<'static>)> {
+) -> Result<Publisher<'static>> {
     let (congestion, priority) = if realtime {
         (CongestionControl::Drop, Priority::RealTime)
     } else {
@@ -374,15 +361,5 @@ fn publishers(
         .express(true)
         .wait()
         .map_err(z)?;
-    // Like the commands: never dropped in lockstep (a flood that fills the monitor's link
-    // would otherwise push it out of Zenoh's queue), droppable in realtime (a slow monitor
-    // never slows the swarm); above the default priority in both.
-    let telemetry_pub = session
-        .declare_publisher(keys.telemetry(k))
-        .encoding(wire_encoding())
-        .congestion_control(congestion)
-        .priority(Priority::DataHigh)
-        .wait()
-        .map_err(z)?;
-    Ok((cmd_pub, telemetry_pub))
+    Ok(cmd_pub)
 }

@@ -5,11 +5,14 @@
 //! |---|---|---|---|
 //! | `enclose/<swarm>/obs/<k>` | world | agent k | [`Observation`](crate::wire::Observation) |
 //! | `enclose/<swarm>/cmd/<k>` | agent k | world | [`Command`](crate::wire::Command) |
-//! | `enclose/<swarm>/telemetry/<k>` | agent k | monitor | [`Telemetry`](crate::wire::Telemetry) |
 //! | `enclose/<swarm>/state` | world | monitor | [`State`](crate::wire::State) |
 //! | `enclose/<swarm>/manifest` | world (queryable) | anyone | [`Manifest`](crate::wire::Manifest) |
 //! | `enclose/<swarm>/alive/<role>/<k>` | each process | liveliness | token, no payload |
 //! | `enclose/<swarm>/monitor/status` | monitor | anyone | JSON |
+//!
+//! Agent k's telemetry travels in its command and the world relays it in the state (wire
+//! schema 4); `telemetry/<k>` is only the name of its channel in `recording.mcap`, which
+//! nobody publishes on.
 
 use crate::config::valid_name;
 
@@ -84,14 +87,10 @@ impl Keys {
         format!("{}/cmd/*", self.prefix)
     }
 
-    /// Agent k's telemetry (its own alpha_o and s_o), agent to monitor.
+    /// Agent k's telemetry (its own alpha_o and s_o, relayed by the world in the state):
+    /// the name of its channel in `recording.mcap`, not a key anyone publishes on.
     pub fn telemetry(&self, agent_id: usize) -> String {
         format!("{}/telemetry/{agent_id}", self.prefix)
-    }
-
-    /// All telemetry keys.
-    pub fn telemetry_all(&self) -> String {
-        format!("{}/telemetry/*", self.prefix)
     }
 
     /// Ground truth, world to monitor, every tick.
@@ -174,7 +173,7 @@ pub enum Topic {
     Obs(usize),
     /// `cmd/<k>`: agent k's commands.
     Cmd(usize),
-    /// `telemetry/<k>`: agent k's telemetry.
+    /// `telemetry/<k>`: agent k's telemetry, as recorded (relayed in the state on the wire).
     Telemetry(usize),
     /// `state`: the truth.
     State,

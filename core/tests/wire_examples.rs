@@ -6,7 +6,7 @@
 use std::path::PathBuf;
 
 use enclose_core::config::Config;
-use enclose_core::wire::{self, Command, Limits, Message, Observation, State, Telemetry};
+use enclose_core::wire::{self, Command, Limits, Message, NodeId, Observation, State};
 use serde_json::Value;
 
 fn docs() -> PathBuf {
@@ -73,13 +73,16 @@ fn the_captured_examples_are_what_our_encoder_writes_and_what_the_spec_shows() {
                 assert_eq!(o.agents[0], [0.0, 0.0], "the agent's own entry is zero");
             }
             "command" => {
-                round_trip::<Command>(&bytes, &key, on, &limits);
-            }
-            "telemetry" => {
-                round_trip::<Telemetry>(&bytes, &key, on, &limits);
+                let c: Command = round_trip(&bytes, &key, on, &limits);
+                assert!(c.report.is_some(), "the command carries its report");
             }
             "state" => {
-                round_trip::<State>(&bytes, &key, on, &limits);
+                // Lockstep: the state of tick 1 relays every agent's telemetry of tick 1.
+                let s: State = round_trip(&bytes, &key, on, &limits);
+                let mut from: Vec<_> = s.telemetry.iter().map(|t| t.header.sender).collect();
+                from.sort_by_key(|n| format!("{n}"));
+                assert_eq!(from, (0..3).map(NodeId::Agent).collect::<Vec<_>>());
+                assert!(s.telemetry.iter().all(|t| t.header.tick == 1));
             }
             other => panic!("unknown example type {other}"),
         }
@@ -91,5 +94,5 @@ fn the_captured_examples_are_what_our_encoder_writes_and_what_the_spec_shows() {
         seen.push(kind.to_string());
     }
     seen.sort();
-    assert_eq!(seen, ["command", "observation", "state", "telemetry"]);
+    assert_eq!(seen, ["command", "observation", "state"]);
 }

@@ -3,7 +3,8 @@
 
 use enclose_core::contracts::status::{AgentNow, Status};
 use enclose_core::wire::{
-    Command, Header, Limits, Manifest, NodeId, Observation, RunKey, State, Telemetry,
+    Command, Header, Limits, Manifest, NodeId, Observation, Report, RunKey, State, Telemetry,
+    RELAYED_PER_AGENT,
 };
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -63,10 +64,16 @@ pub fn command(rng: &mut ChaCha8Rng, limits: &Limits, k: u32) -> Command {
     Command {
         header: header(rng, NodeId::Agent(k), t),
         velocity: point(rng),
+        report: rng.random_bool(0.8).then(|| Report {
+            alpha_o: num(rng),
+            s_o: num(rng),
+            rejected: rng.random(),
+            degenerate: rng.random_range(0..10),
+        }),
     }
 }
 
-/// Valid telemetry from agent `k`.
+/// Valid telemetry from agent `k`, as a state relays it.
 pub fn telemetry(rng: &mut ChaCha8Rng, limits: &Limits, k: u32) -> Telemetry {
     let t = tick(rng, limits);
     Telemetry {
@@ -103,6 +110,12 @@ pub fn state(rng: &mut ChaCha8Rng, limits: &Limits) -> State {
         saturated: (0..rng.random_range(0..=n))
             .map(|_| rng.random_range(0..n as u32))
             .collect(),
+        telemetry: (0..rng.random_range(0..=RELAYED_PER_AGENT * n))
+            .map(|_| {
+                let k = rng.random_range(0..n as u32);
+                telemetry(rng, limits, k)
+            })
+            .collect(),
         last: t == limits.steps,
     }
 }
@@ -123,7 +136,7 @@ pub fn manifest(rng: &mut ChaCha8Rng, limits: &Limits) -> Manifest {
 }
 
 /// One field of a message made invalid.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Invalid {
     /// A NaN or an infinity somewhere.
     NotFinite,
@@ -192,9 +205,16 @@ pub fn bad_observation(rng: &mut ChaCha8Rng, limits: &Limits, how: Invalid) -> O
 pub fn bad_command(rng: &mut ChaCha8Rng, limits: &Limits, k: u32, how: Invalid) -> Command {
     let mut m = command(rng, limits, k);
     match how {
-        Invalid::NotFinite | Invalid::Length | Invalid::LastFlag => {
-            m.velocity[rng.random_range(0..2)] = bad_number(rng)
-        }
+        Invalid::NotFinite | Invalid::Length | Invalid::LastFlag => match &mut m.report {
+            Some(r) if rng.random() => {
+                if rng.random() {
+                    r.alpha_o = bad_number(rng)
+                } else {
+                    r.s_o = bad_number(rng)
+                }
+            }
+            _ => m.velocity[rng.random_range(0..2)] = bad_number(rng),
+        },
         Invalid::LateTick => late(&mut m.header, rng, limits),
         Invalid::Sender => {
             m.header.sender = match rng.random_range(0..3) {
@@ -207,8 +227,8 @@ pub fn bad_command(rng: &mut ChaCha8Rng, limits: &Limits, k: u32, how: Invalid) 
     m
 }
 
-/// Telemetry from agent `k` that must be rejected.
-pub fn bad_telemetry(rng: &mut ChaCha8Rng, limits: &Limits, k: u32, how: Invalid) -> Telemetry {
+/// Telemetry from agent `k` that a state must not relay.
+fn bad_telemetry(rng: &mut ChaCha8Rng, limits: &Limits, k: u32, how: Invalid) -> Telemetry {
     let mut m = telemetry(rng, limits, k);
     match how {
         Invalid::NotFinite | Invalid::Length | Invalid::LastFlag => {
@@ -224,10 +244,31 @@ pub fn bad_telemetry(rng: &mut ChaCha8Rng, limits: &Limits, k: u32, how: Invalid
     m
 }
 
+/// A state whose relayed telemetry must make it rejected: one bad entry, or too many.
+fn bad_relay(rng: &mut ChaCha8Rng, limits: &Limits, how: Invalid, m: &mut State) {
+    let k = rng.random_range(0..limits.n_agents as u32);
+    match how {
+        Invalid::Length => {
+            let max = RELAYED_PER_AGENT * limits.n_agents;
+            while m.telemetry.len() <= max {
+                m.telemetry.push(telemetry(rng, limits, k));
+            }
+        }
+        _ => {
+            let at = rng.random_range(0..=m.telemetry.len());
+            m.telemetry.insert(at, bad_telemetry(rng, limits, k, how));
+        }
+    }
+}
+
 /// A state that must be rejected.
 pub fn bad_state(rng: &mut ChaCha8Rng, limits: &Limits, how: Invalid) -> State {
     let mut m = state(rng, limits);
     let n = limits.n_agents;
+    if how != Invalid::LastFlag && rng.random_bool(0.25) {
+        bad_relay(rng, limits, how, &mut m);
+        return m;
+    }
     match how {
         Invalid::NotFinite => match rng.random_range(0..5) {
             0 => m.t = bad_number(rng),

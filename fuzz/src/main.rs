@@ -161,13 +161,6 @@ fn main() -> ExitCode {
             Box::new(|r, l, h| gen::bad_command(r, l, 1, h)),
         )),
         Box::new(Sealed::new(
-            "telemetry",
-            keys.telemetry(1),
-            limits,
-            Box::new(|r, l| gen::telemetry(r, l, 1)),
-            Box::new(|r, l, h| gen::bad_telemetry(r, l, 1, h)),
-        )),
-        Box::new(Sealed::new(
             "state",
             keys.state(),
             limits,
@@ -180,7 +173,7 @@ fn main() -> ExitCode {
     ];
     targets.retain(|t| args.only.is_empty() || args.only.iter().any(|o| o == t.name()));
     if targets.is_empty() {
-        eprintln!("error: --only names no decoder (observation, command, telemetry, state, manifest, external-target, status)");
+        eprintln!("error: --only names no decoder (observation, command, state, manifest, external-target, status)");
         return Exit::Usage.into();
     }
     println!("| decoder | inputs | accepted | rejected | panics | false accepts | false rejects | max alloc (input) | over limit | s |");

@@ -29,6 +29,7 @@ fn state(tick: u64, agents: &[Vec2], velocities: &[Vec2], last: bool) -> State {
         rejected: 0,
         headings: Vec::new(),
         saturated: Vec::new(),
+        telemetry: Vec::new(),
         last,
     }
 }

@@ -22,7 +22,7 @@ use crate::trajectory;
 #[derive(Debug, Clone)]
 pub enum Message {
     /// The truth of one tick (on `state`).
-    State(State),
+    State(Box<State>),
     /// One agent's telemetry (on `telemetry/<k>`).
     Telemetry(Telemetry),
     /// An agent's liveliness token came or went (on `alive/agent/<k>`).
@@ -153,7 +153,7 @@ impl Feed {
         if let Some(r) = self.recorder.as_mut() {
             let key = key_of(&self.keys, topic);
             match &message {
-                Message::State(s) => r.record(&key, s)?,
+                Message::State(s) => r.record(&key, s.as_ref())?,
                 Message::Telemetry(t) => r.record(&key, t)?,
                 Message::Liveliness(l) => r.record(&key, l)?,
                 Message::Status(s) => r.record(&key, s.as_ref())?,

@@ -8,7 +8,6 @@ use enclose_core::wire::{NodeId, State, Telemetry};
 #[derive(Debug, Clone, Copy, Default)]
 struct Counters {
     last_seq: Option<u64>,
-    last_tick: Option<u64>,
     age_sum: u64,
     age_count: u64,
 }
@@ -91,17 +90,8 @@ impl Health {
             _ => {}
         }
         c.last_seq = Some(t.header.seq);
-        c.last_tick = c.last_tick.max(Some(t.header.tick));
         a.rejected_observations = t.rejected;
         a.degenerate = t.degenerate;
-    }
-
-    /// Whether an agent that answered the tick before `tick` has not yet reported `tick`
-    /// itself: its telemetry of `tick` is probably on its way (the run's last tick).
-    pub fn awaiting_telemetry(&self, tick: u64) -> bool {
-        self.counters
-            .iter()
-            .any(|c| c.last_tick.is_some_and(|t| t < tick && t + 1 >= tick))
     }
 
     /// An agent's liveliness token appeared or vanished.

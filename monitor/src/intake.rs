@@ -4,6 +4,11 @@
 //! counted as rejected, by topic, and never reaches the analysis, the trajectory or the
 //! recording: no message from outside the run changes the truth the monitor records.
 //!
+//! The agents' telemetry comes relayed in the state (wire schema 4): an admitted state is
+//! queued as each of its relayed entries that is newer than the last of its agent, as a
+//! telemetry message on `telemetry/<k>` (so the feed, the recording and replay see what
+//! they saw when each agent published its own), then the state without them.
+//!
 //! The monitor subscribes before it joins (so that a restarted monitor misses nothing),
 //! but it only knows the run's key once it has joined: until then messages wait, raw, in a
 //! bounded buffer, and are checked in arrival order when the key comes.
@@ -15,7 +20,7 @@ use std::sync::Mutex;
 pub use enclose_core::contracts::report::Rejected;
 use enclose_core::keys::{Keys, Topic};
 use enclose_core::wire::{
-    self, Command, Fresh, Limits, Newest, NodeId, Observation, RunKey, State, Telemetry,
+    self, Command, Fresh, Limits, Newest, NodeId, Observation, RunKey, State,
 };
 
 use crate::feed::Message;
@@ -87,14 +92,15 @@ impl<E> Intake<E> {
                 );
             }
             Phase::Open(gate) => {
-                if let Some((topic, m)) = admit(
+                let admitted = admit(
                     &self.keys,
                     gate,
                     &mut inner.rejected,
                     &mut inner.reasons,
                     key_expr,
                     bytes,
-                ) {
+                );
+                for (topic, m) in admitted {
                     let _ = self.sink.send((self.wrap)(topic, m));
                 }
             }
@@ -113,14 +119,15 @@ impl<E> Intake<E> {
         };
         if let Phase::Early(buf) = std::mem::replace(&mut inner.phase, Phase::Early(Vec::new())) {
             for (key_expr, bytes) in buf {
-                if let Some((topic, m)) = admit(
+                let admitted = admit(
                     &self.keys,
                     &mut gate,
                     &mut inner.rejected,
                     &mut inner.reasons,
                     &key_expr,
                     &bytes,
-                ) {
+                );
+                for (topic, m) in admitted {
                     let _ = self.sink.send((self.wrap)(topic, m));
                 }
             }
@@ -143,7 +150,46 @@ fn note(reasons: &mut BTreeMap<&'static str, u64>, kind: &'static str, why: &str
     }
 }
 
+/// What one message heard on `key_expr` lets in, in order: nothing, one message, or a
+/// state's fresh relayed telemetry then the state.
 fn admit(
+    keys: &Keys,
+    gate: &mut Gate,
+    rejected: &mut Rejected,
+    reasons: &mut BTreeMap<&'static str, u64>,
+    key_expr: &str,
+    bytes: &[u8],
+) -> Vec<(Topic, Message)> {
+    let Some(one) = admit_one(keys, gate, rejected, reasons, key_expr, bytes) else {
+        return Vec::new();
+    };
+    let (Topic::State, Message::State(mut state)) = one else {
+        return vec![one];
+    };
+    let mut out = Vec::with_capacity(state.telemetry.len() + 1);
+    for t in std::mem::take(&mut state.telemetry) {
+        // The state's check let in agents of this run only.
+        let NodeId::Agent(k) = t.header.sender else {
+            continue;
+        };
+        let k = k as usize;
+        match gate.telemetry[k].admit(t.header.tick) {
+            Fresh::New => out.push((Topic::Telemetry(k), Message::Telemetry(t))),
+            _ => {
+                rejected.telemetry += 1;
+                let why = format!(
+                    "relayed telemetry of agent {k}, tick {}, is not newer than the last",
+                    t.header.tick
+                );
+                note(reasons, "telemetry", &why);
+            }
+        }
+    }
+    out.push((Topic::State, Message::State(state)));
+    out
+}
+
+fn admit_one(
     keys: &Keys,
     gate: &mut Gate,
     rejected: &mut Rejected,
@@ -161,32 +207,11 @@ fn admit(
                 wire::decode::<State>(bytes, key, key_expr, limits)
                     .map_err(|e| e.to_string())
                     .and_then(|s| match gate.state.admit(s.header.tick) {
-                        Fresh::New => Ok(Some(Message::State(s))),
+                        Fresh::New => Ok(Some(Message::State(Box::new(s)))),
                         _ => Err(format!(
                             "state of tick {} is not newer than the last",
                             s.header.tick
                         )),
-                    }),
-            ),
-            Some(Topic::Telemetry(k)) => (
-                &mut rejected.telemetry,
-                "telemetry",
-                wire::decode::<Telemetry>(bytes, key, key_expr, limits)
-                    .map_err(|e| e.to_string())
-                    .and_then(|t| {
-                        if t.header.sender != NodeId::Agent(k as u32) {
-                            return Err(format!(
-                                "sender {} does not own this key",
-                                t.header.sender
-                            ));
-                        }
-                        match gate.telemetry[k].admit(t.header.tick) {
-                            Fresh::New => Ok(Some(Message::Telemetry(t))),
-                            _ => Err(format!(
-                                "telemetry of tick {} is not newer than the last",
-                                t.header.tick
-                            )),
-                        }
                     }),
             ),
             Some(Topic::Obs(_)) => (
@@ -225,7 +250,7 @@ fn admit(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use enclose_core::wire::Header;
+    use enclose_core::wire::{Header, Telemetry};
     use std::sync::mpsc;
 
     const KEY: RunKey = RunKey([2; 16]);
@@ -248,6 +273,7 @@ mod tests {
             rejected: 0,
             headings: Vec::new(),
             saturated: Vec::new(),
+            telemetry: Vec::new(),
             last: tick == LIMITS.steps,
         }
     }
@@ -285,28 +311,61 @@ mod tests {
         assert!(ticks(&rx).is_empty());
         intake.open(KEY, LIMITS);
         assert_eq!(ticks(&rx), ["s1", "s2"]);
-        // A replay, a future tick, another run's key, a state moved to a telemetry key.
+        // A replay, a future tick, another run's key, a state moved to a command key.
         intake.offer(&keys.state(), &seal(&state(1)));
         intake.offer(&keys.state(), &seal(&state(21)));
         intake.offer(
             &keys.state(),
             &wire::encode(&state(9), &RunKey([5; 16]), &keys.state()).unwrap(),
         );
-        intake.offer(&keys.telemetry(0), &seal(&state(9)));
-        // Telemetry: only from its key's owner, newer each time.
-        let tel = |k: u32, on: usize, tick: u64| {
-            wire::encode(&telemetry(k, tick), &KEY, &keys.telemetry(on)).unwrap()
+        intake.offer(&keys.cmd(0), &seal(&state(9)));
+        assert!(ticks(&rx).is_empty());
+        // Relayed telemetry: each entry newer than the last of its agent, before its state,
+        // which comes without it.
+        let relaying = |tick: u64, entries: &[(u32, u64)]| State {
+            telemetry: entries.iter().map(|&(k, t)| telemetry(k, t)).collect(),
+            ..state(tick)
         };
-        intake.offer(&keys.telemetry(1), &tel(1, 1, 3));
-        intake.offer(&keys.telemetry(1), &tel(1, 1, 3));
-        intake.offer(&keys.telemetry(0), &tel(1, 0, 4));
-        intake.offer(&keys.state(), &seal(&state(3)));
-        assert_eq!(ticks(&rx), ["t3@agent 1", "s3"]);
+        intake.offer(
+            &keys.state(),
+            &seal(&relaying(3, &[(1, 3), (0, 2), (1, 3)])),
+        );
+        intake.offer(
+            &keys.state(),
+            &seal(&relaying(4, &[(0, 2), (1, 4), (0, 4)])),
+        );
+        let (got, states): (Vec<_>, Vec<_>) = rx
+            .try_iter()
+            .map(|(topic, m)| {
+                let label = match &m {
+                    Message::State(s) => format!("s{}", s.header.tick),
+                    Message::Telemetry(t) => format!("t{}@{}", t.header.tick, t.header.sender),
+                    _ => unreachable!(),
+                };
+                let emptied = matches!(&m, Message::State(s) if s.telemetry.is_empty());
+                ((topic, label), emptied)
+            })
+            .unzip();
+        let labels: Vec<_> = got.iter().map(|(_, l)| l.as_str()).collect();
+        assert_eq!(
+            labels,
+            [
+                "t3@agent 1",
+                "t2@agent 0",
+                "s3",
+                "t4@agent 1",
+                "t4@agent 0",
+                "s4"
+            ]
+        );
+        assert_eq!(got[1].0, Topic::Telemetry(0));
+        assert_eq!(states, [false, false, true, false, false, true]);
         assert_eq!(
             intake.rejected(),
             Rejected {
                 state: 4,
-                telemetry: 3,
+                telemetry: 2,
+                cmd: 1,
                 ..Default::default()
             }
         );

@@ -1,5 +1,5 @@
-//! enclose-monitor: subscribes to a run's truth and telemetry, checks the theory's
-//! invariants tick by tick, publishes a JSON status about 10 times a second on
+//! enclose-monitor: subscribes to a run's truth (which relays the agents' telemetry),
+//! checks the theory's invariants tick by tick, publishes a JSON status about 10 times a second on
 //! `enclose/<swarm>/monitor/status`, prints a progress line a second, and at the end writes
 //! `trajectory.csv`, `report.json`, `report.md`, `plots.png`, `recording.mcap` and
 //! `config.toml`.

@@ -159,7 +159,7 @@ fn decode(
     };
     let json = |kind| move |e: serde_json::Error| invalid(kind, format!("not valid JSON: {e}"));
     Ok(Some(match topic {
-        Topic::State => Message::State(wire::<State>(data, limits, channel)?),
+        Topic::State => Message::State(Box::new(wire::<State>(data, limits, channel)?)),
         Topic::Telemetry(_) => Message::Telemetry(wire::<Telemetry>(data, limits, channel)?),
         Topic::Alive(Role::Agent, _) => {
             Message::Liveliness(serde_json::from_slice(data).map_err(json("liveliness"))?)

@@ -113,10 +113,8 @@ impl Links {
         intake: &Arc<Intake<Event>>,
         tx: &mpsc::Sender<Event>,
     ) -> Result<Self> {
-        let mut subscribers = vec![
-            hear(session, intake, keys.state())?,
-            hear(session, intake, keys.telemetry_all())?,
-        ];
+        // The agents' telemetry comes relayed in the state.
+        let mut subscribers = vec![hear(session, intake, keys.state())?];
         let world_tx = tx.clone();
         subscribers.push(
             watch_world(session, keys, move |present| {
@@ -382,7 +380,11 @@ impl Watch {
                         *since = Instant::now();
                     }
                     if self.handle(e)? == Fed::LastTick {
-                        self.last_telemetry(rx)?;
+                        // The last state relays the last tick's telemetry: nothing the
+                        // analysis needs comes after it; take what is already queued.
+                        for e in rx.try_iter() {
+                            self.handle(e)?;
+                        }
                         break;
                     }
                 }
@@ -400,32 +402,6 @@ impl Watch {
                     progress(&line);
                 }
             }
-        }
-        Ok(())
-    }
-
-    /// After the last tick's state: the agents' telemetry of that tick is published after
-    /// their commands, so it may still be on its way. Take events until every agent that
-    /// answered the tick before has reported the last one too, for a second at most (an
-    /// agent may have died on the last tick).
-    fn last_telemetry(&mut self, rx: &mpsc::Receiver<Event>) -> Result<()> {
-        let Some(last) = self.feed.analyzer().last().map(|r| r.tick) else {
-            return Ok(());
-        };
-        let deadline = Instant::now() + Duration::from_secs(1);
-        while self.feed.analyzer().health.awaiting_telemetry(last) {
-            match rx.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
-                Ok(e) => {
-                    self.handle(e)?;
-                }
-                Err(_) => {
-                    tracing::debug!(tick = last, "telemetry of the last tick missing");
-                    break;
-                }
-            }
-        }
-        for e in rx.try_iter() {
-            self.handle(e)?;
         }
         Ok(())
     }

@@ -82,6 +82,7 @@ mod tests {
                 rejected: 0,
                 headings: vec![0.0; 3],
                 saturated,
+                telemetry: Vec::new(),
                 last: false,
             });
         }

@@ -3,7 +3,8 @@
 The kit joins the run (docs/wire.md, "Joining a run"), admits only sealed, valid, fresh
 observations, normalises them when the run says so (`swarm.normalise`, paper section 6.1),
 calls your `command` once per observation it answers (the newest waiting), and publishes the
-command and the telemetry. A `command` that raises or returns something that is not a pair of
+command with its report (alpha_o, s_o and the counters), which the world relays to the
+monitor in its state. A `command` that raises or returns something that is not a pair of
 finite numbers sends nothing for that tick (the world counts it as missed, the monitor
 reports it) and is counted as degenerate: the kit never publishes a NaN.
 """
@@ -23,10 +24,10 @@ from .run import Run, fit, join, session
 from .wire import (
     ENCODING,
     Observation,
+    Report,
     WireError,
     decode_observation,
     encode_command,
-    encode_telemetry,
 )
 
 # The shortest wait for a vanished world token before leaving without the last tick: a
@@ -88,9 +89,9 @@ class Agent:
                   file=sys.stderr)
             return False
         run, tick = self.run, obs.header.tick
-        pubs[0].put(encode_command(run.run_key, run.key("cmd", self.id), self.id, tick, seq, (vx, vy)))
-        pubs[1].put(encode_telemetry(run.run_key, run.key("telemetry", self.id), self.id, tick, seq,
-                                     alpha_o, s_o, self.rejected, self.degenerate))
+        report = Report(alpha_o, s_o, self.rejected, self.degenerate)
+        pubs[0].put(encode_command(run.run_key, run.key("cmd", self.id), self.id, tick, seq, (vx, vy),
+                                   report))
         return True
 
     def serve(self, s: zenoh.Session) -> None:
@@ -119,8 +120,6 @@ class Agent:
         pubs = (
             s.declare_publisher(run.key("cmd", k), encoding=ENCODING, congestion_control=block,
                                 priority=fast, express=True),
-            s.declare_publisher(run.key("telemetry", k), encoding=ENCODING, congestion_control=block,
-                                priority=zenoh.Priority.DATA_HIGH),
         )
         world = s.liveliness().declare_subscriber(run.key("alive/world", 0), on_world, history=True)
         sub = s.declare_subscriber(obs_key, on_obs)

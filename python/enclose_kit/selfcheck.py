@@ -2,7 +2,7 @@
 
 usage: python -m enclose_kit.selfcheck CASES.jsonl
 
-Each line: {"type": "observation"|"command"|"telemetry"|"state"|"manifest", "key_expr",
+Each line: {"type": "observation"|"command"|"state"|"manifest", "key_expr",
 "hex", "run_key" (hex), "n_agents", "steps"}. Prints one line per case, {"accepted": bool,
 "error": str | null}, in the same order.
 """
@@ -17,13 +17,11 @@ from .wire import (
     decode_manifest,
     decode_observation,
     decode_state,
-    decode_telemetry,
 )
 
 DECODERS = {
     "observation": decode_observation,
     "command": decode_command,
-    "telemetry": decode_telemetry,
     "state": decode_state,
 }
 

@@ -1,4 +1,4 @@
-"""The wire of enclose, schema version 3, written from docs/wire.md (not generated from the
+"""The wire of enclose, schema version 4, written from docs/wire.md (not generated from the
 Rust code): postcard's byte layout, the seal, and the checks a receiver makes, in the order
 the spec gives them.
 
@@ -14,8 +14,8 @@ import math
 import struct
 from dataclasses import dataclass, field
 
-SCHEMA_VERSION = 3
-SCHEMA_NAME = "enclose.postcard.v3"
+SCHEMA_VERSION = 4
+SCHEMA_NAME = "enclose.postcard.v4"
 ENCODING = "application/octet-stream;" + SCHEMA_NAME
 MAX_MESSAGE_BYTES = 1 << 20
 TAG_BYTES = 16
@@ -24,6 +24,9 @@ WORLD, AGENT, MONITOR = 0, 1, 2  # NodeId variants
 
 _U16, _U32, _U64 = (1 << 16) - 1, (1 << 32) - 1, (1 << 64) - 1
 _MAX_VARINT_BYTES = {_U16: 3, _U32: 5, _U64: 10}
+
+# A state relays at most this many telemetry entries per agent of the run.
+RELAYED_PER_AGENT = 2
 
 
 class WireError(ValueError):
@@ -56,13 +59,26 @@ class Observation:
 
 
 @dataclass
+class Report:
+    """What an agent made of the observation it answers, carried in its command."""
+
+    alpha_o: float
+    s_o: float
+    rejected: int
+    degenerate: int
+
+
+@dataclass
 class Command:
     header: Header
     velocity: tuple[float, float]
+    report: Report | None
 
 
 @dataclass
 class Telemetry:
+    """One agent's report as the world relays it in the state, with the command's header."""
+
     header: Header
     alpha_o: float
     s_o: float
@@ -84,6 +100,7 @@ class State:
     rejected: int
     headings: list[float]
     saturated: list[int]
+    telemetry: list[Telemetry]
     last: bool
 
 
@@ -261,23 +278,27 @@ def decode_observation(buf: bytes, run_key: bytes, key_expr: str, limits: Limits
 def decode_command(buf: bytes, run_key: bytes, key_expr: str, limits: Limits) -> Command:
     r = _Reader(_unseal(buf, run_key, key_expr))
     h = r.header()
-    m = Command(h, r.point())
+    velocity = r.point()
+    report = Report(r.f64(), r.f64(), r.varint(_U64), r.varint(_U64)) if r.boolean() else None
+    m = Command(h, velocity, report)
     r.end()
     _tick(h, None, limits)
     _from_agent(h, limits)
     _finite("velocity", m.velocity)
+    if report is not None:
+        _finite("report.alpha_o", [report.alpha_o])
+        _finite("report.s_o", [report.s_o])
     return m
 
 
-def decode_telemetry(buf: bytes, run_key: bytes, key_expr: str, limits: Limits) -> Telemetry:
-    r = _Reader(_unseal(buf, run_key, key_expr))
+def _telemetry(r: "_Reader", limits: Limits) -> Telemetry:
+    """One relayed entry of a state, checked as the command it came in."""
     h = r.header()
     m = Telemetry(h, r.f64(), r.f64(), r.varint(_U64), r.varint(_U64))
-    r.end()
     _tick(h, None, limits)
     _from_agent(h, limits)
-    _finite("alpha_o", [m.alpha_o])
-    _finite("s_o", [m.s_o])
+    _finite("telemetry.alpha_o", [m.alpha_o])
+    _finite("telemetry.s_o", [m.s_o])
     return m
 
 
@@ -294,8 +315,13 @@ def decode_state(buf: bytes, run_key: bytes, key_expr: str, limits: Limits) -> S
     rejected = r.varint(_U64)
     headings = [r.f64() for _ in range(r.length(8))]
     saturated = [r.varint(_U32) for _ in range(r.length(1))]
+    relayed = r.length(23)  # an entry's shortest: a 5-byte header, 2 f64, 2 varints
+    if relayed > RELAYED_PER_AGENT * limits.n_agents:
+        raise WireError(f"field `telemetry` has {relayed} entries, at most "
+                        f"{RELAYED_PER_AGENT * limits.n_agents}")
+    telemetry = [_telemetry(r, limits) for _ in range(relayed)]
     m = State(h, t, target, agents, velocities, scales, frames, missed, command_age, rejected,
-              headings, saturated, r.boolean())
+              headings, saturated, telemetry, r.boolean())
     r.end()
     _tick(h, m.last, limits)
     _from_world(h)
@@ -347,24 +373,22 @@ def _header(out: bytearray, agent_id: int, tick: int, seq: int) -> None:
         _varint(out, v)
 
 
-def encode_command(run_key: bytes, key_expr: str, agent_id: int, tick: int, seq: int, velocity) -> bytes:
-    """A sealed command from agent `agent_id`; refuses a non-finite velocity."""
+def encode_command(run_key: bytes, key_expr: str, agent_id: int, tick: int, seq: int, velocity,
+                   report: Report | None = None) -> bytes:
+    """A sealed command from agent `agent_id`, with its report (its fit and counters) for the
+    monitor if any; refuses a non-finite velocity or estimate."""
     vx, vy = (float(v) for v in velocity)
     _finite("velocity", (vx, vy))
     out = bytearray()
     _header(out, agent_id, tick, seq)
     out += struct.pack("<dd", vx, vy)
-    return bytes(out) + tag(run_key, key_expr, bytes(out))
-
-
-def encode_telemetry(run_key: bytes, key_expr: str, agent_id: int, tick: int, seq: int,
-                     alpha_o: float, s_o: float, rejected: int, degenerate: int) -> bytes:
-    """Sealed telemetry from agent `agent_id`; refuses non-finite estimates."""
-    _finite("alpha_o", [alpha_o])
-    _finite("s_o", [s_o])
-    out = bytearray()
-    _header(out, agent_id, tick, seq)
-    out += struct.pack("<dd", alpha_o, s_o)
-    _varint(out, rejected)
-    _varint(out, degenerate)
+    if report is None:
+        out.append(0)
+    else:
+        _finite("report.alpha_o", [report.alpha_o])
+        _finite("report.s_o", [report.s_o])
+        out.append(1)
+        out += struct.pack("<dd", report.alpha_o, report.s_o)
+        _varint(out, report.rejected)
+        _varint(out, report.degenerate)
     return bytes(out) + tag(run_key, key_expr, bytes(out))

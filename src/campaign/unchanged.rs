@@ -163,7 +163,7 @@ fn accounted(sent: &Sent, world: &WorldSummary, report: &Report) -> Result<(), S
     expect("world stale", world.stale, sent.cmd_replays);
     let by_topic = &report.transport.rejected_by_monitor_per_topic;
     expect("monitor state", by_topic.state, sent.state);
-    expect("monitor telemetry", by_topic.telemetry, sent.telemetry);
+    expect("monitor telemetry", by_topic.telemetry, 0);
     let agents = &report.transport.rejected_observations_per_agent;
     for (k, &got) in agents.iter().enumerate() {
         let want = sent.obs_per_agent.get(&k).copied().unwrap_or(0);

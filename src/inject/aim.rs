@@ -3,7 +3,7 @@
 
 use enclose_core::faults::Garbage;
 use enclose_core::keys::{Keys, Topic};
-use enclose_core::wire::{self, Command, Limits, NodeId, Observation, RunKey, State, Telemetry};
+use enclose_core::wire::{self, Command, Limits, NodeId, Observation, RunKey, State};
 
 use super::mutate::Kind;
 
@@ -14,8 +14,6 @@ pub enum Aim {
     Obs(usize),
     /// `cmd/<k>`, read by the world.
     Cmd(usize),
-    /// `telemetry/<k>`, read by the monitor.
-    Telemetry(usize),
     /// `state`, read by the monitor.
     State,
 }
@@ -24,7 +22,7 @@ impl Aim {
     /// The agent whose key it is (0 for the state).
     pub fn agent(self) -> usize {
         match self {
-            Aim::Obs(k) | Aim::Cmd(k) | Aim::Telemetry(k) => k,
+            Aim::Obs(k) | Aim::Cmd(k) => k,
             Aim::State => 0,
         }
     }
@@ -34,7 +32,6 @@ impl Aim {
         match self {
             Aim::Obs(_) => Kind::Obs,
             Aim::Cmd(_) => Kind::Cmd,
-            Aim::Telemetry(_) => Kind::Telemetry,
             Aim::State => Kind::State,
         }
     }
@@ -44,7 +41,6 @@ impl Aim {
         match self {
             Aim::Obs(k) => keys.obs(k),
             Aim::Cmd(k) => keys.cmd(k),
-            Aim::Telemetry(k) => keys.telemetry(k),
             Aim::State => keys.state(),
         }
     }
@@ -54,30 +50,25 @@ impl Aim {
         match topic {
             Topic::Obs(k) => Some(Aim::Obs(k)),
             Topic::Cmd(k) => Some(Aim::Cmd(k)),
-            Topic::Telemetry(k) => Some(Aim::Telemetry(k)),
             Topic::State => Some(Aim::State),
             _ => None,
         }
     }
 
-    /// `obs`, `cmd`, `telemetry`, `state`, as in `inject.json`.
+    /// `obs`, `cmd`, `state`, as in `inject.json`.
     pub fn label(self) -> &'static str {
         match self {
             Aim::Obs(_) => "obs",
             Aim::Cmd(_) => "cmd",
-            Aim::Telemetry(_) => "telemetry",
             Aim::State => "state",
         }
     }
 }
 
-/// The keys a round of `variety` hits for agent `k`.
-pub fn aims(variety: Garbage, k: usize) -> Vec<Aim> {
-    if variety == Garbage::Mutated {
-        vec![Aim::Obs(k), Aim::Cmd(k), Aim::Telemetry(k)]
-    } else {
-        vec![Aim::Obs(k), Aim::Cmd(k)]
-    }
+/// The keys a round of `variety` hits for agent `k` (the `mutated` variety hits the state
+/// too, once a round; the agents' telemetry travels in their commands).
+pub fn aims(_variety: Garbage, k: usize) -> Vec<Aim> {
+    vec![Aim::Obs(k), Aim::Cmd(k)]
 }
 
 /// Whether `bytes`, heard on `on` (a key of kind `aim`), is rejected by our own decoder as
@@ -89,7 +80,5 @@ pub fn rejected(bytes: &[u8], aim: Aim, on: &str, key: &RunKey, limits: &Limits)
         Aim::State => wire::decode::<State>(bytes, key, on, limits).is_err(),
         Aim::Cmd(_) => wire::decode::<Command>(bytes, key, on, limits)
             .map_or(true, |c| !owner(c.header.sender)),
-        Aim::Telemetry(_) => wire::decode::<Telemetry>(bytes, key, on, limits)
-            .map_or(true, |t| !owner(t.header.sender)),
     }
 }

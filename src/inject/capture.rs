@@ -37,7 +37,7 @@ pub fn capture(
     let mut subscribers = Vec::new();
     let mut aims: Vec<Aim> = targets
         .iter()
-        .flat_map(|&k| [Aim::Obs(k), Aim::Cmd(k), Aim::Telemetry(k)])
+        .flat_map(|&k| [Aim::Obs(k), Aim::Cmd(k)])
         .collect();
     aims.push(Aim::State);
     for aim in aims {

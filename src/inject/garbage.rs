@@ -46,6 +46,7 @@ fn genuine(run: &Run, aim: Aim, on: &str, tick: u64, nan: f64) -> Result<Vec<u8>
             &Command {
                 header: Header::new(NodeId::Agent(k as u32), tick, tick),
                 velocity: [nan, 0.1],
+                report: None,
             },
             on,
         ),
@@ -125,6 +126,7 @@ pub fn garbage(
                 &Command {
                     header: Header::new(NodeId::Agent(n as u32 + 7), tick, tick),
                     velocity: [0.0, 0.0],
+                    report: None,
                 },
                 on,
             )?,
@@ -146,6 +148,7 @@ pub fn garbage(
                     &Command {
                         header: Header::new(other, tick, tick),
                         velocity: [0.0, 0.0],
+                        report: None,
                     },
                     on,
                 )?,

@@ -1,7 +1,8 @@
 //! `enclose inject`: the wire-level fault injector. A separate process that joins a run,
 //! follows its ticks, and during each `garbage` fault window publishes bad bytes on the
 //! real keys: on `obs/<k>` (to agent k), on `cmd/<k>` (to the world), and, for the
-//! `mutated` variety, on `telemetry/<k>` and `state` (to the monitor) too. It counts what
+//! `mutated` variety, on `state` (to the monitor, which also reads the agents' telemetry
+//! there) too. It counts what
 //! it sent by receiver and variety into `inject.json`, so a test can check that each
 //! receiver rejected exactly that many.
 //!
@@ -73,7 +74,6 @@ fn count(sent: &mut Sent, aim: Aim, v: Garbage) {
         Aim::Cmd(_) if v == Garbage::Replay => sent.cmd_replays += 1,
         Aim::Cmd(_) => sent.cmd_invalid += 1,
         Aim::State => sent.state += 1,
-        Aim::Telemetry(_) => sent.telemetry += 1,
     }
 }
 
@@ -370,7 +370,6 @@ fn report(sent: &Sent, out: Option<&Path>) -> Result<()> {
         cmd_invalid = sent.cmd_invalid,
         cmd_replays = sent.cmd_replays,
         state = sent.state,
-        telemetry = sent.telemetry,
         secs = format!("{:.2}", sent.sending_secs),
         "injector done"
     );
@@ -436,6 +435,7 @@ mod tests {
         let cmd = Command {
             header: Header::new(NodeId::Agent(2), 40, 39),
             velocity: [0.3, 0.4],
+            report: None,
         };
         let genuine = [
             (Aim::Obs(2), wire::encode(&obs, &KEY, &keys.obs(2)).unwrap()),

@@ -7,8 +7,7 @@
 
 use anyhow::{Context, Result};
 use enclose_core::wire::{
-    self, Command, Header, Limits, Message, NodeId, Observation, RunKey, State, Telemetry,
-    TAG_BYTES,
+    self, Command, Header, Limits, Message, NodeId, Observation, RunKey, State, TAG_BYTES,
 };
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -20,8 +19,6 @@ pub enum Kind {
     Obs,
     /// A command.
     Cmd,
-    /// Telemetry.
-    Telemetry,
     /// The truth.
     State,
 }
@@ -198,11 +195,6 @@ fn field(
             mutate_header(&mut m.header, limits, rng);
             wire::encode(&m, key, on)?
         }
-        Kind::Telemetry => {
-            let mut m: Telemetry = open(genuine, key, on, limits)?;
-            mutate_header(&mut m.header, limits, rng);
-            wire::encode(&m, key, on)?
-        }
     };
     // The body changed; the tag stays the genuine one: what a fuzzer without the key makes.
     let body = out.len() - TAG_BYTES;
@@ -223,7 +215,6 @@ fn reseal(
         Kind::Obs => wire::encode(&open::<Observation>(genuine, key, on, limits)?, other, on)?,
         Kind::State => wire::encode(&open::<State>(genuine, key, on, limits)?, other, on)?,
         Kind::Cmd => wire::encode(&open::<Command>(genuine, key, on, limits)?, other, on)?,
-        Kind::Telemetry => wire::encode(&open::<Telemetry>(genuine, key, on, limits)?, other, on)?,
     })
 }
 

@@ -1,8 +1,8 @@
 //! `enclose secure-config`: the files of a secure deployment for one swarm of N agents: a
 //! router config with user/password authentication and a default-deny access control list,
 //! the credentials, and one client config per process. Zenoh ACL rules have no per-user
-//! placeholders, hence a generator: agent k may publish only `cmd/k` and `telemetry/k` and
-//! hear only `obs/k`; only the world may publish observations and the truth; the monitor
+//! placeholders, hence a generator: agent k may publish only `cmd/k` (which carries its
+//! telemetry) and hear only `obs/k`; only the world may publish observations and the truth; the monitor
 //! subscribes to everything and publishes only its status.
 //!
 //! The ACL acts on the router, so every process must be a client of it (no peers, no
@@ -131,14 +131,15 @@ fn monitor_rules(keys: &Keys) -> Vec<Value> {
     ]
 }
 
-/// Agent `a` publishes only its command and telemetry and hears only its observations.
+/// Agent `a` publishes only its command (which carries its telemetry) and hears only its
+/// observations.
 fn agent_rules(keys: &Keys, a: usize, id: &str) -> Vec<Value> {
     vec![
         rule(
             &format!("{id}-publish"),
             &["put"],
             &["ingress"],
-            &[keys.cmd(a), keys.telemetry(a)],
+            &[keys.cmd(a)],
         ),
         rule(
             &format!("{id}-hear"),
@@ -150,12 +151,7 @@ fn agent_rules(keys: &Keys, a: usize, id: &str) -> Vec<Value> {
             &format!("{id}-matching"),
             &["declare_subscriber"],
             &["egress"],
-            &[
-                keys.cmd(a),
-                keys.cmd_all(),
-                keys.telemetry(a),
-                keys.telemetry_all(),
-            ],
+            &[keys.cmd(a), keys.cmd_all()],
         ),
     ]
 }

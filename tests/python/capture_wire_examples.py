@@ -3,8 +3,8 @@
 usage: capture_wire_examples.py ENDPOINT SWARM OUT.json
 
 Joins like any client (eclipse-zenoh, nothing of ours): queries the manifest, subscribes to
-agent 0's observations, commands and telemetry and to the state, and keeps, of each, the
-message of tick 1 exactly as it crossed the wire. Writes {"manifest": HEX, "messages":
+agent 0's observations and commands (which carry its telemetry) and to the state (which
+relays it), and keeps, of each, the message of tick 1 exactly as it crossed the wire. Writes {"manifest": HEX, "messages":
 [{"type", "key_expr", "hex"}]}. Start it before the run's agents (the run waits for them).
 """
 
@@ -47,7 +47,6 @@ def main():
     keys = {
         "observation": f"{prefix}/obs/0",
         "command": f"{prefix}/cmd/0",
-        "telemetry": f"{prefix}/telemetry/0",
         "state": f"{prefix}/state",
     }
     got = {}

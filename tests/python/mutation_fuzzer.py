@@ -1,5 +1,5 @@
 """A mutation fuzzer that knows nothing of enclose but its key names: it captures real
-payloads off the wire (observations, commands, telemetry, state) with the Python
+payloads off the wire (observations, commands, state) with the Python
 eclipse-zenoh package and publishes mutated copies as fast as it can on the same keys, or
 moved to another agent's key.
 
@@ -8,7 +8,7 @@ usage: mutation_fuzzer.py ENDPOINT SWARM N_AGENTS SECONDS MAX_MESSAGES
 Mutations: bits flipped, bytes set, cut short, extended, a huge varint spliced in, and a
 genuine payload moved to another agent's key of the same kind. A mutation that gives back
 the genuine bytes on the genuine key is drawn again (that would be a replay, not garbage).
-Prints {"sent": N, "by_kind": {"obs": [per agent], "cmd": [...], "telemetry": [...],
+Prints {"sent": N, "by_kind": {"obs": [per agent], "cmd": [...],
 "state": S}, "seconds": T}.
 """
 
@@ -56,7 +56,6 @@ def main():
     prefix = f"enclose/{swarm}"
     keys = {("obs", k): f"{prefix}/obs/{k}" for k in range(n)}
     keys.update({("cmd", k): f"{prefix}/cmd/{k}" for k in range(n)})
-    keys.update({("telemetry", k): f"{prefix}/telemetry/{k}" for k in range(n)})
     keys[("state", 0)] = f"{prefix}/state"
     by_key = {v: k for k, v in keys.items()}
     captured = {}
@@ -75,7 +74,7 @@ def main():
 
     rng = random.Random(7)
     with zenoh.open(config(endpoint)) as session:
-        subs = [session.declare_subscriber(f"{prefix}/{kind}/*", on_sample) for kind in ("obs", "cmd", "telemetry")]
+        subs = [session.declare_subscriber(f"{prefix}/{kind}/*", on_sample) for kind in ("obs", "cmd")]
         subs.append(session.declare_subscriber(f"{prefix}/state", on_sample))
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
@@ -94,7 +93,7 @@ def main():
             for key in keys.values()
         }
         sent = 0
-        by_kind = {"obs": [0] * n, "cmd": [0] * n, "telemetry": [0] * n, "state": 0}
+        by_kind = {"obs": [0] * n, "cmd": [0] * n, "state": 0}
         started = time.monotonic()
         while sent < max_messages and time.monotonic() - started < seconds:
             with lock:

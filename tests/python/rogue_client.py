@@ -23,7 +23,7 @@ import time
 
 import zenoh
 
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 TAG_BYTES = 16
 
 
@@ -65,10 +65,10 @@ def run_key_of(manifest):
 
 def command(run_key, key_expr, sender, tick, seq, vx, vy):
     """Our wire format (postcard): header {schema u16, sender NodeId, tick u64, seq u64},
-    velocity [f64; 2] little-endian (NodeId::Agent(k) is variant 1), then the seal: keyed
-    BLAKE2b-128 over the key expression, a zero byte and the body."""
+    velocity [f64; 2] little-endian (NodeId::Agent(k) is variant 1), no report (0), then the
+    seal: keyed BLAKE2b-128 over the key expression, a zero byte and the body."""
     header = varint(SCHEMA_VERSION) + varint(1) + varint(sender) + varint(tick) + varint(seq)
-    body = header + struct.pack("<dd", vx, vy)
+    body = header + struct.pack("<dd", vx, vy) + b"\0"
     tag = hashlib.blake2b(key_expr.encode() + b"\0" + body, key=run_key, digest_size=TAG_BYTES)
     return body + tag.digest()
 

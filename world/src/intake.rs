@@ -115,6 +115,7 @@ mod tests {
         Command {
             header: Header::new(NodeId::Agent(k), tick, tick),
             velocity: [0.5, -0.25],
+            report: None,
         }
     }
 

@@ -14,6 +14,8 @@
 //! `FaultPlan::outgoing`, then `Link::publish_observation`), the clock's wait for commands
 //! (`Link::next_event`), `FaultPlan::deliver` and `FaultPlan::apply`, then
 //! `World::publish_truth` (`Simulation::state`, `Link::publish_state`) and `World::step`.
+//! The state relays the telemetry of every command admitted since the previous one
+//! (`relay`).
 
 pub mod error;
 pub mod faults;
@@ -27,6 +29,7 @@ pub mod zenoh_link;
 mod lockstep;
 mod outage;
 mod realtime;
+mod relay;
 mod router;
 mod run;
 mod world;

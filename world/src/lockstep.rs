@@ -104,6 +104,7 @@ impl<L: Link> World<L> {
                     command,
                     received,
                 }) => {
+                    self.relay.admit(&command);
                     self.take(&mut answers, tick, agent_id, &command, received);
                     false
                 }

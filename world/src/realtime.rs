@@ -63,12 +63,15 @@ impl<L: Link> World<L> {
                     agent_id,
                     command,
                     received,
-                } => incoming.push(Received {
-                    agent_id,
-                    tick: command.header.tick,
-                    velocity: Vec2::new(command.velocity[0], command.velocity[1]),
-                    at: received,
-                }),
+                } => {
+                    self.relay.admit(&command);
+                    incoming.push(Received {
+                        agent_id,
+                        tick: command.header.tick,
+                        velocity: Vec2::new(command.velocity[0], command.velocity[1]),
+                        at: received,
+                    })
+                }
                 Event::Liveliness { role, id, present } => {
                     self.presence
                         .note(&mut self.summary, tick, role, id, present)

@@ -168,6 +168,7 @@ impl Simulation {
             rejected: account.rejected,
             headings,
             saturated,
+            telemetry: Vec::new(),
             last,
         }
     }

@@ -14,6 +14,7 @@ use crate::error::{StartupError, WorldError};
 use crate::faults::{Applied, FaultPlan, Outgoing};
 use crate::link::{Event, Link, LinkError};
 use crate::presence::Presence;
+use crate::relay::Relay;
 use crate::router::RouterWatch;
 use crate::sim::{CommandAccount, Simulation};
 
@@ -25,6 +26,8 @@ pub struct World<L: Link> {
     pub(crate) plan: FaultPlan,
     pub(crate) presence: Presence,
     pub(crate) summary: WorldSummary,
+    /// The telemetry of the commands admitted since the last state ([`crate::relay`]).
+    pub(crate) relay: Relay,
     /// Lockstep through a router: the router's view ([`crate::router`]).
     pub(crate) router: Option<RouterWatch>,
     /// Wait for a monitor at start, after a router outage and at the end.
@@ -43,6 +46,7 @@ impl<L: Link> World<L> {
             plan: FaultPlan::new(config),
             presence: Presence::new(n),
             summary: WorldSummary::new(swarm, config.clock.mode, n),
+            relay: Relay::new(n),
             router: None,
             with_monitor,
         }
@@ -210,7 +214,8 @@ impl<L: Link> World<L> {
         Ok(outgoing)
     }
 
-    /// Publish the truth of `tick` with the commands `applied` over `[t_k, t_k+1)`.
+    /// Publish the truth of `tick` with the commands `applied` over `[t_k, t_k+1)`, relaying
+    /// the telemetry of every command admitted since the last state.
     /// Returns the world-frame velocities, for [`step`](Self::step).
     pub(crate) fn publish_truth(
         &mut self,
@@ -229,7 +234,8 @@ impl<L: Link> World<L> {
             command_age: applied.ages,
             rejected: self.link.dropped().rejected,
         };
-        let state = self.sim.state(tick, &velocities, account, last);
+        let mut state = self.sim.state(tick, &velocities, account, last);
+        state.telemetry = self.relay.take();
         self.link.set_tick(tick);
         self.link.publish_state(&state)?;
         Ok(velocities)

@@ -9,7 +9,7 @@ use std::time::Duration;
 use enclose_core::config::Config;
 use enclose_core::contracts::world::WorldSummary;
 use enclose_world::{RouterGone, StartupError, World, WorldError};
-use fake::{config, velocity_for, Agent, Fake, Router};
+use fake::{config, relayed, velocity_for, Agent, Fake, Router};
 
 /// Start-up, every tick, the monitor's leaving: the fake and the world's account.
 fn run(config: &Config, fake: Fake) -> (Fake, WorldSummary, Result<(), WorldError>) {
@@ -49,6 +49,8 @@ fn every_answer_is_applied_on_its_own_tick_and_the_last_tick_says_so() {
             // Aligned frames: the world-frame velocity is the command itself.
             assert_eq!(state.velocities[k], velocity_for(t, k), "tick {t}");
         }
+        // Each state relays the telemetry of the tick's commands, the last tick's included.
+        assert_eq!(relayed(state), [(0, t), (1, t), (2, t)], "tick {t}");
     }
     // q(t_k+1) = q(t_k) + dt u_k.
     for w in fake.states.windows(2) {
@@ -180,6 +182,8 @@ fn command_faults_act_where_the_commands_are_applied() {
     assert_eq!(summary.missed, [0, 0, 0]);
     for (t, s) in fake.states.iter().enumerate() {
         let t = t as u64;
+        // What is relayed is what came in, before the faults on commands.
+        assert_eq!(relayed(s), [(0, t), (1, t), (2, t)], "tick {t}");
         let window = (5..10).contains(&t);
         assert_eq!(s.missed.contains(&0), window, "tick {t}");
         if window {

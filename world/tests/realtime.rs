@@ -10,7 +10,7 @@ use std::time::Duration;
 use enclose_core::config::Config;
 use enclose_core::contracts::world::WorldSummary;
 use enclose_world::World;
-use fake::{config, velocity_for, Agent, Fake};
+use fake::{config, relayed, velocity_for, Agent, Fake};
 
 const REALTIME: &str = "mode = \"realtime\"";
 
@@ -43,6 +43,14 @@ fn each_tick_applies_the_newest_command_which_answers_the_tick_before() {
         assert_eq!(state.command_age, [t - answered; 3]);
         assert!(state.missed.is_empty());
         assert_eq!(state.last, t == 20);
+        // The telemetry of the commands taken since the last state: tick 0's, primed, then
+        // each tick's drain (the answers to the tick before; none came during tick 0).
+        let drained: Vec<(usize, u64)> = match t {
+            0 => vec![(0, 0), (1, 0), (2, 0)],
+            1 => vec![],
+            _ => (0..3).map(|k| (k, t - 1)).collect(),
+        };
+        assert_eq!(relayed(state), drained, "tick {t}");
     }
     // Every tick's observations went out once, tick 0's before the clock started.
     for k in 0..3 {

@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::ConfigError;
-use crate::wire::{self, Header, Manifest, NodeId, Point, RunKey, State};
+use crate::wire::{self, Header, Manifest, NodeId, Point, RunKey, State, Telemetry};
 
 /// `[transport]` of a run's config. The manifest carries the config, so every process that
 /// joins learns what the run uses and refuses to join if its own session differs.
@@ -59,9 +59,16 @@ pub fn manifest_bytes(text: &str) -> usize {
 }
 
 /// The largest state of `n` agents, sealed: every agent missed and saturated (unicycles,
-/// with headings), every varint at its widest.
+/// with headings), relaying as much telemetry as it may, every varint at its widest.
 pub fn largest_state_bytes(n: usize) -> usize {
     let p: Point = [1.0, 1.0];
+    let relayed = Telemetry {
+        header: Header::new(NodeId::Agent(u32::MAX), u64::MAX, u64::MAX),
+        alpha_o: 1.0,
+        s_o: 1.0,
+        rejected: u64::MAX,
+        degenerate: u64::MAX,
+    };
     let s = State {
         header: Header::new(NodeId::World, u64::MAX, u64::MAX),
         t: 1.0,
@@ -75,6 +82,7 @@ pub fn largest_state_bytes(n: usize) -> usize {
         rejected: u64::MAX,
         headings: vec![1.0; n],
         saturated: vec![u32::MAX; n],
+        telemetry: vec![relayed; wire::RELAYED_PER_AGENT * n],
         last: true,
     };
     wire::encode(&s, &RunKey([0xff; 16]), &"k".repeat(128)).map_or(usize::MAX, |b| b.len())

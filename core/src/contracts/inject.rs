@@ -24,8 +24,6 @@ pub struct Sent {
     pub cmd_replays: u64,
     /// Messages on `state` (the monitor must reject every one).
     pub state: u64,
-    /// Messages on `telemetry/<k>` (the monitor must reject every one).
-    pub telemetry: u64,
     /// Rounds sent.
     pub rounds: u64,
     /// Rounds not sent because their window was over before the injector got to them.

@@ -1,4 +1,6 @@
-//! Agent k to the world (its command) and to the monitor (its telemetry).
+//! Agent k to the world: its command, which carries its report for the monitor; the world
+//! relays each admitted command's report, with the command's header, as a [`Telemetry`]
+//! entry of its next state.
 
 use serde::{Deserialize, Serialize};
 
@@ -12,6 +14,31 @@ pub struct Command {
     pub header: Header,
     /// `u_k` in agent k's frame (eq. 17).
     pub velocity: Point,
+    /// What the agent made of the observation, for the monitor (relayed by the world in
+    /// its state); none when its law commanded without a fit.
+    pub report: Option<Report>,
+}
+
+/// What agent k computed at tick `header.tick`, for the monitor: its own estimate of the
+/// optimal similarity (in its own frame and scale) and its health counters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+pub struct Report {
+    /// `alpha_o` in the agent's frame, rad: the world's plus the agent's frame rotation.
+    pub alpha_o: f64,
+    /// `s_o` as the agent sees it: the world's times the agent's (effective) scale.
+    pub s_o: f64,
+    /// Observations this agent rejected so far (undecodable or invalid).
+    pub rejected: u64,
+    /// Observations it could not compute a command from (degenerate fit).
+    pub degenerate: u64,
+}
+
+impl Report {
+    fn check(&self) -> Result<(), WireError> {
+        check_finite("alpha_o", [self.alpha_o])?;
+        check_finite("s_o", [self.s_o])
+    }
 }
 
 impl Message for Command {
@@ -21,16 +48,18 @@ impl Message for Command {
     }
     fn check(&self, limits: &Limits) -> Result<(), WireError> {
         check_agent_sender(&self.header, limits)?;
-        check_finite("velocity", self.velocity)
+        check_finite("velocity", self.velocity)?;
+        self.report.as_ref().map_or(Ok(()), Report::check)
     }
 }
 
-/// What agent k computed at tick `header.tick`, for the monitor: its own estimate of the
-/// optimal similarity (in its own frame and scale) and its health counters.
+/// One command's [`Report`] with the command's header, as the world relays it in its
+/// state ([`State::telemetry`](super::State::telemetry)) and the monitor takes it: what
+/// agent k computed at tick `header.tick`. Not published on a key of its own.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct Telemetry {
-    /// Sender is the agent.
+    /// The command's: sender the agent, the tick it answered, its sequence number.
     pub header: Header,
     /// `alpha_o` in the agent's frame, rad: the world's plus the agent's frame rotation.
     pub alpha_o: f64,
@@ -42,6 +71,19 @@ pub struct Telemetry {
     pub degenerate: u64,
 }
 
+impl Telemetry {
+    /// What the world relays of `command`: its report with its header (none without one).
+    pub fn relayed(command: &Command) -> Option<Self> {
+        command.report.map(|r| Self {
+            header: command.header,
+            alpha_o: r.alpha_o,
+            s_o: r.s_o,
+            rejected: r.rejected,
+            degenerate: r.degenerate,
+        })
+    }
+}
+
 impl Message for Telemetry {
     const KIND: &'static str = "telemetry";
     fn header(&self) -> &Header {
@@ -51,5 +93,86 @@ impl Message for Telemetry {
         check_agent_sender(&self.header, limits)?;
         check_finite("alpha_o", [self.alpha_o])?;
         check_finite("s_o", [self.s_o])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wire::{decode, encode, NodeId, RunKey, SCHEMA_VERSION, TAG_BYTES};
+
+    const LIMITS: Limits = Limits {
+        n_agents: 2,
+        steps: 10,
+    };
+
+    #[test]
+    fn golden_bytes_of_a_command() {
+        // Pins the layout: any change here is a wire change and needs a SCHEMA_VERSION bump.
+        const KEY: RunKey = RunKey([0x5a; 16]);
+        const CMD_2: &str = "enclose/t/cmd/2";
+        let c = Command {
+            header: Header::new(NodeId::Agent(2), 5, 7),
+            velocity: [1.0, -0.5],
+            report: Some(Report {
+                alpha_o: 0.25,
+                s_o: 2.0,
+                rejected: 3,
+                degenerate: 300,
+            }),
+        };
+        let bytes = encode(&c, &KEY, CMD_2).unwrap();
+        let mut body = vec![SCHEMA_VERSION as u8, 1, 2, 5, 7];
+        body.extend_from_slice(&1.0f64.to_le_bytes());
+        body.extend_from_slice(&(-0.5f64).to_le_bytes());
+        body.push(1); // Some
+        body.extend_from_slice(&0.25f64.to_le_bytes());
+        body.extend_from_slice(&2.0f64.to_le_bytes());
+        body.extend_from_slice(&[3, 0xac, 0x02]); // 3, then 300 as a two-byte varint
+        assert_eq!(&bytes[..body.len()], &body[..]);
+        assert_eq!(&bytes[body.len()..], &KEY.tag(CMD_2, &body)[..]);
+        assert_eq!(bytes.len(), body.len() + TAG_BYTES);
+        // No report: one zero byte after the velocity.
+        let bare = encode(&Command { report: None, ..c }, &KEY, CMD_2).unwrap();
+        assert_eq!(bare[5 + 16], 0);
+        assert_eq!(bare.len(), 5 + 16 + 1 + TAG_BYTES);
+    }
+
+    #[test]
+    fn a_command_carries_its_report_and_a_bad_one_is_rejected() {
+        let (key, on) = (RunKey([3; 16]), "enclose/t/cmd/1");
+        let report = Report {
+            alpha_o: 0.1,
+            s_o: 0.9,
+            rejected: 2,
+            degenerate: 1,
+        };
+        let c = Command {
+            header: Header::new(NodeId::Agent(1), 3, 2),
+            velocity: [0.5, -0.5],
+            report: Some(report),
+        };
+        let open =
+            |c: &Command| decode::<Command>(&encode(c, &key, on).unwrap(), &key, on, &LIMITS);
+        assert_eq!(open(&c).unwrap(), c);
+        let t = Telemetry::relayed(&c).unwrap();
+        assert_eq!(
+            (t.header, t.alpha_o, t.s_o, t.rejected, t.degenerate),
+            (c.header, 0.1, 0.9, 2, 1)
+        );
+        let bare = Command {
+            report: None,
+            ..c.clone()
+        };
+        assert_eq!(open(&bare).unwrap(), bare);
+        assert_eq!(Telemetry::relayed(&bare), None);
+        let nan = Command {
+            report: Some(Report {
+                s_o: f64::NAN,
+                ..report
+            }),
+            ..c
+        };
+        assert_eq!(open(&nan), Err(WireError::NotFinite("s_o")));
     }
 }

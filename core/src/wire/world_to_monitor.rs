@@ -1,11 +1,18 @@
-//! World to monitor: the ground truth of one tick.
+//! World to monitor: the ground truth of one tick, and the agents' telemetry the world
+//! relays from their commands.
 
 use serde::{Deserialize, Serialize};
 
 use super::{
-    check_finite, check_last, check_len, check_world_sender, flat, Header, Limits, Message, Point,
-    WireError,
+    check_finite, check_last, check_len, check_tick, check_world_sender, flat, Header, Limits,
+    Message, Point, Telemetry, WireError,
 };
+
+/// A state relays at most this many telemetry entries per agent of the run (the world
+/// keeps each agent's newest that many): an agent answers one observation per tick, and
+/// may answer the one before late, so two per agent is every genuine case; the bound keeps
+/// a state of 256 agents within one batch of the low-latency transport.
+pub const RELAYED_PER_AGENT: usize = 2;
 
 /// The truth at tick `header.tick` (t = tick * dt), with what the world did with the
 /// commands of that tick.
@@ -40,6 +47,12 @@ pub struct State {
     /// Unicycles: the robots whose inputs over `[t_k, t_k+1)` hit `v_max` or `omega_max`
     /// (what was applied is the clamped input).
     pub saturated: Vec<u32>,
+    /// The telemetry of every command the world admitted since its previous state, in
+    /// arrival order, each with its command's header (at most [`RELAYED_PER_AGENT`] per
+    /// agent of the run). Absent in a recording of schema 3, where telemetry has a channel
+    /// of its own.
+    #[serde(default)]
+    pub telemetry: Vec<Telemetry>,
     /// The last tick of the run.
     pub last: bool,
 }
@@ -77,6 +90,123 @@ impl Message for State {
                 });
             }
         }
+        let max = RELAYED_PER_AGENT * n;
+        if self.telemetry.len() > max {
+            return Err(WireError::TooMany {
+                field: "telemetry",
+                max,
+                got: self.telemetry.len(),
+            });
+        }
+        for t in &self.telemetry {
+            check_tick(&t.header, limits)?;
+            t.check(limits)?;
+        }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wire::{decode, encode, NodeId, RunKey};
+
+    const LIMITS: Limits = Limits {
+        n_agents: 3,
+        steps: 10,
+    };
+    const KEY: RunKey = RunKey([7; 16]);
+    const ON: &str = "enclose/t/state";
+
+    fn relayed(k: u32, tick: u64) -> Telemetry {
+        Telemetry {
+            header: Header::new(NodeId::Agent(k), tick, tick),
+            alpha_o: 0.5,
+            s_o: 1.5,
+            rejected: 0,
+            degenerate: 0,
+        }
+    }
+
+    fn state(telemetry: Vec<Telemetry>) -> State {
+        State {
+            header: Header::new(NodeId::World, 4, 4),
+            t: 0.04,
+            target: [0.0, 0.0],
+            agents: vec![[0.0, 0.0]; 3],
+            velocities: vec![[0.0, 0.0]; 3],
+            scales: vec![1.0; 3],
+            frames: vec![0.0; 3],
+            missed: vec![],
+            command_age: vec![0; 3],
+            rejected: 0,
+            headings: vec![],
+            saturated: vec![],
+            telemetry,
+            last: false,
+        }
+    }
+
+    fn open(s: &State) -> Result<State, WireError> {
+        decode::<State>(&encode(s, &KEY, ON).unwrap(), &KEY, ON, &LIMITS)
+    }
+
+    #[test]
+    fn a_state_relays_valid_telemetry_in_order() {
+        let s = state(vec![relayed(2, 4), relayed(0, 3), relayed(0, 4)]);
+        assert_eq!(open(&s).unwrap(), s);
+        let full = state((0..6).map(|i| relayed(i % 3, 4)).collect());
+        assert_eq!(open(&full).unwrap().telemetry.len(), 6);
+    }
+
+    #[test]
+    fn a_state_with_a_bad_relayed_entry_is_rejected() {
+        let out_of_range = state(vec![relayed(0, 4), relayed(3, 4)]);
+        assert!(matches!(
+            open(&out_of_range),
+            Err(WireError::WrongSender { .. })
+        ));
+        let from_the_world = Telemetry {
+            header: Header::new(NodeId::World, 4, 4),
+            ..relayed(0, 4)
+        };
+        assert!(matches!(
+            open(&state(vec![from_the_world])),
+            Err(WireError::WrongSender { .. })
+        ));
+        for (field, nan) in [
+            (
+                "alpha_o",
+                Telemetry {
+                    alpha_o: f64::NAN,
+                    ..relayed(1, 4)
+                },
+            ),
+            (
+                "s_o",
+                Telemetry {
+                    s_o: f64::INFINITY,
+                    ..relayed(1, 4)
+                },
+            ),
+        ] {
+            assert_eq!(open(&state(vec![nan])), Err(WireError::NotFinite(field)));
+        }
+        assert_eq!(
+            open(&state(vec![relayed(1, 11)])),
+            Err(WireError::TickOutOfRange {
+                tick: 11,
+                steps: 10
+            })
+        );
+        let too_many = state((0..7).map(|i| relayed(i % 3, 4)).collect());
+        assert_eq!(
+            open(&too_many),
+            Err(WireError::TooMany {
+                field: "telemetry",
+                max: 6,
+                got: 7
+            })
+        );
     }
 }

@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 
 use enclose_core::config::Config;
 use enclose_core::keys::Role;
-use enclose_core::wire::{Command, Header, NodeId, Observation, State};
+use enclose_core::wire::{Command, Header, NodeId, Observation, Report, State};
 use enclose_world::{Event, Link, LinkError, Probe, RouterId};
 
 /// How a fake agent behaves.
@@ -38,6 +38,35 @@ pub enum Agent {
 /// state says which observation every applied command answered.
 pub fn velocity_for(tick: u64, agent_id: usize) -> [f64; 2] {
     [tick as f64, agent_id as f64]
+}
+
+/// What agent `agent_id` reports with its answer to `tick`.
+pub fn report_for(tick: u64, agent_id: usize) -> Report {
+    Report {
+        alpha_o: 0.25 * agent_id as f64,
+        s_o: 1.0 + tick as f64,
+        rejected: 0,
+        degenerate: agent_id as u64,
+    }
+}
+
+/// The `(agent, tick)` of each telemetry entry `state` relays, in its order.
+pub fn relayed(state: &State) -> Vec<(usize, u64)> {
+    state
+        .telemetry
+        .iter()
+        .map(|t| match t.header.sender {
+            NodeId::Agent(k) => {
+                let r = report_for(t.header.tick, k as usize);
+                assert_eq!(
+                    (t.alpha_o, t.s_o, t.degenerate),
+                    (r.alpha_o, r.s_o, r.degenerate)
+                );
+                (k as usize, t.header.tick)
+            }
+            other => panic!("relayed from {other}"),
+        })
+        .collect()
 }
 
 /// A router between the world and the swarm.
@@ -150,6 +179,7 @@ impl Fake {
         let command = Command {
             header: Header::new(NodeId::Agent(agent_id as u32), tick, tick),
             velocity: velocity_for(tick, agent_id),
+            report: Some(report_for(tick, agent_id)),
         };
         let received = self.now();
         self.queue.push_back(Event::Command {
