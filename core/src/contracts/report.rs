@@ -413,7 +413,7 @@ pub struct Transport {
     pub rejected_by_monitor: u64,
     /// The same, per topic.
     pub rejected_by_monitor_per_topic: Rejected,
-    /// Telemetry messages received from each agent.
+    /// Telemetry received from each agent (the entries the states relayed).
     pub telemetry_per_agent: Vec<u64>,
     /// Observations each agent itself rejected (its newest count).
     pub rejected_observations_per_agent: Vec<u64>,
@@ -430,7 +430,8 @@ pub struct Transport {
 pub struct Rejected {
     /// On `state`.
     pub state: u64,
-    /// On `telemetry/<k>`.
+    /// Relayed telemetry entries not newer than their agent's last (the channel
+    /// `telemetry/<k>` of the recording; the wire has no telemetry key since schema 4).
     pub telemetry: u64,
     /// On `obs/<k>` (heard for the recording).
     pub obs: u64,
@@ -454,9 +455,10 @@ pub struct AgentHealth {
     pub id: usize,
     /// Whether its liveliness token is there now (None: never seen).
     pub alive: Option<bool>,
-    /// Telemetry messages received.
+    /// Telemetry received (entries the states relayed).
     pub telemetry: u64,
-    /// Telemetry sequence numbers skipped (messages lost on the way).
+    /// Telemetry sequence numbers skipped (the command's: commands lost on the way, or
+    /// telemetry the world could not relay).
     pub seq_gaps: u64,
     /// Telemetry messages with a sequence number not above the last (duplicates, reordering,
     /// or a restarted agent counting from 0 again).
