@@ -7,7 +7,7 @@ use anyhow::{bail, Context, Result};
 use enclose_core::config::ClockMode;
 use enclose_core::keys::{Keys, Role};
 use enclose_core::session::{join_run, watch_world, wire_encoding, DefaultRole, Joined};
-use enclose_core::wire::{self, Command, Header, NodeId, Observation, RunKey, Telemetry};
+use enclose_core::wire::{self, Command, Header, NodeId, Observation, Report, RunKey};
 use zenoh::pubsub::Publisher;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::Wait;
@@ -52,10 +52,8 @@ struct Responder {
     brain: Brain,
     key: RunKey,
     cmd_key: String,
-    telemetry_key: String,
     intake: Arc<ObservationIntake>,
     cmd_pub: Publisher<'static>,
-    telemetry_pub: Publisher<'static>,
     summary: AgentSummary,
     seq: u64,
     scratch: Vec<enclose_core::Vec2>,
@@ -109,9 +107,19 @@ impl Responder {
                 return Ok(());
             }
         };
+        self.summary.rejected = self.intake.rejected();
+        // The agent's own fit is the monitor's yardstick for every law (the world relays it
+        // in the state); a law that commands from a degenerate configuration has none.
+        let report = response.fit.map(|(alpha_o, s_o)| Report {
+            alpha_o,
+            s_o,
+            rejected: self.summary.rejected,
+            degenerate: self.summary.degenerate,
+        });
         let command = Command {
             header: Header::new(NodeId::Agent(k as u32), obs.header.tick, self.seq),
             velocity: [response.velocity.x, response.velocity.y],
+            report,
         };
         wire::encode_into(&command, &self.key, &self.cmd_key, &mut self.buf)?;
         self.cmd_pub
@@ -119,24 +127,6 @@ impl Responder {
             .wait()
             .map_err(z)
             .context("publishing a command")?;
-        self.summary.rejected = self.intake.rejected();
-        // The agent's own fit is the monitor's yardstick for every law; a law that commands
-        // from a degenerate configuration has none to report.
-        if let Some((alpha_o, s_o)) = response.fit {
-            let telemetry = Telemetry {
-                header: Header::new(NodeId::Agent(k as u32), obs.header.tick, self.seq),
-                alpha_o,
-                s_o,
-                rejected: self.summary.rejected,
-                degenerate: self.summary.degenerate,
-            };
-            wire::encode_into(&telemetry, &self.key, &self.telemetry_key, &mut self.buf)?;
-            self.telemetry_pub
-                .put(self.buf.as_slice())
-                .wait()
-                .map_err(z)
-                .context("publishing telemetry")?;
-        }
         self.seq += 1;
         self.summary.commands += 1;
         Ok(())
@@ -271,18 +261,15 @@ pub fn run_agent(args: &AgentArgs, k: usize) -> Result<AgentSummary> {
         );
     }
     let (brain, law_name) = brain(args, &config, k)?;
-    let (cmd_pub, telemetry_pub) =
-        publishers(&session, &keys, k, config.clock.mode == ClockMode::Realtime)?;
+    let cmd_pub = publishers(&session, &keys, k, config.clock.mode == ClockMode::Realtime)?;
     let intake = Arc::new(ObservationIntake::new(k, key, keys.obs(k), limits));
     let shared: Shared = Arc::new(Mutex::new(Responder {
         agent_id: k,
         brain,
         key,
         cmd_key: keys.cmd(k),
-        telemetry_key: keys.telemetry(k),
         intake: intake.clone(),
         cmd_pub,
-        telemetry_pub,
         summary: AgentSummary::default(),
         seq: 0,
         scratch: Vec::with_capacity(n),
@@ -380,19 +367,18 @@ fn brain(
     Ok((brain, spec.name()))
 }
 
-/// The agent's publishers of its command and telemetry. Both are droppable, in every mode:
-/// they are put from Zenoh's callback on the agent's only Zenoh worker ([`Responder`]), where
-/// a blocking put could wait for ever for the transmit task that needs that worker. Nothing
-/// else uses the agent's link, so they are dropped only if the link itself is jammed (the
-/// world stalled); the world's command timeout counts a lost command. Lockstep at
-/// `DataHigh`, realtime commands at `RealTime`, telemetry at `DataHigh`: above a flood at the
-/// default priority.
+/// The agent's publisher of its commands (which carry its telemetry). Droppable, in every
+/// mode: it is put from Zenoh's callback on the agent's only Zenoh worker ([`Responder`]),
+/// where a blocking put could wait for ever for the transmit task that needs that worker.
+/// Nothing else uses the agent's link, so a command is dropped only if the link itself is
+/// jammed (the world stalled); the world's command timeout counts it. Lockstep at
+/// `DataHigh`, realtime at `RealTime`: above a flood at the default priority.
 fn publishers(
     session: &zenoh::Session,
     keys: &Keys,
     k: usize,
     realtime: bool,
-) -> Result<(Publisher<'static>, Publisher<'static>)> {
+) -> Result<Publisher<'static>> {
     let priority = if realtime {
         Priority::RealTime
     } else {
@@ -406,12 +392,5 @@ fn publishers(
         .express(true)
         .wait()
         .map_err(z)?;
-    let telemetry_pub = session
-        .declare_publisher(keys.telemetry(k))
-        .encoding(wire_encoding())
-        .congestion_control(CongestionControl::Drop)
-        .priority(Priority::DataHigh)
-        .wait()
-        .map_err(z)?;
-    Ok((cmd_pub, telemetry_pub))
+    Ok(cmd_pub)
 }

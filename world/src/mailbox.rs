@@ -99,6 +99,7 @@ mod tests {
             command: Command {
                 header: Header::new(NodeId::Agent(k as u32), 0, 0),
                 velocity: [0.0, 0.0],
+                report: None,
             },
             received: Instant::now(),
         }
