@@ -66,6 +66,10 @@ pub struct RunArgs {
     /// PROGRAM is split on spaces and given `--id K --swarm S --connect ENDPOINT`.
     #[arg(long, value_name = "K=PROGRAM", value_parser = parse_agent_program)]
     pub agent: Vec<(usize, Vec<String>)>,
+    /// Run the agents as hosts of K each (`enclose-agent --id a,b,..`): less CPU per lockstep
+    /// tick (BENCHMARKS.md); refused with agent crash or pause faults; not for fast realtime.
+    #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..))]
+    pub agents_per_process: u16,
 }
 
 /// `K=PROGRAM ARGS...` of `--agent`.
@@ -172,6 +176,13 @@ fn plan(args: &RunArgs, config: &Config) -> Result<Lineup> {
             bail!("--agent {k}=... is given twice");
         }
     }
+    let per_process = usize::from(args.agents_per_process);
+    if per_process > 1 && !programs.is_empty() {
+        return Err(Usage(format!("--agents-per-process {per_process} hosts enclose-agents only: drop it or --agent K=PROGRAM")).into());
+    }
+    if per_process > 1 && Schedule::new(config).acts_on_agents() {
+        return Err(Usage(format!("--agents-per-process {per_process}: the config's [[faults]] crash or pause agent processes, which needs one process per agent; drop --agents-per-process")).into());
+    }
     let binaries = Binaries {
         world: sibling("enclose-world")?,
         agent: sibling("enclose-agent")?,
@@ -206,6 +217,7 @@ fn plan(args: &RunArgs, config: &Config) -> Result<Lineup> {
         lowlatency: config.transport.lowlatency,
         programs,
         foxglove: args.foxglove,
+        per_process,
     })
 }
 

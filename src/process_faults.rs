@@ -104,6 +104,14 @@ impl Schedule {
         self.actions.is_empty()
     }
 
+    /// Whether any action is on an agent's process (a crash or a pause of an agent), which
+    /// needs one process per agent.
+    pub fn acts_on_agents(&self) -> bool {
+        self.actions
+            .iter()
+            .any(|p| matches!(p.action.process, Process::Agent(_)))
+    }
+
     /// The actions due at `now` once `tick` has been seen, each once: first the follow-ups
     /// whose time has come (planned for `tick`), then the actions planned up to `tick`. An
     /// action with a follow-up arms it from `now`.

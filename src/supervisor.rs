@@ -61,6 +61,9 @@ pub struct Lineup {
     pub programs: std::collections::BTreeMap<usize, Vec<String>>,
     /// Where the monitor serves the run live to Foxglove, if it does.
     pub foxglove: Option<std::net::SocketAddr>,
+    /// Agents per enclose-agent process (1: one each). A host is `Process::Agent` of its
+    /// first id and runs ids `k..k + per_process`.
+    pub per_process: usize,
 }
 
 impl Lineup {
@@ -75,7 +78,11 @@ impl Lineup {
         if self.injector {
             all.push(Process::Injector);
         }
-        all.extend((0..self.n_agents).map(Process::Agent));
+        all.extend(
+            (0..self.n_agents)
+                .step_by(self.per_process.max(1))
+                .map(Process::Agent),
+        );
         all
     }
 
@@ -136,9 +143,11 @@ impl Lineup {
                     }
                     None => Command::new(&b.agent),
                 };
+                let last = (k + self.per_process.max(1)).min(self.n_agents);
+                let ids: Vec<String> = (k..last.max(k + 1)).map(|i| i.to_string()).collect();
                 c.args([
                     "--id",
-                    &k.to_string(),
+                    &ids.join(","),
                     "--swarm",
                     swarm,
                     "--connect",

@@ -37,6 +37,70 @@ fn the_same_config_and_seed_give_byte_identical_trajectories() {
     assert!(std::fs::read(c.join("trajectory.csv")).unwrap() != ta);
 }
 
+/// `enclose run --agents-per-process 2` starts the three agents as two enclose-agent processes
+/// (ids 0,1 and 2) and gives the trajectory one process per agent gives; with a fault that
+/// pauses an agent's process it is refused before anything starts.
+#[test]
+fn agent_hosts_change_nothing_and_refuse_process_faults_on_agents() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = three_agents(
+        "hosts",
+        "fixed",
+        0.0,
+        300,
+        "",
+        "frames = \"random\"\nseed = 7",
+    );
+    let config = write_config(dir.path(), "hosts.toml", &text);
+    let (one, two) = (dir.path().join("one"), dir.path().join("two"));
+    assert!(run_config(&config, &one, "hosts-1").status.success());
+    let mut cmd = enclose();
+    cmd.arg("run").arg(&config).arg("--out").arg(&two).args([
+        "--swarm",
+        &swarm("hosts-2"),
+        "--agents-per-process",
+        "2",
+    ]);
+    let o = run_with_timeout(cmd, Duration::from_secs(300));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut agent_logs: Vec<String> = std::fs::read_dir(two.join("logs"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("agent-"))
+        .collect();
+    agent_logs.sort();
+    assert_eq!(agent_logs, ["agent-0.log", "agent-2.log"]);
+    let host = std::fs::read_to_string(two.join("logs/agent-0.log")).unwrap();
+    assert_eq!(host.matches("agent joined").count(), 2, "{host}");
+    assert!(
+        std::fs::read(one.join("trajectory.csv")).unwrap()
+            == std::fs::read(two.join("trajectory.csv")).unwrap(),
+        "the hosts changed the trajectory"
+    );
+    let paused = write_config(
+        dir.path(),
+        "paused.toml",
+        &format!(
+            "{text}\n[[faults]]\nkind = \"pause\"\nstart = 1.0\nduration = 0.1\nagents = [1]\n"
+        ),
+    );
+    let o = enclose()
+        .arg("run")
+        .arg(&paused)
+        .args(["--agents-per-process", "2", "--out"])
+        .arg(dir.path().join("refused"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--agents-per-process") && err.contains("[[faults]]"),
+        "{err}"
+    );
+    assert!(!dir.path().join("refused/logs/world.log").exists());
+}
+
 #[test]
 fn bad_configs_exit_2_naming_the_key_and_start_nothing() {
     let dir = tempfile::tempdir().unwrap();
