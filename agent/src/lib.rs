@@ -40,7 +40,7 @@ pub struct AgentArgs {
     /// (`--id 0,1,2,3`), run that many agents in this one process (a host, like a ROS 2
     /// component container): each on a thread of its own with its own Zenoh session, its
     /// own keys and no state shared with the others; they share the process's Zenoh worker.
-    /// One process per agent is what `enclose run` starts.
+    /// `enclose run` starts one process per agent unless given `--agents-per-process K`.
     #[arg(
         long = "id",
         value_name = "K[,K...]",
