@@ -27,8 +27,10 @@ pub struct AgentSummary {
     pub degenerate: u64,
 }
 
-/// What reaches the main thread. Observations do not: they are answered in Zenoh's callback.
+/// What reaches the main thread.
 enum Event {
+    /// Lockstep: a genuine observation, answered on the main thread (see [`Responder`]).
+    Obs(Observation),
     /// The world's token appeared or went.
     World(bool),
     /// The run's last observation was answered.
@@ -41,12 +43,18 @@ fn z(e: zenoh::Error) -> anyhow::Error {
     anyhow::anyhow!("{e}")
 }
 
-/// Everything one observation needs, with buffers reused from tick to tick. It answers in
-/// Zenoh's subscriber callback, on the agent's one Zenoh worker (`crate::ZENOH_RUNTIME`):
-/// the observation is received, answered and its command handed to the transmit task
-/// without waking another thread. The command's put never blocks (`CongestionControl::Drop`,
-/// [`publishers`]): a blocking put on the only worker would wait for the transmit task that
-/// needs that worker, and after a stall Zenoh would close the transport.
+/// Everything one observation needs, with buffers reused from tick to tick.
+///
+/// Realtime: it answers in Zenoh's subscriber callback, on the agent's one Zenoh worker
+/// (`crate::ZENOH_RUNTIME`): the observation is received, answered and its command handed to
+/// the transmit task without waking another thread, with a put that never blocks
+/// (`CongestionControl::Drop`).
+///
+/// Lockstep: the main thread answers, with a put that blocks while the link's queue is full
+/// (`Block`, [`publishers`]): a droppable command would be dropped by a router, whose one
+/// queue to the world takes every agent's command at once (tests/router.rs caught it), and a
+/// blocking put on the only worker would wait for ever for the transmit task that needs that
+/// worker (after a stall Zenoh closes the transport: the pause test in tests/faults.rs).
 struct Responder {
     agent_id: usize,
     brain: Brain,
@@ -177,6 +185,13 @@ fn serve(shared: &Shared, rx: &mpsc::Receiver<Event>, grace: Duration) -> Result
         };
         let mut r = lock(shared);
         match event {
+            Event::Obs(obs) if r.intake.is_fresh(obs.header.tick) => r.on_observation(&obs),
+            Event::Obs(obs) => {
+                r.intake.reject::<()>(
+                    Some(obs.header.tick),
+                    "dropped an observation not newer than one already answered",
+                );
+            }
             Event::Failed => {
                 return Err(r
                     .failure
@@ -277,15 +292,23 @@ pub fn run_agent(args: &AgentArgs, k: usize) -> Result<AgentSummary> {
         answered_last: false,
         last_heard: Instant::now(),
         failure: None,
-        events: tx,
+        events: tx.clone(),
     }));
+    let obs_tx = tx;
     let responder = shared.clone();
+    let realtime = config.clock.mode == ClockMode::Realtime;
+    let obs_tx = obs_tx;
     let _obs_sub = session
         .declare_subscriber(keys.obs(k))
-        // Answered right here, in Zenoh's callback: see `Responder`.
+        // Realtime: answered right here, in Zenoh's callback; lockstep: on the main thread
+        // (see `Responder`).
         .callback(move |s| {
             if let Some(obs) = intake.admit(&s.payload().to_bytes()) {
-                lock(&responder).on_observation(&obs);
+                if realtime {
+                    lock(&responder).on_observation(&obs);
+                } else {
+                    let _ = obs_tx.send(Event::Obs(obs));
+                }
             }
         })
         .wait()
@@ -367,27 +390,24 @@ fn brain(
     Ok((brain, spec.name()))
 }
 
-/// The agent's publisher of its commands (which carry its telemetry). Droppable, in every
-/// mode: it is put from Zenoh's callback on the agent's only Zenoh worker ([`Responder`]),
-/// where a blocking put could wait for ever for the transmit task that needs that worker.
-/// Nothing else uses the agent's link, so a command is dropped only if the link itself is
-/// jammed (the world stalled); the world's command timeout counts it. Lockstep at
-/// `DataHigh`, realtime at `RealTime`: above a flood at the default priority.
+/// The agent's publisher of its commands (which carry its telemetry). Lockstep: never
+/// dropped, put from the main thread ([`Responder`]); realtime: droppable, at the highest
+/// priority, put from Zenoh's callback.
 fn publishers(
     session: &zenoh::Session,
     keys: &Keys,
     k: usize,
     realtime: bool,
 ) -> Result<Publisher<'static>> {
-    let priority = if realtime {
-        Priority::RealTime
+    let (congestion, priority) = if realtime {
+        (CongestionControl::Drop, Priority::RealTime)
     } else {
-        Priority::DataHigh
+        (CongestionControl::Block, Priority::DataHigh)
     };
     let cmd_pub = session
         .declare_publisher(keys.cmd(k))
         .encoding(wire_encoding())
-        .congestion_control(CongestionControl::Drop)
+        .congestion_control(congestion)
         .priority(priority)
         .express(true)
         .wait()
