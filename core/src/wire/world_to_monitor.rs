@@ -51,10 +51,38 @@ pub struct State {
     /// arrival order, each with its command's header (at most [`RELAYED_PER_AGENT`] per
     /// agent of the run). Absent in a recording of schema 3, where telemetry has a channel
     /// of its own.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "grown")]
+    #[cfg_attr(feature = "schema", schemars(with = "Vec<Telemetry>"))]
     pub telemetry: Vec<Telemetry>,
     /// The last tick of the run.
     pub last: bool,
+}
+
+/// A sequence read without trusting its length prefix for the allocation: serde's `Vec`
+/// reserves room for as many elements as the prefix claims (capped by the bytes left), and a
+/// `Telemetry` takes several times more memory than its smallest encoding, so a forged
+/// prefix would make the decoder allocate far more than the message is long (enclose-fuzz's
+/// allocation check found it). Growing as elements actually decode keeps it proportional.
+fn grown<'de, D, T>(d: D) -> Result<Vec<T>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    struct Grow<T>(std::marker::PhantomData<T>);
+    impl<'de, T: Deserialize<'de>> serde::de::Visitor<'de> for Grow<T> {
+        type Value = Vec<T>;
+        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str("a sequence")
+        }
+        fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Vec<T>, A::Error> {
+            let mut v = Vec::new();
+            while let Some(x) = seq.next_element()? {
+                v.push(x);
+            }
+            Ok(v)
+        }
+    }
+    d.deserialize_seq(Grow(std::marker::PhantomData))
 }
 
 impl Message for State {
