@@ -144,7 +144,7 @@ impl Lineup {
                     None => Command::new(&b.agent),
                 };
                 let last = (k + self.per_process.max(1)).min(self.n_agents);
-                let ids: Vec<String> = (k..last.max(k + 1)).map(|i| i.to_string()).collect();
+                let ids: Vec<String> = (k..last).map(|i| i.to_string()).collect();
                 c.args([
                     "--id",
                     &ids.join(","),

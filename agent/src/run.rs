@@ -297,7 +297,6 @@ pub fn run_agent(args: &AgentArgs, k: usize) -> Result<AgentSummary> {
     let obs_tx = tx;
     let responder = shared.clone();
     let realtime = config.clock.mode == ClockMode::Realtime;
-    let obs_tx = obs_tx;
     let _obs_sub = session
         .declare_subscriber(keys.obs(k))
         // Realtime: answered right here, in Zenoh's callback; lockstep: on the main thread
