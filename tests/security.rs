@@ -110,8 +110,9 @@ fn a_client_without_credentials_cannot_connect() {
 
 /// With agent 2's credentials a client cannot get a command onto agent 1's key: a probe
 /// with the monitor's rights hears none of them, the world applies none (agent 1 never
-/// jumps) and the run passes; its replay on its own key reaches the world and is rejected
-/// as stale.
+/// jumps) and the run passes; its replays on its own key, once the run is under way (of
+/// agent 2's first genuine command, and of a tick-0 command it sealed), reach the world
+/// and are rejected as stale.
 #[test]
 fn agent_credentials_cannot_spoof_another_agent_and_replays_are_rejected() {
     let dir = tempfile::tempdir().unwrap();
@@ -187,20 +188,24 @@ fn agent_credentials_cannot_spoof_another_agent_and_replays_are_rejected() {
     let out_text = String::from_utf8_lossy(&rogue.stdout);
     let v: serde_json::Value =
         serde_json::from_str(out_text.trim()).unwrap_or_else(|e| panic!("{e}: {out_text}"));
-    assert_eq!(v["sent_forged"], 200);
+    assert_eq!(v["sent_forged"], 200, "{v}");
     assert_eq!(
         v["probe_forged"], 0,
         "forged commands reached a subscriber: {v}"
     );
-    assert_eq!(
-        monitor.wait(Duration::from_secs(120)).code(),
-        Some(0),
-        "the run failed"
-    );
+    let verdict = monitor.wait(Duration::from_secs(120)).code();
     world.wait(Duration::from_secs(60));
     for a in agents.iter_mut() {
         a.wait(Duration::from_secs(60));
     }
+    assert_eq!(
+        verdict,
+        Some(0),
+        "the run failed: {}\nmonitor log:\n{}\nworld log:\n{}",
+        failing_checks(&out),
+        tail(&dir.path().join("monitor.log")),
+        tail(&dir.path().join("world.log")),
+    );
     let w: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("world.json")).unwrap()).unwrap();
     // Nothing forged arrived (it would have been applied: future ticks), nothing was

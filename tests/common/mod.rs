@@ -427,3 +427,40 @@ pub fn assert_plot(path: &Path) {
         path.display()
     );
 }
+
+/// What a failed run's `report.md`/`report.json` says went wrong, for an assertion message:
+/// the verdict, whether the run was complete, and each invariant that does not hold.
+pub fn failing_checks(out: &Path) -> String {
+    let Ok(text) = std::fs::read_to_string(out.join("report.json")) else {
+        return format!("no report.json in {}", out.display());
+    };
+    let report: enclose_core::contracts::report::Report = match serde_json::from_str(&text) {
+        Ok(r) => r,
+        Err(e) => return format!("report.json does not parse: {e}"),
+    };
+    let failing: Vec<String> = report
+        .invariants
+        .iter()
+        .filter(|i| !i.holds)
+        .map(|i| {
+            format!(
+                "{} ({}): measured {:e}, tolerance {:e}, {} violations, first at tick {:?}",
+                i.name, i.prediction, i.measured, i.tolerance, i.violations, i.first_violation_tick
+            )
+        })
+        .collect();
+    format!(
+        "verdict {:?}, {} ticks, complete {}; failing: [{}]",
+        report.verdict,
+        report.ticks,
+        report.complete,
+        failing.join("; ")
+    )
+}
+
+/// The last 40 lines of a log file.
+pub fn tail(log: &Path) -> String {
+    let text = std::fs::read_to_string(log).unwrap_or_else(|e| format!("({e})"));
+    let lines: Vec<&str> = text.lines().collect();
+    lines[lines.len().saturating_sub(40)..].join("\n")
+}

@@ -6,12 +6,16 @@ usage: rogue_client.py ENDPOINT SWARM no-credentials
 
 no-credentials: try to open a session without credentials; prints {"connected": bool, ...}.
 spoof: as USER (agent 2), a malicious insider: fetch the manifest like any agent (so it has
-the run's key), then put forged commands on agent 1's key claiming to be agent 1, sealed
-with the run's key (velocity [123, 456], ticks 1..200: a world that heard them would apply
-them), and replay an old sealed command on its own key (tick 0); a probe session as
-PROBE_USER (the monitor, which may hear every command) counts the forged ones that reach
+the run's key); wait, on a probe session as PROBE_USER (the monitor, which may hear every
+command), until agent 2 has answered tick 5, so the run is under way; then put forged
+commands on agent 1's key claiming to be agent 1, sealed with the run's key (velocity
+[123, 456], for the 200 ticks after the newest seen: a world that heard them would apply
+them), and replay on its own key agent 2's first genuine command, captured by the probe,
+and a tick-0 command of its own sealing. The probe counts the forged ones that reach
 subscribers. Prints {"sent_forged": N, "sent_replays": M, "probe_forged": K}.
-Only the router's ACL stands between this client and agent 1's key.
+Only the router's ACL stands between this client and agent 1's key. (Before agent 2's own
+tick-0 answer, a tick-0 command sealed with agent 2's credentials is not a replay but agent
+2's answer: whoever holds an agent's credentials is that agent. Hence the wait.)
 """
 
 import hashlib
@@ -48,6 +52,15 @@ def read_varint(buf, i):
         if b < 0x80:
             return value, i
         shift += 7
+
+
+def tick_of(command_bytes):
+    """The tick of a command: the header's fourth varint (schema, sender variant, sender
+    id, tick)."""
+    i = 0
+    for _ in range(3):
+        _, i = read_varint(command_bytes, i)
+    return read_varint(command_bytes, i)[0]
 
 
 def run_key_of(manifest):
@@ -98,14 +111,26 @@ def main() -> int:
         return 0
     user, password, probe_user, probe_password = sys.argv[4:8]
     forged_seen = []
+    agent2 = {"first": None, "newest": -1}
+    under_way = threading.Event()
     probe = zenoh.open(config(endpoint, probe_user, probe_password))
 
     def on_cmd(sample):
         payload = sample.payload.to_bytes()
-        if payload.endswith(struct.pack("<dd", 123.0, 456.0)):
+        # A command is header, velocity, report, seal: the forged velocity sits inside.
+        if struct.pack("<dd", 123.0, 456.0) in payload:
             forged_seen.append(len(payload))
 
+    def on_agent2(sample):
+        payload = bytes(sample.payload.to_bytes())
+        if agent2["first"] is None:
+            agent2["first"] = payload
+        agent2["newest"] = max(agent2["newest"], tick_of(payload))
+        if agent2["newest"] >= 5:
+            under_way.set()
+
     probe.declare_subscriber(f"enclose/{swarm}/cmd/1", on_cmd)
+    probe.declare_subscriber(f"enclose/{swarm}/cmd/2", on_agent2)
     rogue = zenoh.open(config(endpoint, user, password))
     run_key = None
     deadline = time.monotonic() + 30
@@ -118,15 +143,18 @@ def main() -> int:
     if run_key is None:
         print(json.dumps({"error": "the rogue could not read the manifest"}))
         return 1
-    time.sleep(1.0)  # let the run get under way
+    if not under_way.wait(timeout=60):
+        print(json.dumps({"error": f"agent 2 never answered tick 5 (newest {agent2['newest']})"}))
+        return 1
     sent_forged = 0
     on1, on2 = f"enclose/{swarm}/cmd/1", f"enclose/{swarm}/cmd/2"
-    for tick in range(1, 201):
+    now = agent2["newest"]
+    for tick in range(now + 1, now + 201):
         rogue.put(on1, command(run_key, on1, 1, tick, tick, 123.0, 456.0))
         sent_forged += 1
     sent_replays = 0
-    for i in range(5):
-        rogue.put(on2, command(run_key, on2, 2, 0, 0, 0.0, 0.0))
+    for replay in [agent2["first"]] * 5 + [command(run_key, on2, 2, 0, 0, 0.0, 0.0)] * 5:
+        rogue.put(on2, replay)
         sent_replays += 1
     time.sleep(0.5)
     rogue.close()

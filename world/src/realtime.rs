@@ -22,6 +22,12 @@ impl<L: Link> World<L> {
         // taken before the clock (and its faults on commands) starts.
         let mut newest = self.exchange(0, steps == 0)?.answers;
         let start = self.link.now();
+        // A primed answer is as fresh as the clock: it answers the tick the clock starts
+        // on. Aged from its arrival, the others' answers would time out while priming
+        // waited for a slow agent, and every agent would miss the first ticks.
+        for c in newest.iter_mut().flatten() {
+            c.at = start;
+        }
         for tick in 0..=steps {
             let last = tick == steps;
             self.pace(start + period * tick as u32, period);

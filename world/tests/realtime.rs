@@ -104,6 +104,24 @@ fn an_agent_that_never_answers_never_moves() {
 }
 
 #[test]
+fn priming_that_waits_past_the_agent_timeout_leaves_the_others_tick_0_answers_fresh() {
+    // Priming waits 500 ms for the silent agent, ten agent timeouts: the others' tick-0
+    // answers are as old as the clock's start, not as their arrival.
+    let clock = format!("{REALTIME}\ncommand_timeout_ms = 500");
+    let config = config(10, &clock, "");
+    let agents = [Agent::Answers, Agent::Silent, Agent::Answers];
+    let (fake, summary) = run(&config, Fake::new(&agents));
+    assert!(
+        fake.states.iter().all(|s| s.missed == [1]),
+        "{:?}",
+        fake.states.iter().map(|s| &s.missed).collect::<Vec<_>>()
+    );
+    assert_eq!(fake.states[0].velocities[0], velocity_for(0, 0));
+    assert_eq!(summary.missed, [0, 11, 0]);
+    assert_eq!(fake.elapsed(), Duration::from_millis(500 + 100));
+}
+
+#[test]
 fn realtime_command_faults_go_through_the_fault_plan_in_wall_time() {
     let faults = "[[faults]]\nkind = \"delay\"\nstart = 0.1\nduration = 0.1\nagents = [1]\non = \"cmd\"\ndelay = 25\n\
                   [[faults]]\nkind = \"freeze\"\nstart = 0.1\nduration = 0.1\nagents = [2]\n";
