@@ -15,6 +15,18 @@ use zenoh::Config;
 /// The default endpoint: the world listens here and everyone else connects here.
 pub const DEFAULT_ENDPOINT: &str = "tcp/127.0.0.1:7447";
 
+/// Zenoh's transmit queues, in batches per priority (`transport/link/tx/queue/size`; Zenoh
+/// allows 1 to 16 and allocates them lazily, as they fill). Zenoh's default is 2, and an
+/// express message takes a batch of its own: a router forwarding n agents' commands that
+/// arrive at once (every tick) to the world's one link has 2 free batches, and a droppable
+/// (realtime) command that waits more than `wait_before_drop` (1 ms) for a third is
+/// dropped. A router descheduled for a millisecond under load then lost a tick-0 answer:
+/// the world's priming waited its command timeout (2 s) and the agent missed the first
+/// ticks. 16 batches hold 16 commands at once for `real_time` (realtime observations,
+/// states and commands) and `data_high` (lockstep's, which block instead of dropping).
+/// `enclose secure-config` writes the same into its files.
+pub const TX_QUEUE_BATCHES: [(&str, u8); 2] = [("real_time", 16), ("data_high", 16)];
+
 /// Zenoh flags common to every enclose binary.
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct ZenohArgs {
@@ -153,6 +165,13 @@ impl ZenohArgs {
         }
         if !from_file {
             set(&mut config, "scouting/gossip/enabled", "false".into())?;
+            for (priority, batches) in TX_QUEUE_BATCHES {
+                set(
+                    &mut config,
+                    &format!("transport/link/tx/queue/size/{priority}"),
+                    batches.to_string(),
+                )?;
+            }
             // Keep retrying to reach the endpoint for `connect_wait`, quickly at first and at
             // least 4 times a second (a restarted router is found again within 250 ms).
             let is_client = mode.as_deref() == Some("client");
@@ -305,6 +324,17 @@ mod tests {
             Err(SessionError::ConfigFile { .. })
         ));
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_session_not_from_a_file_gets_deep_transmit_queues() {
+        let c = ZenohArgs::default()
+            .to_config(DefaultRole::Connector, Duration::from_secs(1))
+            .unwrap();
+        for (priority, batches) in TX_QUEUE_BATCHES {
+            let key = format!("transport/link/tx/queue/size/{priority}");
+            assert_eq!(c.get_json(&key).unwrap(), batches.to_string(), "{key}");
+        }
     }
 
     #[test]

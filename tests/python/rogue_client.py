@@ -7,7 +7,8 @@ usage: rogue_client.py ENDPOINT SWARM no-credentials
 no-credentials: try to open a session without credentials; prints {"connected": bool, ...}.
 spoof: as USER (agent 2), a malicious insider: fetch the manifest like any agent (so it has
 the run's key); wait, on a probe session as PROBE_USER (the monitor, which may hear every
-command), until agent 2 has answered tick 5, so the run is under way; then put forged
+command), until agent 2 has answered tick 5, and five ticks past the first command of its
+that the probe heard, so the run is under way; then put forged
 commands on agent 1's key claiming to be agent 1, sealed with the run's key (velocity
 [123, 456], for the 200 ticks after the newest seen: a world that heard them would apply
 them), and replay on its own key agent 2's first genuine command, captured by the probe,
@@ -126,7 +127,9 @@ def main() -> int:
         if agent2["first"] is None:
             agent2["first"] = payload
         agent2["newest"] = max(agent2["newest"], tick_of(payload))
-        if agent2["newest"] >= 5:
+        # Five ticks past the captured one, so its replay is certainly older than agent
+        # 2's newest (not a duplicate of it).
+        if agent2["newest"] >= max(5, tick_of(agent2["first"]) + 5):
             under_way.set()
 
     probe.declare_subscriber(f"enclose/{swarm}/cmd/1", on_cmd)
