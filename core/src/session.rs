@@ -24,7 +24,9 @@ pub const DEFAULT_ENDPOINT: &str = "tcp/127.0.0.1:7447";
 /// the world's priming waited its command timeout (2 s) and the agent missed the first
 /// ticks. 16 batches hold 16 commands at once for `real_time` (realtime observations,
 /// states and commands) and `data_high` (lockstep's, which block instead of dropping).
-/// `enclose secure-config` writes the same into its files.
+/// Routers only (`enclose router`, the bench's, `enclose secure-config`'s router.json5):
+/// every other session keeps Zenoh's 2, because each link then cycles through 16 batches
+/// of 64 KB, and a 64-agent lockstep world measured 0.65-0.75x the ticks/s with them.
 pub const TX_QUEUE_BATCHES: [(&str, u8); 2] = [("real_time", 16), ("data_high", 16)];
 
 /// Zenoh flags common to every enclose binary.
@@ -165,12 +167,14 @@ impl ZenohArgs {
         }
         if !from_file {
             set(&mut config, "scouting/gossip/enabled", "false".into())?;
-            for (priority, batches) in TX_QUEUE_BATCHES {
-                set(
-                    &mut config,
-                    &format!("transport/link/tx/queue/size/{priority}"),
-                    batches.to_string(),
-                )?;
+            if mode.as_deref() == Some("router") {
+                for (priority, batches) in TX_QUEUE_BATCHES {
+                    set(
+                        &mut config,
+                        &format!("transport/link/tx/queue/size/{priority}"),
+                        batches.to_string(),
+                    )?;
+                }
             }
             // Keep retrying to reach the endpoint for `connect_wait`, quickly at first and at
             // least 4 times a second (a restarted router is found again within 250 ms).
@@ -327,13 +331,20 @@ mod tests {
     }
 
     #[test]
-    fn a_session_not_from_a_file_gets_deep_transmit_queues() {
-        let c = ZenohArgs::default()
+    fn a_router_gets_deep_transmit_queues_and_nobody_else() {
+        let router = ZenohArgs {
+            mode: Some("router".into()),
+            ..Default::default()
+        }
+        .to_config(DefaultRole::Listener, Duration::from_secs(1))
+        .unwrap();
+        let client = ZenohArgs::default()
             .to_config(DefaultRole::Connector, Duration::from_secs(1))
             .unwrap();
         for (priority, batches) in TX_QUEUE_BATCHES {
             let key = format!("transport/link/tx/queue/size/{priority}");
-            assert_eq!(c.get_json(&key).unwrap(), batches.to_string(), "{key}");
+            assert_eq!(router.get_json(&key).unwrap(), batches.to_string(), "{key}");
+            assert_eq!(client.get_json(&key).unwrap(), "2", "{key}");
         }
     }
 

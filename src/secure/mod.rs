@@ -199,8 +199,8 @@ fn acl(keys: &Keys, n: usize) -> Value {
     })
 }
 
-/// Every file's `transport.link.tx`: the deep transmit queues every enclose session has
-/// (`enclose_core::session::TX_QUEUE_BATCHES`, which says why), the router's above all.
+/// The router file's `transport.link.tx`: the deep transmit queues every enclose router has
+/// (`enclose_core::session::TX_QUEUE_BATCHES`, which says why).
 fn tx_queues() -> Value {
     let size: serde_json::Map<String, Value> = enclose_core::session::TX_QUEUE_BATCHES
         .iter()
@@ -366,13 +366,10 @@ pub fn write(args: &SecureArgs) -> Result<Vec<PathBuf>> {
             "mode": "client",
             "connect": {"endpoints": [endpoint], "timeout_ms": 30000},
             "scouting": {"multicast": {"enabled": false}, "gossip": {"enabled": false}},
-            "transport": {
-                "auth": {"usrpwd": {"user": r.user, "password": r.password}},
-                "link": {"tx": tx_queues()},
-            },
+            "transport": {"auth": {"usrpwd": {"user": r.user, "password": r.password}}},
         });
         if let Some((ca, _, ids)) = &pki {
-            client["transport"]["link"]["tls"] = tls::connect_section(ca, &ids[i]);
+            client["transport"]["link"] = json!({"tls": tls::connect_section(ca, &ids[i])});
         }
         let comment = format!(
             "// enclose client `{}` of swarm `{}`: `--zenoh-config {}`{}.\n",
