@@ -428,7 +428,7 @@ pub fn assert_plot(path: &Path) {
     );
 }
 
-/// What a failed run's `report.md`/`report.json` says went wrong, for an assertion message:
+/// What a failed run's `report.json` says went wrong, for an assertion message:
 /// the verdict, whether the run was complete, and each invariant that does not hold.
 pub fn failing_checks(out: &Path) -> String {
     let Ok(text) = std::fs::read_to_string(out.join("report.json")) else {

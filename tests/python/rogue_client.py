@@ -12,7 +12,8 @@ that the probe heard, so the run is under way; then put forged commands on agent
 claiming to be agent 1, sealed with the run's key (velocity [123, 456], for the 200 ticks
 after the newest seen: a world that heard them would apply them), and replay on its own
 key agent 2's first genuine command, captured by the probe, and a tick-0 command of its
-own sealing. The probe counts the forged ones that reach subscribers. Prints {"sent_forged": N, "sent_replays": M, "probe_forged": K}.
+own sealing. The probe counts the forged ones that reach subscribers. Prints
+{"sent_forged": N, "sent_replays": M, "probe_forged": K}.
 Only the router's ACL stands between this client and agent 1's key. (Before agent 2's own
 tick-0 answer, a tick-0 command sealed with agent 2's credentials is not a replay but agent
 2's answer: whoever holds an agent's credentials is that agent. Hence the wait.)
