@@ -1,17 +1,42 @@
 //! What an agent lets in from its observation key, decided in Zenoh's callback before
-//! anything is queued: only observations sealed by this run's world for this agent's key,
-//! for a tick within the run and after the last one it answered. Everything else is
-//! counted as rejected and dropped there, so no message from outside the run reaches the
-//! answering thread, a flood never fills its queue, and nothing but a genuine observation
-//! moves the agent's reference tick.
+//! anything is answered: only observations sealed by this run's world for this agent's key,
+//! for a tick within the run and after the last one it answered, or the world asking again
+//! for that last tick. Everything else is counted as rejected and dropped there, so no
+//! message from outside the run reaches the answering code and nothing but a genuine
+//! observation moves the agent's reference tick.
+//!
+//! **Asking again.** A lockstep world that has waited a while for a command sends the
+//! tick's observation again, with a higher `seq` ([`crate`]'s responder then puts the same
+//! command once more: the first may have been dropped on the way, by a router's full
+//! queue or with the router itself). A copy of a message it already had (the same `seq`: a
+//! duplicate on the way, a replay) is not asking again: it is rejected.
 
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
 
-use enclose_core::wire::{self, Limits, Observation, RunKey};
+use enclose_core::wire::{self, Header, Limits, Observation, RunKey};
 
 /// How often a stream of rejections is logged: the first few, then every hundredth.
 pub fn worth_logging(count: u64) -> bool {
     count <= 5 || count % 100 == 0
+}
+
+/// An observation the intake let in.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Admitted {
+    /// For a tick after the last one answered: answer it.
+    New(Observation),
+    /// The last tick answered once more, with a higher `seq` than any heard for it: the
+    /// world asks again, put the same command again.
+    Again(Observation),
+}
+
+/// The last observation answered: its tick, plus one (0: none yet), and the highest `seq`
+/// heard for that tick.
+#[derive(Debug, Default, Clone, Copy)]
+struct Answered {
+    next: u64,
+    seq: u64,
 }
 
 /// The observation key's gate.
@@ -21,8 +46,7 @@ pub struct ObservationIntake {
     key: RunKey,
     key_expr: String,
     limits: Limits,
-    /// The last tick answered, plus one (0: none yet).
-    answered: AtomicU64,
+    answered: Mutex<Answered>,
     rejected: AtomicU64,
 }
 
@@ -34,50 +58,53 @@ impl ObservationIntake {
             key,
             key_expr,
             limits,
-            answered: AtomicU64::new(0),
+            answered: Mutex::new(Answered::default()),
             rejected: AtomicU64::new(0),
         }
     }
 
+    fn answered_mut(&self) -> std::sync::MutexGuard<'_, Answered> {
+        self.answered.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
     /// Let in `bytes` heard on our key, or count why not.
-    pub fn admit(&self, bytes: &[u8]) -> Option<Observation> {
+    pub fn admit(&self, bytes: &[u8]) -> Option<Admitted> {
         let obs: Observation = match wire::decode(bytes, &self.key, &self.key_expr, &self.limits) {
             Ok(o) => o,
             Err(e) => return self.reject(None, &format!("dropped an observation: {e}")),
         };
-        if !self.is_fresh(obs.header.tick) {
-            return self.reject(
-                Some(obs.header.tick),
-                "dropped an observation not newer than one already answered (a replay, duplicate or reordered message)",
-            );
+        let Header { tick, seq, .. } = obs.header;
+        let mut answered = self.answered_mut();
+        match tick.checked_add(1) {
+            Some(t) if t > answered.next => Some(Admitted::New(obs)),
+            Some(t) if t == answered.next && seq > answered.seq => {
+                answered.seq = seq;
+                Some(Admitted::Again(obs))
+            }
+            _ => {
+                drop(answered);
+                self.reject(
+                    Some(tick),
+                    "dropped an observation not newer than one already answered (a replay, duplicate or reordered message)",
+                )
+            }
         }
-        Some(obs)
     }
 
-    /// Whether `tick` is after the last tick answered.
-    pub fn is_fresh(&self, tick: u64) -> bool {
-        tick.checked_add(1)
-            .is_some_and(|t| t > self.answered.load(Ordering::Acquire))
+    /// Mark the observation with `header` answered: nothing older gets in from now on, and
+    /// its tick only with a higher `seq`.
+    pub fn answered(&self, header: &Header) {
+        let mut answered = self.answered_mut();
+        let next = header.tick.saturating_add(1);
+        if next > answered.next {
+            *answered = Answered {
+                next,
+                seq: header.seq,
+            };
+        }
     }
 
-    /// Mark `tick` answered: nothing older or equal gets in from now on.
-    pub fn answered(&self, tick: u64) {
-        self.answered
-            .fetch_max(tick.saturating_add(1), Ordering::AcqRel);
-    }
-
-    /// Let the last tick answered in once more (the world's token went: our command for it
-    /// may have been lost with the router, and a lockstep world sends that tick's
-    /// observation again when it is back). Answering it closes it again.
-    pub fn reopen_last(&self) {
-        let _ = self
-            .answered
-            .fetch_update(Ordering::AcqRel, Ordering::Acquire, |a| {
-                Some(a.saturating_sub(1))
-            });
-    }
-
-    /// Count one rejection the answering thread made (a stale one from the same batch).
+    /// Count one rejection.
     pub fn reject<T>(&self, tick: Option<u64>, what: &str) -> Option<T> {
         let n = self.rejected.fetch_add(1, Ordering::Relaxed) + 1;
         if worth_logging(n) {
@@ -95,7 +122,7 @@ impl ObservationIntake {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use enclose_core::wire::{Header, NodeId};
+    use enclose_core::wire::NodeId;
 
     const KEY: RunKey = RunKey([9; 16]);
     const LIMITS: Limits = Limits {
@@ -104,13 +131,21 @@ mod tests {
     };
     const ON: &str = "enclose/t/obs/1";
 
-    fn obs(tick: u64) -> Observation {
+    fn obs_seq(tick: u64, seq: u64) -> Observation {
         Observation {
-            header: Header::new(NodeId::World, tick, tick),
+            header: Header::new(NodeId::World, tick, seq),
             agents: vec![[1.0, 0.0], [0.0, 0.0]],
             target: [0.5, 0.5],
             last: tick == LIMITS.steps,
         }
+    }
+
+    fn obs(tick: u64) -> Observation {
+        obs_seq(tick, tick)
+    }
+
+    fn sealed(o: &Observation) -> Vec<u8> {
+        wire::encode(o, &KEY, ON).unwrap()
     }
 
     #[test]
@@ -122,41 +157,56 @@ mod tests {
         assert!(gate.admit(&other_run).is_none());
         let moved = wire::encode(&obs(9), &KEY, "enclose/t/obs/0").unwrap();
         assert!(gate.admit(&moved).is_none());
-        let mut flipped = wire::encode(&obs(9), &KEY, ON).unwrap();
+        let mut flipped = sealed(&obs(9));
         flipped[3] ^= 0x40;
         assert!(gate.admit(&flipped).is_none());
-        let genuine = wire::encode(&obs(3), &KEY, ON).unwrap();
-        assert_eq!(gate.admit(&genuine), Some(obs(3)));
-        gate.answered(3);
+        let genuine = sealed(&obs(3));
+        assert_eq!(gate.admit(&genuine), Some(Admitted::New(obs(3))));
+        gate.answered(&obs(3).header);
         // A replay of what was answered is not fresh; the next tick is.
         assert!(gate.admit(&genuine).is_none());
-        let next = wire::encode(&obs(4), &KEY, ON).unwrap();
-        assert_eq!(gate.admit(&next), Some(obs(4)));
+        let next = sealed(&obs(4));
+        assert_eq!(gate.admit(&next), Some(Admitted::New(obs(4))));
         assert_eq!(gate.rejected(), 4);
         // The run's last tick is answerable, nothing after it exists.
-        gate.answered(10);
-        assert!(!gate.is_fresh(10) && !gate.is_fresh(u64::MAX));
+        gate.answered(&obs(10).header);
+        assert!(gate.admit(&sealed(&obs(10))).is_none());
     }
 
-    /// After the world's token went, the last tick answered gets in once more, and only
-    /// once; nothing older does.
+    /// The world asking again (the tick answered, a higher seq) gets in once per seq; a
+    /// copy of any message already heard, or an older tick asked again, does not.
     #[test]
-    fn reopening_lets_the_last_tick_in_once_more() {
+    fn the_world_asking_again_gets_in_and_copies_do_not() {
         let gate = ObservationIntake::new(1, KEY, ON.into(), LIMITS);
-        let three = wire::encode(&obs(3), &KEY, ON).unwrap();
-        let four = wire::encode(&obs(4), &KEY, ON).unwrap();
-        gate.answered(3);
-        gate.answered(4);
-        assert!(gate.admit(&four).is_none());
-        gate.reopen_last();
-        assert!(gate.admit(&three).is_none());
-        assert_eq!(gate.admit(&four), Some(obs(4)));
-        gate.answered(4);
-        assert!(gate.admit(&four).is_none());
-        assert_eq!(gate.rejected(), 3);
-        // Before anything was answered there is nothing to reopen.
-        let fresh = ObservationIntake::new(1, KEY, ON.into(), LIMITS);
-        fresh.reopen_last();
-        assert_eq!(fresh.admit(&three), Some(obs(3)));
+        // Nothing answered yet: tick 0 is new, whatever its seq.
+        assert_eq!(
+            gate.admit(&sealed(&obs_seq(0, 5))),
+            Some(Admitted::New(obs_seq(0, 5)))
+        );
+        gate.answered(&obs(3).header);
+        assert!(gate.admit(&sealed(&obs(3))).is_none(), "a copy");
+        let asked = sealed(&obs_seq(3, 4));
+        assert_eq!(gate.admit(&asked), Some(Admitted::Again(obs_seq(3, 4))));
+        assert!(gate.admit(&asked).is_none(), "a copy of the asking again");
+        assert_eq!(
+            gate.admit(&sealed(&obs_seq(3, 6))),
+            Some(Admitted::Again(obs_seq(3, 6)))
+        );
+        assert!(
+            gate.admit(&sealed(&obs_seq(3, 5))).is_none(),
+            "an older ask"
+        );
+        assert!(
+            gate.admit(&sealed(&obs_seq(2, 9))).is_none(),
+            "an older tick"
+        );
+        assert_eq!(gate.rejected(), 4);
+        // Answering the next tick starts its own count.
+        gate.answered(&obs(4).header);
+        assert!(gate.admit(&sealed(&obs_seq(3, 7))).is_none());
+        assert_eq!(
+            gate.admit(&sealed(&obs_seq(4, 5))),
+            Some(Admitted::Again(obs_seq(4, 5)))
+        );
     }
 }

@@ -12,7 +12,7 @@ use zenoh::pubsub::Publisher;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::Wait;
 
-use crate::intake::ObservationIntake;
+use crate::intake::{Admitted, ObservationIntake};
 use crate::respond::Brain;
 use crate::AgentArgs;
 
@@ -25,12 +25,14 @@ pub struct AgentSummary {
     pub rejected: u64,
     /// Observations with no command (degenerate configuration).
     pub degenerate: u64,
+    /// Commands put once more because the world asked again for their tick (lockstep: its
+    /// first may have been dropped on the way; see [`crate::intake`]).
+    pub resent: u64,
 }
 
-/// What reaches the main thread.
+/// What reaches the main thread (observations do not: they are answered in Zenoh's
+/// callback, see [`Responder`]).
 enum Event {
-    /// Lockstep: a genuine observation, answered on the main thread (see [`Responder`]).
-    Obs(Observation),
     /// The world's token appeared or went.
     World(bool),
     /// The run's last observation was answered.
@@ -45,27 +47,32 @@ fn z(e: zenoh::Error) -> anyhow::Error {
 
 /// Everything one observation needs, with buffers reused from tick to tick.
 ///
-/// Realtime: it answers in Zenoh's subscriber callback, on the agent's one Zenoh worker
-/// (`crate::ZENOH_RUNTIME`): the observation is received, answered and its command handed to
-/// the transmit task without waking another thread, with a put that never blocks
-/// (`CongestionControl::Drop`).
+/// It answers in Zenoh's subscriber callback, in both clock modes, on the agent's one Zenoh
+/// worker (`crate::ZENOH_RUNTIME`): the observation is received, answered and its command
+/// handed to the transmit task without waking another thread. The put never blocks
+/// (`CongestionControl::Drop`, [`publishers`]): a blocking put on the only worker would wait
+/// for ever for the transmit task that needs that worker (after such a stall Zenoh closes
+/// the transport: the pause test in tests/faults.rs).
 ///
-/// Lockstep: the main thread answers, with a put that blocks while the link's queue is full
-/// (`Block`, [`publishers`]): a droppable command would be dropped by a router, whose one
-/// queue to the world takes every agent's command at once (tests/router.rs caught it), and a
-/// blocking put on the only worker would wait for ever for the transmit task that needs that
-/// worker (after a stall Zenoh closes the transport: the pause test in tests/faults.rs).
+/// A droppable command can be lost on the way: a router forwards every agent's command
+/// into its one queue to the world, and drops what finds that queue full for 1 ms. A
+/// lockstep world that waited a while asks again ([`crate::intake`]); the responder then
+/// puts the same bytes once more ([`Responder::again`]), so the world gets the command
+/// it would have got, only later.
 struct Responder {
     agent_id: usize,
     brain: Brain,
     key: RunKey,
     cmd_key: String,
-    intake: Arc<ObservationIntake>,
+    intake: ObservationIntake,
     cmd_pub: Publisher<'static>,
     summary: AgentSummary,
     seq: u64,
     scratch: Vec<enclose_core::Vec2>,
+    /// The last command put, sealed.
     buf: Vec<u8>,
+    /// The tick the command in `buf` answers.
+    sent: Option<u64>,
     /// The run's last observation was answered: the agent may leave with the world.
     answered_last: bool,
     /// When the last genuine observation came: a sign of life of the world whatever its
@@ -78,15 +85,22 @@ struct Responder {
 }
 
 impl Responder {
-    /// An observation the intake let in (genuine, and newer than the last answered): answer
-    /// it, and tell the main thread only what it waits for (the last tick, a failure).
-    fn on_observation(&mut self, obs: &Observation) {
+    /// An observation heard on our key: let it in or count it rejected ([`ObservationIntake`]),
+    /// answer it, and tell the main thread only what it waits for (the last tick, a failure).
+    fn on_bytes(&mut self, bytes: &[u8]) {
+        let Some(admitted) = self.intake.admit(bytes) else {
+            return;
+        };
         self.last_heard = Instant::now();
         if self.failure.is_some() {
             return;
         }
         let was_last = self.answered_last;
-        match self.answer(obs) {
+        let outcome = match &admitted {
+            Admitted::New(obs) => self.answer(obs),
+            Admitted::Again(obs) => self.again(obs.header.tick),
+        };
+        match outcome {
             Ok(()) if self.answered_last && !was_last => {
                 let _ = self.events.send(Event::AnsweredLast);
             }
@@ -101,7 +115,7 @@ impl Responder {
     /// Fit, command, publish.
     fn answer(&mut self, obs: &Observation) -> Result<()> {
         let k = self.agent_id;
-        self.intake.answered(obs.header.tick);
+        self.intake.answered(&obs.header);
         self.answered_last |= obs.last;
         let response = match self.brain.respond(obs, &mut self.scratch) {
             Ok(r) => r,
@@ -135,8 +149,29 @@ impl Responder {
             .wait()
             .map_err(z)
             .context("publishing a command")?;
+        self.sent = Some(obs.header.tick);
         self.seq += 1;
         self.summary.commands += 1;
+        Ok(())
+    }
+
+    /// The world asks again for `tick`: put the command that answered it once more (none
+    /// if that observation gave no command, a degenerate configuration).
+    fn again(&mut self, tick: u64) -> Result<()> {
+        if self.sent != Some(tick) {
+            return Ok(());
+        }
+        tracing::debug!(
+            agent_id = self.agent_id,
+            tick,
+            "the world asks again: the same command once more"
+        );
+        self.cmd_pub
+            .put(self.buf.as_slice())
+            .wait()
+            .map_err(z)
+            .context("publishing a command again")?;
+        self.summary.resent += 1;
         Ok(())
     }
 }
@@ -185,13 +220,6 @@ fn serve(shared: &Shared, rx: &mpsc::Receiver<Event>, grace: Duration) -> Result
         };
         let mut r = lock(shared);
         match event {
-            Event::Obs(obs) if r.intake.is_fresh(obs.header.tick) => r.on_observation(&obs),
-            Event::Obs(obs) => {
-                r.intake.reject::<()>(
-                    Some(obs.header.tick),
-                    "dropped an observation not newer than one already answered",
-                );
-            }
             Event::Failed => {
                 return Err(r
                     .failure
@@ -206,10 +234,9 @@ fn serve(shared: &Shared, rx: &mpsc::Receiver<Event>, grace: Duration) -> Result
                     agent_id = r.agent_id,
                     "the world's token is gone: waiting up to {grace:?} for it"
                 );
-                world_gone = Some(Instant::now());
                 // Our last command may have been lost with the router: a lockstep world
-                // sends that tick's observation again once it is back.
-                r.intake.reopen_last();
+                // asks again for that tick once it is back.
+                world_gone = Some(Instant::now());
             }
             Event::World(true) => {
                 if world_gone.take().is_some() {
@@ -277,39 +304,30 @@ pub fn run_agent(args: &AgentArgs, k: usize) -> Result<AgentSummary> {
     }
     let (brain, law_name) = brain(args, &config, k)?;
     let cmd_pub = publishers(&session, &keys, k, config.clock.mode == ClockMode::Realtime)?;
-    let intake = Arc::new(ObservationIntake::new(k, key, keys.obs(k), limits));
+    let intake = ObservationIntake::new(k, key, keys.obs(k), limits);
     let shared: Shared = Arc::new(Mutex::new(Responder {
         agent_id: k,
         brain,
         key,
         cmd_key: keys.cmd(k),
-        intake: intake.clone(),
+        intake,
         cmd_pub,
         summary: AgentSummary::default(),
         seq: 0,
         scratch: Vec::with_capacity(n),
         buf: Vec::with_capacity(64),
+        sent: None,
         answered_last: false,
         last_heard: Instant::now(),
         failure: None,
-        events: tx.clone(),
+        events: tx,
     }));
-    let obs_tx = tx;
     let responder = shared.clone();
-    let realtime = config.clock.mode == ClockMode::Realtime;
     let _obs_sub = session
         .declare_subscriber(keys.obs(k))
-        // Realtime: answered right here, in Zenoh's callback; lockstep: on the main thread
-        // (see `Responder`).
-        .callback(move |s| {
-            if let Some(obs) = intake.admit(&s.payload().to_bytes()) {
-                if realtime {
-                    lock(&responder).on_observation(&obs);
-                } else {
-                    let _ = obs_tx.send(Event::Obs(obs));
-                }
-            }
-        })
+        // Answered right here, in Zenoh's callback (see `Responder`); admitted under the
+        // responder's lock, so that two copies are never both taken for new.
+        .callback(move |s| lock(&responder).on_bytes(&s.payload().to_bytes()))
         .wait()
         .map_err(z)?;
     let _token = session
@@ -389,26 +407,32 @@ fn brain(
     Ok((brain, spec.name()))
 }
 
-/// The agent's publisher of its commands (which carry its telemetry). Lockstep: never
-/// dropped, put from the main thread ([`Responder`]); realtime: droppable, at the highest
-/// priority, put from Zenoh's callback.
+/// The agent's publisher of its commands (which carry its telemetry): droppable, in every
+/// mode, because it is put from Zenoh's callback on the agent's only worker ([`Responder`]).
+/// Lockstep at `DataHigh`, realtime at `RealTime`: above a flood at the default priority.
+///
+/// Realtime commands are express; lockstep ones are batched. A router forwards every
+/// agent's command into its one queue to the world, and an express message takes a batch
+/// of that queue to itself: 64 express commands at once overflowed its 16 batches, and the
+/// world asked again for a lost command on nearly every tick (2500 asks in 2000 ticks, 67
+/// ticks/s). Batched, they share batches: no ask, 76-110 ticks/s (BENCHMARKS.md).
 fn publishers(
     session: &zenoh::Session,
     keys: &Keys,
     k: usize,
     realtime: bool,
 ) -> Result<Publisher<'static>> {
-    let (congestion, priority) = if realtime {
-        (CongestionControl::Drop, Priority::RealTime)
+    let priority = if realtime {
+        Priority::RealTime
     } else {
-        (CongestionControl::Block, Priority::DataHigh)
+        Priority::DataHigh
     };
     let cmd_pub = session
         .declare_publisher(keys.cmd(k))
         .encoding(wire_encoding())
-        .congestion_control(congestion)
+        .congestion_control(CongestionControl::Drop)
         .priority(priority)
-        .express(true)
+        .express(realtime)
         .wait()
         .map_err(z)?;
     Ok(cmd_pub)

@@ -4,7 +4,9 @@
 //! session is: a peer listening on the run's endpoint, or a client of the router) puts a
 //! payload and waits on a FIFO subscriber for the echo; the pong side (a child process,
 //! `enclose-bench pong`, a client like an agent) puts every ping back from its subscriber
-//! callback. Publishers use the lockstep QoS: express, `Block`, `DataHigh`.
+//! callback. Publishers use `Block`, `DataHigh` and express: the lockstep QoS until 2026-12-20
+//! (lockstep observations and commands are batched since; the floor is kept as it was so
+//! that its ratios compare across the dates in BENCHMARKS.md).
 
 use std::time::{Duration, Instant};
 

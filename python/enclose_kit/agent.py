@@ -74,8 +74,9 @@ class Agent:
         return Observation(obs.header, [(x * f, y * f) for x, y in obs.agents],
                            (obs.target[0] * f, obs.target[1] * f), obs.last)
 
-    def _answer(self, obs: Observation, pubs, seq: int) -> bool:
-        """Compute and publish; False if nothing was sent (counted as degenerate)."""
+    def _answer(self, obs: Observation, pubs, seq: int):
+        """Compute and publish; the command's bytes, or None if nothing was sent (counted as
+        degenerate)."""
         self._estimate = None
         try:
             o = self._normalised(obs)
@@ -87,18 +88,23 @@ class Agent:
             self.degenerate += 1
             print(f"agent {self.id}: no command at tick {obs.header.tick}:\n{traceback.format_exc()}",
                   file=sys.stderr)
-            return False
+            return None
         run, tick = self.run, obs.header.tick
         report = Report(alpha_o, s_o, self.rejected, self.degenerate)
-        pubs[0].put(encode_command(run.run_key, run.key("cmd", self.id), self.id, tick, seq, (vx, vy),
-                                   report))
-        return True
+        command = encode_command(run.run_key, run.key("cmd", self.id), self.id, tick, seq, (vx, vy),
+                                 report)
+        pubs[0].put(command)
+        return command
 
     def serve(self, s: zenoh.Session) -> None:
         """Answer the run's observations until it ends."""
         run, k = self.run, self.id
         events: queue.Queue = queue.Queue()
-        answered = [-1]  # the last tick answered (read by the callback)
+        # The last tick answered and the highest seq heard for it (read by the callback). A
+        # lockstep world that waits for a command asks again: that tick, a higher seq. The
+        # answer is then the same command once more (the first may have been lost on the
+        # way); a copy of a message already heard (the same seq) is rejected.
+        answered = [-1, -1]
         obs_key = run.key("obs", k)
 
         def on_obs(sample):
@@ -107,9 +113,12 @@ class Agent:
             except WireError:
                 self.rejected += 1
                 return
-            if obs.header.tick <= answered[0]:
+            tick, seq = obs.header.tick, obs.header.seq
+            if tick < answered[0] or (tick == answered[0] and seq <= answered[1]):
                 self.rejected += 1
                 return
+            if tick == answered[0]:
+                answered[1] = seq
             events.put(("obs", obs))
 
         def on_world(sample):
@@ -124,7 +133,7 @@ class Agent:
         world = s.liveliness().declare_subscriber(run.key("alive/world", 0), on_world, history=True)
         sub = s.declare_subscriber(obs_key, on_obs)
         token = s.liveliness().declare_token(run.key("alive/agent", k))
-        seq, answered_last, gone_since = 0, False, None
+        seq, answered_last, gone_since, sent = 0, False, None, None  # sent: (tick, bytes)
         try:
             while True:
                 timeout = None if gone_since is None else max(0.0, gone_since + MIN_WORLD_GRACE_S - time.monotonic())
@@ -150,12 +159,16 @@ class Agent:
                         if newest is None or value.header.tick > newest.header.tick:
                             newest = value
                 if newest is not None and newest.header.tick > answered[0]:
-                    answered[0] = newest.header.tick
+                    answered[0], answered[1] = newest.header.tick, newest.header.seq
                     answered_last |= newest.last
-                    if self._answer(newest, pubs, seq):
+                    command = self._answer(newest, pubs, seq)
+                    if command is not None:
+                        sent = (newest.header.tick, command)
                         seq += 1
                     if answered_last and gone_since is not None:
                         return
+                elif newest is not None and sent is not None and sent[0] == newest.header.tick:
+                    pubs[0].put(sent[1])  # the world asks again
         finally:
             token.undeclare()
             sub.undeclare()

@@ -26,6 +26,7 @@ fn main() -> ExitCode {
                 agent_id = k,
                 commands = summary.commands,
                 rejected = summary.rejected,
+                resent = summary.resent,
                 "agent done"
             ),
             Err(e) => {

@@ -5,7 +5,8 @@
 //! agents and of the target as k senses them (`r_k R(theta_k) (q_j - q_k) + noise`, see
 //! [`enclose_core::sensing`]), takes their commands, publishes the ground truth, and steps
 //! `q(t_k+1) = q(t_k) + dt R(theta_k)^T u_k`. In `lockstep` it waits for every live agent's
-//! command of tick k (bounded by `clock.command_timeout_ms`); in `realtime` it steps on the
+//! command of tick k (bounded by `clock.command_timeout_ms`, asking again meanwhile: see
+//! [`ASK_AGAIN_AFTER`]); in `realtime` it steps on the
 //! wall clock with the newest command of each agent.
 //!
 //! The world is one value, [`World`], generic over the [`Link`] its loops talk through:
@@ -38,6 +39,7 @@ mod world;
 pub use enclose_core::contracts::world::{LivelinessChange, WorldSummary};
 pub use error::{ConfigFileError, RouterGone, StartupError, WorldError};
 pub use link::{Event, Link, LinkError, Probe, RouterId};
+pub use lockstep::ASK_AGAIN_AFTER;
 pub use run::{load_config, run_world, with_transport, WorldArgs};
 pub use world::World;
 pub use zenoh_link::WorldLink;

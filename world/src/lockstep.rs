@@ -4,7 +4,7 @@
 //! ([`crate::router`], [`crate::outage`]): the world never advances a tick without its agents.
 
 use std::collections::VecDeque;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use enclose_core::keys::Role;
 use enclose_core::wire::Command;
@@ -16,6 +16,18 @@ use crate::intake::worth_logging;
 use crate::link::{Event, Link, LinkError};
 use crate::router::Verdict;
 use crate::world::World;
+
+/// How long the lockstep world waits for a command before it asks again for it; each
+/// later ask waits twice as long, until `clock.command_timeout`.
+///
+/// Agents put their commands with `CongestionControl::Drop` (they answer on Zenoh's only
+/// worker, which must never block), and a router that finds its queue to the world full
+/// for 1 ms drops what does not fit. Asking again sends the tick's observation once more,
+/// with a higher `seq`, to every agent it still waits for: an agent that had answered puts
+/// the same command again, one that had not heard the observation answers it. A command
+/// lost on the way then costs this long, not the tick; a slow agent costs a second
+/// observation and a duplicate command, both counted (`asked_again`, `duplicates`).
+pub const ASK_AGAIN_AFTER: Duration = Duration::from_millis(25);
 
 /// One tick's exchange: what went out to each agent and what came back.
 #[derive(Debug, Clone)]
@@ -71,10 +83,11 @@ impl<L: Link> World<L> {
     /// Publish tick `tick`'s observations and wait until every live agent that can answer
     /// has answered them, or `clock.command_timeout` has passed.
     ///
-    /// Through a router, an agent whose token vanishes is still waited for until the router
-    /// confirms it is gone, and a command timeout counts only if the router still answers;
-    /// when the router is lost instead, the world waits for it and for every agent, sends
-    /// the observations again to those that have not answered, and waits anew.
+    /// While it waits it asks again, after [`ASK_AGAIN_AFTER`] and then twice as long each
+    /// time. Through a router, an agent whose token vanishes is still waited for until the
+    /// router confirms it is gone, and a command timeout counts only if the router still
+    /// answers; when the router is lost instead, the world waits for it and for every agent,
+    /// asks again those that have not answered, and waits anew.
     pub(crate) fn exchange(&mut self, tick: u64, last: bool) -> Result<Round, WorldError> {
         let n = self.config.n_agents();
         let timeout = self.config.clock.command_timeout;
@@ -82,17 +95,19 @@ impl<L: Link> World<L> {
         if self.router.as_ref().is_some_and(|r| !r.listed(&self.link)) {
             held = self.ride_out(tick)?;
         }
-        let outgoing = self.publish_observations(tick, last)?;
+        let mut outgoing = self.publish_observations(tick, last)?;
         // An agent that (re)appears during the tick has not seen its observation: it is not
         // waited for until the next tick (unless an outage makes us send it again).
+        let expected: Vec<bool> = outgoing.iter().map(|o| o.answer_expected).collect();
         let expecting = |w: &Self| -> Vec<bool> {
             (0..n)
-                .map(|k| outgoing[k].answer_expected && w.presence.agents[k])
+                .map(|k| expected[k] && w.presence.agents[k])
                 .collect()
         };
         let mut waiting = expecting(self);
         let mut answers: Vec<Option<Received>> = vec![None; n];
         let mut deadline = self.link.now() + timeout;
+        let mut ask = Asking::from(self.link.now());
         loop {
             let missing = (0..n)
                 .filter(|&k| self.presence.agents[k] && waiting[k] && answers[k].is_none())
@@ -102,7 +117,7 @@ impl<L: Link> World<L> {
             }
             let event = match held.pop_front() {
                 Some(e) => Some(e),
-                None => self.link.next_event_for(deadline, missing),
+                None => self.link.next_event_for(ask.at.min(deadline), missing),
             };
             let router_lost = match event {
                 Some(Event::Command {
@@ -117,6 +132,11 @@ impl<L: Link> World<L> {
                 Some(Event::Liveliness { role, id, present }) => {
                     self.liveliness_in_tick(tick, role, id, present)
                 }
+                None if self.link.now() < deadline => {
+                    self.ask_again(tick, &mut outgoing, &answers)?;
+                    ask.later(self.link.now());
+                    false
+                }
                 // Timed out: the misses are real unless the router no longer answers.
                 None => match &self.router {
                     Some(r) if !r.router_answers(&self.link) => true,
@@ -125,9 +145,10 @@ impl<L: Link> World<L> {
             };
             if router_lost {
                 held.extend(self.ride_out(tick)?);
-                self.resend(&outgoing, &answers)?;
+                self.ask_again(tick, &mut outgoing, &answers)?;
                 waiting = expecting(self);
                 deadline = self.link.now() + timeout;
+                ask = Asking::from(self.link.now());
             }
         }
         Ok(Round { outgoing, answers })
@@ -176,20 +197,48 @@ impl<L: Link> World<L> {
         verdict == Some(Verdict::RouterLost)
     }
 
-    /// After a router outage: send the tick's observations again to every live agent that
-    /// has not answered (an agent that had answered before the outage is not asked twice).
-    fn resend(
+    /// Send tick `tick`'s observation again, once, with its `seq` one higher (the agent then
+    /// tells it from a copy of the first), to every live agent that can answer and has not:
+    /// while waiting ([`ASK_AGAIN_AFTER`]) and after a router outage.
+    fn ask_again(
         &mut self,
-        outgoing: &[Outgoing],
+        tick: u64,
+        outgoing: &mut [Outgoing],
         answers: &[Option<Received>],
     ) -> Result<(), LinkError> {
-        for (k, o) in outgoing.iter().enumerate() {
+        for (k, o) in outgoing.iter_mut().enumerate() {
             if o.answer_expected && answers[k].is_none() && self.presence.agents[k] {
-                for obs in &o.messages {
+                // One message, whatever the faults made of the first send (a duplicate
+                // fault doubled it, a reorder released an older one with it).
+                if let Some(obs) = o.messages.iter_mut().find(|m| m.header.tick == tick) {
+                    obs.header.seq += 1;
+                    self.summary.asked_again += 1;
                     self.link.publish_observation(k, obs)?;
                 }
             }
         }
         Ok(())
+    }
+}
+
+/// When the exchange asks again next, and how long it waits after that.
+struct Asking {
+    at: Instant,
+    wait: Duration,
+}
+
+impl Asking {
+    /// The first ask, [`ASK_AGAIN_AFTER`] from `now`.
+    fn from(now: Instant) -> Self {
+        Self {
+            at: now + ASK_AGAIN_AFTER,
+            wait: ASK_AGAIN_AFTER,
+        }
+    }
+
+    /// Asked at `now`: the next ask waits twice as long.
+    fn later(&mut self, now: Instant) {
+        self.wait = self.wait.saturating_mul(2);
+        self.at = now + self.wait;
     }
 }

@@ -31,19 +31,32 @@ pub struct Qos {
     pub congestion: CongestionControl,
     /// Priority of observations.
     pub priority: Priority,
+    /// Whether observations are express (each sent in a batch of its own at once) rather
+    /// than batched with whatever else waits for the same link. The state always is.
+    pub express_observations: bool,
 }
 
 impl Qos {
-    /// Lockstep: block, above the default priority; realtime: drop, at `RealTime`.
+    /// Lockstep: block, above the default priority, observations batched; realtime: drop,
+    /// at `RealTime`, express.
+    ///
+    /// Batched lockstep observations: through a router the world's n observations of a
+    /// tick share one link, and as express messages each took one of its transmit queue's
+    /// 2 batches, so the world's put blocked until the last-but-one was written out. Batched,
+    /// they go out in a few writes. 64 agents through `enclose run --local-router`, 2000
+    /// steps, alternated: 124-157 ticks/s against 96-110 express (BENCHMARKS.md); peer to
+    /// peer, where every agent has a link of its own, 0.87-0.97 of the CPU per tick.
     pub fn of(mode: ClockMode) -> Self {
         match mode {
             ClockMode::Lockstep => Self {
                 congestion: CongestionControl::Block,
                 priority: Priority::DataHigh,
+                express_observations: false,
             },
             ClockMode::Realtime => Self {
                 congestion: CongestionControl::Drop,
                 priority: Priority::RealTime,
+                express_observations: true,
             },
         }
     }
@@ -108,6 +121,7 @@ fn publisher(
     session: &Session,
     key: String,
     qos: Qos,
+    express: bool,
     what: String,
 ) -> Result<Publisher<'static>, LinkError> {
     session
@@ -115,7 +129,7 @@ fn publisher(
         .encoding(wire_encoding())
         .congestion_control(qos.congestion)
         .priority(qos.priority)
-        .express(true)
+        .express(express)
         .wait()
         .map_err(zenoh_error(what))
 }
@@ -232,6 +246,7 @@ impl WorldLink {
                     session,
                     keys.obs(k),
                     qos,
+                    qos.express_observations,
                     format!("declaring publisher {}", keys.obs(k)),
                 )
             })
@@ -242,6 +257,7 @@ impl WorldLink {
             session,
             keys.state(),
             qos,
+            true,
             "declaring the state publisher".into(),
         )?;
         let tick = Arc::new(AtomicU64::new(0));

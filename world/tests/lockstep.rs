@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use enclose_core::config::Config;
 use enclose_core::contracts::world::WorldSummary;
-use enclose_world::{RouterGone, StartupError, World, WorldError};
+use enclose_world::{RouterGone, StartupError, World, WorldError, ASK_AGAIN_AFTER};
 use fake::{config, relayed, velocity_for, Agent, Fake, Router};
 
 /// Start-up, every tick, the monitor's leaving: the fake and the world's account.
@@ -91,6 +91,45 @@ fn a_silent_agent_is_waited_for_a_command_timeout_and_missed_every_tick() {
         assert_eq!(state.velocities[2], velocity_for(t as u64, 2));
     }
     assert_eq!(fake.elapsed(), 11 * config.clock.command_timeout);
+    // Asked again after 25 ms and 25 + 50 ms; the next ask would come after the 100 ms
+    // command timeout.
+    assert_eq!(ASK_AGAIN_AFTER, Duration::from_millis(25));
+    assert_eq!(summary.asked_again, 2 * 11);
+    let to_1: Vec<(u64, u64)> = fake
+        .observations
+        .iter()
+        .filter(|(a, _)| *a == 1)
+        .map(|(_, o)| (o.header.tick, o.header.seq))
+        .collect();
+    let asked: Vec<(u64, u64)> = (0..=10)
+        .flat_map(|t| [(t, t), (t, t + 1), (t, t + 2)])
+        .collect();
+    assert_eq!(to_1, asked);
+}
+
+#[test]
+fn a_command_lost_on_the_way_is_asked_for_again_and_applied_on_its_own_tick() {
+    let config = config(10, "", "");
+    let agents = [Agent::Answers, Agent::LosesFirstAt(4), Agent::Answers];
+    let (fake, summary, result) = run(&config, Fake::new(&agents));
+    result.unwrap();
+    assert_eq!(summary.missed, [0, 0, 0]);
+    assert_eq!(summary.asked_again, 1);
+    assert_eq!(
+        fake.elapsed(),
+        ASK_AGAIN_AFTER,
+        "one ask's wait, no timeout"
+    );
+    // Only agent 1, only tick 4, with the seq one higher.
+    let asks: Vec<(usize, u64, u64)> = fake
+        .observations
+        .iter()
+        .filter(|(_, o)| o.header.seq != o.header.tick)
+        .map(|(a, o)| (*a, o.header.tick, o.header.seq))
+        .collect();
+    assert_eq!(asks, [(1, 4, 5)]);
+    assert_eq!(fake.states[4].velocities[1], velocity_for(4, 1));
+    assert!(fake.states.iter().all(|s| s.missed.is_empty()));
 }
 
 #[test]
@@ -142,7 +181,13 @@ fn a_lost_router_is_ridden_out_and_the_tick_sent_again_to_who_had_not_answered()
     assert_eq!(summary.router_outages, [(7, 0.5)]);
     // Agents 1 and 2 lost tick 7's observation with the router and got it again; agent 0
     // had answered and was not asked twice.
-    assert_eq!(fake.lost, [(1, 7), (2, 7)]);
+    // (Asking again while the router was down lost those observations too.)
+    assert!(fake.lost.contains(&(1, 7)) && fake.lost.contains(&(2, 7)));
+    assert!(
+        fake.lost.iter().all(|l| [(1, 7), (2, 7)].contains(l)),
+        "{:?}",
+        fake.lost
+    );
     for k in 0..3 {
         assert_eq!(sent_to(&fake, k), (0..=12).collect::<Vec<_>>(), "agent {k}");
     }

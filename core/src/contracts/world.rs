@@ -45,6 +45,11 @@ pub struct WorldSummary {
     /// come back, then sends the tick's observations again): `[tick, seconds until the
     /// swarm was whole again]`.
     pub router_outages: Vec<(u64, f64)>,
+    /// Lockstep: observations sent again to an agent whose command was late or lost (the
+    /// world asks again while it waits, and after a router outage). Absent from the files
+    /// of earlier builds: 0.
+    #[serde(default)]
+    pub asked_again: u64,
 }
 
 impl WorldSummary {
@@ -66,6 +71,7 @@ impl WorldSummary {
             faults: Vec::new(),
             target_rejected: 0,
             router_outages: Vec::new(),
+            asked_again: 0,
         }
     }
 }
@@ -127,6 +133,7 @@ mod tests {
             }],
             target_rejected: 7,
             router_outages: vec![(150, 1.25)],
+            asked_again: 6,
             ..WorldSummary::new("s-1", ClockMode::Realtime, 2)
         }
     }
@@ -172,7 +179,8 @@ mod tests {
       150,
       1.25
     ]
-  ]
+  ],
+  "asked_again": 6
 }"#;
 
     #[test]
@@ -202,5 +210,14 @@ mod tests {
         value["later"] = serde_json::json!(1);
         let back: WorldSummary = serde_json::from_value(value).unwrap();
         assert_eq!(back, full());
+    }
+
+    /// A file from before `asked_again` reads, as 0.
+    #[test]
+    fn an_older_file_without_asked_again_reads() {
+        let mut value = serde_json::to_value(full()).unwrap();
+        value.as_object_mut().unwrap().remove("asked_again");
+        let back: WorldSummary = serde_json::from_value(value).unwrap();
+        assert_eq!(back.asked_again, 0);
     }
 }

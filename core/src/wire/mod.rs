@@ -84,7 +84,8 @@ pub struct Header {
     /// The tick this message belongs to (a command carries the tick of the observation it
     /// answers).
     pub tick: u64,
-    /// The sender's sequence number on this key, from 0, +1 per message.
+    /// The sender's sequence number on this key, from 0, +1 per message (an observation's is
+    /// its tick, +1 each time the world asks again for that tick).
     pub seq: u64,
 }
 

@@ -32,6 +32,9 @@ pub enum Agent {
     FlapsAt(u64),
     /// Never comes.
     Absent,
+    /// Answers every observation, but its first command of this tick is lost on the way
+    /// (a router's full queue): it answers the world's asking again (a higher `seq`).
+    LosesFirstAt(u64),
 }
 
 /// The command a fake agent sends for `obs`: velocity `[tick answered, agent id]`, so the
@@ -261,6 +264,8 @@ impl Link for Fake {
                 self.present[agent_id] = false;
                 self.announce(Role::Agent, agent_id, false);
             }
+            Agent::LosesFirstAt(at) if tick == at && obs.header.seq == at => {}
+            Agent::LosesFirstAt(_) => self.answer(agent_id, tick),
             Agent::FlapsAt(at) => {
                 if tick == at {
                     self.announce(Role::Agent, agent_id, false);
