@@ -39,7 +39,7 @@ mod world;
 pub use enclose_core::contracts::world::{LivelinessChange, WorldSummary};
 pub use error::{ConfigFileError, RouterGone, StartupError, WorldError};
 pub use link::{Event, Link, LinkError, Probe, RouterId};
-pub use lockstep::ASK_AGAIN_AFTER;
+pub use lockstep::{ASK_AGAIN_AFTER, ASK_AGAIN_FACTOR};
 pub use run::{load_config, run_world, with_transport, WorldArgs};
 pub use world::World;
 pub use zenoh_link::WorldLink;

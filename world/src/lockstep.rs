@@ -17,8 +17,10 @@ use crate::link::{Event, Link, LinkError};
 use crate::router::Verdict;
 use crate::world::World;
 
-/// How long the lockstep world waits for a command before it asks again for it; each
-/// later ask waits twice as long, until `clock.command_timeout`.
+/// The shortest wait of the lockstep world for a command before it asks again for it. The
+/// first ask waits this long or [`ASK_AGAIN_FACTOR`] times the smoothed time a tick's
+/// commands took to come in, whichever is longer; each later ask waits twice as long as
+/// the one before, until `clock.command_timeout`.
 ///
 /// Agents put their commands with `CongestionControl::Drop` (they answer on Zenoh's only
 /// worker, which must never block), and a router that finds its queue to the world full
@@ -28,6 +30,33 @@ use crate::world::World;
 /// lost on the way then costs this long, not the tick; a slow agent costs a second
 /// observation and a duplicate command, both counted (`asked_again`, `duplicates`).
 pub const ASK_AGAIN_AFTER: Duration = Duration::from_millis(25);
+
+/// The first ask waits at least this many times the smoothed time a tick's commands took
+/// ([`AnswerTime`]). A fixed 25 ms asked again for nearly every agent of a 64-agent run
+/// through a router on a loaded machine, whose ticks took 30 ms: 29,000 asks, every one a
+/// duplicate, in 2000 ticks, and the asks' messages slowed the ticks further.
+pub const ASK_AGAIN_FACTOR: u32 = 4;
+
+/// How long a lockstep tick's commands take to come in, smoothed over the ticks that got
+/// them all (an exponential average, weight 1/8 for the newest).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct AnswerTime(Option<Duration>);
+
+impl AnswerTime {
+    /// A tick's commands all came in `took` after its observations went out.
+    fn note(&mut self, took: Duration) {
+        self.0 = Some(match self.0 {
+            None => took,
+            Some(mean) => (mean * 7 + took) / 8,
+        });
+    }
+
+    /// How long to wait before asking again the first time.
+    fn first_ask(&self) -> Duration {
+        let typical = self.0.unwrap_or_default() * ASK_AGAIN_FACTOR;
+        typical.max(ASK_AGAIN_AFTER)
+    }
+}
 
 /// One tick's exchange: what went out to each agent and what came back.
 #[derive(Debug, Clone)]
@@ -83,8 +112,8 @@ impl<L: Link> World<L> {
     /// Publish tick `tick`'s observations and wait until every live agent that can answer
     /// has answered them, or `clock.command_timeout` has passed.
     ///
-    /// While it waits it asks again, after [`ASK_AGAIN_AFTER`] and then twice as long each
-    /// time. Through a router, an agent whose token vanishes is still waited for until the
+    /// While it waits it asks again, after [`ASK_AGAIN_AFTER`] (or longer, see
+    /// [`ASK_AGAIN_FACTOR`]) and then twice as long each time. Through a router, an agent whose token vanishes is still waited for until the
     /// router confirms it is gone, and a command timeout counts only if the router still
     /// answers; when the router is lost instead, the world waits for it and for every agent,
     /// asks again those that have not answered, and waits anew.
@@ -106,13 +135,16 @@ impl<L: Link> World<L> {
         };
         let mut waiting = expecting(self);
         let mut answers: Vec<Option<Received>> = vec![None; n];
-        let mut deadline = self.link.now() + timeout;
-        let mut ask = Asking::from(self.link.now());
+        let sent_at = self.link.now();
+        let mut deadline = sent_at + timeout;
+        let mut ask = Asking::from(sent_at, self.answer_time.first_ask());
         loop {
             let missing = (0..n)
                 .filter(|&k| self.presence.agents[k] && waiting[k] && answers[k].is_none())
                 .count();
             if missing == 0 {
+                self.answer_time
+                    .note(self.link.now().duration_since(sent_at));
                 break;
             }
             let event = match held.pop_front() {
@@ -148,7 +180,7 @@ impl<L: Link> World<L> {
                 self.ask_again(tick, &mut outgoing, &answers)?;
                 waiting = expecting(self);
                 deadline = self.link.now() + timeout;
-                ask = Asking::from(self.link.now());
+                ask = Asking::from(self.link.now(), self.answer_time.first_ask());
             }
         }
         Ok(Round { outgoing, answers })
@@ -228,11 +260,11 @@ struct Asking {
 }
 
 impl Asking {
-    /// The first ask, [`ASK_AGAIN_AFTER`] from `now`.
-    fn from(now: Instant) -> Self {
+    /// The first ask, `wait` from `now`.
+    fn from(now: Instant, wait: Duration) -> Self {
         Self {
-            at: now + ASK_AGAIN_AFTER,
-            wait: ASK_AGAIN_AFTER,
+            at: now + wait,
+            wait,
         }
     }
 
@@ -240,5 +272,29 @@ impl Asking {
     fn later(&mut self, now: Instant) {
         self.wait = self.wait.saturating_mul(2);
         self.at = now + self.wait;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_first_ask_waits_longer_when_ticks_are_slow() {
+        let ms = Duration::from_millis;
+        let mut t = AnswerTime::default();
+        assert_eq!(t.first_ask(), ASK_AGAIN_AFTER, "nothing measured yet");
+        t.note(ms(1));
+        assert_eq!(t.first_ask(), ASK_AGAIN_AFTER, "fast ticks: the floor");
+        // A loaded machine: ticks of 30 ms pull the average up, 1/8 at a time.
+        for _ in 0..100 {
+            t.note(ms(30));
+        }
+        let first = t.first_ask();
+        assert!(first > ms(110) && first <= ms(120), "{first:?}");
+        let mut ask = Asking::from(Instant::now(), first);
+        let at = ask.at;
+        ask.later(at);
+        assert_eq!(ask.wait, first * 2);
     }
 }

@@ -13,6 +13,7 @@ use enclose_core::Vec2;
 use crate::error::{StartupError, WorldError};
 use crate::faults::{Applied, FaultPlan, Outgoing};
 use crate::link::{Event, Link, LinkError};
+use crate::lockstep::AnswerTime;
 use crate::presence::Presence;
 use crate::relay::Relay;
 use crate::router::RouterWatch;
@@ -32,6 +33,8 @@ pub struct World<L: Link> {
     pub(crate) router: Option<RouterWatch>,
     /// Wait for a monitor at start, after a router outage and at the end.
     pub(crate) with_monitor: bool,
+    /// Lockstep: how long a tick's commands take, for when to ask again.
+    pub(crate) answer_time: AnswerTime,
 }
 
 impl<L: Link> World<L> {
@@ -49,6 +52,7 @@ impl<L: Link> World<L> {
             relay: Relay::new(n),
             router: None,
             with_monitor,
+            answer_time: AnswerTime::default(),
         }
     }
 
