@@ -113,10 +113,11 @@ impl<L: Link> World<L> {
     /// has answered them, or `clock.command_timeout` has passed.
     ///
     /// While it waits it asks again, after [`ASK_AGAIN_AFTER`] (or longer, see
-    /// [`ASK_AGAIN_FACTOR`]) and then twice as long each time. Through a router, an agent whose token vanishes is still waited for until the
-    /// router confirms it is gone, and a command timeout counts only if the router still
-    /// answers; when the router is lost instead, the world waits for it and for every agent,
-    /// asks again those that have not answered, and waits anew.
+    /// [`ASK_AGAIN_FACTOR`]) and then twice as long each time. Through a router, an agent
+    /// whose token vanishes is still waited for until the router confirms it is gone, and a
+    /// command timeout counts only if the router still answers; when the router is lost
+    /// instead, the world waits for it and for every agent, asks again those that have not
+    /// answered, and waits anew.
     pub(crate) fn exchange(&mut self, tick: u64, last: bool) -> Result<Round, WorldError> {
         let n = self.config.n_agents();
         let timeout = self.config.clock.command_timeout;
