@@ -266,6 +266,18 @@ faults = [{ kind = "target-jump", start = 1.0, offset = [0.3, 0.0] }]
         garbage[col("injected")].parse::<u64>().unwrap() > 100,
         "{csv}"
     );
+    // `rejected` counts each message once, by the process it was for: all but the replays,
+    // which the world counts stale.
+    let sent: enclose_core::contracts::inject::Sent = serde_json::from_str(
+        &std::fs::read_to_string(std::path::Path::new(garbage[col("dir")]).join("inject.json"))
+            .unwrap(),
+    )
+    .unwrap();
+    assert_eq!(
+        garbage[col("rejected")].parse::<u64>().unwrap(),
+        sent.messages - sent.cmd_replays,
+        "{csv}"
+    );
     assert_eq!(jump[col("verdict")], "fail", "{csv}");
     assert_eq!(jump[col("unchanged")], "false", "{csv}");
     assert!(jump[col("violated")].contains("unchanged"), "{csv}");
@@ -276,4 +288,34 @@ faults = [{ kind = "target-jump", start = 1.0, offset = [0.3, 0.0] }]
     );
     assert!(md.contains("CHANGED: the trajectory differs"), "{md}");
     assert!(out.join("001/twin/trajectory.csv").exists());
+}
+
+/// An `unchanged` scenario whose flood ends too close to the last tick (its counts are read
+/// there) is warned about before anything runs, with the tick to end it by; one that leaves
+/// the drain is not.
+#[test]
+fn a_flood_that_leaves_no_drain_in_an_unchanged_scenario_is_warned_about() {
+    let dir = tempfile::tempdir().unwrap();
+    write_config(dir.path(), "base.toml", BASE);
+    let campaign = |end: f64| {
+        format!(
+            "name = \"drain\"\nbase = \"base.toml\"\nlaws = [\"fixed\"]\nseeds = [1]\nsteps = 800\n\
+             [[scenario]]\nname = \"flood\"\nunchanged = true\n\
+             faults = [{{ kind = \"garbage\", start = 0.5, end = {end}, count = 100 }}]\n"
+        )
+    };
+    for (end, warned) in [(7.9, true), (3.0, false)] {
+        let file = write_config(dir.path(), &format!("c{end}.toml"), &campaign(end));
+        let mut cmd = enclose();
+        cmd.arg("check").arg(&file);
+        let o = run_with_timeout(cmd, Duration::from_secs(60));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "end {end}: {err}");
+        let said = err.contains("scenario `flood`: faults[0]") && err.contains("ticks to drain");
+        assert_eq!(said, warned, "end {end}: {err}");
+        if warned {
+            assert!(err.contains("injects until tick 790 of 800"), "{err}");
+            assert!(err.contains("end it by 3.000 s"), "{err}");
+        }
+    }
 }

@@ -119,8 +119,8 @@ struct Row {
     not_reconverged: usize,
     /// Messages the world's `drop` faults dropped (none: no `world.json`).
     lost: Option<u64>,
-    /// Commands the world rejected and observations the agents did (none: no `world.json`
-    /// or `report.json`).
+    /// Messages rejected by the process they were for: commands by the world, observations
+    /// by the agents, states by the monitor (none: no `world.json` or `report.json`).
     rejected: Option<u64>,
     /// Commands the world counted missed (none: no `world.json`).
     missed: Option<u64>,
@@ -230,15 +230,17 @@ fn row_of(cell: &Cell, exit: Option<i32>, files: &RunFiles, dir: &Path, wall: f6
             .map(|f| f.acted)
             .sum()
     });
-    let agents_rejected = files.report.as_ref().map(|r| {
-        r.transport
-            .rejected_observations_per_agent
-            .iter()
-            .sum::<u64>()
+    // Each message counted once, by the process it was for: commands by the world,
+    // observations by their agent, states (and their relayed telemetry) by the monitor,
+    // which also hears commands and observations when it records them.
+    let others_rejected = files.report.as_ref().map(|r| {
+        let by_monitor = &r.transport.rejected_by_monitor_per_topic;
+        let agents: u64 = r.transport.rejected_observations_per_agent.iter().sum();
+        agents + by_monitor.state + by_monitor.telemetry
     });
     let rejected = world
-        .zip(agents_rejected)
-        .map(|(w, agents)| w.rejected + agents);
+        .zip(others_rejected)
+        .map(|(w, others)| w.rejected + others);
     let missed = world.map(|w| w.missed.iter().sum());
     let collisions = violated.iter().any(|v| SAFETY.contains(&v.as_str()));
     let verdict = files
@@ -390,6 +392,9 @@ fn cell(base: &toml::Table, c: &CampaignFile, s: &Scenario, law: &str, seed: u64
     let config = cell_config(base, c, s, law, seed)?;
     let parsed = Config::from_toml_str(&config)
         .with_context(|| format!("scenario `{}` with law {law}, seed {seed}", s.name))?;
+    if s.unchanged {
+        warn_short_drain(&parsed, &s.name);
+    }
     let twin = if s.unchanged {
         let clean = Scenario {
             name: s.name.clone(),
@@ -415,6 +420,36 @@ fn cell(base: &toml::Table, c: &CampaignFile, s: &Scenario, law: &str, seed: u64
             .iter()
             .any(|f| matches!(f.kind, FaultKind::Garbage { .. })),
     })
+}
+
+/// Ticks an `unchanged` scenario should leave after its last `garbage` fault ends.
+///
+/// Its receivers' counts are compared as of the run's last tick (an agent's count reaches
+/// the monitor in its last command), and a flood, at the default priority, queues behind
+/// the genuine messages above it: with 100 ticks of drain (0.22 s) CI's campaign had counted
+/// 91 of a flood's 705 024 commands only after the last tick. 500 ticks are 5 times that.
+/// A small burst drains at once, so a shorter drain is a warning, not an error.
+pub const UNCHANGED_DRAIN_TICKS: u64 = 500;
+
+/// Warn when an `unchanged` scenario's `garbage` faults end less than
+/// [`UNCHANGED_DRAIN_TICKS`] before the last tick.
+fn warn_short_drain(config: &Config, scenario: &str) {
+    let last = config.clock.steps;
+    let latest = config
+        .faults
+        .iter()
+        .filter(|f| matches!(f.kind, FaultKind::Garbage { .. }))
+        .max_by_key(|f| f.end_tick);
+    if let Some(f) = latest.filter(|f| f.end_tick.saturating_add(UNCHANGED_DRAIN_TICKS) > last) {
+        tracing::warn!(
+            "scenario `{scenario}`: faults[{}] ({}) injects until tick {} of {last}; an `unchanged` scenario's counts are compared as of its last tick, and a large flood needs about {UNCHANGED_DRAIN_TICKS} ticks to drain (else it reads as miscounted): end it by {:.3} s (`end`) or give the scenario at least {} `steps`",
+            f.index,
+            f.label(),
+            f.end_tick,
+            last.saturating_sub(UNCHANGED_DRAIN_TICKS) as f64 * config.clock.dt_secs,
+            f.end_tick + UNCHANGED_DRAIN_TICKS,
+        );
+    }
 }
 
 /// Run every cell, write the tables, and say what came of it.

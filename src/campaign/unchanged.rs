@@ -154,8 +154,10 @@ fn panicked(dir: &Path) -> Vec<String> {
 /// Every receiver rejected exactly what the injector sent it.
 fn accounted(sent: &Sent, world: &WorldSummary, report: &Report) -> Result<(), String> {
     let mut wrong = Vec::new();
+    let mut short = false;
     let mut expect = |what: &str, got: u64, want: u64| {
         if got != want {
+            short |= got < want;
             wrong.push(format!("{what}: {got} counted, {want} sent"));
         }
     };
@@ -171,6 +173,12 @@ fn accounted(sent: &Sent, world: &WorldSummary, report: &Report) -> Result<(), S
     }
     if wrong.is_empty() {
         Ok(())
+    } else if short {
+        Err(format!(
+            "miscounted: {} (fewer counted than sent: the flood's tail may still have been on the way at the last tick; end the garbage fault about {} ticks before the run's last)",
+            wrong.join(", "),
+            super::UNCHANGED_DRAIN_TICKS
+        ))
     } else {
         Err(format!("miscounted: {}", wrong.join(", ")))
     }
