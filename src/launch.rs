@@ -9,7 +9,7 @@ use std::net::TcpListener;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::sync::mpsc::Sender;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
@@ -42,7 +42,8 @@ pub struct RunArgs {
     /// Give up (and stop every process) after this many seconds.
     #[arg(long, value_name = "SECS")]
     pub timeout: Option<f64>,
-    /// Do not forward the monitor's progress lines.
+    /// Do not forward the monitor's progress lines (the one that says where `--foxglove`
+    /// serves is still said).
     #[arg(long, short)]
     pub quiet: bool,
     /// Run through an existing Zenoh router (stock `zenohd` or `enclose router`) at
@@ -231,17 +232,25 @@ struct Running {
 }
 
 /// Where the monitor's progress lines go.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 struct Progress {
-    /// Nowhere (`--quiet`, or the terminal view shows the run).
+    /// Nowhere (`--quiet`, or the terminal view shows the run), but for the line that says
+    /// where Foxglove can connect.
     quiet: bool,
+    /// The terminal view's note, when it shows the run: the Foxglove line goes there.
+    note: Option<Arc<Mutex<Option<String>>>>,
 }
 
 impl Progress {
-    /// Forward one of the monitor's progress lines.
-    fn line(self, line: String) {
-        if !self.quiet {
-            say(&format!("  {line}"));
+    /// Forward one of the monitor's progress lines. The one that says where its Foxglove
+    /// server is (`foxglove: serving ws://...`) is what a user needs to connect, so it is
+    /// said even when the others are not: into the terminal view when it shows the run.
+    fn line(&self, line: String) {
+        let foxglove = line.starts_with("foxglove:");
+        match &self.note {
+            Some(note) if foxglove => *note.lock().unwrap_or_else(|p| p.into_inner()) = Some(line),
+            _ if foxglove || !self.quiet => say(&format!("  {line}")),
+            _ => {}
         }
     }
 }
@@ -260,9 +269,10 @@ fn start(args: &RunArgs, config: &Config, lineup: Lineup) -> Result<Running> {
     if !schedule.is_empty() {
         follow_ticks(sup.sender(), swarm, &zenoh, config.clock.startup_timeout);
     }
+    let note = Arc::new(Mutex::new(None));
     let tui = if args.tui {
         if std::io::stdout().is_terminal() {
-            Some(start_tui(sup.sender(), swarm, &zenoh)?)
+            Some(start_tui(sup.sender(), swarm, &zenoh, note.clone())?)
         } else {
             tracing::warn!("--tui needs a terminal on stdout: showing plain progress lines");
             None
@@ -272,6 +282,7 @@ fn start(args: &RunArgs, config: &Config, lineup: Lineup) -> Result<Running> {
     };
     let progress = Progress {
         quiet: args.quiet || tui.is_some(),
+        note: tui.is_some().then_some(note),
     };
     Ok(Running {
         sup,
@@ -412,7 +423,7 @@ fn shut_down(run: &mut Running, waited: &mut Waited) -> Result<()> {
     let faults = run.sup.lineup().out.join("faults.json");
     run.sup.write_faults(&faults, run.schedule.remaining())?;
     let lingering = run.sup.alive_but_router();
-    let progress = run.progress;
+    let progress = run.progress.clone();
     let killed = run
         .sup
         .stop_all(Duration::from_secs(3), &mut |line| progress.line(line));
@@ -554,18 +565,19 @@ fn follow_ticks(
     });
 }
 
-/// The terminal view in a thread of its own, following the monitor's status; `q` in it
-/// interrupts the run like Ctrl-C. Set the flag to close it.
+/// The terminal view in a thread of its own, following the monitor's status, with `note`'s
+/// line at its top; `q` in it interrupts the run like Ctrl-C. Set the flag to close it.
 fn start_tui(
     tx: Sender<children::Event>,
     swarm: &str,
     zenoh: &ZenohArgs,
+    note: Arc<Mutex<Option<String>>>,
 ) -> Result<(Arc<AtomicBool>, std::thread::JoinHandle<()>)> {
     let (session, statuses) = crate::watch::follow(zenoh, swarm)?;
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     let view = std::thread::spawn(move || {
-        match crate::watch::show(&statuses, &flag) {
+        match crate::watch::show(&statuses, &flag, &note) {
             Ok(true) => {
                 let _ = tx.send(children::Event::Interrupt);
             }
@@ -580,6 +592,24 @@ fn start_tui(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// With the terminal view, the Foxglove line goes into its note and nothing else does.
+    #[test]
+    fn the_foxglove_line_reaches_the_terminal_view() {
+        let note = Arc::new(Mutex::new(None));
+        let progress = Progress {
+            quiet: true,
+            note: Some(note.clone()),
+        };
+        progress.line("tick 100/800 t=1.00 s ...".into());
+        assert_eq!(*note.lock().unwrap(), None);
+        progress.line("foxglove: serving ws://127.0.0.1:8765 (in Foxglove: ...)".into());
+        assert!(note
+            .lock()
+            .unwrap()
+            .as_deref()
+            .is_some_and(|l| l.contains("ws://127.0.0.1:8765")));
+    }
 
     #[test]
     fn the_files_line_lists_what_the_run_wrote() {

@@ -5,6 +5,7 @@
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
+use std::sync::Mutex;
 use std::time::Duration;
 
 use anyhow::{Context, Result};
@@ -62,6 +63,8 @@ pub struct View {
     /// `[s_o, alpha_o, log10 gamma_minus, smallest margin]`, oldest first.
     history: [std::collections::VecDeque<f64>; 4],
     unreadable: Option<String>,
+    /// A line from the launcher to keep in sight (the monitor's `foxglove: serving ...`).
+    note: Option<String>,
 }
 
 impl View {
@@ -92,6 +95,11 @@ impl View {
             }
             Err(why) => self.unreadable = Some(why),
         }
+    }
+
+    /// Keep `note` in sight at the top of the view (none: nothing there).
+    pub fn set_note(&mut self, note: Option<String>) {
+        self.note = note;
     }
 
     /// Whether the newest status says the run is complete.
@@ -135,26 +143,27 @@ pub fn render(frame: &mut Frame, view: &View) {
         let why = view.unreadable.as_deref().map_or(String::new(), |w| {
             format!("the newest message on the status key is not a status: {w}")
         });
-        frame.render_widget(
-            Paragraph::new(why)
-                .block(Block::bordered().title(" enclose: waiting for the monitor's status... ")),
-            top,
-        );
+        let block = Block::bordered().title(" enclose: waiting for the monitor's status... ");
+        frame.render_widget(Paragraph::new(why).block(noted(block, view)), top);
         return;
     };
-    render_head(frame, top, status, view.unreadable.as_deref());
+    render_head(frame, top, status, view);
     render_sparklines(frame, sparks, view);
     render_invariants(frame, inv, status);
     render_faults(frame, faults_area, status);
     render_agents(frame, agents_area, status);
 }
 
-fn render_head(
-    frame: &mut Frame,
-    area: ratatui::layout::Rect,
-    status: &Status,
-    note: Option<&str>,
-) {
+/// `block` with the view's note, if any, on its bottom edge.
+fn noted<'a>(block: Block<'a>, view: &View) -> Block<'a> {
+    match &view.note {
+        Some(note) => block.title_bottom(format!(" {note} ")),
+        None => block,
+    }
+}
+
+fn render_head(frame: &mut Frame, area: ratatui::layout::Rect, status: &Status, view: &View) {
+    let note = view.unreadable.as_deref();
     let head = vec![
         Line::from(vec![
             Span::raw(format!(
@@ -193,8 +202,10 @@ fn render_head(
         },
     ];
     frame.render_widget(
-        Paragraph::new(head)
-            .block(Block::bordered().title(format!(" enclose: swarm {} ", status.swarm))),
+        Paragraph::new(head).block(noted(
+            Block::bordered().title(format!(" enclose: swarm {} ", status.swarm)),
+            view,
+        )),
         area,
     );
 }
@@ -405,12 +416,18 @@ pub fn follow(zenoh: &ZenohArgs, swarm: &str) -> Result<(zenoh::Session, Receive
 }
 
 /// Draw statuses from `statuses` until the run is complete, `stop` is set, or the user
-/// presses `q` or Ctrl-C. Returns whether the user asked to leave early.
-pub fn show(statuses: &Receiver<Heard>, stop: &AtomicBool) -> Result<bool> {
+/// presses `q` or Ctrl-C, with `note`'s newest line at the top. Returns whether the user
+/// asked to leave early.
+pub fn show(
+    statuses: &Receiver<Heard>,
+    stop: &AtomicBool,
+    note: &Mutex<Option<String>>,
+) -> Result<bool> {
     let mut terminal = ratatui::init();
     let result = (|| -> Result<bool> {
         let mut view = View::default();
         while !stop.load(Ordering::Relaxed) {
+            view.set_note(note.lock().unwrap_or_else(|p| p.into_inner()).clone());
             terminal.draw(|f| render(f, &view))?;
             if event::poll(Duration::from_millis(50))? {
                 if let TermEvent::Key(k) = event::read()? {
@@ -447,7 +464,7 @@ pub fn show(statuses: &Receiver<Heard>, stop: &AtomicBool) -> Result<bool> {
 /// `enclose watch`.
 pub fn watch(args: &WatchArgs) -> Result<()> {
     let (session, statuses) = follow(&args.zenoh, &args.swarm)?;
-    show(&statuses, &AtomicBool::new(false))?;
+    show(&statuses, &AtomicBool::new(false), &Mutex::new(None))?;
     let _ = session.close().wait();
     Ok(())
 }
@@ -558,6 +575,21 @@ mod tests {
         assert!(s.contains("tick 420/1000"), "{s}");
         assert!(
             s.contains("the newest status was not understood: expected value"),
+            "{s}"
+        );
+    }
+
+    /// The launcher's note (where Foxglove connects) is in sight before the first status
+    /// and after it.
+    #[test]
+    fn the_note_is_shown_at_the_top() {
+        let mut view = View::default();
+        view.set_note(Some("foxglove: serving ws://127.0.0.1:8765".into()));
+        assert!(screen(&view).contains("foxglove: serving ws://127.0.0.1:8765"));
+        view.push(Ok(status(420, 0.97, 1e-6)));
+        let s = screen(&view);
+        assert!(
+            s.contains("tick 420/1000") && s.contains("ws://127.0.0.1:8765"),
             "{s}"
         );
     }

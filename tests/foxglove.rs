@@ -251,6 +251,8 @@ fn a_foxglove_client_subscribes_to_a_live_run_and_what_it_gets_meets_the_officia
         "120",
         "--foxglove",
         "127.0.0.1:0",
+        // Quiet drops the progress lines, not the one that says where Foxglove connects.
+        "--quiet",
     ]);
     let mut run = Proc::start("enclose run", cmd, &dir.path().join("run.log"));
     let mut lines = run.lines();
