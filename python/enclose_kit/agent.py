@@ -126,9 +126,12 @@ class Agent:
 
         block = zenoh.CongestionControl.DROP if run.realtime else zenoh.CongestionControl.BLOCK
         fast = zenoh.Priority.REAL_TIME if run.realtime else zenoh.Priority.DATA_HIGH
+        # Lockstep commands are batched, as enclose-agent's are (docs/wire.md, QoS): through
+        # a router every agent's command shares one queue to the world, and an express
+        # message takes a batch of it to itself.
         pubs = (
             s.declare_publisher(run.key("cmd", k), encoding=ENCODING, congestion_control=block,
-                                priority=fast, express=True),
+                                priority=fast, express=run.realtime),
         )
         world = s.liveliness().declare_subscriber(run.key("alive/world", 0), on_world, history=True)
         sub = s.declare_subscriber(obs_key, on_obs)
