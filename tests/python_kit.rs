@@ -280,3 +280,34 @@ fn a_python_law_that_returns_nan_or_raises_sends_nothing_and_is_reported() {
     let (_, rows) = trajectory(&out);
     assert!(rows.iter().flatten().all(|v| v.is_finite()));
 }
+
+/// The kit commands single integrators: in a unicycle run, whose commands are a robot's
+/// inputs `[v, omega]`, it refuses to serve, names the model, and sends nothing.
+#[test]
+fn the_kit_refuses_a_unicycle_run_rather_than_send_a_velocity_as_inputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = write_config(
+        dir.path(),
+        "unicycle.toml",
+        &std::fs::read_to_string(repo().join("configs/unicycle.toml")).unwrap(),
+    );
+    let run = ByHand::new(dir.path(), "kit-unicycle");
+    let _world = run.world(&config, &[]);
+    let mut py = Command::new(python());
+    py.arg(repo().join("python/examples/controller1.py")).args([
+        "--id",
+        "2",
+        "--swarm",
+        &run.swarm,
+        "--connect",
+        &run.listen,
+    ]);
+    let o = run_with_timeout(py, Duration::from_secs(90));
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("swarm.model is 'unicycle'") && stderr.contains("enclose-agent"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("joined"), "{stderr}");
+}

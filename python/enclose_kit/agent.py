@@ -41,6 +41,14 @@ class Agent:
     def __init__(self, run: Run, agent_id: int):
         if not 0 <= agent_id < run.n_agents:
             raise SystemExit(f"--id {agent_id} is out of range: this run has {run.n_agents} agents")
+        model = run.config["swarm"].get("model", "single-integrator")
+        if model != "single-integrator":
+            # A unicycle's command is its inputs [v, omega], not a velocity (docs/wire.md,
+            # "Command"): a velocity sent as one would drive the robot with garbage.
+            raise SystemExit(
+                f"this run's swarm.model is {model!r}, and enclose_kit's Agent commands single "
+                "integrators (a velocity per agent): run enclose-agent for this agent"
+            )
         self.run = run
         self.id = agent_id
         self.gain = run.gain
