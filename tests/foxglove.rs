@@ -213,6 +213,45 @@ fn every_recorded_foxglove_message_meets_the_official_schema() {
     }
 }
 
+/// A unicycle run's scene draws each robot's body, axle centre to controlled point, along
+/// its heading (a line list of 2 points per robot, each segment `unicycle.offset` long),
+/// and every message still meets the official schema.
+#[test]
+fn a_unicycle_runs_scene_draws_each_robot_along_its_heading() {
+    let Some(modules) = npm_modules() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(repo().join("configs/unicycle.toml"))
+        .unwrap()
+        .replace("steps = 2000", "steps = 200");
+    let config = write_config(dir.path(), "unicycle.toml", &text);
+    let out = dir.path().join("out");
+    run_passing(&config, &out, "foxglove-unicycle");
+    let messages = jsonschema_messages(&out.join("recording.mcap"));
+    let (summary, ok) = validate(&modules, dir.path(), &messages);
+    assert!(ok, "validation failed: {summary:#}");
+    let scenes: Vec<_> = messages
+        .iter()
+        .filter(|m| m.topic == "/enclose/scene")
+        .collect();
+    assert_eq!(scenes.len(), 201);
+    for scene in [scenes[0], scenes[200]] {
+        let agents = &scene.data["entities"][0];
+        let body = &agents["lines"][0];
+        assert_eq!(body["type"], 2, "a line list: {body:#}");
+        let points = body["points"].as_array().unwrap();
+        assert_eq!(points.len(), 16, "{body:#}");
+        for (k, pair) in points.chunks(2).enumerate() {
+            let (axle, tip) = (point(&pair[0]), point(&pair[1]));
+            let sphere = point(&agents["spheres"][k]["pose"]["position"]);
+            assert!((tip.0 - sphere.0).abs() < 1e-12 && (tip.1 - sphere.1).abs() < 1e-12);
+            let length = (tip.0 - axle.0).hypot(tip.1 - axle.1);
+            assert!((length - 0.2).abs() < 1e-9, "robot {k}: {length}");
+        }
+    }
+}
+
 /// What `live.js` received, as validator input.
 fn received(path: &Path) -> Vec<Recorded> {
     std::fs::read_to_string(path)

@@ -129,6 +129,8 @@ pub struct Views {
     path_stride: u64,
     agent_paths: Vec<Vec<Vector3>>,
     target_path: Vec<Vector3>,
+    /// Unicycles: how far ahead of its axle centre each robot's controlled point is.
+    offset: Option<f64>,
 }
 
 impl Views {
@@ -151,6 +153,7 @@ impl Views {
             path_stride: config.clock.steps.div_ceil(PATH_POINTS).max(1),
             agent_paths: vec![Vec::new(); pattern.len()],
             target_path: Vec::new(),
+            offset: config.model.unicycle().map(|u| u.offset),
             pattern,
         }
     }
@@ -210,6 +213,9 @@ impl Views {
                 text: k.to_string(),
             });
         }
+        if let Some(bodies) = self.bodies(record) {
+            agents.lines.push(bodies);
+        }
         agents.metadata.push(KeyValuePair {
             key: "tick".into(),
             value: record.tick.to_string(),
@@ -243,6 +249,26 @@ impl Views {
             deletions: Vec::new(),
             entities: vec![agents, target, pattern],
         }
+    }
+
+    /// Unicycles: each robot's body, a segment from its axle centre to the controlled point
+    /// `offset` ahead of it (the agent's sphere), along its heading; none for single
+    /// integrators, or when the state carries no heading for every agent.
+    fn bodies(&self, record: &TickRecord) -> Option<LinePrimitive> {
+        let offset = self.offset?;
+        if record.headings.len() != record.agents.len() {
+            return None;
+        }
+        let points = record
+            .agents
+            .iter()
+            .zip(&record.headings)
+            .flat_map(|(q, h)| {
+                let axle = q - offset * Vec2::new(h.cos(), h.sin());
+                [Vector3::planar(axle), Vector3::planar(*q)]
+            })
+            .collect();
+        Some(line(LineType::LineList, points, AGENT))
     }
 
     fn paths(&self, time: Time) -> SceneUpdate {
@@ -398,5 +424,45 @@ steps = 1000
             }
         }
         assert_eq!(written, 126);
+    }
+
+    /// A unicycle's body is drawn from its axle centre to its controlled point, along its
+    /// heading; single integrators have none.
+    #[test]
+    fn unicycles_are_drawn_with_their_heading() {
+        let text = CONFIG.replace(
+            "[target]",
+            "[unicycle]\noffset = 0.2\nv_max = 2.0\nomega_max = 8.0\nheadings = [0.0, 1.0, 2.0]\n[target]",
+        );
+        let text = text.replace("law = \"fixed\"", "law = \"fixed\"\nmodel = \"unicycle\"");
+        let config = Config::from_toml_str(&text).unwrap();
+        let mut views = Views::new(&config);
+        let agents = vec![
+            Vec2::new(0.0, 0.0),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(0.0, 1.0),
+        ];
+        let mut r = record(0, agents.clone(), 1.0, 0.0);
+        r.headings = vec![0.0, std::f64::consts::FRAC_PI_2, -3.0];
+        let scene = views.tick(&r, false, &[]).scene;
+        let body = &scene.entities[0].lines[0];
+        assert_eq!(body.line_type, LineType::LineList);
+        assert_eq!(body.points.len(), 6);
+        for (k, (q, h)) in agents.iter().zip(&r.headings).enumerate() {
+            let (axle, tip) = (body.points[2 * k], body.points[2 * k + 1]);
+            assert!((tip.x - q.x).abs() < 1e-12 && (tip.y - q.y).abs() < 1e-12);
+            let (dx, dy) = (tip.x - axle.x, tip.y - axle.y);
+            assert!((dx.hypot(dy) - 0.2).abs() < 1e-12, "agent {k}");
+            assert!(
+                (dy.atan2(dx) - h).abs() < 1e-12,
+                "agent {k}: {}",
+                dy.atan2(dx)
+            );
+        }
+        // Single integrators: no body.
+        let mut plain = Views::new(&Config::from_toml_str(CONFIG).unwrap());
+        assert!(plain.tick(&r, false, &[]).scene.entities[0]
+            .lines
+            .is_empty());
     }
 }

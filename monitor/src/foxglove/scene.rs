@@ -209,6 +209,8 @@ pub enum LineType {
     LineStrip = 0,
     /// A closed polygon.
     LineLoop = 1,
+    /// 0-1, 2-3, ...: separate segments.
+    LineList = 2,
 }
 
 impl Serialize for LineType {
@@ -220,7 +222,7 @@ impl Serialize for LineType {
 /// `foxglove.LinePrimitive`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct LinePrimitive {
-    /// Strip or loop.
+    /// Strip, loop or list.
     #[serde(rename = "type")]
     pub line_type: LineType,
     /// The points' frame within the entity's.
