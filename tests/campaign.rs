@@ -299,7 +299,7 @@ fn a_flood_that_leaves_no_drain_in_an_unchanged_scenario_is_warned_about() {
     write_config(dir.path(), "base.toml", BASE);
     let campaign = |end: f64| {
         format!(
-            "name = \"drain\"\nbase = \"base.toml\"\nlaws = [\"fixed\"]\nseeds = [1]\nsteps = 800\n\
+            "name = \"drain\"\nbase = \"base.toml\"\nlaws = [\"fixed\", \"rotating\"]\nseeds = [1, 2]\nsteps = 800\n\
              [[scenario]]\nname = \"flood\"\nunchanged = true\n\
              faults = [{{ kind = \"garbage\", start = 0.5, end = {end}, count = 100 }}]\n"
         )
@@ -311,8 +311,13 @@ fn a_flood_that_leaves_no_drain_in_an_unchanged_scenario_is_warned_about() {
         let o = run_with_timeout(cmd, Duration::from_secs(60));
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(o.status.success(), "end {end}: {err}");
-        let said = err.contains("scenario `flood`: faults[0]") && err.contains("ticks to drain");
-        assert_eq!(said, warned, "end {end}: {err}");
+        let said = err.matches("scenario `flood`: faults[0]").count();
+        assert_eq!(
+            said,
+            usize::from(warned),
+            "said once, if at all; end {end}: {err}"
+        );
+        assert_eq!(err.contains("ticks to drain"), warned, "end {end}: {err}");
         if warned {
             assert!(err.contains("injects until tick 790 of 800"), "{err}");
             assert!(err.contains("end it by 3.000 s"), "{err}");

@@ -373,7 +373,12 @@ fn plan(args: &CampaignArgs) -> Result<Plan> {
     for s in &c.scenario {
         for law in &laws {
             for &seed in &seeds {
-                cells.push(cell(&base, &c, s, law, seed)?);
+                let cell = cell(&base, &c, s, law, seed)?;
+                // Said once a scenario, not once a cell.
+                if s.unchanged && law == &laws[0] && seed == seeds[0] {
+                    warn_short_drain(&Config::from_toml_str(&cell.config)?, &s.name);
+                }
+                cells.push(cell);
             }
         }
     }
@@ -392,9 +397,6 @@ fn cell(base: &toml::Table, c: &CampaignFile, s: &Scenario, law: &str, seed: u64
     let config = cell_config(base, c, s, law, seed)?;
     let parsed = Config::from_toml_str(&config)
         .with_context(|| format!("scenario `{}` with law {law}, seed {seed}", s.name))?;
-    if s.unchanged {
-        warn_short_drain(&parsed, &s.name);
-    }
     let twin = if s.unchanged {
         let clean = Scenario {
             name: s.name.clone(),
