@@ -163,7 +163,7 @@ fn noted<'a>(block: Block<'a>, view: &View) -> Block<'a> {
 }
 
 fn render_head(frame: &mut Frame, area: ratatui::layout::Rect, status: &Status, view: &View) {
-    let note = view.unreadable.as_deref();
+    let unreadable = view.unreadable.as_deref();
     let head = vec![
         Line::from(vec![
             Span::raw(format!(
@@ -187,7 +187,7 @@ fn render_head(frame: &mut Frame, area: ratatui::layout::Rect, status: &Status, 
                 }),
             ),
         ]),
-        match note {
+        match unreadable {
             Some(why) => Line::styled(
                 format!("the newest status was not understood: {why}"),
                 Style::default().fg(Color::Red),

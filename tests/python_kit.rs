@@ -286,11 +286,7 @@ fn a_python_law_that_returns_nan_or_raises_sends_nothing_and_is_reported() {
 #[test]
 fn the_kit_refuses_a_unicycle_run_rather_than_send_a_velocity_as_inputs() {
     let dir = tempfile::tempdir().unwrap();
-    let config = write_config(
-        dir.path(),
-        "unicycle.toml",
-        &std::fs::read_to_string(repo().join("configs/unicycle.toml")).unwrap(),
-    );
+    let config = repo().join("configs/unicycle.toml");
     let run = ByHand::new(dir.path(), "kit-unicycle");
     let _world = run.world(&config, &[]);
     let mut py = Command::new(python());

@@ -373,12 +373,9 @@ fn plan(args: &CampaignArgs) -> Result<Plan> {
     for s in &c.scenario {
         for law in &laws {
             for &seed in &seeds {
-                let cell = cell(&base, &c, s, law, seed)?;
-                // Said once a scenario, not once a cell.
-                if s.unchanged && law == &laws[0] && seed == seeds[0] {
-                    warn_short_drain(&Config::from_toml_str(&cell.config)?, &s.name);
-                }
-                cells.push(cell);
+                // A short drain is said once a scenario, not once a cell.
+                let first = law == &laws[0] && seed == seeds[0];
+                cells.push(cell(&base, &c, s, law, seed, first)?);
             }
         }
     }
@@ -392,11 +389,22 @@ fn plan(args: &CampaignArgs) -> Result<Plan> {
     })
 }
 
-/// The cell of scenario `s` with `law` and `seed`, its config validated.
-fn cell(base: &toml::Table, c: &CampaignFile, s: &Scenario, law: &str, seed: u64) -> Result<Cell> {
+/// The cell of scenario `s` with `law` and `seed`, its config validated; the `first` of its
+/// scenario also warns about a short drain ([`warn_short_drain`]).
+fn cell(
+    base: &toml::Table,
+    c: &CampaignFile,
+    s: &Scenario,
+    law: &str,
+    seed: u64,
+    first: bool,
+) -> Result<Cell> {
     let config = cell_config(base, c, s, law, seed)?;
     let parsed = Config::from_toml_str(&config)
         .with_context(|| format!("scenario `{}` with law {law}, seed {seed}", s.name))?;
+    if s.unchanged && first {
+        warn_short_drain(&parsed, &s.name);
+    }
     let twin = if s.unchanged {
         let clean = Scenario {
             name: s.name.clone(),
