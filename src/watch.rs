@@ -72,9 +72,12 @@ impl View {
     pub fn push(&mut self, heard: Result<Status, String>) {
         match heard {
             Ok(status) => {
+                // Of the checks with a margin: a count's (commands, ticks) is 0 on a
+                // passing run and would hide every other.
                 let smallest_margin = status
                     .invariants
                     .iter()
+                    .filter(|i| i.has_margin())
                     .map(|i| i.min_margin)
                     .filter(|m| m.is_finite())
                     .fold(f64::NAN, f64::min);
@@ -130,8 +133,15 @@ fn heights(series: &std::collections::VecDeque<f64>) -> Vec<Option<u64>> {
 
 /// Draw `view` into `frame`.
 pub fn render(frame: &mut Frame, view: &View) {
+    // The head: two lines, then why the run is outside its theory and what the theory
+    // claims, measured (a line each).
+    let said = view
+        .status
+        .as_ref()
+        .map_or(0, |s| s.outside_theory.len() + s.claims.len());
+    let head_lines = 2 + said.min(6) as u16;
     let [top, sparks, inv, lower] = Layout::vertical([
-        Constraint::Length(4),
+        Constraint::Length(head_lines + 2),
         Constraint::Length(4),
         Constraint::Min(8),
         Constraint::Min(6),
@@ -164,7 +174,7 @@ fn noted<'a>(block: Block<'a>, view: &View) -> Block<'a> {
 
 fn render_head(frame: &mut Frame, area: ratatui::layout::Rect, status: &Status, view: &View) {
     let unreadable = view.unreadable.as_deref();
-    let head = vec![
+    let mut head = vec![
         Line::from(vec![
             Span::raw(format!(
                 "tick {}/{}  t {} s  {:.0} ticks/s  ",
@@ -201,6 +211,23 @@ fn render_head(frame: &mut Frame, area: ratatui::layout::Rect, status: &Status, 
             )),
         },
     ];
+    let outside = Style::default()
+        .fg(Color::Yellow)
+        .add_modifier(Modifier::BOLD);
+    for why in &status.outside_theory {
+        head.push(Line::styled(format!("OUTSIDE THE THEORY, {why}"), outside));
+    }
+    for claim in &status.claims {
+        let style = if claim.applies {
+            Style::default()
+        } else {
+            Style::default().fg(Color::Yellow)
+        };
+        head.push(Line::styled(
+            format!("measured, not checked: {}", claim.sentence),
+            style,
+        ));
+    }
     frame.render_widget(
         Paragraph::new(head).block(noted(
             Block::bordered().title(format!(" enclose: swarm {} ", status.swarm)),
@@ -270,7 +297,11 @@ fn render_invariants(frame: &mut Frame, area: ratatui::layout::Rect, status: &St
                 num(i.current),
                 num(i.measured),
                 num(i.tolerance),
-                num(i.min_margin),
+                if i.has_margin() {
+                    num(i.min_margin)
+                } else {
+                    "-".into()
+                },
                 i.first_violation_tick.map_or("-".into(), |t| t.to_string()),
             ])
             .style(verdict_style(i.status))
@@ -472,6 +503,8 @@ pub fn watch(args: &WatchArgs) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use enclose_core::contracts::report::Reading;
+    use enclose_core::contracts::status::InvariantNow;
     use ratatui::backend::TestBackend;
     use ratatui::Terminal;
 
@@ -559,6 +592,58 @@ mod tests {
         ] {
             assert!(s.contains(needle), "missing {needle:?} in\n{s}");
         }
+    }
+
+    /// A run outside its law's theory says so, and what the theory claims, measured.
+    #[test]
+    fn the_view_says_a_run_is_outside_the_theory() {
+        let mut s = status(420, 0.97, 1e-6);
+        s.outside_theory = vec!["equal-gains: unequal measurement scales".into()];
+        s.claims = vec![serde_json::from_value(serde_json::json!({
+            "name": "lemma-5.1", "claim": "s_o constant (Lemma 5.1)", "applies": false,
+            "why_not": "unequal effective gains", "measured": 0.077, "tolerance": 1e-9,
+            "borne_out": false, "ticks": 419,
+            "sentence": "s_o moved 7.7 % over the run (Lemma 5.1 does not apply: unequal effective gains)"
+        }))
+        .unwrap()];
+        let mut view = View::default();
+        view.push(Ok(s));
+        let screen = screen(&view);
+        for needle in [
+            "OUTSIDE THE THEORY, equal-gains: unequal measurement scales",
+            "measured, not checked: s_o moved 7.7 % over the run (Lemma 5.1 does not apply",
+            "tick 420/1000",
+            "target-collisions",
+        ] {
+            assert!(screen.contains(needle), "missing {needle:?} in\n{screen}");
+        }
+    }
+
+    /// The smallest margin leaves out the counts (`commands`, `ticks`), whose margin is 0 on
+    /// every passing run: told by their reading, or, from an older monitor, their zero
+    /// tolerance.
+    #[test]
+    fn the_smallest_margin_leaves_out_the_counts() {
+        let mut s = status(420, 0.97, 1e-6);
+        s.invariants.remove(1);
+        let count = |name: &str, reading| InvariantNow {
+            name: name.into(),
+            status: InvariantStatus::Holds,
+            current: 0.0,
+            measured: 0.0,
+            tolerance: 0.0,
+            min_margin: 0.0,
+            first_violation_tick: None,
+            reading,
+        };
+        s.invariants.push(count("commands", Some(Reading::Count)));
+        s.invariants.push(count("ticks", None));
+        let mut view = View::default();
+        view.push(Ok(s));
+        assert_eq!(view.history[3].back().copied(), Some(1e-9));
+        let screen = screen(&view);
+        let row = screen.lines().find(|l| l.contains("commands")).unwrap();
+        assert!(row.contains(" - "), "no margin for a count: {row}");
     }
 
     /// A message on the status key that is not a status is said so, not drawn as zeros.

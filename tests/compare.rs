@@ -116,8 +116,9 @@ fn compare_refuses_configs_that_do_not_share_their_start() {
 
 /// Unequal measurement scales without `normalise`: each agent acts with its own gain
 /// `K_c r_k`, outside Lemma 5.1-5.2 and Theorem 5.4. The report says so, with the reason,
-/// and still checks what holds: the one-step predictions with each agent's own gain, the
-/// collisions, the agents' estimates.
+/// and still checks what holds, under names that say what they are: the one-step
+/// predictions with each agent's own gain (`scale-step`, ...), the collisions, the agents'
+/// estimates. What the Lemmas claim is measured, not checked: s_o and alpha_o moved.
 #[test]
 fn an_unequal_gain_run_says_it_is_outside_the_theory() {
     let dir = tempfile::tempdir().unwrap();
@@ -135,9 +136,9 @@ fn an_unequal_gain_run_says_it_is_outside_the_theory() {
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(md.contains("outside the theory of law `fixed`"), "{md}");
     for name in [
-        "scale",
-        "angle",
-        "centroid",
+        "scale-step",
+        "angle-step",
+        "centroid-step",
         "agent-collisions",
         "agreement-scale",
     ] {
@@ -149,10 +150,38 @@ fn an_unequal_gain_run_says_it_is_outside_the_theory() {
         .iter()
         .map(|i| i["name"].as_str().unwrap())
         .collect();
+    for claimed in ["formation", "scale", "angle", "centroid"] {
+        assert!(
+            !names.contains(&claimed),
+            "{claimed} is the theory's, which needs one gain: {names:?}"
+        );
+    }
+    // Lemma 5.1 as a measurement: s_o moved, as trajectory.csv says, and the report says by
+    // how much and why the Lemma does not apply.
+    let (header, rows) = trajectory(&out);
+    let c = column(&header, "s_o");
+    let s: Vec<f64> = rows.iter().map(|row| row[c]).collect();
+    let moved = s.iter().map(|x| (x / s[0] - 1.0).abs()).fold(0.0, f64::max);
+    let lemma = r["claims"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"] == "lemma-5.1")
+        .unwrap();
+    assert_eq!(lemma["applies"], false, "{lemma}");
+    let measured = lemma["measured"].as_f64().unwrap();
     assert!(
-        !names.contains(&"formation"),
-        "the decay needs one gain: {names:?}"
+        moved > 1e-3 && (measured - moved).abs() < 1e-12,
+        "{measured} vs {moved}"
     );
+    let sentence = lemma["sentence"].as_str().unwrap();
+    assert!(
+        sentence.starts_with("s_o moved ")
+            && sentence.ends_with("(Lemma 5.1 does not apply: unequal effective gains)"),
+        "{sentence}"
+    );
+    assert!(md.contains(sentence), "{md}");
+    assert!(!md.contains("s_o constant"), "{md}");
     // The same config with normalising is inside the theory again.
     let inside = text.replace("[swarm]", "[swarm]\nnormalise = [0, 1]");
     let config = write_config(dir.path(), "inside.toml", &inside);

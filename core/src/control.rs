@@ -190,6 +190,21 @@ impl Controller {
     }
 }
 
+impl Controller {
+    /// The turn of `alpha_o` over one tick as Lemma 5.2 states it, in continuous time, at
+    /// the effective gain `gain_ratio * K_c`: `dt K_c r tan(dalpha)` for Controller 2 (eq.
+    /// 29), 0 for Controller 1. The sampled laws turn by [`Controller::step_prediction`]'s
+    /// angle, which is this only for the sampled-exact law at `r = 1`.
+    pub fn lemma_turn_rad(&self, gain_ratio: f64) -> f64 {
+        match self.variant {
+            Variant::Fixed => 0.0,
+            Variant::Rotating | Variant::RotatingSampled => {
+                self.dt_secs * self.gain_per_sec * gain_ratio * self.dalpha_rad.tan()
+            }
+        }
+    }
+}
+
 /// The predicted change of the optimal similarity over one tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepPrediction {

@@ -15,7 +15,8 @@ use enclose_core::closed_loop::z_of;
 use enclose_core::collision::safety_condition;
 use enclose_core::config::Config;
 use enclose_core::contracts::report::{
-    Closest, FaultReport, InvariantReport, OffLaw, Preconditions, RingSummary, Summary, Tolerances,
+    ClaimReport, Closest, FaultReport, InvariantReport, OffLaw, Preconditions, RingSummary,
+    Summary, Tolerances,
 };
 use enclose_core::faults::FaultKind;
 use enclose_core::ring::{self, Ring};
@@ -23,6 +24,7 @@ use enclose_core::wire::{NodeId, State, Telemetry};
 use enclose_core::Vec2;
 use nalgebra::Complex;
 
+use crate::claims::Claims;
 use crate::health::Health;
 use crate::invariant::{self, EstimateView, Invariants, RunView, Step, TickView};
 use crate::outcome::{FaultOutcome, FaultView};
@@ -46,6 +48,8 @@ enum Phase {
 struct Tracking {
     tol: Tolerances,
     invariants: Invariants,
+    /// What the law's theory claims of the run, measured.
+    claims: Claims,
     /// Theorem 5.5 at the first tick (none for a degenerate start).
     preconditions: Option<Preconditions>,
     first: TickRecord,
@@ -95,6 +99,7 @@ impl Tracking {
             });
         Self {
             invariants: invariant::for_run(config, &tol, first),
+            claims: Claims::for_run(config, &tol),
             tol,
             preconditions,
             first: first.clone(),
@@ -190,6 +195,13 @@ impl Analyzer {
     /// The declared faults as followed so far.
     pub fn faults(&self) -> impl Iterator<Item = &FaultReport> {
         self.faults.iter().map(FaultOutcome::report)
+    }
+
+    /// The declared faults that suspend the checks and have not recovered (seen by this
+    /// monitor): at the end, those that never did.
+    pub fn unresolved_faults(&self) -> impl Iterator<Item = &FaultReport> {
+        self.faults()
+            .filter(|f| f.suspends_checks && !f.before_monitor && f.recovered_tick.is_none())
     }
 
     /// The run is over (the world left): checks decided at the end are decided now.
@@ -332,7 +344,7 @@ impl Analyzer {
         }
         let (closest_agents, closest_target) = closest(&agents, target, tick);
         let centroid = agents.iter().sum::<Vec2>() / agents.len() as f64;
-        tracking.invariants.tick(&TickView {
+        let view = TickView {
             tick,
             record: &record,
             z,
@@ -340,7 +352,9 @@ impl Analyzer {
             closest_agents,
             closest_target,
             step: &step,
-        });
+        };
+        tracking.invariants.tick(&view);
+        tracking.claims.tick(&view);
         tracking.extremes.closer(closest_agents, closest_target);
         self.sample(state, &record, &agents, ratio);
         tracking.predictor.remember(past(
@@ -482,25 +496,41 @@ impl Analyzer {
 
     /// The outcome of every invariant so far; with `series`, each check's margin series.
     pub fn invariants(&self, series: bool) -> Vec<InvariantReport> {
-        let Some(t) = self.tracking() else {
-            return Vec::new();
-        };
+        match (self.tracking(), self.run_view()) {
+            (Some(t), Some(run)) => t.invariants.reports(&run, series),
+            _ => Vec::new(),
+        }
+    }
+
+    /// What the law's theory claims, as measured so far.
+    pub fn claims(&self) -> Vec<ClaimReport> {
+        match (self.tracking(), self.run_view()) {
+            (Some(t), Some(run)) => t.claims.reports(&run),
+            _ => Vec::new(),
+        }
+    }
+
+    /// The run so far, for what is judged over the whole run (none before the first tick).
+    fn run_view(&self) -> Option<RunView> {
+        let t = self.tracking()?;
+        // A fault still unresolved at the end leaves the formation's fate unknown.
+        let unresolved_from_tick = self
+            .unresolved_faults()
+            .map(|f| f.start_tick)
+            .min()
+            .map(|start| start.max(t.first.tick));
         let run = RunView {
             last_tick: t.last.tick,
             last_gamma_minus: t.last.gamma_minus,
             finished: self.finished(),
             complete: self.complete,
-            // A fault still unresolved at the end leaves the formation's fate unknown.
-            unresolved_fault: self
-                .faults
-                .iter()
-                .map(FaultOutcome::report)
-                .any(|f| f.suspends_checks && !f.before_monitor && f.recovered_tick.is_none()),
+            unresolved_fault: unresolved_from_tick.is_some(),
+            unresolved_from_tick,
             commands_missed: self.missed_undeclared,
             ticks_missing: self.ticks_missing,
             last_ring: t.ring,
         };
-        t.invariants.reports(&run, series)
+        Some(run)
     }
 
     /// The summary numbers of the report.

@@ -5,7 +5,7 @@
 //! Shaped after tokio-console's warnings: an invariant ([`crate::invariant`]) measures, a
 //! check keeps its history and renders it for the report.
 
-use enclose_core::contracts::report::{InvariantReport, InvariantStatus, MarginSeries};
+use enclose_core::contracts::report::{InvariantReport, InvariantStatus, MarginSeries, Reading};
 
 /// What a measured value must stay within.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -21,6 +21,14 @@ impl Bound {
     pub fn value(self) -> f64 {
         match self {
             Bound::AtMost(b) | Bound::AtLeast(b) => b,
+        }
+    }
+
+    /// What a value under this bound is, unless said otherwise: an error, or a distance.
+    pub fn reading(self) -> Reading {
+        match self {
+            Bound::AtMost(_) => Reading::Error,
+            Bound::AtLeast(_) => Reading::Distance,
         }
     }
 }
@@ -98,6 +106,7 @@ pub struct Check {
     name: &'static str,
     prediction: String,
     bound: Bound,
+    reading: Reading,
     worst: f64,
     worst_tick: Option<u64>,
     current: f64,
@@ -108,17 +117,19 @@ pub struct Check {
     intervals: Vec<(u64, u64)>,
     checked: u64,
     excused: u64,
-    suspended: bool,
+    /// Suspended by a declared fault since this tick (none: not suspended).
+    suspended_since: Option<u64>,
     series: Decimated,
 }
 
 impl Check {
-    /// A fresh record of the invariant `name`.
+    /// A fresh record of the invariant `name`, read as its bound says ([`Bound::reading`]).
     pub fn new(name: &'static str, prediction: String, bound: Bound) -> Self {
         Self {
             name,
             prediction,
             bound,
+            reading: bound.reading(),
             worst: match bound {
                 Bound::AtMost(_) => 0.0,
                 Bound::AtLeast(_) => f64::INFINITY,
@@ -132,9 +143,15 @@ impl Check {
             intervals: Vec::new(),
             checked: 0,
             excused: 0,
-            suspended: false,
+            suspended_since: None,
             series: Decimated::default(),
         }
+    }
+
+    /// The same, its value read as `reading` (a count, say).
+    pub fn read_as(mut self, reading: Reading) -> Self {
+        self.reading = reading;
+        self
     }
 
     /// The check's name.
@@ -150,21 +167,21 @@ impl Check {
                 self.resume();
                 self.observe(tick, v);
             }
-            Measured::Excused => self.excuse(),
+            Measured::Excused => self.excuse(tick),
             Measured::Nothing => {}
         }
     }
 
-    /// A declared fault is active: the check is not made at this tick, and its live status
-    /// is `unknown` (unless it was already violated) until [`Check::resume`].
-    pub fn excuse(&mut self) {
+    /// A declared fault is active: the check is not made at `tick`, and its live status is
+    /// `unknown` (unless it was already violated) until [`Check::resume`].
+    pub fn excuse(&mut self, tick: u64) {
         self.excused += 1;
-        self.suspended = true;
+        self.suspended_since.get_or_insert(tick);
     }
 
     /// The fault is over: the check is made again.
     pub fn resume(&mut self) {
-        self.suspended = false;
+        self.suspended_since = None;
     }
 
     /// Record the value at `tick`. A NaN counts as a violation, never as the best value.
@@ -209,7 +226,7 @@ impl Check {
     pub fn status(&self) -> InvariantStatus {
         if self.violations > 0 {
             InvariantStatus::Violated
-        } else if self.checked == 0 || self.suspended {
+        } else if self.checked == 0 || self.suspended_since.is_some() {
             InvariantStatus::Unknown
         } else {
             InvariantStatus::Holds
@@ -238,6 +255,8 @@ impl Check {
             checked: self.checked,
             excused: self.excused,
             margin_series: series.then(|| self.series.series()),
+            reading: Some(self.reading),
+            unchecked_from_tick: self.suspended_since,
         }
     }
 }
@@ -283,16 +302,19 @@ mod tests {
         let mut c = Check::new("x", String::new(), Bound::AtMost(1.0));
         c.track(0, Measured::Value(0.5));
         c.track(1, Measured::Excused);
+        c.track(2, Measured::Excused);
+        let r = c.report(false);
         assert_eq!(
-            (c.status(), c.report(false).excused),
-            (InvariantStatus::Unknown, 1)
+            (r.status, r.excused, r.unchecked_from_tick),
+            (InvariantStatus::Unknown, 2, Some(1))
         );
-        c.track(2, Measured::Nothing);
+        c.track(3, Measured::Nothing);
         assert_eq!(c.status(), InvariantStatus::Unknown);
-        c.track(3, Measured::Value(0.5));
+        c.track(4, Measured::Value(0.5));
+        let r = c.report(false);
         assert_eq!(
-            (c.status(), c.report(false).checked),
-            (InvariantStatus::Holds, 2)
+            (r.status, r.checked, r.unchecked_from_tick),
+            (InvariantStatus::Holds, 2, None)
         );
     }
 

@@ -20,6 +20,7 @@
 
 pub mod analysis;
 pub mod check;
+pub mod claims;
 pub mod feed;
 pub mod foxglove;
 pub mod health;
@@ -37,6 +38,7 @@ pub mod series;
 pub mod tick;
 pub mod tolerance;
 pub mod trajectory;
+pub mod words;
 
 pub mod run;
 

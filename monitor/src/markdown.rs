@@ -4,8 +4,11 @@
 use std::fmt::Write;
 
 use enclose_core::config::{ClockMode, Config};
+use enclose_core::Vec2;
+
+use crate::words::num;
 use enclose_core::contracts::report::{
-    FaultReport, InvariantReport, InvariantStatus, Report, SaturationReport,
+    FaultReport, InvariantReport, InvariantStatus, Reading, Report, SaturationReport,
 };
 
 /// `report.md` of `report`, for the run of `config`.
@@ -13,10 +16,11 @@ pub fn markdown(report: &Report, config: &Config) -> String {
     let mut md = String::new();
     heading(&mut md, report, config);
     preconditions(&mut md, report);
+    claims(&mut md, report);
     table(&mut md, &report.invariants);
     let _ = writeln!(md);
     for i in &report.invariants {
-        let _ = writeln!(md, "- `{}` {}", i.name, sentence(i));
+        let _ = writeln!(md, "- `{}` {}", i.name, sentence(i, config.clock.dt_secs));
     }
     let _ = writeln!(
         md,
@@ -35,7 +39,7 @@ pub fn markdown(report: &Report, config: &Config) -> String {
 /// The title, the run in one sentence, and how the optimal similarity and the costs went.
 fn heading(md: &mut String, report: &Report, cfg: &Config) {
     let s = &report.summary;
-    let _ = writeln!(md, "# Run `{}`: {}\n", report.name, report.verdict.shout());
+    let _ = writeln!(md, "# Run `{}`: {}\n", report.name, report.headline());
     let _ = writeln!(
         md,
         "{} agents, law `{}` ({}), {} clock, dt {} s, swarm `{}`. The monitor saw {} ticks{}.\n",
@@ -69,12 +73,55 @@ fn heading(md: &mut String, report: &Report, cfg: &Config) {
             x(s.centroid_distance_final),
         );
     }
-    if let Some(r) = &s.ring_final {
+    // A ring summary says something of a team meant to be a ring; of a square it would
+    // read as a failure to be one.
+    if let Some(r) = s.ring_final.as_ref().filter(|_| ring_shaped(cfg)) {
         let _ = writeln!(
             md,
             "As a ring around the target at the end: radius {:.4} (from {:.4} to {:.4}), largest gap error {:.3e} rad, angular speed {:.4} rad/s.\n",
             r.radius_mean, r.radius_min, r.radius_max, r.gap_error_max, r.angular_speed
         );
+    }
+}
+
+/// Whether the team is meant to be a ring around the target: the `encircle` law, or a
+/// pattern whose points are evenly spaced on a circle around its centroid.
+fn ring_shaped(cfg: &Config) -> bool {
+    if matches!(cfg.law.promise(), enclose_core::law::Promise::Encircle(_)) {
+        return true;
+    }
+    let ring = enclose_core::ring::measure(cfg.pattern.offsets(), Vec2::zeros(), None, 1.0);
+    ring.radius_max - ring.radius_min <= 1e-9 * ring.radius_max && ring.gap_error_max <= 1e-9
+}
+
+/// The measured value and the bound, as the reading says: `max 1.01e-15`, `<= 1.00e-9`;
+/// `min 0.522`, `>= 0.100`; `0`, `at most 0`. `-` for a value never measured.
+fn measured_and_bound(i: &InvariantReport) -> (String, String) {
+    let seen = i.checked > 0 && i.measured.is_finite();
+    let value = |prefix: &str, v: f64| {
+        if seen {
+            format!("{prefix}{}", num(v))
+        } else {
+            "-".into()
+        }
+    };
+    match i.reading {
+        Some(Reading::Error) => (
+            value("max ", i.measured),
+            format!("<= {}", num(i.tolerance)),
+        ),
+        Some(Reading::Distance) => (
+            value("min ", i.measured),
+            format!(">= {}", num(i.tolerance)),
+        ),
+        Some(Reading::Count) => (
+            value("", i.measured),
+            format!("at most {}", num(i.tolerance)),
+        ),
+        None => (
+            format!("{:.3e}", i.measured),
+            format!("{:.3e}", i.tolerance),
+        ),
     }
 }
 
@@ -105,7 +152,7 @@ fn preconditions(md: &mut String, report: &Report) {
     if !failing.is_empty() {
         let _ = writeln!(
             md,
-            "**This run is outside the theory of law `{}`**; what still holds is checked:\n",
+            "**This run is outside the theory of law `{}`**: its checks below are of what still holds, and what the theory claims is measured, not checked, because:\n",
             report.law
         );
         for p in &failing {
@@ -119,6 +166,22 @@ fn preconditions(md: &mut String, report: &Report) {
     if let Some(s) = &report.saturation {
         saturation(md, s);
     }
+}
+
+/// What the law's theory claims, as measured: not checks, the verdict does not depend on
+/// them.
+fn claims(md: &mut String, report: &Report) {
+    if report.claims.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "What the theory claims, measured over the run (not checks: the verdict does not depend on them):\n"
+    );
+    for c in &report.claims {
+        let _ = writeln!(md, "- {}.", c.sentence);
+    }
+    let _ = writeln!(md);
 }
 
 /// Unicycles: how long their limits were active, and what that means for the checks.
@@ -141,18 +204,23 @@ fn saturation(md: &mut String, s: &SaturationReport) {
 fn table(md: &mut String, invariants: &[InvariantReport]) {
     let _ = writeln!(
         md,
-        "| invariant | status | worst | tolerance | smallest margin | violated at |"
+        "| invariant | status | measured | bound | smallest margin | violated at |"
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|");
     for i in invariants {
+        let (measured, bound) = measured_and_bound(i);
+        let margin = match i.reading {
+            // A count's margin is the count again.
+            Some(Reading::Count) => "-".to_string(),
+            _ if i.checked == 0 => "-".to_string(),
+            Some(_) => num(i.min_margin),
+            None => format!("{:.3e}", i.min_margin),
+        };
         let _ = writeln!(
             md,
-            "| {} | {} | {:.3e} | {:.3e} | {:.3e} | {} |",
+            "| {} | {} | {measured} | {bound} | {margin} | {} |",
             i.name,
             i.status.name(),
-            i.measured,
-            i.tolerance,
-            i.min_margin,
             if i.violation_intervals.is_empty() {
                 "-".to_string()
             } else {
@@ -162,21 +230,40 @@ fn table(md: &mut String, invariants: &[InvariantReport]) {
     }
 }
 
-/// What became of one invariant, in words.
-fn sentence(i: &InvariantReport) -> String {
-    match i.status {
-        InvariantStatus::Holds => format!(
-            "held: {} (worst {:.3e} against {:.3e}).",
-            i.prediction, i.measured, i.tolerance
+/// The worst value against the bound, in words: `largest 1.01e-15 <= 1.00e-9`.
+fn against_bound(i: &InvariantReport) -> String {
+    match i.reading {
+        Some(Reading::Error) => format!("largest {} <= {}", num(i.measured), num(i.tolerance)),
+        Some(Reading::Distance) => format!("closest {} >= {}", num(i.measured), num(i.tolerance)),
+        Some(Reading::Count) => format!(
+            "counted {}, at most {} allowed",
+            num(i.measured),
+            num(i.tolerance)
         ),
-        InvariantStatus::Violated => format!(
+        None => format!("worst {:.3e} against {:.3e}", i.measured, i.tolerance),
+    }
+}
+
+/// What became of one invariant, in words (`dt` for the times).
+fn sentence(i: &InvariantReport, dt: f64) -> String {
+    match (i.status, i.unchecked_from_tick) {
+        (InvariantStatus::Holds, _) => format!("held: {} ({}).", i.prediction, against_bound(i)),
+        (InvariantStatus::Violated, _) => format!(
             "did NOT hold: {}; first violated at tick {}, {} ticks in all (ticks {}).",
             i.prediction,
             i.first_violation_tick.map_or("?".into(), |t| t.to_string()),
             i.violations,
             intervals(i)
         ),
-        InvariantStatus::Unknown => format!("was not checked: {}.", i.prediction),
+        (InvariantStatus::Unknown, Some(from)) if i.checked > 0 => format!(
+            "held up to tick {} ({:.2} s) and was not checked after it, a declared fault that never recovered having suspended it: {} ({} over {} values).",
+            from.saturating_sub(1),
+            from.saturating_sub(1) as f64 * dt,
+            i.prediction,
+            against_bound(i),
+            i.checked
+        ),
+        (InvariantStatus::Unknown, _) => format!("was not checked: {}.", i.prediction),
     }
 }
 

@@ -80,9 +80,36 @@ fn range(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
     (lo - pad)..(hi + pad)
 }
 
+/// The axis of deviations from `truth`: around them, but never narrower than rounding,
+/// `1e-12` of the truth's size (at least 1), so that a series flat to rounding is drawn
+/// flat on an axis of round numbers rather than as its own noise (`2.3e-17`, `-5.1e-18`);
+/// with the rounding level when every deviation is within it.
+fn deviation_range(
+    truth: &[f64],
+    deviations: impl Iterator<Item = f64>,
+) -> (std::ops::Range<f64>, Option<f64>) {
+    let size = truth
+        .iter()
+        .filter(|v| v.is_finite())
+        .fold(1.0f64, |m, v| m.max(v.abs()));
+    let rounding = 10f64.powf((1e-12 * size).log10().ceil());
+    let largest = deviations
+        .filter(|d| d.is_finite())
+        .fold(0.0f64, |m, d| m.max(d.abs()));
+    if largest <= rounding {
+        (-rounding..rounding, Some(rounding))
+    } else {
+        (range([-largest, largest].into_iter().chain([0.0])), None)
+    }
+}
+
 /// A y label for an axis spanning `span`: as many decimals as tell the ticks apart, or
 /// scientific notation for numbers far below 1.
 fn y_label(v: f64, span: f64) -> String {
+    // A key point at zero, up to the rounding of the axis's arithmetic.
+    if v.abs() <= 1e-9 * span {
+        return "0".into();
+    }
     let size = v.abs().max(span);
     if !(1e-3..1e6).contains(&size) {
         return format!("{v:.1e}");
@@ -120,15 +147,34 @@ fn color(k: usize) -> RGBColor {
 
 type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
 
-/// Draw every panel into `path` (PNG). `title` goes on top.
-pub fn draw(series: &Series, title: &str, path: &Path) -> Result<(), PlotError> {
+/// Agents named in a paths panel's legend (colour to id); the rest are said to be left out.
+const LEGEND_AGENTS: usize = 12;
+
+/// What the figure says in words: its title, and what the theory claims of `s_o` and
+/// `alpha_o`, measured (`report.json` `claims`), over their panels.
+#[derive(Debug, Clone, Default)]
+pub struct Titles {
+    /// On top of the figure.
+    pub main: String,
+    /// Over the `s_o` panel: Lemma 5.1's claim, measured.
+    pub scale: Option<String>,
+    /// Over the `alpha_o` panel: Lemma 5.2's claim, measured.
+    pub angle: Option<String>,
+    /// The agents act with unequal gains: the gain panel shows their mean.
+    pub unequal_gains: bool,
+}
+
+/// Draw every panel into `path` (PNG).
+pub fn draw(series: &Series, titles: &Titles, path: &Path) -> Result<(), PlotError> {
     if series.t.is_empty() {
         return Err(PlotError::Empty);
     }
     register_font()?;
     let root = BitMapBackend::new(path, (1800, 1150)).into_drawing_area();
     root.fill(&WHITE).map_err(draw_err)?;
-    let root = root.titled(title, ("sans-serif", 26)).map_err(draw_err)?;
+    let root = root
+        .titled(&titles.main, ("sans-serif", 26))
+        .map_err(draw_err)?;
     let panels = root.split_evenly((2, 3));
     paths(series, &panels[0])?;
     if series.headings.is_empty() {
@@ -140,9 +186,9 @@ pub fn draw(series: &Series, title: &str, path: &Path) -> Result<(), PlotError> 
         headings(series, &lower)?;
     }
     costs(series, &panels[2])?;
-    angle(series, &panels[3])?;
-    scale(series, &panels[4])?;
-    tracking(series, &panels[5])?;
+    angle(series, &panels[3], titles.angle.as_deref())?;
+    scale(series, &panels[4], titles.scale.as_deref())?;
+    tracking(series, &panels[5], titles.unequal_gains)?;
     root.present().map_err(draw_err)?;
     Ok(())
 }
@@ -186,12 +232,17 @@ fn paths(s: &Series, area: &Area) -> Result<(), PlotError> {
         .map_err(draw_err)?;
     for k in 0..n {
         let c = color(k);
-        chart
+        let drawn = chart
             .draw_series(LineSeries::new(
                 s.agents.iter().map(|a| (a[k].x, a[k].y)),
                 c.stroke_width(2),
             ))
             .map_err(draw_err)?;
+        if k < LEGEND_AGENTS {
+            drawn.label(format!("agent {k}")).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(3))
+            });
+        }
     }
     chart
         .draw_series(DashedLineSeries::new(
@@ -200,6 +251,22 @@ fn paths(s: &Series, area: &Area) -> Result<(), PlotError> {
             4,
             BLACK.stroke_width(2),
         ))
+        .map_err(draw_err)?
+        .label("target")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK.stroke_width(2)));
+    if n > LEGEND_AGENTS {
+        chart
+            .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+            .map_err(draw_err)?
+            .label(format!("(agents {LEGEND_AGENTS}-{} not listed)", n - 1));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK.mix(0.4))
+        .label_font(("sans-serif", 13))
+        .draw()
         .map_err(draw_err)?;
     // Initial (hollow), intermediate (small) and final (filled) positions.
     let last = s.t.len() - 1;
@@ -400,12 +467,26 @@ fn log_lines(
 fn with_estimates(
     s: &Series,
     area: &Area,
-    name: &str,
+    (name, claim): (&str, Option<&str>),
     y_desc: &str,
     truth: &[f64],
     estimates: &[Vec<(f64, f64)>],
 ) -> Result<(), PlotError> {
     let (upper, lower) = area.split_vertically(area.dim_in_pixel().1 / 2);
+    // What the theory claims of it, measured, in a line over its panel.
+    let upper = match claim {
+        Some(claim) => {
+            let (line, rest) = upper.split_vertically(20);
+            line.draw(&Text::new(
+                claim.to_string(),
+                (12, 4),
+                ("sans-serif", 14).into_font().color(&BLACK),
+            ))
+            .map_err(draw_err)?;
+            rest
+        }
+        None => upper,
+    };
     let yr = range(truth.iter().copied());
     let mut chart = time_chart(&upper, s, &format!("optimal {name}: truth"), y_desc, yr)?;
     chart
@@ -415,14 +496,13 @@ fn with_estimates(
         ))
         .map_err(draw_err)?;
     let off = deviations(&s.t, truth, estimates);
-    let yr = range(off.iter().flatten().map(|p| p.1).chain([0.0]));
-    let mut chart = time_chart(
-        &lower,
-        s,
-        &format!("each agent's own {name} less the truth (colours)"),
-        "deviation",
-        yr,
-    )?;
+    let (yr, within) = deviation_range(truth, off.iter().flatten().map(|p| p.1));
+    let short = name.rsplit(' ').next().unwrap_or(name);
+    let caption = match within {
+        Some(r) => format!("each agent's own {short} less the truth: within {r:.0e} (rounding)"),
+        None => format!("each agent's own {short} less the truth (colours)"),
+    };
+    let mut chart = time_chart(&lower, s, &caption, "deviation", yr)?;
     for (k, e) in off.into_iter().enumerate() {
         chart
             .draw_series(LineSeries::new(e, color(k).stroke_width(1)))
@@ -431,22 +511,22 @@ fn with_estimates(
     Ok(())
 }
 
-fn angle(s: &Series, area: &Area) -> Result<(), PlotError> {
+fn angle(s: &Series, area: &Area, claim: Option<&str>) -> Result<(), PlotError> {
     with_estimates(
         s,
         area,
-        "angle alpha_o",
+        ("angle alpha_o", claim),
         "alpha_o (rad)",
         &s.alpha_o,
         &s.agent_alpha,
     )
 }
 
-fn scale(s: &Series, area: &Area) -> Result<(), PlotError> {
-    with_estimates(s, area, "scale s_o", "s_o", &s.s_o, &s.agent_s)
+fn scale(s: &Series, area: &Area, claim: Option<&str>) -> Result<(), PlotError> {
+    with_estimates(s, area, ("scale s_o", claim), "s_o", &s.s_o, &s.agent_s)
 }
 
-fn tracking(s: &Series, area: &Area) -> Result<(), PlotError> {
+fn tracking(s: &Series, area: &Area, unequal_gains: bool) -> Result<(), PlotError> {
     let (upper, lower) = area.split_vertically(area.dim_in_pixel().1 / 2);
     let yr = range(s.centroid_distance.iter().copied().chain([0.0]));
     let mut chart = time_chart(&upper, s, "centroid-target distance", "distance", yr)?;
@@ -457,13 +537,12 @@ fn tracking(s: &Series, area: &Area) -> Result<(), PlotError> {
         ))
         .map_err(draw_err)?;
     let yr = range(s.gain.iter().copied());
-    let mut chart = time_chart(
-        &lower,
-        s,
-        "effective control gain K_c r(t)",
-        "gain (1/s)",
-        yr,
-    )?;
+    let caption = if unequal_gains {
+        "mean of the agents' unequal gains K_c r_k(t)"
+    } else {
+        "effective control gain K_c r(t)"
+    };
+    let mut chart = time_chart(&lower, s, caption, "gain (1/s)", yr)?;
     chart
         .draw_series(LineSeries::new(
             s.t.iter().copied().zip(s.gain.iter().copied()),
@@ -540,6 +619,20 @@ mod tests {
         }
         // Deviations at rounding level read in scientific notation.
         assert_eq!(y_label(2.5e-16, 1e-15), "2.5e-16");
+        assert_eq!(y_label(-3e-28, 2e-12), "0");
+    }
+
+    /// Deviations flat to rounding get an axis of rounding's size, not of their own noise;
+    /// real ones an axis around them, symmetric about zero.
+    #[test]
+    fn a_deviation_flat_to_rounding_gets_a_round_axis() {
+        let truth = [0.97, 0.97];
+        let (r, within) = deviation_range(&truth, [2.3e-17, -5.1e-18].into_iter());
+        assert_eq!((r, within), (-1e-12..1e-12, Some(1e-12)));
+        let (r, within) = deviation_range(&[150.0], [1e-16].into_iter());
+        assert_eq!(within, Some(1e-9), "{r:?}");
+        let (r, within) = deviation_range(&truth, [3e-3, -1e-3].into_iter());
+        assert!(within.is_none() && r.start < -3e-3 && r.end > 3e-3, "{r:?}");
     }
 
     /// The estimates less the truth: what is left is their disagreement, here 1e-15.

@@ -201,9 +201,8 @@ impl Predictor {
             .collect();
         self.z_drift += z - (prev.z + step.dz);
         // The law's own step from `prev`, as if every agent answered it (lockstep).
-        let own = ruled
-            .map_or(self.controller_at(prev.tick, run_law), |r| r.majority)
-            .step_prediction(prev.gain_ratio);
+        let in_force = ruled.map_or(self.controller_at(prev.tick, run_law), |r| r.majority);
+        let own = in_force.step_prediction(prev.gain_ratio);
         let steered_s_o = steer.map(|s| {
             let f = own.scale_factor;
             self.steered_s_o = s.next_scale(self.steered_s_o, f);
@@ -212,6 +211,7 @@ impl Predictor {
         let prediction = Prediction {
             steered_s_o,
             own_step: own,
+            lemma_turn_rad: in_force.lemma_turn_rad(prev.gain_ratio),
             ruled,
             previous_similarity: (prev.s_o, prev.alpha_o),
             z_drift: self.z_drift,

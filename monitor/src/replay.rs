@@ -111,8 +111,8 @@ pub fn replay(recording: &Path, out: &Path) -> Result<Outcome, ReplayError> {
         }
     }
     let analyzer = feed.finish()?;
-    let verdict = write_outputs(&analyzer, &swarm, &toml, out, 0.0, None)?;
-    Ok(Outcome::of(verdict))
+    let report = write_outputs(&analyzer, &swarm, &toml, out, 0.0, None)?;
+    Ok(Outcome::of(report.verdict))
 }
 
 /// The run's swarm and config, from the metadata record outside the chunks.

@@ -5,7 +5,8 @@
 use std::path::{Path, PathBuf};
 
 use enclose_core::contracts::report::{
-    InvariantReport, InvariantStatus, LawPrecondition, MonitorCost, Report, Transport, Verdict,
+    FaultReport, InvariantReport, InvariantStatus, LawPrecondition, MonitorCost, NotChecked,
+    Report, Transport, Verdict,
 };
 use enclose_core::contracts::status::{AgentNow, FaultNow, InvariantNow, Status};
 
@@ -21,6 +22,56 @@ pub fn verdict(analyzer: &Analyzer, invariants: &[InvariantReport]) -> Verdict {
                 .iter()
                 .all(|i| i.holds || (i.status == InvariantStatus::Unknown && i.excused > 0)),
     )
+}
+
+/// A passing run's invariants that a declared fault left unchecked to the end, and why
+/// (none if every invariant was checked to the end).
+pub fn not_checked(analyzer: &Analyzer, invariants: &[InvariantReport]) -> Option<NotChecked> {
+    let unchecked: Vec<&InvariantReport> = invariants
+        .iter()
+        .filter(|i| i.status == InvariantStatus::Unknown && i.excused > 0)
+        .collect();
+    if unchecked.is_empty() {
+        return None;
+    }
+    let unresolved: Vec<&FaultReport> = analyzer.unresolved_faults().collect();
+    let first_seen = analyzer.first().map_or(0, |r| r.tick);
+    let after_tick = unresolved
+        .iter()
+        .map(|f| f.start_tick.max(first_seen))
+        .min()
+        .or_else(|| unchecked.iter().filter_map(|i| i.unchecked_from_tick).min())?;
+    let because = if unresolved.is_empty() {
+        "a declared fault lasted to the end".to_string()
+    } else {
+        unresolved
+            .iter()
+            .map(|f| fault_phrase(f))
+            .collect::<Vec<_>>()
+            .join("; ")
+    };
+    Some(NotChecked {
+        invariants: unchecked.iter().map(|i| i.name.clone()).collect(),
+        after_tick,
+        after_secs: after_tick as f64 * analyzer.config().clock.dt_secs,
+        because,
+    })
+}
+
+/// A declared fault in a few words: `crash of agent 2`, `freeze of agents 0, 1`,
+/// `router-restart`.
+pub fn fault_phrase(f: &FaultReport) -> String {
+    let ids = |a: &[usize]| {
+        a.iter()
+            .map(|k| k.to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    match f.agents.as_slice() {
+        [] => f.kind.clone(),
+        [k] => format!("{} of agent {k}", f.kind),
+        many => format!("{} of agents {}", f.kind, ids(many)),
+    }
 }
 
 /// The tick rate of `ticks` ticks seen over `since_first_secs` of wall time since the first
@@ -58,6 +109,7 @@ pub fn status(analyzer: &Analyzer, swarm: &str, since_first_tick_secs: f64) -> S
             .filter(|p| !p.holds)
             .map(|p| format!("{}: {}", p.name, p.reason))
             .collect(),
+        claims: analyzer.claims(),
         invariants: invariants
             .iter()
             .map(|i| InvariantNow {
@@ -68,6 +120,7 @@ pub fn status(analyzer: &Analyzer, swarm: &str, since_first_tick_secs: f64) -> S
                 tolerance: i.tolerance,
                 min_margin: i.min_margin,
                 first_violation_tick: i.first_violation_tick,
+                reading: i.reading,
             })
             .collect(),
         faults: analyzer
@@ -113,8 +166,14 @@ pub fn report(
     }
     let cfg = analyzer.config();
     let h = &analyzer.health;
+    let verdict = verdict(analyzer, &invariants);
     Report {
-        verdict: verdict(analyzer, &invariants),
+        verdict,
+        not_checked: match verdict {
+            Verdict::Pass => not_checked(analyzer, &invariants),
+            Verdict::Fail => None,
+        },
+        claims: analyzer.claims(),
         name: cfg.name.clone(),
         swarm: swarm.to_string(),
         law: cfg.law.name().to_string(),
@@ -167,7 +226,7 @@ pub enum OutputError {
     Json(#[from] serde_json::Error),
 }
 
-/// Write `plots.png`, `report.json` and `report.md` into `out`; returns the verdict.
+/// Write `plots.png`, `report.json` and `report.md` into `out`; returns the report.
 pub fn write_outputs(
     analyzer: &Analyzer,
     swarm: &str,
@@ -175,15 +234,37 @@ pub fn write_outputs(
     out: &Path,
     wall_secs: f64,
     monitor: Option<MonitorCost>,
-) -> Result<Verdict, OutputError> {
+) -> Result<Report, OutputError> {
     let cfg = analyzer.config();
-    let title = format!(
-        "{}: law {}, {} agents",
-        cfg.name,
-        cfg.law.name(),
-        cfg.n_agents()
-    );
-    let plots = match crate::plots::draw(&analyzer.series, &title, &out.join("plots.png")) {
+    let claims = analyzer.claims();
+    let outside: Vec<String> = law_preconditions(cfg)
+        .into_iter()
+        .filter(|p| !p.holds)
+        .map(|p| p.name)
+        .collect();
+    let titles = crate::plots::Titles {
+        main: format!(
+            "{}: law {}, {} agents{}",
+            cfg.name,
+            cfg.law.name(),
+            cfg.n_agents(),
+            if outside.is_empty() {
+                String::new()
+            } else {
+                format!(", outside its theory ({} fails)", outside.join(", "))
+            }
+        ),
+        scale: claims
+            .iter()
+            .find(|c| c.name == "lemma-5.1")
+            .map(|c| c.sentence.clone()),
+        angle: claims
+            .iter()
+            .find(|c| c.name == "lemma-5.2")
+            .map(|c| c.sentence.clone()),
+        unequal_gains: outside.iter().any(|p| p == "equal-gains"),
+    };
+    let plots = match crate::plots::draw(&analyzer.series, &titles, &out.join("plots.png")) {
         Ok(()) => "plots.png".to_string(),
         Err(e) => {
             tracing::warn!("no plots: {e}");
@@ -197,7 +278,7 @@ pub fn write_outputs(
     };
     write("report.json", serde_json::to_string_pretty(&report)?)?;
     write("report.md", markdown(&report, cfg))?;
-    Ok(report.verdict)
+    Ok(report)
 }
 
 /// The law's preconditions for the run, as report.json and the status carry them.

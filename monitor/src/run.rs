@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use enclose_core::config::{default_run_dir, Config, Record};
-use enclose_core::contracts::report::{InvariantStatus, MonitorCost, Verdict};
+use enclose_core::contracts::report::{InvariantStatus, MonitorCost, Report, Verdict};
 use enclose_core::keys::{Keys, Role, Topic};
 use enclose_core::session::{join_run, watch_world, DefaultRole, Joined};
 use zenoh::bytes::Encoding;
@@ -494,25 +494,26 @@ impl Watch {
             wall_secs: wall,
         };
         tracing::info!(statuses, status_hz = format!("{:.1}", monitor.status_hz), cpu_secs = ?cpu_secs, "monitor done");
-        let verdict = write_outputs(&analyzer, &swarm, config_toml, out, wall, Some(monitor))?;
+        let report = write_outputs(&analyzer, &swarm, config_toml, out, wall, Some(monitor))?;
         // A progress line of the end, so that a run shorter than a progress period has one.
         if let Some(line) = progress_line(&analyzer, since_first_tick) {
             progress(&line);
         }
-        progress(&verdict_line(&analyzer, verdict, &out.join("report.json")));
+        progress(&verdict_line(&report, &out.join("report.json")));
         if !analyzer.complete {
             tracing::warn!("the run ended before its last tick");
         }
-        Ok(Outcome::of(verdict))
+        Ok(Outcome::of(report.verdict))
     }
 }
 
-/// The last progress line: the verdict, and what failed.
-fn verdict_line(analyzer: &Analyzer, verdict: Verdict, report: &Path) -> String {
-    let failed: Vec<String> = analyzer
-        .invariants(false)
+/// The last progress line: the verdict as report.md's first line says it, what was
+/// violated, and what was never checked.
+fn verdict_line(report: &Report, path: &Path) -> String {
+    let violated: Vec<String> = report
+        .invariants
         .iter()
-        .filter(|i| !i.holds)
+        .filter(|i| i.status == InvariantStatus::Violated)
         .map(|i| {
             format!(
                 "{} (measured {:.3e}, tolerance {:.3e})",
@@ -520,15 +521,19 @@ fn verdict_line(analyzer: &Analyzer, verdict: Verdict, report: &Path) -> String 
             )
         })
         .collect();
-    format!(
-        "verdict: {}  ticks {}{}  report {}",
-        verdict.shout(),
-        analyzer.ticks,
-        if failed.is_empty() {
-            String::new()
-        } else {
-            format!("  failed: {}", failed.join("; "))
-        },
-        report.display()
-    )
+    // A pass's unchecked invariants are in its headline.
+    let unchecked: Vec<&str> = report
+        .invariants
+        .iter()
+        .filter(|i| i.status == InvariantStatus::Unknown && report.not_checked.is_none())
+        .map(|i| i.name.as_str())
+        .collect();
+    let mut line = format!("verdict: {}  ticks {}", report.headline(), report.ticks);
+    if !violated.is_empty() {
+        line += &format!("  failed: {}", violated.join("; "));
+    }
+    if !unchecked.is_empty() {
+        line += &format!("  not checked: {}", unchecked.join(", "));
+    }
+    line + &format!("  report {}", path.display())
 }

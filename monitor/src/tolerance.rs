@@ -93,6 +93,11 @@ pub fn for_run(config: &Config, s_o: f64, gain_ratio: f64) -> Tolerances {
         agreement_rel: base + estimate,
         agreement_rad: base + estimate,
         converged_error: 0.01,
+        // The one-tick-late velocity estimate of `encircle` leaves about |a_t| dt / k_radius
+        // on the radius (ARCHITECTURE.md, "The encircle baseline").
+        radius_rel: 0.01,
+        gap_rad: 0.01,
+        angular_speed_rel: 0.01,
     };
     // With noise the formation settles at its floor, not at zero: 3 times above it.
     let gm_scale = 2.0 * n * c_s / (2.0 * (n + 1.0)) * s_o * s_o;
@@ -116,6 +121,15 @@ pub fn for_run(config: &Config, s_o: f64, gain_ratio: f64) -> Tolerances {
     }
     if let Some(v) = m.converged_error {
         t.converged_error = v;
+    }
+    if let Some(v) = m.radius_tolerance {
+        t.radius_rel = v;
+    }
+    if let Some(v) = m.gap_tolerance {
+        t.gap_rad = v;
+    }
+    if let Some(v) = m.angular_speed_tolerance {
+        t.angular_speed_rel = v;
     }
     t
 }

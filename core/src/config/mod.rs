@@ -236,6 +236,15 @@ pub struct MonitorSettings {
     /// Relative formation error under which the formation counts as re-converged after a
     /// declared fault (default 0.01, or 3 times the noise floor).
     pub converged_error: Option<f64>,
+    /// `encircle`: how close to `law.radius` every agent's final distance to the target
+    /// must be, as a fraction of it (default 0.01).
+    pub radius_tolerance: Option<f64>,
+    /// `encircle`: how close to `2 pi / N` the final gaps between neighbours must be, rad
+    /// (default 0.01).
+    pub gap_tolerance: Option<f64>,
+    /// `encircle`: how close to `law.omega` the ring's final angular speed must be, as a
+    /// fraction of `max(|omega|, 0.1 rad/s)` (default 0.01).
+    pub angular_speed_tolerance: Option<f64>,
     /// What goes into recording.mcap.
     #[serde(default)]
     pub record: Record,
@@ -537,6 +546,9 @@ fn validate_radii_and_tolerances(safety: &Safety, m: &MonitorSettings) -> Result
         ("monitor.centroid_tolerance", m.centroid_tolerance),
         ("monitor.formation_ratio", m.formation_ratio),
         ("monitor.converged_error", m.converged_error),
+        ("monitor.radius_tolerance", m.radius_tolerance),
+        ("monitor.gap_tolerance", m.gap_tolerance),
+        ("monitor.angular_speed_tolerance", m.angular_speed_tolerance),
     ] {
         if let Some(v) = v {
             if !(v.is_finite() && v > 0.0) {

@@ -40,6 +40,15 @@ pub struct Report {
     /// the law's theory (the reason says why); what still holds is checked.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub law_preconditions: Vec<LawPrecondition>,
+    /// What the law's theory claims of the run (Lemma 5.1, 5.2; outside its theory, the
+    /// `encircle` ring's convergence), measured over the run and not checked: the verdict
+    /// does not depend on them. Outside the theory they say how far the run was from it.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub claims: Vec<ClaimReport>,
+    /// A passing run in which some invariants were not checked to the end, because a
+    /// declared fault never recovered (none otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub not_checked: Option<NotChecked>,
     /// The declared faults, as the monitor followed them.
     pub faults: Vec<FaultReport>,
     /// Transport health.
@@ -59,6 +68,79 @@ pub struct Report {
     /// Unicycle runs: how long the robots' limits were active.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub saturation: Option<SaturationReport>,
+}
+
+/// A claim of the law's theory, measured over the run: how far the truth departed from
+/// what the theory says (the verdict does not depend on it).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+pub struct ClaimReport {
+    /// Short name: `lemma-5.1`, `lemma-5.2`; for `encircle`, `radius`, `gaps`,
+    /// `angular-speed`.
+    pub name: String,
+    /// What the theory claims, in words: `s_o constant (Lemma 5.1)`.
+    pub claim: String,
+    /// Whether the theory applies to this run (its preconditions hold, and the law as
+    /// sampled is the one the theory is about).
+    pub applies: bool,
+    /// Why it does not apply, when it does not: `unequal effective gains`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub why_not: Option<String>,
+    /// The largest departure from the claim measured: relative for `s_o` and the radius, of
+    /// `max(|omega|, 0.1 rad/s)` for the angular speed, rad for angles; NaN before anything
+    /// was measured.
+    #[serde(deserialize_with = "nan_if_null")]
+    #[cfg_attr(feature = "schema", schemars(with = "Option<f64>"))]
+    pub measured: f64,
+    /// The departure within which the claim counts as borne out: the tolerance of the
+    /// check of the same quantity.
+    #[serde(deserialize_with = "nan_if_null")]
+    #[cfg_attr(feature = "schema", schemars(with = "Option<f64>"))]
+    pub tolerance: f64,
+    /// `measured <= tolerance`.
+    pub borne_out: bool,
+    /// Ticks it was measured over.
+    pub ticks: u64,
+    /// The measurement in one sentence: `s_o moved 7.7 % over the run (Lemma 5.1 does not
+    /// apply: unequal effective gains)`.
+    pub sentence: String,
+}
+
+/// The invariants of a passing run that were not checked to the end.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NotChecked {
+    /// Their names, in report order.
+    pub invariants: Vec<String>,
+    /// The tick the earliest fault that never recovered began at.
+    pub after_tick: u64,
+    /// The same in run time, s.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub after_secs: f64,
+    /// The faults that never recovered: `crash of agent 2`.
+    pub because: String,
+}
+
+impl NotChecked {
+    /// `with scale, angle not checked after 3.00 s: crash of agent 2`.
+    pub fn phrase(&self) -> String {
+        format!(
+            "with {} not checked after {:.2} s: {}",
+            self.invariants.join(", "),
+            self.after_secs,
+            self.because
+        )
+    }
+}
+
+impl Report {
+    /// The verdict as the report's first line says it: `PASS`, `FAIL`, or `PASS, with
+    /// scale, angle not checked after 3.00 s: crash of agent 2`.
+    pub fn headline(&self) -> String {
+        match (&self.verdict, &self.not_checked) {
+            (Verdict::Pass, Some(n)) => format!("PASS, {}", n.phrase()),
+            (v, _) => v.shout().to_string(),
+        }
+    }
 }
 
 /// How long the unicycles' limits (`unicycle.v_max`, `unicycle.omega_max`) were active: while
@@ -125,6 +207,20 @@ pub enum InvariantStatus {
     Unknown,
 }
 
+/// What an invariant's number is, and so which way its bound goes and how to read it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[serde(rename_all = "kebab-case")]
+pub enum Reading {
+    /// An error: its largest value must stay at most the tolerance.
+    Error,
+    /// A distance: its smallest value must stay at least the tolerance.
+    Distance,
+    /// A count of events (commands missed, ticks lost, agents off the majority): at most
+    /// the tolerance, which is 0; its margin says nothing more than the count.
+    Count,
+}
+
 impl InvariantStatus {
     /// `holds`, `violated` or `unknown`, as in the JSON.
     pub fn name(self) -> &'static str {
@@ -178,6 +274,14 @@ pub struct InvariantReport {
     /// The margin over time (only for the invariants checked tick by tick).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub margin_series: Option<MarginSeries>,
+    /// What `measured` is: an error (at most `tolerance`), a distance (at least it) or a
+    /// count (none in reports written before it was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reading: Option<Reading>,
+    /// Suspended by a declared fault from this tick on; in the report at the end, a fault
+    /// that never recovered: it was not checked from this tick to the end (none if it was).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub unchecked_from_tick: Option<u64>,
 }
 
 /// A margin over time, decimated: each point is the smallest margin of the ticks it covers.
@@ -356,6 +460,21 @@ pub struct Tolerances {
     /// which the formation counts as re-converged after a fault.
     #[serde(deserialize_with = "nan_if_null")]
     pub converged_error: f64,
+    /// `encircle`: every agent's final distance to the target within this fraction of
+    /// `law.radius` (NaN in reports written before it was recorded, when it was 0.01).
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
+    pub radius_rel: f64,
+    /// `encircle`: the final gaps within this of `2 pi / N`, rad (likewise, was 0.01).
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
+    pub gap_rad: f64,
+    /// `encircle`: the final angular speed within this fraction of `max(|law.omega|, 0.1
+    /// rad/s)` (likewise, was 0.01).
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
+    pub angular_speed_rel: f64,
+}
+
+fn nan() -> f64 {
+    f64::NAN
 }
 
 /// A declared fault as the monitor followed it: when the motion was back inside the theory
@@ -533,9 +652,39 @@ mod tests {
     use super::*;
     use serde_json::Value;
 
-    /// `report.json` of a 30-tick run with a declared freeze, as the monitor wrote it
-    /// before these types existed.
+    /// `report.json` of a 30-tick run with a declared freeze, as the monitor writes it.
     const WRITTEN: &str = include_str!("testdata/report.json");
+
+    /// The same run's `report.json` as the monitor wrote it on 2026-12-20, before the claims,
+    /// the readings and the encircle tolerances were recorded.
+    const WRITTEN_2026_12_20: &str = include_str!("testdata/report-2026-12-20.json");
+
+    /// An older report reads: what it did not record is empty, none, or NaN.
+    #[test]
+    fn an_older_report_reads_with_defaults() {
+        let old: Report = serde_json::from_str(WRITTEN_2026_12_20).unwrap();
+        let new: Report = serde_json::from_str(WRITTEN).unwrap();
+        assert!(old.claims.is_empty() && old.not_checked.is_none());
+        assert!(old.invariants.iter().all(|i| i.reading.is_none()));
+        let t = old.summary.tolerances.unwrap();
+        assert!(t.radius_rel.is_nan() && t.gap_rad.is_nan() && t.angular_speed_rel.is_nan());
+        // The run is the same: the same invariants and numbers.
+        let names = |r: &Report| {
+            r.invariants
+                .iter()
+                .map(|i| i.name.clone())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(names(&old), names(&new));
+        assert_eq!(old.summary.s_o_final, new.summary.s_o_final);
+        assert_eq!(new.headline(), "PASS");
+        assert!(new
+            .claims
+            .iter()
+            .any(|c| c.name == "lemma-5.1" && c.applies));
+        let scale = new.invariants.iter().find(|i| i.name == "scale").unwrap();
+        assert_eq!(scale.reading, Some(Reading::Error));
+    }
 
     /// Every key the monitor writes is read, and written back with its value.
     #[test]

@@ -9,7 +9,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::report::{nan_if_null, InvariantStatus};
+use super::report::{nan_if_null, ClaimReport, InvariantStatus, Reading};
 
 /// The largest status a reader takes, bytes: a status of 256 agents is about 40 KiB.
 pub const MAX_STATUS_BYTES: usize = 1 << 20;
@@ -72,6 +72,10 @@ pub struct Status {
     /// not hold (none inside it).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub outside_theory: Vec<String>,
+    /// What the law's theory claims of the run, measured so far (`report.json` `claims`):
+    /// outside the theory, how far the run is from it.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub claims: Vec<ClaimReport>,
     /// Every invariant so far, in the order of `report.json`.
     pub invariants: Vec<InvariantNow>,
     /// The declared faults.
@@ -106,6 +110,22 @@ pub struct InvariantNow {
     pub min_margin: f64,
     /// First tick at which it was violated.
     pub first_violation_tick: Option<u64>,
+    /// What `measured` is: an error, a distance or a count (none from monitors before it
+    /// was said).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reading: Option<Reading>,
+}
+
+impl InvariantNow {
+    /// Whether its margin tells how close it came to its bound: not for a count (commands
+    /// missed, ticks lost), whose margin is the count again; from a monitor that does not
+    /// say, a zero tolerance is taken for a count.
+    pub fn has_margin(&self) -> bool {
+        match self.reading {
+            Some(r) => r != Reading::Count,
+            None => self.tolerance != 0.0,
+        }
+    }
 }
 
 /// One declared fault, live.

@@ -4,17 +4,32 @@
 //! a convergence, judged once at the end on the last tick seen, `unknown` while the run goes
 //! on and if a declared fault never recovered.
 
+use enclose_core::contracts::report::Tolerances;
 use enclose_core::law::encircle::{even_gap, Encircle};
 use enclose_core::ring::Ring;
 
 use super::{Bound, Invariant, Invariants, Measured, RunView};
 
-/// Relative tolerance on the final radius and angular speed, and absolute on the gaps
-/// (rad): the one-tick-late velocity estimate leaves about `|a_t| dt / k_radius`.
-const TOLERANCE: f64 = 0.01;
+/// The final radius error's bound, length: `radius_rel` of `law.radius`.
+pub fn radius_tolerance(p: &Encircle, tol: &Tolerances) -> f64 {
+    tol.radius_rel * p.radius
+}
 
-/// The invariants of `encircle` for `n` agents.
-pub fn franchi(p: &Encircle, n: usize) -> Invariants {
+/// The final angular speed error's bound, rad/s: `angular_speed_rel` of `max(|omega|, 0.1)`.
+pub fn angular_speed_tolerance(p: &Encircle, tol: &Tolerances) -> f64 {
+    tol.angular_speed_rel * p.omega.abs().max(0.1)
+}
+
+/// The largest distance of an agent's from `radius`.
+pub fn radius_error(r: &Ring, radius: f64) -> f64 {
+    (r.radius_min - radius)
+        .abs()
+        .max((r.radius_max - radius).abs())
+}
+
+/// The invariants of `encircle` for `n` agents, with the run's tolerances (`[monitor]`
+/// `radius_tolerance`, `gap_tolerance`, `angular_speed_tolerance`).
+pub fn franchi(p: &Encircle, n: usize, tol: &Tolerances) -> Invariants {
     Invariants::default()
         .over_the_run(Converges {
             name: "radius",
@@ -22,14 +37,10 @@ pub fn franchi(p: &Encircle, n: usize) -> Invariants {
                 "every agent's distance to the target converges to radius = {} (exponentially, at k_radius = {} 1/s)",
                 p.radius, p.k_radius
             ),
-            tolerance: TOLERANCE * p.radius,
+            tolerance: radius_tolerance(p, tol),
             error: {
                 let radius = p.radius;
-                Box::new(move |r: &Ring| {
-                    (r.radius_min - radius)
-                        .abs()
-                        .max((r.radius_max - radius).abs())
-                })
+                Box::new(move |r: &Ring| radius_error(r, radius))
             },
         })
         .over_the_run(Converges {
@@ -39,7 +50,7 @@ pub fn franchi(p: &Encircle, n: usize) -> Invariants {
                 even_gap(n),
                 p.k_phase
             ),
-            tolerance: TOLERANCE,
+            tolerance: tol.gap_rad,
             error: Box::new(|r: &Ring| r.gap_error_max),
         })
         .over_the_run(Converges {
@@ -48,7 +59,7 @@ pub fn franchi(p: &Encircle, n: usize) -> Invariants {
                 "the ring turns around the target at omega = {} rad/s",
                 p.omega
             ),
-            tolerance: TOLERANCE * p.omega.abs().max(0.1),
+            tolerance: angular_speed_tolerance(p, tol),
             error: {
                 let omega = p.omega;
                 Box::new(move |r: &Ring| (r.angular_speed - omega).abs())

@@ -3,6 +3,8 @@
 
 use enclose_core::config::{ClockMode, Config};
 
+use enclose_core::contracts::report::Reading;
+
 use super::{Bound, Invariant, Invariants, Measured, RunView};
 
 /// The liveness invariants of every run.
@@ -40,6 +42,9 @@ impl Invariant<RunView> for Commands {
     fn bound(&self) -> Bound {
         Bound::AtMost(0.0)
     }
+    fn reading(&self) -> Reading {
+        Reading::Count
+    }
     fn measure(&self, run: &RunView) -> Measured {
         Measured::Value(run.commands_missed as f64)
     }
@@ -69,6 +74,9 @@ impl Invariant<RunView> for Ticks {
     }
     fn bound(&self) -> Bound {
         Bound::AtMost(0.0)
+    }
+    fn reading(&self) -> Reading {
+        Reading::Count
     }
     fn measure(&self, run: &RunView) -> Measured {
         let lost = if self.lockstep { run.ticks_missing } else { 0 };

@@ -27,7 +27,7 @@ pub mod safety;
 pub mod switch;
 
 use enclose_core::config::Config;
-use enclose_core::contracts::report::{Closest, InvariantReport, Tolerances};
+use enclose_core::contracts::report::{Closest, InvariantReport, Reading, Tolerances};
 use enclose_core::law::Promise;
 use enclose_core::Vec2;
 use nalgebra::Complex;
@@ -44,6 +44,11 @@ pub trait Invariant<V>: std::fmt::Debug + Send {
     fn prediction(&self) -> String;
     /// What the measured value must stay within.
     fn bound(&self) -> Bound;
+    /// What the measured value is: by default what the bound says (an error at most it, a
+    /// distance at least it); a count says so.
+    fn reading(&self) -> Reading {
+        self.bound().reading()
+    }
     /// What this view shows.
     fn measure(&self, view: &V) -> Measured;
 }
@@ -103,6 +108,9 @@ pub struct Prediction {
     /// The law's own change of `s_o` and `alpha_o` over the step, from the law in force at
     /// the previous tick (`Controller::step_prediction`; the schedule's, if any).
     pub own_step: enclose_core::control::StepPrediction,
+    /// The turn of `alpha_o` over the step as Lemma 5.2 states it for the law in force, at
+    /// the previous tick's common gain ratio (`Controller::lemma_turn_rad`).
+    pub lemma_turn_rad: f64,
     /// `(s_o, alpha_o)` at the previous tick.
     pub previous_similarity: (f64, f64),
     /// Under a rule (`[swarm.rule]`), which law the agents ran over the step.
@@ -158,6 +166,8 @@ pub struct RunView {
     pub complete: bool,
     /// A declared fault that suspends the checks never recovered.
     pub unresolved_fault: bool,
+    /// The tick the earliest of those began at.
+    pub unresolved_from_tick: Option<u64>,
     /// Commands not applied at ticks no declared fault explains.
     pub commands_missed: u64,
     /// Ticks the monitor expected but did not see.
@@ -169,7 +179,7 @@ pub struct RunView {
 
 /// A fresh record for `rule`.
 fn check_of<V>(rule: &(impl Invariant<V> + ?Sized)) -> Check {
-    Check::new(rule.name(), rule.prediction(), rule.bound())
+    Check::new(rule.name(), rule.prediction(), rule.bound()).read_as(rule.reading())
 }
 
 /// A rule measured every tick.
@@ -246,7 +256,13 @@ impl Invariants {
                 Entry::Tick(_, check) | Entry::Estimate(_, check) => check.report(series),
                 Entry::Run(rule) => {
                     let mut check = check_of(rule.as_ref());
-                    check.track(run.last_tick, rule.measure(run));
+                    let measured = rule.measure(run);
+                    // Excused by a fault that never recovered: not checked since it began.
+                    let tick = match measured {
+                        Measured::Excused => run.unresolved_from_tick.unwrap_or(run.last_tick),
+                        _ => run.last_tick,
+                    };
+                    check.track(tick, measured);
                     check.report(false)
                 }
             })
@@ -273,11 +289,15 @@ pub fn promises(config: &Config, tol: &Tolerances, first: &TickRecord) -> Promis
                 &controller,
                 tol,
                 first,
-                inside_theory(config),
+                regime(config),
                 motion::Remark5 {
                     steer: config.steer,
                     closed_form: lockstep(config),
-                    switched: config.schedule.is_some() || config.rule.is_some(),
+                    switched: match (&config.schedule, &config.rule) {
+                        (Some(_), _) => Some("[[swarm.switch]]"),
+                        (None, Some(_)) => Some("[swarm.rule]"),
+                        (None, None) => None,
+                    },
                 },
             )
             .then(
@@ -293,8 +313,14 @@ pub fn promises(config: &Config, tol: &Tolerances, first: &TickRecord) -> Promis
             estimates: agreement::aranda(tol),
         },
         // Franchi et al.: radius, gaps, angular speed; the harness's fits as for every law.
+        // Outside its theory (non-metric sensing) the ring's convergence is measured, not
+        // checked (`crate::claims`).
         Promise::Encircle(p) => Promises {
-            motion: encircle::franchi(&p, config.n_agents()),
+            motion: if inside_theory(config) {
+                encircle::franchi(&p, config.n_agents(), tol)
+            } else {
+                Invariants::default()
+            },
             estimates: agreement::aranda(tol),
         },
         // The fallback: collisions and liveness (every run), and the agents' own fits
@@ -311,8 +337,26 @@ fn lockstep(config: &Config) -> bool {
 }
 
 /// Whether every precondition of the run's law holds.
-fn inside_theory(config: &Config) -> bool {
+pub fn inside_theory(config: &Config) -> bool {
     config.law_preconditions().iter().all(|p| p.holds)
+}
+
+/// What the paper's laws' one-step predictions are made from in this run.
+pub fn regime(config: &Config) -> motion::Regime {
+    use enclose_core::sensing::ScaleSpec;
+    if !inside_theory(config) {
+        motion::Regime::OwnGains
+    } else if !lockstep(config) {
+        motion::Regime::Realtime
+    } else {
+        motion::Regime::Lockstep {
+            gain_ratio: match (config.normalise, &config.sensing.scales) {
+                (Some(_), _) | (None, ScaleSpec::Unknown { .. }) => None,
+                (None, ScaleSpec::Unit) => Some(1.0),
+                (None, ScaleSpec::Given(v)) => v.first().copied(),
+            },
+        }
+    }
 }
 
 /// Every invariant of a run, in report order.

@@ -137,6 +137,9 @@ impl Invariant<TickView<'_>> for RuleUnanimous {
     fn bound(&self) -> Bound {
         Bound::AtMost(0.0)
     }
+    fn reading(&self) -> enclose_core::contracts::report::Reading {
+        enclose_core::contracts::report::Reading::Count
+    }
     fn measure(&self, v: &TickView<'_>) -> Measured {
         match choices(v) {
             Ok((_, r)) => Measured::Value(r.below.min(r.agents - r.below) as f64),
@@ -205,6 +208,7 @@ mod tests {
             gamma_minus: 0.0,
             steered_s_o: None,
             own_step: law.step_prediction(1.0),
+            lemma_turn_rad: law.lemma_turn_rad(1.0),
             previous_similarity: (1.0, 0.2),
             ruled,
         })
