@@ -19,12 +19,15 @@ use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
 
+mod compare;
 mod model;
 mod sensing;
 mod steer;
 mod switch;
 mod transport;
 
+pub use compare::CompareSettings;
+use compare::{validate_compare, RawCompare};
 pub use model::Model;
 use model::{validate_model, ModelName, RawUnicycle};
 pub use sensing::Sensing;
@@ -118,6 +121,8 @@ struct RawConfig {
     law: toml::Table,
     #[serde(default)]
     unicycle: Option<RawUnicycle>,
+    #[serde(default)]
+    compare: RawCompare,
 }
 
 #[derive(Debug, Deserialize)]
@@ -334,6 +339,8 @@ pub struct Config {
     pub schedule: Option<crate::schedule::Schedule>,
     /// The law the agents switch to on their own measurements, if any (`[swarm.rule]`).
     pub rule: Option<crate::schedule::Rule>,
+    /// How `enclose compare` runs this config against its baseline (`[compare]`).
+    pub compare: CompareSettings,
 }
 
 /// Whether `name` may be used as a run or swarm name (it goes into key expressions and
@@ -451,6 +458,12 @@ impl Config {
             .map(|(i, f)| f.validate(i, &shape))
             .collect::<Result<Vec<_>, _>>()?;
         crate::faults::validate_all(&faults)?;
+        let compare = validate_compare(
+            raw.compare,
+            &law,
+            clock.dt_secs,
+            clock.steps as f64 * clock.dt_secs,
+        )?;
         Ok(Config {
             name: raw.name,
             law,
@@ -469,6 +482,7 @@ impl Config {
             steer,
             schedule,
             rule,
+            compare,
         })
     }
 }
