@@ -60,6 +60,16 @@ pub fn check(path: &Path) -> Result<(), Usage> {
         );
     }
     remark_5(c);
+    if c.compare.matched {
+        let m = &c.compare;
+        say!(
+            "  [compare] match: `enclose compare` tunes the derived encircle baseline's k_radius and k_phase over at most {} real runs, until its mean agent speed over the first {} s is within {} % of this run's and its final radius and angular speed within {} %",
+            m.max_runs,
+            m.speed_over_secs,
+            100.0 * m.speed_within,
+            100.0 * m.ring_within
+        );
+    }
     theorem_5_5(c);
     Ok(())
 }

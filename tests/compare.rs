@@ -20,23 +20,41 @@ fn positions(header: &[String], rows: &[Vec<f64>]) -> Vec<Vec<f64>> {
         .collect()
 }
 
-#[test]
-fn fig3_compare_runs_both_laws_from_one_state_and_the_baseline_converges() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("cmp");
+/// `enclose compare` with `args`, which must pass: its stdout.
+fn compare_passing(args: &[&std::ffi::OsStr]) -> String {
     let mut cmd = enclose();
-    cmd.arg("compare")
-        .arg(repo().join("configs/fig3-compare.toml"))
-        .arg("--out")
-        .arg(&out);
+    cmd.arg("compare").args(args);
     let o = run_with_timeout(cmd, Duration::from_secs(500));
-    let stdout = String::from_utf8_lossy(&o.stdout);
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
     assert_eq!(
         o.status.code(),
         Some(0),
         "{stdout}\n{}",
         String::from_utf8_lossy(&o.stderr)
     );
+    stdout
+}
+
+/// The agents' mean speed over the step out of row `k` of a trajectory.
+fn mean_speed(header: &[String], rows: &[Vec<f64>], k: usize) -> f64 {
+    let t = column(header, "t");
+    let dt = rows[k + 1][t] - rows[k][t];
+    let agents: Vec<usize> = (0..)
+        .map_while(|i| header.iter().position(|h| *h == format!("agent{i}_x")))
+        .collect();
+    agents
+        .iter()
+        .map(|&x| (rows[k + 1][x] - rows[k][x]).hypot(rows[k + 1][x + 1] - rows[k][x + 1]) / dt)
+        .sum::<f64>()
+        / agents.len() as f64
+}
+
+#[test]
+fn fig3_compare_runs_both_laws_from_one_state_and_the_baseline_converges() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("cmp");
+    let fig3 = repo().join("configs/fig3-compare.toml");
+    let stdout = compare_passing(&[fig3.as_os_str(), "--out".as_ref(), out.as_os_str()]);
     let (paper, base) = (out.join("rotating-sampled"), out.join("encircle"));
     let (rp, rb) = (report(&paper), report(&base));
     assert_eq!(
@@ -78,16 +96,108 @@ fn fig3_compare_runs_both_laws_from_one_state_and_the_baseline_converges() {
     };
     assert_eq!(target(&rows_p), target(&rows_b), "target path");
     assert_ne!(pp.last(), pb.last(), "two different laws moved the team");
-    // The comparison: a table row per law, both series per tick, the plot.
-    let md = std::fs::read_to_string(out.join("compare.md")).unwrap();
+    // Matched as the paper did (configs/fig3-compare.toml says `[compare] match = true`):
+    // measured here from the runs' own trajectories, the mean agent speeds over the first
+    // 0.1 s within 5 %, the final radius and angular speed within 1 %.
+    let initial_speed = |h: &[String], rows: &[Vec<f64>]| {
+        (0..10).map(|k| mean_speed(h, rows, k)).sum::<f64>() / 10.0
+    };
+    let (sp, sb) = (initial_speed(&hp, &rows_p), initial_speed(&hb, &rows_b));
+    assert!((sb - sp).abs() <= 0.05 * sp, "initial speeds {sb} vs {sp}");
+    let paper_ring = &rp["summary"]["ring_final"];
+    let f = |r: &serde_json::Value, k: &str| r[k].as_f64().unwrap();
     assert!(
-        md.contains("| `rotating-sampled` | pass |") && md.contains("| `encircle` | pass |"),
-        "{md}"
+        (f(ring, "radius_mean") - f(paper_ring, "radius_mean")).abs()
+            <= 0.01 * f(paper_ring, "radius_mean")
+    );
+    assert!(
+        (f(ring, "angular_speed") - f(paper_ring, "angular_speed")).abs()
+            <= 0.01 * f(paper_ring, "angular_speed")
+    );
+    // The derived gains ran too, and are not the matched ones: their speed is off by more.
+    let derived_dir = out.join("encircle-derived");
+    let d: toml::Table =
+        toml::from_str(&std::fs::read_to_string(derived_dir.join("config.toml")).unwrap()).unwrap();
+    assert_eq!(d["law"]["k_radius"].as_float(), Some(1.0));
+    assert_ne!(derived["law"]["k_radius"].as_float(), Some(1.0));
+    let (hd, rows_d) = trajectory(&derived_dir);
+    let sd = initial_speed(&hd, &rows_d);
+    assert!((sd - sp).abs() > (sb - sp).abs(), "{sd} {sb} {sp}");
+    // The comparison: a table row per run, the matching's runs, the claim under both gains,
+    // the series per tick, the plot.
+    let md = std::fs::read_to_string(out.join("compare.md")).unwrap();
+    for needle in [
+        "| `rotating-sampled` | gain 1 1/s, dalpha 0.6 rad | pass |",
+        "| `encircle` | k_radius ",
+        "| `encircle-derived` | k_radius 1.0000, k_phase 1.0000 1/s",
+        "baseline runs (",
+        "Against `encircle` (",
+        "Against `encircle-derived` (",
+    ] {
+        assert!(md.contains(needle), "missing {needle:?} in {md}");
+    }
+    let stdout_runs = stdout.matches("enclose compare: running").count();
+    assert!(
+        md.contains(&format!("It took {} baseline runs", stdout_runs - 1)),
+        "{md}\n{stdout}"
     );
     let csv = std::fs::read_to_string(out.join("compare.csv")).unwrap();
-    assert!(csv.starts_with("t,rotating-sampled_gamma,rotating-sampled_gamma_minus,encircle_gamma,encircle_gamma_minus\n"));
+    assert!(csv.starts_with("t,rotating-sampled_gamma,rotating-sampled_gamma_minus,encircle_gamma,encircle_gamma_minus,encircle-derived_gamma,encircle-derived_gamma_minus,rotating-sampled_speed,encircle_speed,encircle-derived_speed,target_speed\n"), "{}", &csv[..300]);
     assert_eq!(csv.lines().count(), rows_p.len() + 1);
+    // The speed columns are the trajectories' steps.
+    let second: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+    let speed0: f64 = second[7].parse().unwrap();
+    let step0 = mean_speed(&hp, &rows_p, 0);
+    assert!((speed0 - step0).abs() < 1e-9, "{speed0} vs {step0}");
     assert!(image::open(out.join("compare.png")).is_ok());
+}
+
+/// `--derived` runs the derived gains as they are, whatever `[compare]` says: two runs, the
+/// baseline in `DIR/encircle` with `k_radius = k_phase = K_c`, and no search; `--match`
+/// with two configs is refused before anything runs.
+#[test]
+fn compare_derived_runs_the_derived_gains_and_match_needs_one_config() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(repo().join("configs/fig3-compare.toml"))
+        .unwrap()
+        .replace("steps = 2000", "steps = 1000");
+    let config = write_config(dir.path(), "short.toml", &text);
+    let out = dir.path().join("cmp");
+    let stdout = compare_passing(&[
+        config.as_os_str(),
+        "--derived".as_ref(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert_eq!(
+        stdout.matches("enclose compare: running").count(),
+        2,
+        "{stdout}"
+    );
+    let base: toml::Table =
+        toml::from_str(&std::fs::read_to_string(out.join("encircle/config.toml")).unwrap())
+            .unwrap();
+    assert_eq!(base["law"]["k_radius"].as_float(), Some(1.0));
+    assert!(
+        base.get("compare").is_none(),
+        "the baseline's config has no [compare]"
+    );
+    assert!(!out.join("match").exists() && !out.join("encircle-derived").exists());
+    let mut cmd = enclose();
+    cmd.arg("compare")
+        .arg(&config)
+        .arg(&config)
+        .arg("--match")
+        .arg("--out")
+        .arg(dir.path().join("two"));
+    let o = run_with_timeout(cmd, Duration::from_secs(60));
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("--match tunes"), "{stderr}");
+    assert!(
+        !dir.path().join("two/rotating-sampled").exists(),
+        "nothing was run"
+    );
 }
 
 #[test]

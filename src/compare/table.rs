@@ -5,97 +5,27 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use enclose_core::contracts::report::Report;
-use enclose_core::Vec2;
 use enclose_monitor::series::{Sample, Series};
 
+use super::matching::Search;
+use super::measure::{read_report, read_trajectory, Matchable, Trajectory};
 use super::Side;
-
-/// One run's trajectory, as trajectory.csv has it.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Trajectory {
-    /// Time, s.
-    pub t: Vec<f64>,
-    /// Target position.
-    pub target: Vec<Vec2>,
-    /// Agent positions.
-    pub agents: Vec<Vec<Vec2>>,
-    /// gamma (eq. 14).
-    pub gamma: Vec<f64>,
-    /// gamma_minus (eq. 15).
-    pub gamma_minus: Vec<f64>,
-}
-
-/// Read a run's trajectory.csv.
-pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines
-        .next()
-        .context("an empty trajectory.csv")?
-        .split(',')
-        .collect();
-    let col = |name: &str| {
-        header
-            .iter()
-            .position(|h| *h == name)
-            .with_context(|| format!("{}: no column `{name}`", path.display()))
-    };
-    let n = header
-        .iter()
-        .filter(|h| h.ends_with("_x") && h.starts_with("agent"))
-        .count();
-    let (t, tx, g, gm) = (
-        col("t")?,
-        col("target_x")?,
-        col("gamma")?,
-        col("gamma_minus")?,
-    );
-    let first_agent = col("agent0_x")?;
-    let mut tr = Trajectory {
-        t: Vec::new(),
-        target: Vec::new(),
-        agents: Vec::new(),
-        gamma: Vec::new(),
-        gamma_minus: Vec::new(),
-    };
-    for line in lines {
-        let v: Vec<f64> = line
-            .split(',')
-            .map(|x| x.parse::<f64>().unwrap_or(f64::NAN))
-            .collect();
-        if v.len() != header.len() {
-            bail!(
-                "{}: a row of {} fields under {} columns",
-                path.display(),
-                v.len(),
-                header.len()
-            );
-        }
-        tr.t.push(v[t]);
-        tr.target.push(Vec2::new(v[tx], v[tx + 1]));
-        tr.agents.push(
-            (0..n)
-                .map(|k| Vec2::new(v[first_agent + 2 * k], v[first_agent + 2 * k + 1]))
-                .collect(),
-        );
-        tr.gamma.push(v[g]);
-        tr.gamma_minus.push(v[gm]);
-    }
-    Ok(tr)
-}
 
 /// One line of the comparison table.
 #[derive(Debug, Clone)]
 pub struct Row {
-    /// The law.
+    /// The run's label (the law, and which gains for a baseline).
     pub law: String,
+    /// The law's parameters.
+    pub gains: String,
     /// The run's verdict.
     pub verdict: String,
     /// Time until gamma_minus first falls below 1 % of its start, s (none if never).
     pub t_enclosed: Option<f64>,
+    /// The agents' mean speed over the first `speed_over_secs`.
+    pub initial_speed: f64,
     /// gamma and gamma_minus at the start and the end.
     pub gamma: (f64, f64),
     /// gamma_minus at the start and the end.
@@ -119,10 +49,12 @@ impl Row {
     /// The row in one line.
     pub fn line(&self) -> String {
         format!(
-            "{}: {}; gamma_minus below 1 % of its start at {}; final gamma {:.3e}, gamma_minus {:.3e}; radius {:.4}, angular speed {:.4} rad/s; closest agents {:.4}, agent-target {:.4}; effort {:.4}",
+            "{} ({}): {}; gamma_minus below 1 % of its start at {}; mean initial speed {:.4}; final gamma {:.3e}, gamma_minus {:.3e}; radius {:.4}, angular speed {:.4} rad/s; closest agents {:.4}, agent-target {:.4}; effort {:.4}",
             self.law,
+            self.gains,
             self.verdict,
             self.t_enclosed.map_or("never".into(), |t| format!("{t:.2} s")),
+            self.initial_speed,
             self.gamma.1,
             self.gamma_minus.1,
             self.radius,
@@ -134,18 +66,8 @@ impl Row {
     }
 }
 
-fn row(law: &str, tr: &Trajectory, report: &Report) -> Row {
-    let gm0 = tr.gamma_minus[0];
-    let t_enclosed =
-        tr.t.iter()
-            .zip(&tr.gamma_minus)
-            .find(|(_, g)| **g < 0.01 * gm0)
-            .map(|(t, _)| *t);
-    let dt = if tr.t.len() > 1 {
-        tr.t[1] - tr.t[0]
-    } else {
-        1.0
-    };
+fn row(side: &Side, tr: &Trajectory, report: &Report, speed_over_secs: f64) -> Row {
+    let dt = tr.dt();
     let effort = tr
         .agents
         .windows(2)
@@ -160,11 +82,13 @@ fn row(law: &str, tr: &Trajectory, report: &Report) -> Row {
     let s = &report.summary;
     let last = tr.t.len() - 1;
     Row {
-        law: law.to_string(),
+        law: side.label.clone(),
+        gains: side.gains.clone(),
         verdict: format!("{:?}", report.verdict).to_lowercase(),
-        t_enclosed,
+        t_enclosed: tr.t_enclosed(),
+        initial_speed: tr.initial_speed(speed_over_secs),
         gamma: (tr.gamma[0], tr.gamma[last]),
-        gamma_minus: (gm0, tr.gamma_minus[last]),
+        gamma_minus: (tr.gamma_minus[0], tr.gamma_minus[last]),
         radius: s.ring_final.map_or(f64::NAN, |r| r.radius_mean),
         angular_speed: s.ring_final.map_or(f64::NAN, |r| r.angular_speed),
         min_agents: s.closest_agents.map_or(f64::NAN, |c| c.distance),
@@ -185,27 +109,47 @@ pub fn check_shared(runs: &[(String, Trajectory)]) -> Result<()> {
     Ok(())
 }
 
+/// The search for the paper's matching, for compare.md.
+#[derive(Debug, Clone, Copy)]
+pub struct Matching<'a> {
+    /// The search.
+    pub search: &'a Search,
+    /// The paper law's run, as the search compared it.
+    pub paper: &'a Matchable,
+    /// `[compare]`.
+    pub settings: &'a enclose_core::config::CompareSettings,
+}
+
 /// Read every run back, check they are comparable, write compare.md, .csv and .png.
-pub fn write(sides: &[Side], out: &Path) -> Result<Vec<Row>> {
+/// `sides[0]` is the paper law's run, the others baselines; with `matching`, how they were
+/// matched.
+pub fn write(
+    sides: &[Side],
+    out: &Path,
+    speed_over_secs: f64,
+    matching: Option<Matching<'_>>,
+) -> Result<Vec<Row>> {
     let mut runs = Vec::new();
     let mut rows = Vec::new();
     for side in sides {
         let tr = read_trajectory(&side.dir.join("trajectory.csv"))?;
-        let path = side.dir.join("report.json");
-        let report: Report = serde_json::from_str(
-            &std::fs::read_to_string(&path)
-                .with_context(|| format!("reading {}", path.display()))?,
-        )
-        .with_context(|| format!("parsing {}", path.display()))?;
-        rows.push(row(&side.law, &tr, &report));
-        runs.push((side.law.clone(), tr));
+        let report = read_report(&side.dir)?;
+        rows.push(row(side, &tr, &report, speed_over_secs));
+        runs.push((side.label.clone(), tr));
     }
     check_shared(&runs)?;
     std::fs::write(out.join("compare.csv"), csv(&runs))?;
-    std::fs::write(out.join("compare.md"), markdown(&rows, sides))?;
+    std::fs::write(
+        out.join("compare.md"),
+        markdown(&rows, sides, speed_over_secs, matching),
+    )?;
     let series: Vec<(String, Series)> =
         runs.iter().map(|(l, tr)| (l.clone(), series(tr))).collect();
-    let title = format!("{} vs {}", sides[0].law, sides[sides.len() - 1].law);
+    let title = sides
+        .iter()
+        .map(|s| s.label.as_str())
+        .collect::<Vec<_>>()
+        .join(" vs ");
     if let Err(e) = enclose_monitor::plots::draw_compare(&series, &title, &out.join("compare.png"))
     {
         tracing::warn!("compare.png not drawn: {e}");
@@ -213,17 +157,23 @@ pub fn write(sides: &[Side], out: &Path) -> Result<Vec<Row>> {
     Ok(rows)
 }
 
+/// The plotted series of a run, its speeds from its steps (the last tick repeats the last
+/// step's).
 fn series(tr: &Trajectory) -> Series {
     let n = tr.agents[0].len();
     let mut s = Series::new(tr.t.len() as u64, n);
-    let zero = vec![[0.0, 0.0]; n];
+    let velocities: Vec<Vec<[f64; 2]>> = tr
+        .velocities()
+        .iter()
+        .map(|v| v.iter().map(|u| [u.x, u.y]).collect())
+        .collect();
     for (i, t) in tr.t.iter().enumerate() {
         s.push(Sample {
             tick: i as u64,
             t: *t,
             agents: &tr.agents[i],
             target: tr.target[i],
-            velocities: &zero,
+            velocities: &velocities[i.min(velocities.len() - 1)],
             gamma: tr.gamma[i],
             gamma_minus: tr.gamma_minus[i],
             alpha_o: f64::NAN,
@@ -236,33 +186,57 @@ fn series(tr: &Trajectory) -> Series {
     s
 }
 
+/// Per tick: each run's gamma and gamma_minus, then each run's mean agent speed and the
+/// target's speed over the step out of the tick (empty on the last tick).
 fn csv(runs: &[(String, Trajectory)]) -> String {
     let mut out = String::from("t");
     for (law, _) in runs {
         let _ = write!(out, ",{law}_gamma,{law}_gamma_minus");
     }
-    out.push('\n');
-    for i in 0..runs[0].1.t.len() {
-        let _ = write!(out, "{}", runs[0].1.t[i]);
+    for (law, _) in runs {
+        let _ = write!(out, ",{law}_speed");
+    }
+    out.push_str(",target_speed\n");
+    let speeds: Vec<Vec<f64>> = runs.iter().map(|(_, tr)| tr.mean_speeds()).collect();
+    let tr0 = &runs[0].1;
+    let dt = tr0.dt();
+    let target: Vec<f64> = tr0
+        .target
+        .windows(2)
+        .map(|w| (w[1] - w[0]).norm() / dt)
+        .collect();
+    let cell = |v: Option<&f64>| v.map_or(String::new(), |x| x.to_string());
+    for i in 0..tr0.t.len() {
+        let _ = write!(out, "{}", tr0.t[i]);
         for (_, tr) in runs {
             let _ = write!(out, ",{},{}", tr.gamma[i], tr.gamma_minus[i]);
         }
-        out.push('\n');
+        for s in &speeds {
+            let _ = write!(out, ",{}", cell(s.get(i)));
+        }
+        let _ = writeln!(out, ",{}", cell(target.get(i)));
     }
     out
 }
 
-fn markdown(rows: &[Row], sides: &[Side]) -> String {
+fn markdown(
+    rows: &[Row],
+    sides: &[Side],
+    speed_over_secs: f64,
+    matching: Option<Matching<'_>>,
+) -> String {
     let mut md = String::from("# Comparison\n\n");
-    let _ = writeln!(md, "The same initial positions, target motion, sensing and clock for every run (checked from their trajectories); gamma (eq. 14) and gamma_minus (eq. 15) measured against the same pattern for every law. Runs: {}.\n", sides.iter().map(|s| format!("`{}` ({}/)", s.law, s.law)).collect::<Vec<_>>().join(", "));
-    md.push_str("| law | verdict | gamma_minus < 1 % of start at (s) | gamma start -> end | gamma_minus start -> end | final radius | final angular speed (rad/s) | closest agents | closest agent-target | effort sum(u^2) dt | messages per tick (world-agents / agent-agent) |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+    let _ = writeln!(md, "The same initial positions, target motion, sensing and clock for every run (checked from their trajectories); gamma (eq. 14) and gamma_minus (eq. 15) measured against the same pattern for every law; speeds from each run's steps. Runs: {}.\n", sides.iter().map(|s| format!("`{}` ({}/)", s.label, s.dir.file_name().map_or(String::new(), |d| d.to_string_lossy().into_owned()))).collect::<Vec<_>>().join(", "));
+    let _ = writeln!(md, "| law | gains | verdict | gamma_minus < 1 % of start at (s) | mean agent speed over the first {speed_over_secs} s | gamma start -> end | gamma_minus start -> end | final radius | final angular speed (rad/s) | closest agents | closest agent-target | effort sum(u^2) dt | messages per tick (world-agents / agent-agent) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in rows {
         let _ = writeln!(
             md,
-            "| `{}` | {} | {} | {:.3e} -> {:.3e} | {:.3e} -> {:.3e} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {} / 0 |",
+            "| `{}` | {} | {} | {} | {:.4} | {:.3e} -> {:.3e} | {:.3e} -> {:.3e} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {} / 0 |",
             r.law,
+            r.gains,
             r.verdict,
             r.t_enclosed.map_or("never".into(), |t| format!("{t:.2}")),
+            r.initial_speed,
             r.gamma.0,
             r.gamma.1,
             r.gamma_minus.0,
@@ -275,30 +249,94 @@ fn markdown(rows: &[Row], sides: &[Side]) -> String {
             r.messages_per_tick
         );
     }
-    let _ = writeln!(md, "\n{}", verdict_on_claim(rows));
-    md.push_str("\ncompare.png: gamma and gamma_minus over time (log scale, as Fig. 3), the paths below (left to right in the order of the table); compare.csv: both series per tick.\n");
+    if let Some(m) = matching {
+        md.push('\n');
+        md.push_str(&matching_section(m));
+    }
+    md.push('\n');
+    for baseline in &rows[1..] {
+        let _ = writeln!(md, "{}\n", on_claim(&rows[0], baseline));
+    }
+    md.push_str("compare.png: gamma and gamma_minus over time (log scale) and each run's mean agent speed with the target's (dashed), as Fig. 3; the paths below, left to right in the order of the table. compare.csv: the same per tick.\n");
     md
 }
 
-/// What the numbers say about the paper's claim that its method reaches the enclosing
-/// configuration more quickly, plainly.
-fn verdict_on_claim(rows: &[Row]) -> String {
-    let mut timed: Vec<&Row> = rows.iter().collect();
-    timed.sort_by(|a, b| {
-        a.t_enclosed
-            .unwrap_or(f64::INFINITY)
-            .total_cmp(&b.t_enclosed.unwrap_or(f64::INFINITY))
-    });
-    match (timed[0].t_enclosed, timed.get(1).and_then(|r| r.t_enclosed)) {
+/// How the baseline was matched, and every run the search took.
+fn matching_section(m: Matching<'_>) -> String {
+    let s = m.settings;
+    let mut md = format!(
+        "Matched as the paper's section 7 describes: the baseline's radius and omega are the paper law's ring and turn, and its free gains k_radius and k_phase, scaled together from the derived ones, were searched over real runs until its mean agent speed over the first {} s was within {:.0} % of the paper law's ({:.4}) and its final radius ({:.4}) and angular speed ({:.4} rad/s) within {:.0} %. ",
+        s.speed_over_secs,
+        100.0 * s.speed_within,
+        m.paper.initial_speed,
+        m.paper.radius,
+        m.paper.angular_speed,
+        100.0 * s.ring_within,
+    );
+    let _ = match m.search.matched {
+        Some(i) => write!(
+            md,
+            "It took {} baseline runs ({:.1} s), besides the paper law's one: matched with k_radius = {:.4}, k_phase = {:.4} 1/s (the derived ones times {:.4}).\n\n",
+            m.search.tried.len(),
+            m.search.secs,
+            m.search.tried[i].k_radius,
+            m.search.tried[i].k_phase,
+            m.search.tried[i].lambda
+        ),
+        None => write!(
+            md,
+            "No gains of the family matched within {} baseline runs ({:.1} s): the table shows the derived gains and the closest tried.\n\n",
+            m.search.tried.len(),
+            m.search.secs
+        ),
+    };
+    md.push_str("| run | k_radius | k_phase | mean initial speed | off the paper law's | final radius off | final angular speed off | matched |\n|---|---|---|---|---|---|---|---|\n");
+    for (i, t) in m.search.tried.iter().enumerate() {
+        let _ = writeln!(
+            md,
+            "| {} | {:.4} | {:.4} | {:.4} | {:.2} % | {:.2} % | {:.2} % | {} |",
+            i + 1,
+            t.k_radius,
+            t.k_phase,
+            t.measured.initial_speed,
+            100.0 * t.off.0,
+            100.0 * t.off.1,
+            100.0 * t.off.2,
+            if t.matched { "yes" } else { "no" }
+        );
+    }
+    md
+}
+
+/// What the numbers say about the paper's claim that its method "achieves the desired
+/// enclosing configuration of the system more quickly", plainly, for the paper law's run
+/// against one baseline.
+fn on_claim(paper: &Row, baseline: &Row) -> String {
+    let claim = "the paper's claim that its method reaches the enclosing configuration (gamma_minus below 1 % of its start) more quickly";
+    match (paper.t_enclosed, baseline.t_enclosed) {
         (Some(a), Some(b)) if a < b => format!(
-            "`{}` reached the enclosing configuration (gamma_minus below 1 % of its start) first: {a:.2} s against {b:.2} s for `{}`.",
-            timed[0].law, timed[1].law
+            "Against `{}` ({}): {claim} is reproduced, {a:.2} s for `{}` against {b:.2} s.",
+            baseline.law, baseline.gains, paper.law
         ),
-        (Some(a), Some(_)) => format!("Both reached the enclosing configuration at {a:.2} s."),
+        (Some(a), Some(b)) if a > b => format!(
+            "Against `{}` ({}): {claim} is not reproduced, {a:.2} s for `{}` against {b:.2} s.",
+            baseline.law, baseline.gains, paper.law
+        ),
+        (Some(a), Some(_)) => format!(
+            "Against `{}` ({}): both reached the enclosing configuration at {a:.2} s.",
+            baseline.law, baseline.gains
+        ),
         (Some(a), None) => format!(
-            "Only `{}` reached the enclosing configuration (at {a:.2} s); `{}` never got gamma_minus below 1 % of its start.",
-            timed[0].law, timed[timed.len() - 1].law
+            "Against `{}` ({}): only `{}` reached the enclosing configuration (at {a:.2} s).",
+            baseline.law, baseline.gains, paper.law
         ),
-        (None, _) => "Neither run got gamma_minus below 1 % of its start.".into(),
+        (None, Some(b)) => format!(
+            "Against `{}` ({}): only `{}` reached the enclosing configuration (at {b:.2} s); {claim} is not reproduced.",
+            baseline.law, baseline.gains, baseline.law
+        ),
+        (None, None) => format!(
+            "Against `{}` ({}): neither run got gamma_minus below 1 % of its start.",
+            baseline.law, baseline.gains
+        ),
     }
 }

@@ -68,7 +68,11 @@ pub fn draw(series: &Series, titles: &Titles, path: &Path) -> Result<(), PlotErr
         .titled(&titles.main, ("sans-serif", 26))
         .map_err(draw_err)?;
     let panels = root.split_evenly((2, 3));
-    paths(series, &panels[0])?;
+    paths(
+        series,
+        &panels[0],
+        "paths: agents (circles), target (square, dashed)",
+    )?;
     if series.headings.is_empty() {
         speeds(series, &panels[1])?;
     } else {

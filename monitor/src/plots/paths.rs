@@ -9,7 +9,8 @@ use crate::series::Series;
 /// Agents named in a paths panel's legend (colour to id); the rest are said to be left out.
 const LEGEND_AGENTS: usize = 12;
 
-pub(super) fn paths(s: &Series, area: &Area) -> Result<(), PlotError> {
+/// The paths panel, under `caption`.
+pub(super) fn paths(s: &Series, area: &Area, caption: &str) -> Result<(), PlotError> {
     let n = s.agents[0].len();
     let xs = s
         .agents
@@ -28,10 +29,7 @@ pub(super) fn paths(s: &Series, area: &Area) -> Result<(), PlotError> {
     let span = (xr.end - xr.start).max(yr.end - yr.start);
     let (cx, cy) = ((xr.start + xr.end) / 2.0, (yr.start + yr.end) / 2.0);
     let mut chart = ChartBuilder::on(area)
-        .caption(
-            "paths: agents (circles), target (square, dashed)",
-            ("sans-serif", 18),
-        )
+        .caption(caption, ("sans-serif", 18))
         .margin(10)
         .x_label_area_size(35)
         .y_label_area_size(50)
