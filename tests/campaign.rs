@@ -324,3 +324,65 @@ fn a_flood_that_leaves_no_drain_in_an_unchanged_scenario_is_warned_about() {
         }
     }
 }
+
+/// The campaign knows `[law]`: a law with parameters of its own (`encircle`) runs with the
+/// campaign's `[law.encircle]` and a scenario's keys over it, without the base's
+/// `swarm.gain`; the paper's law keeps the gain and gets no `[law]`. Every run passes.
+#[test]
+fn a_campaign_runs_encircle_with_its_law_table() {
+    let dir = tempfile::tempdir().unwrap();
+    write_config(dir.path(), "base.toml", BASE);
+    let campaign = write_config(
+        dir.path(),
+        "c.toml",
+        "name = \"laws\"\nbase = \"base.toml\"\nlaws = [\"fixed\", \"encircle\"]\nseeds = [1]\n\
+         [law.encircle]\nradius = 1.5\nomega = 0.3\nk_radius = 1.0\nk_phase = 1.0\n\
+         [[scenario]]\nname = \"none\"\n\
+         [[scenario]]\nname = \"slow-phase\"\nlaw.encircle = { k_phase = 0.5 }\n",
+    );
+    let out = dir.path().join("out");
+    let mut cmd = enclose();
+    cmd.arg("campaign").arg(&campaign).arg("--out").arg(&out);
+    let o = run_with_timeout(cmd, Duration::from_secs(600));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let config = |cell: &str| -> toml::Table {
+        toml::from_str(&std::fs::read_to_string(out.join(cell).join("run.toml")).unwrap()).unwrap()
+    };
+    // Cells in order: none/fixed, none/encircle, slow-phase/fixed, slow-phase/encircle.
+    for (cell, k_phase) in [("002", 1.0), ("004", 0.5)] {
+        let c = config(cell);
+        assert_eq!(c["swarm"]["law"].as_str(), Some("encircle"));
+        assert!(c["swarm"].get("gain").is_none() && c["swarm"].get("dalpha").is_none());
+        assert_eq!(c["law"]["k_phase"].as_float(), Some(k_phase), "{cell}");
+        assert_eq!(c["law"]["radius"].as_float(), Some(1.5));
+        assert_eq!(report(&out.join(cell))["verdict"], "pass", "{cell}");
+    }
+    for cell in ["001", "003"] {
+        let c = config(cell);
+        assert_eq!(c["swarm"]["law"].as_str(), Some("fixed"));
+        assert_eq!(c["swarm"]["gain"].as_float(), Some(1.0));
+        assert!(c.get("law").is_none(), "{cell}: {c}");
+    }
+    // Without the table, `enclose check` names what the encircle runs lack.
+    let bare = write_config(
+        dir.path(),
+        "bare.toml",
+        "name = \"bare\"\nbase = \"base.toml\"\nlaws = [\"fixed\", \"encircle\"]\nseeds = [1]\n\
+         [[scenario]]\nname = \"none\"\n",
+    );
+    let mut cmd = enclose();
+    cmd.arg("check").arg(&bare);
+    let o = run_with_timeout(cmd, Duration::from_secs(60));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("law encircle") && err.contains("swarm.gain"),
+        "{err}"
+    );
+}

@@ -23,12 +23,32 @@
 //! faults = [{ kind = "garbage", start = 1.0, end = 39.0, count = 60000, varieties = ["mutated"] }]
 //! ```
 //!
+//! A law that takes a `[law]` table of its own (`encircle`) gets it per law, from the
+//! campaign and, over it, from a scenario; such a law's runs have no `swarm.gain` or
+//! `swarm.dalpha` (the campaign's `dalpha` is for the paper's rotating laws):
+//!
+//! ```toml
+//! laws = ["rotating-sampled", "encircle"]
+//! [law.encircle]                        # [law] of every encircle run
+//! radius = 1.8
+//! omega = 0.68
+//! k_radius = 1.0
+//! k_phase = 1.0
+//!
+//! [[scenario]]
+//! name = "slow-ring"
+//! law.encircle = { k_phase = 0.5 }      # over the campaign's, in this scenario
+//! ```
+//!
+//! A base config's own `[law]` is kept for the runs of its own law.
+//!
 //! A scenario with `unchanged = true` runs each cell twice, without its faults (the twin,
 //! in `NNN/twin/`) and with them, and fails the cell unless the trajectory is the twin's
 //! byte for byte, no command was missed and every injected message was counted as
 //! rejected by its receiver ([`unchanged`]).
 
 mod files;
+mod laws;
 mod table;
 mod unchanged;
 
@@ -80,6 +100,9 @@ struct CampaignFile {
     steps: Option<u64>,
     #[serde(default)]
     clock: toml::Table,
+    /// `[law.<name>]`: the `[law]` table of the runs of law `<name>`.
+    #[serde(default)]
+    law: toml::Table,
     scenario: Vec<Scenario>,
 }
 
@@ -101,6 +124,10 @@ struct Scenario {
     /// With `unchanged`: the injector must send at least this many messages.
     #[serde(default)]
     min_injected: u64,
+    /// `law.<name>`: `[law]` keys of this scenario's runs of law `<name>`, over the
+    /// campaign's.
+    #[serde(default)]
+    law: toml::Table,
 }
 
 /// One run of the matrix and what came of it.
@@ -167,11 +194,10 @@ fn cell_config(
         }
     };
     let mut swarm = table(&mut t, "swarm")?;
-    swarm.insert("law".into(), toml::Value::String(law.into()));
-    if law != "fixed" {
-        if let Some(d) = c.dalpha {
-            swarm.insert("dalpha".into(), toml::Value::Float(d));
-        }
+    let base_params = table(&mut t, "law")?;
+    let given = laws::given(&c.law, &s.law, &c.laws, law)?;
+    if let Some(params) = laws::apply(&mut swarm, base_params, given, law, c.dalpha) {
+        t.insert("law".into(), toml::Value::Table(params));
     }
     t.insert("swarm".into(), toml::Value::Table(swarm));
     let mut sensing = table(&mut t, "sensing")?;
@@ -399,7 +425,8 @@ fn cell(
     seed: u64,
     first: bool,
 ) -> Result<Cell> {
-    let config = cell_config(base, c, s, law, seed)?;
+    let config =
+        cell_config(base, c, s, law, seed).with_context(|| format!("scenario `{}`", s.name))?;
     let parsed = Config::from_toml_str(&config)
         .with_context(|| format!("scenario `{}` with law {law}, seed {seed}", s.name))?;
     if s.unchanged && first {
@@ -413,6 +440,7 @@ fn cell(
             steps: s.steps,
             unchanged: false,
             min_injected: 0,
+            law: s.law.clone(),
         };
         Some(cell_config(base, c, &clean, law, seed)?)
     } else {
