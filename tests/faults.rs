@@ -325,6 +325,64 @@ fn a_crashed_agent_is_restarted_and_rejoins() {
     );
 }
 
+/// A crash without restart: the checks it suspends are `unknown` to the end, not failed.
+/// The pass says which were not checked, from when and why, in report.md's first line and in
+/// the monitor's verdict line, which lists nothing as failed; each such check says up to which
+/// tick it held.
+#[test]
+fn a_permanent_crash_passes_saying_what_was_not_checked_after_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = square(
+        "deadagent",
+        400,
+        "command_timeout_ms = 300",
+        "[[faults]]\nkind = \"crash\"\nstart = 2.0\nagents = [2]\n",
+    );
+    let config = write_config(dir.path(), "dead.toml", &text);
+    let out = dir.path().join("run");
+    let o = run_config(&config, &out, "deadagent");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{stdout}");
+    let r = report(&out);
+    let unknown: Vec<&str> = r["invariants"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|i| i["status"] == "unknown")
+        .map(|i| i["name"].as_str().unwrap())
+        .collect();
+    assert!(
+        unknown.contains(&"scale") && unknown.contains(&"formation"),
+        "{unknown:?}"
+    );
+    let nc = &r["not_checked"];
+    assert_eq!(nc["because"], "crash of agent 2", "{nc}");
+    assert_eq!(nc["after_tick"], 200, "{nc}");
+    let headline = format!(
+        "PASS, with {} not checked after 2.00 s: crash of agent 2",
+        unknown.join(", ")
+    );
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        md.starts_with(&format!("# Run `deadagent`: {headline}\n")),
+        "{md}"
+    );
+    let verdict = stdout
+        .lines()
+        .find(|l| l.contains("verdict: PASS"))
+        .unwrap_or_else(|| panic!("{stdout}"));
+    assert!(
+        verdict.contains(&headline) && !verdict.contains("failed:"),
+        "{verdict}"
+    );
+    let scale = invariant(&r, "scale");
+    assert_eq!(scale["unchecked_from_tick"], 201, "{scale}");
+    assert!(
+        md.contains("- `scale` held up to tick 200 (2.00 s) and was not checked after it"),
+        "{md}"
+    );
+}
+
 #[test]
 fn a_paused_agent_stalls_then_catches_up() {
     paused_agent("pause", "");
