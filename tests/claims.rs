@@ -158,6 +158,11 @@ fn no_report_of_a_paper_law_calls_constant_what_moved() {
             constant += check_constant_claims(&label, &out, &r);
             let inside = r["law_preconditions"][0]["holds"] == true;
             assert_eq!(inside, case.name != "unequal", "{label}");
+            let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+            let head = format!(
+                "# Run `{label}`: PASS, outside the theory of law `{law}` (equal-gains fails)\n"
+            );
+            assert_eq!(md.starts_with(&head), !inside, "{label}: {md}");
             // Outside the theory the checks say they are of one step with each agent's
             // own gain, and Lemma 5.1 is a measurement that does not apply.
             let n = names(&r);

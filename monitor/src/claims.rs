@@ -21,7 +21,7 @@ use enclose_core::law::Promise;
 use enclose_core::ring::Ring;
 use enclose_core::wrap_angle;
 
-use crate::invariant::encircle::{angular_speed_tolerance, radius_error};
+use crate::invariant::encircle::radius_error;
 use crate::invariant::{inside_theory, RunView, Step, TickView};
 use crate::words::{num, percent};
 
@@ -92,7 +92,7 @@ struct RingClaims {
     radius: Claim,
     gaps: Claim,
     angular_speed: Claim,
-    /// The angular speed's bound, rad/s, for its relative error.
+    /// What the angular speed's error is relative to, rad/s: `max(|omega|, 0.1)`.
     omega_scale: f64,
 }
 
@@ -337,7 +337,7 @@ impl RingClaims {
                 why_not,
                 tolerance: tol.angular_speed_rel,
             },
-            omega_scale: angular_speed_tolerance(&law, tol) / tol.angular_speed_rel,
+            omega_scale: law.omega.abs().max(0.1),
         }
     }
 

@@ -8,8 +8,11 @@
 //! Fields that are `Option` are `null` when there is nothing to say (no tick seen yet).
 //! Readers ignore keys they do not know.
 
-use serde::{Deserialize, Deserializer, Serialize};
+use serde::{Deserialize, Serialize};
 
+pub use super::claims::{ClaimReport, NotChecked};
+pub use super::json::nan_if_null;
+use super::json::{nan, pairs_nan_if_null, triples_nan_if_null};
 use crate::config::ClockMode;
 
 /// `report.json`.
@@ -70,76 +73,31 @@ pub struct Report {
     pub saturation: Option<SaturationReport>,
 }
 
-/// A claim of the law's theory, measured over the run: how far the truth departed from
-/// what the theory says (the verdict does not depend on it).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
-pub struct ClaimReport {
-    /// Short name: `lemma-5.1`, `lemma-5.2`; for `encircle`, `radius`, `gaps`,
-    /// `angular-speed`.
-    pub name: String,
-    /// What the theory claims, in words: `s_o constant (Lemma 5.1)`.
-    pub claim: String,
-    /// Whether the theory applies to this run (its preconditions hold, and the law as
-    /// sampled is the one the theory is about).
-    pub applies: bool,
-    /// Why it does not apply, when it does not: `unequal effective gains`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub why_not: Option<String>,
-    /// The largest departure from the claim measured: relative for `s_o` and the radius, of
-    /// `max(|omega|, 0.1 rad/s)` for the angular speed, rad for angles; NaN before anything
-    /// was measured.
-    #[serde(deserialize_with = "nan_if_null")]
-    #[cfg_attr(feature = "schema", schemars(with = "Option<f64>"))]
-    pub measured: f64,
-    /// The departure within which the claim counts as borne out: the tolerance of the
-    /// check of the same quantity.
-    #[serde(deserialize_with = "nan_if_null")]
-    #[cfg_attr(feature = "schema", schemars(with = "Option<f64>"))]
-    pub tolerance: f64,
-    /// `measured <= tolerance`.
-    pub borne_out: bool,
-    /// Ticks it was measured over.
-    pub ticks: u64,
-    /// The measurement in one sentence: `s_o moved 7.7 % over the run (Lemma 5.1 does not
-    /// apply: unequal effective gains)`.
-    pub sentence: String,
-}
-
-/// The invariants of a passing run that were not checked to the end.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct NotChecked {
-    /// Their names, in report order.
-    pub invariants: Vec<String>,
-    /// The tick the earliest fault that never recovered began at.
-    pub after_tick: u64,
-    /// The same in run time, s.
-    #[serde(deserialize_with = "nan_if_null")]
-    pub after_secs: f64,
-    /// The faults that never recovered: `crash of agent 2`.
-    pub because: String,
-}
-
-impl NotChecked {
-    /// `with scale, angle not checked after 3.00 s: crash of agent 2`.
-    pub fn phrase(&self) -> String {
-        format!(
-            "with {} not checked after {:.2} s: {}",
-            self.invariants.join(", "),
-            self.after_secs,
-            self.because
-        )
-    }
-}
-
 impl Report {
-    /// The verdict as the report's first line says it: `PASS`, `FAIL`, or `PASS, with
-    /// scale, angle not checked after 3.00 s: crash of agent 2`.
+    /// The verdict as the report's first line says it: `PASS`, `FAIL`; a run outside its
+    /// law's theory says so (`PASS, outside the theory of law `fixed` (equal-gains fails)`),
+    /// and a pass whose checks a fault left unchecked says which (`PASS, with scale, angle
+    /// not checked after 3.00 s: crash of agent 2`).
     pub fn headline(&self) -> String {
-        match (&self.verdict, &self.not_checked) {
-            (Verdict::Pass, Some(n)) => format!("PASS, {}", n.phrase()),
-            (v, _) => v.shout().to_string(),
+        let mut line = self.verdict.shout().to_string();
+        let failing: Vec<&str> = self
+            .law_preconditions
+            .iter()
+            .filter(|p| !p.holds)
+            .map(|p| p.name.as_str())
+            .collect();
+        if !failing.is_empty() {
+            line += &format!(
+                ", outside the theory of law `{}` ({} {})",
+                self.law,
+                failing.join(", "),
+                if failing.len() == 1 { "fails" } else { "fail" }
+            );
         }
+        if let (Verdict::Pass, Some(n)) = (self.verdict, &self.not_checked) {
+            line += &format!(", {}", n.phrase());
+        }
+        line
     }
 }
 
@@ -473,10 +431,6 @@ pub struct Tolerances {
     pub angular_speed_rel: f64,
 }
 
-fn nan() -> f64 {
-    f64::NAN
-}
-
 /// A declared fault as the monitor followed it: when the motion was back inside the theory
 /// and when the formation (or, after a target jump, the tracking) had re-converged.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -626,116 +580,6 @@ pub struct MonitorCost {
     pub wall_secs: f64,
 }
 
-/// Read an `f64` that serde_json wrote as `null` (it was NaN or infinite) as NaN.
-pub fn nan_if_null<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
-    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
-}
-
-fn pairs_nan_if_null<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<(u64, f64)>, D::Error> {
-    let v = Vec::<(u64, Option<f64>)>::deserialize(d)?;
-    Ok(v.into_iter()
-        .map(|(k, x)| (k, x.unwrap_or(f64::NAN)))
-        .collect())
-}
-
-fn triples_nan_if_null<'de, D: Deserializer<'de>>(
-    d: D,
-) -> Result<Vec<(usize, usize, f64)>, D::Error> {
-    let v = Vec::<(usize, usize, Option<f64>)>::deserialize(d)?;
-    Ok(v.into_iter()
-        .map(|(i, j, x)| (i, j, x.unwrap_or(f64::NAN)))
-        .collect())
-}
-
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use serde_json::Value;
-
-    /// `report.json` of a 30-tick run with a declared freeze, as the monitor writes it.
-    const WRITTEN: &str = include_str!("testdata/report.json");
-
-    /// The same run's `report.json` as the monitor wrote it on 2026-12-20, before the claims,
-    /// the readings and the encircle tolerances were recorded.
-    const WRITTEN_2026_12_20: &str = include_str!("testdata/report-2026-12-20.json");
-
-    /// An older report reads: what it did not record is empty, none, or NaN.
-    #[test]
-    fn an_older_report_reads_with_defaults() {
-        let old: Report = serde_json::from_str(WRITTEN_2026_12_20).unwrap();
-        let new: Report = serde_json::from_str(WRITTEN).unwrap();
-        assert!(old.claims.is_empty() && old.not_checked.is_none());
-        assert!(old.invariants.iter().all(|i| i.reading.is_none()));
-        let t = old.summary.tolerances.unwrap();
-        assert!(t.radius_rel.is_nan() && t.gap_rad.is_nan() && t.angular_speed_rel.is_nan());
-        // The run is the same: the same invariants and numbers.
-        let names = |r: &Report| {
-            r.invariants
-                .iter()
-                .map(|i| i.name.clone())
-                .collect::<Vec<_>>()
-        };
-        assert_eq!(names(&old), names(&new));
-        assert_eq!(old.summary.s_o_final, new.summary.s_o_final);
-        assert_eq!(new.headline(), "PASS");
-        assert!(new
-            .claims
-            .iter()
-            .any(|c| c.name == "lemma-5.1" && c.applies));
-        let scale = new.invariants.iter().find(|i| i.name == "scale").unwrap();
-        assert_eq!(scale.reading, Some(Reading::Error));
-    }
-
-    /// Every key the monitor writes is read, and written back with its value.
-    #[test]
-    fn a_written_report_reads_back_and_writes_the_same_json() {
-        let before: Value = serde_json::from_str(WRITTEN).unwrap();
-        let report: Report = serde_json::from_str(WRITTEN).unwrap();
-        assert_eq!(serde_json::to_value(&report).unwrap(), before);
-        assert_eq!(report.verdict, Verdict::Pass);
-        assert_eq!(
-            (report.law.as_str(), report.mode),
-            ("fixed", ClockMode::Lockstep)
-        );
-        assert_eq!(report.faults[0].kind, "freeze");
-        assert!(report.invariants.iter().all(|i| i.margin_series.is_some()
-            || ["formation", "commands", "ticks"].contains(&i.name.as_str())));
-    }
-
-    /// JSON has no NaN or infinity: they are written as `null` and read back as NaN, and
-    /// what is read writes the same JSON again.
-    #[test]
-    fn non_finite_numbers_round_trip_as_null() {
-        let mut report: Report = serde_json::from_str(WRITTEN).unwrap();
-        report.invariants[0].measured = f64::NAN;
-        report.invariants[0].min_margin = f64::INFINITY;
-        report.summary.s_o_initial = Some(f64::NAN);
-        if let Some(s) = report.invariants[0].margin_series.as_mut() {
-            s.points[0].1 = f64::NEG_INFINITY;
-        }
-        let written = serde_json::to_value(&report).unwrap();
-        assert_eq!(written["invariants"][0]["measured"], Value::Null);
-        assert_eq!(
-            written["invariants"][0]["margin_series"]["points"][0][1],
-            Value::Null
-        );
-        let back: Report = serde_json::from_value(written.clone()).unwrap();
-        assert!(back.invariants[0].measured.is_nan() && back.invariants[0].min_margin.is_nan());
-        assert_eq!(back.summary.s_o_initial, None);
-        assert_eq!(serde_json::to_value(&back).unwrap(), written);
-    }
-
-    /// A replay's report has no `monitor`; readers ignore keys they do not know.
-    #[test]
-    fn optional_and_unknown_keys() {
-        let mut v: Value = serde_json::from_str(WRITTEN).unwrap();
-        v.as_object_mut().unwrap().remove("monitor");
-        v["from_a_newer_monitor"] = Value::Bool(true);
-        let report: Report = serde_json::from_value(v).unwrap();
-        assert!(report.monitor.is_none());
-        assert!(serde_json::to_value(&report)
-            .unwrap()
-            .get("monitor")
-            .is_none());
-    }
-}
+#[path = "report_tests.rs"]
+mod tests;
