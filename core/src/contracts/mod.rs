@@ -9,7 +9,8 @@
 //!   client).
 //! - [`report`]: `report.json` (written by `enclose-monitor` and `enclose replay`, read by
 //!   the campaign and the benchmark).
-//! - [`claims`]: `report.json`'s and the status's `claims` and `not_checked`.
+//! - [`claims`]: `report.json`'s and the status's `claims` and `not_checked`; [`transport`]:
+//!   its `transport`.
 //! - [`faults`]: `faults.json`, what the launcher did to the processes of a run (written by
 //!   `enclose run`, read by the campaign).
 //! - [`inject`]: `inject.json`, what the wire-level injector sent (written by `enclose
@@ -21,4 +22,5 @@ pub mod inject;
 mod json;
 pub mod report;
 pub mod status;
+pub mod transport;
 pub mod world;
