@@ -85,13 +85,14 @@ fn heading(md: &mut String, report: &Report, cfg: &Config) {
 }
 
 /// Whether the team is meant to be a ring around the target: the `encircle` law, or a
-/// pattern whose points are evenly spaced on a circle around its centroid.
+/// pattern whose points are evenly spaced on a circle around its centroid (to a thousandth,
+/// so that a circle written with three decimals is one).
 fn ring_shaped(cfg: &Config) -> bool {
     if matches!(cfg.law.promise(), enclose_core::law::Promise::Encircle(_)) {
         return true;
     }
     let ring = enclose_core::ring::measure(cfg.pattern.offsets(), Vec2::zeros(), None, 1.0);
-    ring.radius_max - ring.radius_min <= 1e-9 * ring.radius_max && ring.gap_error_max <= 1e-9
+    ring.radius_max - ring.radius_min <= 1e-3 * ring.radius_max && ring.gap_error_max <= 1e-3
 }
 
 /// The measured value and the bound, as the reading says: `max 1.01e-15`, `<= 1.00e-9`;
@@ -396,6 +397,39 @@ mod tests {
             "{md}"
         );
         assert!(!md.contains("over 0 ticks"), "{md}");
+    }
+
+    /// The ring summary is for a team meant to be a ring: points evenly on a circle (written
+    /// with three decimals, too), not a triangle or a square of eight.
+    #[test]
+    fn the_ring_summary_is_for_rings_only() {
+        let report: Report = serde_json::from_str(WRITTEN).unwrap();
+        let with = |pattern: &str, initial: &str| {
+            let text = report
+                .config
+                .replace("pattern = [[0.0, 0.0], [1.0, 0.0], [0.5, 1.0]]", pattern)
+                .replace("initial = [[0.1, 0.2], [1.3, -0.1], [0.4, 1.5]]", initial);
+            let config = Config::from_toml_str(&text).unwrap();
+            markdown(&report, &config).contains("As a ring around the target")
+        };
+        let triangle_start = "initial = [[0.1, 0.2], [1.3, -0.1], [0.4, 1.5]]";
+        assert!(!with(
+            "pattern = [[0.0, 0.0], [1.0, 0.0], [0.5, 1.0]]",
+            triangle_start
+        ));
+        assert!(with(
+            "pattern = [[1.0, 0.0], [-0.5, 0.866], [-0.5, -0.866]]",
+            triangle_start
+        ));
+        // Fig. 2, example 1's square of eight (four on a circle are a ring, and say so).
+        assert!(!with(
+            "pattern = [[-1.0, -1.0], [0.0, -1.0], [1.0, -1.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [-1.0, 1.0], [-1.0, 0.0]]",
+            "initial = [[-0.7, -2.0], [0.0, -1.1], [1.1, -0.5], [-0.3, 0.3], [-0.6, 0.8], [-1.1, 0.5], [-1.9, -0.3], [-1.0, -1.2]]"
+        ));
+        assert!(with(
+            "pattern = [[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]]",
+            "initial = [[-1.3, -0.6], [0.9, -1.4], [1.6, 0.9], [-0.7, 1.2]]"
+        ));
     }
 
     /// Every symbol of the formulas is said: r in `K_c dt r` is the gain ratio, not the
