@@ -386,7 +386,7 @@ fn a_host_process_runs_several_agents_and_changes_nothing() {
         assert_eq!(batch.wait(Duration::from_secs(60)).code(), Some(0));
         let world: serde_json::Value =
             serde_json::from_slice(&std::fs::read(out.join("world.json")).unwrap()).unwrap();
-        assert_eq!(world["missed"], serde_json::json!([0, 0, 0]), "{world}");
+        assert_eq!(world_summary(&out).missed, [0, 0, 0], "{world}");
         let logs: Vec<_> = std::fs::read_dir(&logs).unwrap().flatten().collect();
         if per_process == "3" {
             assert_eq!(logs.len(), 1, "one process, one log");

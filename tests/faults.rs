@@ -92,7 +92,7 @@ fn dropped_messages_suspend_the_checks_and_are_counted() {
         "{obs} {cmd}"
     );
     // Lost on purpose, not missed: the world did not wait for them.
-    assert_eq!(world["missed"], serde_json::json!([0, 0, 0, 0]), "{world}");
+    assert_eq!(world_summary(&out).missed, [0, 0, 0, 0], "{world}");
     let f = fault(&r, 0);
     assert_eq!(f["commands_lost"].as_u64().unwrap(), obs + cmd, "{f}");
     assert_eq!(f["recovered_tick"], 200, "{f}");
@@ -411,9 +411,9 @@ fn paused_agent(name: &str, extra: &str) {
     let world = json(&out.join("world.json"));
     // The world timed out on agent 3 (alive, but stopped) while it was paused: the launcher
     // stops it a few ticks after tick 100 and continues it once it sees tick 106.
-    let missed = world["missed"][3].as_u64().unwrap();
-    assert!((1..=12).contains(&missed), "{world}");
-    assert_eq!(world["missed"][0], 0);
+    let missed = world_summary(&out).missed;
+    assert!((1..=12).contains(&missed[3]), "{world}");
+    assert_eq!(missed[0], 0);
     // The same process went on: no liveliness change, no restart.
     assert!(
         world["liveliness"].as_array().unwrap().is_empty(),
@@ -504,7 +504,7 @@ fn realtime_faults_stop_a_silent_agent_and_delay_commands() {
     let r = run_passing(&config, &out, "rt");
     let world = json(&out.join("world.json"));
     // Stopped from 20 ticks into the pause until it answers again: about 60 ticks.
-    assert!(world["missed"][0].as_u64().unwrap() >= 30, "{world}");
+    assert!(world_summary(&out).missed[0] >= 30, "{world}");
     let (header, rows) = trajectory(&out);
     let x = column(&header, "agent0_x");
     // Stopped for a stretch of the pause: some run of 10 ticks with no motion at all.

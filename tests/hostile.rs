@@ -93,12 +93,11 @@ fn a_mutation_fuzzer_we_did_not_write_changes_nothing() {
     let b = std::fs::read(out.join("trajectory.csv")).unwrap();
     assert!(a == b, "the fuzzer changed the trajectory ({sent})");
     let world = json(&out.join("world.json"));
-    let missed: u64 = world["missed"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|m| m.as_u64().unwrap())
-        .sum();
+    // Each agent's count, labelled with its id.
+    for k in 0..7 {
+        assert_eq!(world["missed"][k]["agent"], k, "{world}");
+    }
+    let missed: u64 = world_summary(&out).missed.iter().sum();
     assert_eq!(missed, 0, "{world}");
     assert!(sent["sent"].as_u64().unwrap() > 10_000, "{sent}");
     // Every message counted as rejected by the process it was for.

@@ -266,7 +266,7 @@ fn a_python_law_that_returns_nan_or_raises_sends_nothing_and_is_reported() {
     assert!(stderr.contains("is not finite"), "{stderr}");
     let world: Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("world.json")).unwrap()).unwrap();
-    assert_eq!(world["missed"][2], 10, "{world}");
+    assert_eq!(world_summary(&out).missed[2], 10, "{world}");
     assert_eq!(world["non_finite"], 0);
     assert_eq!(world["rejected"], 0, "nothing non-finite was even sent");
     let r = report(&out);

@@ -98,7 +98,7 @@ fn a_router_restart_in_lockstep_misses_no_command_and_is_reported_as_it_was() {
     let r = run_passing_with(&faulty, &out, "router0", &[]);
     let world = json(&out.join("world.json"));
     // No command missed, and the outage was seen.
-    assert_eq!(world["missed"], serde_json::json!(vec![0; 8]), "{world}");
+    assert_eq!(world_summary(&out).missed, [0; 8], "{world}");
     let outages = world["router_outages"].as_array().unwrap();
     assert_eq!(outages.len(), 1, "{world}");
     let at = outages[0][0].as_u64().unwrap();
@@ -116,12 +116,7 @@ fn a_router_restart_in_lockstep_misses_no_command_and_is_reported_as_it_was() {
     }
     // report.md counts what world.json counts.
     let f = &r["faults"][0];
-    let lost: u64 = world["missed"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|m| m.as_u64().unwrap())
-        .sum();
+    let lost: u64 = world_summary(&out).missed.iter().sum();
     assert_eq!(f["commands_lost"].as_u64(), Some(lost), "{f}");
     let unseen = f["ticks_not_seen"].as_u64().unwrap();
     assert_eq!(
@@ -177,12 +172,7 @@ fn a_crash_through_a_router_is_confirmed_with_the_router_and_the_run_goes_on() {
     let r = run_passing_with(&config, &out, "rcrash", &["--local-router"]);
     let world = json(&out.join("world.json"));
     assert_eq!(world["router_outages"], serde_json::json!([]), "{world}");
-    let missed: Vec<u64> = world["missed"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|m| m.as_u64().unwrap())
-        .collect();
+    let missed = world_summary(&out).missed;
     for (k, &m) in missed.iter().enumerate() {
         match k {
             // Dead from about tick 100 to the end.

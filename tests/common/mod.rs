@@ -224,6 +224,13 @@ pub fn report(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&text).unwrap()
 }
 
+/// `world.json` of a run folder, as the world's own type reads it.
+pub fn world_summary(dir: &Path) -> enclose_core::contracts::world::WorldSummary {
+    let text = std::fs::read_to_string(dir.join("world.json"))
+        .unwrap_or_else(|e| panic!("reading {}/world.json: {e}", dir.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}/world.json: {e}", dir.display()))
+}
+
 /// One invariant of a report, by name.
 pub fn invariant<'a>(report: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
     report["invariants"]

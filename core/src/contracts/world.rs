@@ -1,6 +1,7 @@
 //! `world.json`: the world's own account of a run. Written by `enclose-world` at the end of
 //! its last tick (see [the contracts](super)); read by the launcher's campaign and the
-//! benchmark. Every key and value is as the world has always written it: a reader that
+//! benchmark. Every key is as the world has always written it, and every value but
+//! `missed`, which names each agent since (files with a bare list still read): a reader that
 //! knows only some keys may deserialise into a struct of its own, unknown keys are not
 //! rejected.
 
@@ -21,7 +22,9 @@ pub struct WorldSummary {
     pub wall_secs: f64,
     /// Ticks per wall-clock second.
     pub ticks_per_sec: f64,
-    /// Missed commands per agent.
+    /// Missed commands per agent, by agent id; written as `[{"agent": 0, "commands": 3}, ..]`
+    /// (files of earlier builds, a bare list `[3, ..]`, still read).
+    #[serde(with = "missed_per_agent")]
     pub missed: Vec<u64>,
     /// Commands rejected (undecodable, invalid, wrong sender).
     pub rejected: u64,
@@ -73,6 +76,56 @@ impl WorldSummary {
             router_outages: Vec::new(),
             asked_again: 0,
         }
+    }
+}
+
+/// One agent's missed commands, as `world.json` writes them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AgentMissed {
+    /// Agent id.
+    pub agent: usize,
+    /// Commands the world counted missed.
+    pub commands: u64,
+}
+
+/// `missed`: written labelled with each agent's id, read labelled or bare.
+mod missed_per_agent {
+    use serde::{de::Error as _, Deserialize, Deserializer, Serializer};
+
+    use super::AgentMissed;
+
+    pub fn serialize<S: Serializer>(missed: &[u64], s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(
+            missed
+                .iter()
+                .enumerate()
+                .map(|(agent, &commands)| AgentMissed { agent, commands }),
+        )
+    }
+
+    /// An entry of either format.
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Entry {
+        Labelled(AgentMissed),
+        Bare(u64),
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<u64>, D::Error> {
+        let entries = Vec::<Entry>::deserialize(d)?;
+        entries
+            .into_iter()
+            .enumerate()
+            .map(|(k, e)| match e {
+                Entry::Bare(n) => Ok(n),
+                Entry::Labelled(m) if m.agent == k => Ok(m.commands),
+                Entry::Labelled(m) => Err(D::Error::custom(format!(
+                    "missed[{k}] is for agent {}: the entries must be agents 0, 1, .. in order",
+                    m.agent
+                ))),
+            })
+            .collect()
     }
 }
 
@@ -146,8 +199,14 @@ mod tests {
   "wall_secs": 0.30000000000000004,
   "ticks_per_sec": 1003.3333333333334,
   "missed": [
-    0,
-    3
+    {
+      "agent": 0,
+      "commands": 0
+    },
+    {
+      "agent": 1,
+      "commands": 3
+    }
   ],
   "rejected": 5,
   "stale": 1,
@@ -189,7 +248,24 @@ mod tests {
         let empty = WorldSummary::new("s", ClockMode::Lockstep, 1);
         let json = serde_json::to_value(&empty).unwrap();
         assert_eq!(json["mode"], "lockstep");
-        assert_eq!(json["missed"], serde_json::json!([0]));
+        assert_eq!(
+            json["missed"],
+            serde_json::json!([{"agent": 0, "commands": 0}])
+        );
+    }
+
+    /// A file from before the labels (`"missed": [0, 3]`) reads the same; labels out of
+    /// order are refused, naming the entry.
+    #[test]
+    fn missed_reads_bare_lists_of_earlier_files() {
+        let mut value = serde_json::to_value(full()).unwrap();
+        value["missed"] = serde_json::json!([0, 3]);
+        let back: WorldSummary = serde_json::from_value(value.clone()).unwrap();
+        assert_eq!(back, full());
+        value["missed"] =
+            serde_json::json!([{"agent": 1, "commands": 3}, {"agent": 0, "commands": 0}]);
+        let e = serde_json::from_value::<WorldSummary>(value).unwrap_err();
+        assert!(e.to_string().contains("missed[0] is for agent 1"), "{e}");
     }
 
     #[test]
