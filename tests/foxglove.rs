@@ -6,49 +6,19 @@
 //! Live, a run served with `--foxglove` is read by `tests/foxglove/live.js`, a client on the
 //! npm package `@foxglove/ws-protocol`, and what it received goes through the same validator.
 //!
-//! Needs Node and the packages in `target/npm` (`npm install --prefix target/npm
-//! @foxglove/schemas@2.1.0 ajv@8.20.0 @foxglove/ws-protocol@0.8.0 ws@8.18.3`). Without them the test says so on stderr and passes,
-//! unless `ENCLOSE_REQUIRE_NPM=1` (set by .ci/run), which turns that into a failure.
+//! Needs Node and npm: the packages of `tests/foxglove/package.json` are installed into
+//! `target/npm` on first use (`tests/common/bootstrap.rs`); without Node or npm the tests fail
+//! with the command to run.
 
 mod common;
 
 use std::collections::HashMap;
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
 
 use common::*;
-
-/// What the Node side needs: the official schemas and a validator; a Foxglove WebSocket
-/// client and the WebSocket it runs on.
-const PACKAGES: [&str; 4] = ["@foxglove/schemas", "ajv", "@foxglove/ws-protocol", "ws"];
-
-/// `target/npm/node_modules` with the packages the validator needs, or `None` (skip) where
-/// they are missing and not required.
-fn npm_modules() -> Option<PathBuf> {
-    let modules = repo().join("target/npm/node_modules");
-    let have = |p: &str| modules.join(p).join("package.json").exists();
-    let node = Command::new("node").arg("--version").output();
-    let missing = match node {
-        Err(e) => Some(format!("node cannot be run ({e})")),
-        Ok(_) if !PACKAGES.iter().all(|p| have(p)) => Some(format!(
-            "{} lacks one of {PACKAGES:?} (npm install --prefix target/npm \
-             @foxglove/schemas@2.1.0 ajv@8.20.0 @foxglove/ws-protocol@0.8.0 ws@8.18.3)",
-            modules.display()
-        )),
-        Ok(_) => None,
-    };
-    let Some(why) = missing else {
-        return Some(modules);
-    };
-    let msg = format!("{why}: the Foxglove schema validation did NOT run");
-    if std::env::var("ENCLOSE_REQUIRE_NPM").as_deref() == Ok("1") {
-        panic!("{msg} (ENCLOSE_REQUIRE_NPM=1)");
-    }
-    eprintln!("SKIPPED: {msg}");
-    None
-}
 
 /// One recorded message of a `jsonschema` channel.
 struct Recorded {
@@ -147,9 +117,7 @@ fn off_pattern(scene: &serde_json::Value) -> f64 {
 
 #[test]
 fn every_recorded_foxglove_message_meets_the_official_schema() {
-    let Some(modules) = npm_modules() else {
-        return;
-    };
+    let modules = node_modules();
     let dir = tempfile::tempdir().unwrap();
     let config = write_config(
         dir.path(),
@@ -218,9 +186,7 @@ fn every_recorded_foxglove_message_meets_the_official_schema() {
 /// and every message still meets the official schema.
 #[test]
 fn a_unicycle_runs_scene_draws_each_robot_along_its_heading() {
-    let Some(modules) = npm_modules() else {
-        return;
-    };
+    let modules = node_modules();
     let dir = tempfile::tempdir().unwrap();
     let text = std::fs::read_to_string(repo().join("configs/unicycle.toml"))
         .unwrap()
@@ -271,9 +237,7 @@ fn received(path: &Path) -> Vec<Recorded> {
 
 #[test]
 fn a_foxglove_client_subscribes_to_a_live_run_and_what_it_gets_meets_the_official_schema() {
-    let Some(modules) = npm_modules() else {
-        return;
-    };
+    let modules = node_modules();
     let dir = tempfile::tempdir().unwrap();
     // 8 s at 100 Hz: the client needs 1 s of it.
     let config = write_config(

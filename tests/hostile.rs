@@ -53,6 +53,8 @@ fn json(path: &std::path::Path) -> serde_json::Value {
 
 #[test]
 fn a_mutation_fuzzer_we_did_not_write_changes_nothing() {
+    // Before any process starts: on a fresh clone this installs the client.
+    let py = python();
     let dir = tempfile::tempdir().unwrap();
     let config = write_config(dir.path(), "seven.toml", &seven_agents("hostile", 2500));
     let clean = dir.path().join("clean");
@@ -65,7 +67,7 @@ fn a_mutation_fuzzer_we_did_not_write_changes_nothing() {
     let mut mon = run.monitor(&["--out", out.to_str().unwrap()]);
     // It captures one genuine payload of every key (so it starts once the run does), then
     // mutates for 3 s, at most 200 000 messages.
-    let fuzzer = Command::new(python())
+    let fuzzer = Command::new(&py)
         .arg(repo().join("tests/python/mutation_fuzzer.py"))
         .args([&run.listen, &run.swarm, "7", "3", "200000"])
         .stdout(Stdio::piped())

@@ -2,11 +2,13 @@
 //! router and the world in one, agents spread over two others, the monitor in a fourth,
 //! each process bound to its namespace's address (no loopback shared between them).
 //!
-//! Needs root and iproute2. Where namespaces cannot be made the tests say so on stderr and
-//! pass, unless `ENCLOSE_REQUIRE_NETNS=1` (set by .ci/run), which turns that into a failure.
+//! Needs root and iproute2. Where namespaces cannot be made the tests print `SKIPPED: ...`
+//! on the terminal (past the harness's capture) and pass, unless `ENCLOSE_REQUIRE_NETNS=1`
+//! (set by .ci/run where namespaces work), which turns that into a failure.
 
 mod common;
 
+use std::io::Write;
 use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -118,7 +120,9 @@ fn hosts(tag: u8) -> Option<Hosts> {
             if std::env::var("ENCLOSE_REQUIRE_NETNS").as_deref() == Ok("1") {
                 panic!("{msg} (ENCLOSE_REQUIRE_NETNS=1)");
             }
-            eprintln!("SKIPPED: {msg}");
+            // Straight to the terminal: the test harness hides what a passing test prints
+            // with `eprintln!`, and a skip must be seen.
+            let _ = writeln!(std::io::stderr(), "SKIPPED: {msg}");
             None
         }
     }

@@ -11,6 +11,7 @@ use common::*;
 
 #[test]
 fn python_zenoh_follows_the_monitor_status() {
+    let py = python();
     let dir = tempfile::tempdir().unwrap();
     let config = write_config(
         dir.path(),
@@ -31,7 +32,7 @@ fn python_zenoh_follows_the_monitor_status() {
     // The follower connects to the world's endpoint and subscribes before the monitor
     // starts (the run waits for the monitor), so it sees the whole run.
     let key = format!("enclose/{}/monitor/status", run.swarm);
-    let mut follower = Command::new(python())
+    let mut follower = Command::new(&py)
         .arg(repo().join("tests/python/follow_status.py"))
         .args([&run.listen, &key, "120"])
         .stdout(Stdio::piped())
@@ -100,6 +101,7 @@ fn python_zenoh_follows_the_monitor_status() {
 
 #[test]
 fn python_mcap_reads_the_recording_and_replay_reproduces_the_report() {
+    let py = python();
     let dir = tempfile::tempdir().unwrap();
     let config = write_config(
         dir.path(),
@@ -118,7 +120,7 @@ fn python_mcap_reads_the_recording_and_replay_reproduces_the_report() {
     let recording = out.join("recording.mcap");
     let o = run_with_timeout(
         {
-            let mut c = Command::new(python());
+            let mut c = Command::new(&py);
             c.arg(repo().join("tests/python/read_recording.py"))
                 .arg(&recording);
             c
@@ -139,23 +141,33 @@ fn python_mcap_reads_the_recording_and_replay_reproduces_the_report() {
             .unwrap()
     };
     assert_eq!(count("state"), ticks);
+    let mut asked = 0;
     for k in 0..3 {
         assert_eq!(
             count(&format!("telemetry/{k}")),
             r["transport"]["telemetry_per_agent"][k].as_u64().unwrap()
         );
-        assert_eq!(
-            count(&format!("obs/{k}")),
-            ticks,
-            "lockstep: one observation per agent per tick"
+        // Lockstep: one observation per agent per tick, and one more each time the world
+        // asked again for a late command (a loaded machine), which the agent answers with
+        // the same command once more.
+        let obs = count(&format!("obs/{k}"));
+        assert!(
+            obs >= ticks,
+            "agent {k}: {obs} observations in {ticks} ticks"
         );
-        assert_eq!(count(&format!("cmd/{k}")), ticks);
+        asked += obs - ticks;
+        assert_eq!(count(&format!("cmd/{k}")), obs, "agent {k}");
         assert_eq!(
             count(&format!("alive/agent/{k}")),
             1,
             "each agent's token appeared once"
         );
     }
+    assert_eq!(
+        asked,
+        world_summary(&out).asked_again,
+        "observations sent again"
+    );
     assert_eq!(
         topics[&format!("enclose/{swarm}/obs/0")]["message_encoding"],
         enclose_core::wire::SCHEMA_NAME,
@@ -225,6 +237,7 @@ fn python_mcap_reads_the_recording_and_replay_reproduces_the_report() {
 /// one, and the monitor's invariants hold while the target moves as the client says.
 #[test]
 fn python_zenoh_drives_an_external_target() {
+    let py = python();
     let dir = tempfile::tempdir().unwrap();
     let text = three_agents(
         "ext",
@@ -244,7 +257,7 @@ fn python_zenoh_drives_an_external_target() {
     let port = free_port();
     let name = swarm("ext");
     let endpoint = format!("tcp/127.0.0.1:{port}");
-    let mut driver = Command::new(python())
+    let mut driver = Command::new(&py)
         .arg(repo().join("tests/python/drive_target.py"))
         .args([&endpoint, &name])
         .stdout(Stdio::piped())

@@ -72,6 +72,7 @@ fn mutate(bytes: &[u8], rng: &mut ChaCha8Rng, reseal: Option<(&RunKey, &str)>) -
 
 #[test]
 fn the_kit_rejects_exactly_what_the_rust_decoder_rejects() {
+    let py = python();
     let examples: Value = serde_json::from_str(
         &std::fs::read_to_string(repo().join("docs/wire-examples.json")).unwrap(),
     )
@@ -115,7 +116,7 @@ fn the_kit_rejects_exactly_what_the_rust_decoder_rejects() {
         writeln!(f, "{c}").unwrap();
     }
     drop(f);
-    let out = Command::new(python())
+    let out = Command::new(py)
         .args(["-m", "enclose_kit.selfcheck"])
         .arg(&path)
         .output()
@@ -159,6 +160,7 @@ fn eight_agents(dir: &std::path::Path) -> std::path::PathBuf {
 
 /// A run by hand with a Python agent as agent 2 and `enclose-agent` for the others.
 fn with_python_agent(
+    py: &std::path::Path,
     dir: &std::path::Path,
     config: &std::path::Path,
     script: &str,
@@ -168,7 +170,7 @@ fn with_python_agent(
     let out = dir.join("out");
     let mut wor = run.world(config, &["--out", out.to_str().unwrap()]);
     let _agents = run.agents(&[0, 1, 3, 4, 5, 6, 7]);
-    let mut py = Command::new(python())
+    let mut py = Command::new(py)
         .arg(repo().join(script))
         .args(["--id", "2", "--swarm", &run.swarm, "--connect", &run.listen])
         .stdout(Stdio::null())
@@ -193,12 +195,18 @@ fn with_python_agent(
 
 #[test]
 fn the_python_controller_1_runs_as_one_agent_with_the_all_rust_trajectory() {
+    let py = python();
     let dir = tempfile::tempdir().unwrap();
     let config = eight_agents(dir.path());
     let rust = dir.path().join("rust");
     run_passing(&config, &rust, "kit-rust");
-    let (out, verdict, stderr) =
-        with_python_agent(dir.path(), &config, "python/examples/controller1.py", "kit");
+    let (out, verdict, stderr) = with_python_agent(
+        &py,
+        dir.path(),
+        &config,
+        "python/examples/controller1.py",
+        "kit",
+    );
     assert_eq!(verdict, Some(0), "{stderr}");
     let (ha, a) = trajectory(&rust);
     let (hb, b) = trajectory(&out);
@@ -217,6 +225,7 @@ fn the_python_controller_1_runs_as_one_agent_with_the_all_rust_trajectory() {
 /// the run is the all-Rust run, byte for byte.
 #[test]
 fn the_launcher_runs_a_program_of_ours_as_one_agent() {
+    let py = python();
     let dir = tempfile::tempdir().unwrap();
     let config = eight_agents(dir.path());
     let rust = dir.path().join("rust");
@@ -224,7 +233,7 @@ fn the_launcher_runs_a_program_of_ours_as_one_agent() {
     let out = dir.path().join("python");
     let program = format!(
         "2={} {}",
-        python().display(),
+        py.display(),
         repo().join("python/examples/controller1.py").display()
     );
     let mut cmd = enclose();
@@ -257,10 +266,16 @@ fn the_launcher_runs_a_program_of_ours_as_one_agent() {
 
 #[test]
 fn a_python_law_that_returns_nan_or_raises_sends_nothing_and_is_reported() {
+    let py = python();
     let dir = tempfile::tempdir().unwrap();
     let config = eight_agents(dir.path());
-    let (out, verdict, stderr) =
-        with_python_agent(dir.path(), &config, "tests/python/bad_agent.py", "kit-bad");
+    let (out, verdict, stderr) = with_python_agent(
+        &py,
+        dir.path(),
+        &config,
+        "tests/python/bad_agent.py",
+        "kit-bad",
+    );
     assert_eq!(verdict, Some(1), "the monitor must fail the run: {stderr}");
     assert!(stderr.contains("the law broke at tick 100"), "{stderr}");
     assert!(stderr.contains("is not finite"), "{stderr}");
@@ -285,11 +300,12 @@ fn a_python_law_that_returns_nan_or_raises_sends_nothing_and_is_reported() {
 /// inputs `[v, omega]`, it refuses to serve, names the model, and sends nothing.
 #[test]
 fn the_kit_refuses_a_unicycle_run_rather_than_send_a_velocity_as_inputs() {
+    let py = python();
     let dir = tempfile::tempdir().unwrap();
     let config = repo().join("configs/unicycle.toml");
     let run = ByHand::new(dir.path(), "kit-unicycle");
     let _world = run.world(&config, &[]);
-    let mut py = Command::new(python());
+    let mut py = Command::new(py);
     py.arg(repo().join("python/examples/controller1.py")).args([
         "--id",
         "2",

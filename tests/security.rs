@@ -79,9 +79,10 @@ fn credentials(dir: &Path, user: &str) -> String {
 
 #[test]
 fn a_client_without_credentials_cannot_connect() {
+    let py = python();
     let dir = tempfile::tempdir().unwrap();
     let (mut router, endpoint) = deploy(dir.path(), "sec-none");
-    let o = Command::new(python())
+    let o = Command::new(&py)
         .arg(repo().join("tests/python/rogue_client.py"))
         .args([&endpoint, "sec-none", "no-credentials"])
         .output()
@@ -91,7 +92,7 @@ fn a_client_without_credentials_cannot_connect() {
         serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("{e}: {out}"));
     assert_eq!(v["connected"], false, "{v}");
     // And with credentials the same client does connect: the refusal is the authentication.
-    let o = Command::new(python())
+    let o = Command::new(&py)
         .arg("-c")
         .arg(format!(
             "import json,zenoh\nc=zenoh.Config()\nc.insert_json5('mode','\"client\"')\nc.insert_json5('connect/endpoints',json.dumps(['{endpoint}']))\nc.insert_json5('connect/exit_on_failure','true')\nc.insert_json5('connect/timeout_ms','3000')\nc.insert_json5('transport/auth/usrpwd/user','\"monitor\"')\nc.insert_json5('transport/auth/usrpwd/password',json.dumps('{}'))\ns=zenoh.open(c)\nprint('ok')\ns.close()",
@@ -115,6 +116,7 @@ fn a_client_without_credentials_cannot_connect() {
 /// and are rejected as stale.
 #[test]
 fn agent_credentials_cannot_spoof_another_agent_and_replays_are_rejected() {
+    let py = python();
     let dir = tempfile::tempdir().unwrap();
     let swarm = "sec-spoof";
     let (mut router, _endpoint) = deploy(dir.path(), swarm);
@@ -171,7 +173,7 @@ fn agent_credentials_cannot_spoof_another_agent_and_replays_are_rejected() {
         let start = text.find("tcp/").unwrap();
         text[start..start + text[start..].find('"').unwrap()].to_string()
     };
-    let rogue = Command::new(python())
+    let rogue = Command::new(&py)
         .arg(repo().join("tests/python/rogue_client.py"))
         .args([
             &endpoint,
@@ -229,7 +231,12 @@ fn agent_credentials_cannot_spoof_another_agent_and_replays_are_rejected() {
 }
 
 /// One attempt of the Python client at `endpoint`: whether it got a session.
-fn tls_attempt(endpoint: &str, ca: &Path, identity: Option<(&Path, &str)>) -> serde_json::Value {
+fn tls_attempt(
+    py: &Path,
+    endpoint: &str,
+    ca: &Path,
+    identity: Option<(&Path, &str)>,
+) -> serde_json::Value {
     let (cert, key, user, password) = match identity {
         Some((dir, user)) => (
             dir.join(format!("tls/{user}.pem")).display().to_string(),
@@ -241,7 +248,7 @@ fn tls_attempt(endpoint: &str, ca: &Path, identity: Option<(&Path, &str)>) -> se
         ),
         None => ("-".into(), "-".into(), "-".into(), "-".into()),
     };
-    let o = Command::new(python())
+    let o = Command::new(py)
         .arg(repo().join("tests/python/tls_client.py"))
         .arg(endpoint)
         .arg(ca)
@@ -256,7 +263,7 @@ fn tls_attempt(endpoint: &str, ca: &Path, identity: Option<(&Path, &str)>) -> se
 /// client with no certificate, one whose certificate another CA signed, and a plaintext TCP
 /// client, all of them with valid credentials; the same client with its own certificate gets
 /// in. Returns the router's log.
-fn mutual_tls_refuses(transport: &str) -> String {
+fn mutual_tls_refuses(py: &Path, transport: &str) -> String {
     let dir = tempfile::tempdir().unwrap();
     let other = tempfile::tempdir().unwrap();
     let port = free_port();
@@ -267,11 +274,11 @@ fn mutual_tls_refuses(transport: &str) -> String {
     secure_config(other.path(), &swarm, &endpoint, &["--tls"]);
     let mut router = start_router(dir.path());
     let ca = dir.path().join("tls/ca.pem");
-    let ok = tls_attempt(&endpoint, &ca, Some((dir.path(), "agent-0")));
+    let ok = tls_attempt(py, &endpoint, &ca, Some((dir.path(), "agent-0")));
     assert_eq!(ok["connected"], true, "{ok}");
     let password = credentials(dir.path(), "agent-0");
     let anonymous = |endpoint: &str| {
-        let o = Command::new(python())
+        let o = Command::new(py)
             .arg(repo().join("tests/python/tls_client.py"))
             .arg(endpoint)
             .arg(&ca)
@@ -285,7 +292,7 @@ fn mutual_tls_refuses(transport: &str) -> String {
     let none = anonymous(&endpoint);
     assert_eq!(none["connected"], false, "{none}");
     // Signed by another CA (and that deployment's password for agent-0).
-    let foreign = tls_attempt(&endpoint, &ca, Some((other.path(), "agent-0")));
+    let foreign = tls_attempt(py, &endpoint, &ca, Some((other.path(), "agent-0")));
     assert_eq!(foreign["connected"], false, "{foreign}");
     // Plaintext TCP to the router's port, with the right password.
     let plain = anonymous(&format!("tcp/127.0.0.1:{port}"));
@@ -296,7 +303,7 @@ fn mutual_tls_refuses(transport: &str) -> String {
 
 #[test]
 fn mutual_tls_over_tcp_refuses_a_client_without_the_swarms_certificate_and_plaintext() {
-    let log = mutual_tls_refuses("tls");
+    let log = mutual_tls_refuses(&python(), "tls");
     // Refused by TLS, for the reason each deserved (the router's log says why).
     for why in [
         "peer sent no certificates",
@@ -309,7 +316,7 @@ fn mutual_tls_over_tcp_refuses_a_client_without_the_swarms_certificate_and_plain
 
 #[test]
 fn mutual_tls_over_quic_refuses_a_client_without_the_swarms_certificate_and_plaintext() {
-    mutual_tls_refuses("quic");
+    mutual_tls_refuses(&python(), "quic");
 }
 
 /// A whole swarm through the mutual-TLS router over QUIC (the default of `--tls`): each

@@ -3,6 +3,12 @@
 //! the files a run writes.
 #![allow(dead_code)]
 
+mod bootstrap;
+
+// Each test binary uses one, the other or neither.
+#[allow(unused_imports)]
+pub use bootstrap::{node_modules, python};
+
 use std::io::{BufRead, BufReader};
 use std::net::TcpListener;
 use std::path::{Path, PathBuf};
@@ -354,56 +360,6 @@ impl ByHand {
             .args(extra);
         Proc::start("monitor", c, &self.dir.join("monitor.log"))
     }
-}
-
-/// The Python interpreter with the interop clients of `tests/python/requirements.txt` and the
-/// agent kit of `python/` (editable, so it is the checkout's):
-/// `$ENCLOSE_PYTHON` if set (.ci/run sets it), else `target/pyenv`, created on first use.
-/// Fails loudly, with the command to run, when that cannot be done.
-pub fn python() -> PathBuf {
-    if let Ok(p) = std::env::var("ENCLOSE_PYTHON") {
-        return PathBuf::from(p);
-    }
-    static ONCE: std::sync::Once = std::sync::Once::new();
-    let venv = repo().join("target").join("pyenv");
-    let py = venv.join("bin").join("python");
-    ONCE.call_once(|| {
-        let ready = || {
-            Command::new(&py)
-                .args(["-c", "import zenoh, mcap, enclose_kit"])
-                .status()
-                .is_ok_and(|s| s.success())
-        };
-        if py.exists() && ready() {
-            return;
-        }
-        let fix = format!(
-            "python3 -m venv {0} && {0}/bin/pip install -r tests/python/requirements.txt -e python",
-            venv.display()
-        );
-        if !py.exists() {
-            let ok = Command::new("python3")
-                .args(["-m", "venv"])
-                .arg(&venv)
-                .status()
-                .is_ok_and(|s| s.success());
-            assert!(
-                ok,
-                "cannot create the Python venv for the interop tests; run: {fix}"
-            );
-        }
-        let ok = Command::new(&py)
-            .args(["-m", "pip", "install", "--quiet", "-r"])
-            .arg(repo().join("tests/python/requirements.txt"))
-            .args(["-e"])
-            .arg(repo().join("python"))
-            .status()
-            .is_ok_and(|s| s.success());
-        if !ok || !ready() {
-            panic!("cannot install the Python interop clients and the agent kit; run: {fix}");
-        }
-    });
-    py
 }
 
 /// Check that `path` is a PNG of the expected size with real content: many colours, and
