@@ -19,7 +19,10 @@ impl<L: Link> World<L> {
         let steps = self.config.clock.steps;
         let period = Duration::from_secs_f64(self.config.clock.dt_secs);
         // Each agent's newest command, by the tick it answers. Priming: tick 0's answers,
-        // taken before the clock (and its faults on commands) starts.
+        // taken before the clock (and its faults on commands) starts. An external target is
+        // read once for tick 0, here: its observations go out now and its state later, and
+        // both must show the target the agents answered.
+        self.refresh_target();
         let mut newest = self.exchange(0, steps == 0)?.answers;
         let start = self.link.now();
         // A primed answer is as fresh as the clock: it answers the tick the clock starts
@@ -32,7 +35,9 @@ impl<L: Link> World<L> {
             let last = tick == steps;
             self.pace(start + period * tick as u32, period);
             let incoming = self.drain(tick);
-            self.refresh_target();
+            if tick > 0 {
+                self.refresh_target();
+            }
             let now = self.link.now();
             for c in self.plan.deliver(tick, now, incoming) {
                 offer(&mut newest[c.agent_id], &mut self.summary, c);

@@ -10,7 +10,7 @@ use std::time::Duration;
 use enclose_core::config::Config;
 use enclose_core::contracts::world::WorldSummary;
 use enclose_world::World;
-use fake::{config, relayed, velocity_for, Agent, Fake};
+use fake::{config, config_with_target, relayed, velocity_for, Agent, Fake};
 
 const REALTIME: &str = "mode = \"realtime\"";
 
@@ -148,4 +148,34 @@ fn realtime_command_faults_go_through_the_fault_plan_in_wall_time() {
     assert_eq!(summary.missed, [0, 0, 0]);
     let acted: Vec<u64> = summary.faults.iter().map(|f| f.acted).collect();
     assert_eq!(acted, [10, 10]);
+}
+
+/// An external target that moves while tick 0 is primed: tick 0's state shows the target its
+/// observations showed (the monitor predicts the first step from that state), and so does
+/// every later tick's.
+#[test]
+fn an_external_target_is_the_same_in_each_ticks_observations_and_state() {
+    let target = "motion = \"external\"\nstart = [0.5, 0.3]";
+    let config = config_with_target(10, REALTIME, "", target);
+    let fake = Fake::new(&[Agent::Answers; 3]).with_moving_external_target();
+    let (fake, _) = run(&config, fake);
+    let mut targets = Vec::new();
+    for state in &fake.states {
+        let tick = state.header.tick;
+        for (k, obs) in fake
+            .observations
+            .iter()
+            .filter(|(_, o)| o.header.tick == tick)
+        {
+            // Aligned frames, unit scales, no noise: the agent senses target - itself.
+            let agent = state.agents[*k];
+            let sensed = [state.target[0] - agent[0], state.target[1] - agent[1]];
+            assert_eq!(obs.target, sensed, "tick {tick}, agent {k}");
+        }
+        targets.push(state.target[0]);
+    }
+    assert!(
+        targets.windows(2).all(|w| w[1] > w[0]),
+        "the target moved every tick: {targets:?}"
+    );
 }

@@ -13,6 +13,7 @@ use std::time::{Duration, Instant};
 use enclose_core::config::Config;
 use enclose_core::keys::Role;
 use enclose_core::wire::{Command, Header, NodeId, Observation, Report, State};
+use enclose_core::Vec2;
 use enclose_world::{Event, Link, LinkError, Probe, RouterId};
 
 /// How a fake agent behaves.
@@ -132,6 +133,9 @@ pub struct Fake {
     pub manifest_tick: Cell<u64>,
     /// Agents with no route for their observations.
     pub unmatched: Vec<usize>,
+    /// An external target that a client moves by 0.01 in x every time the world reads it
+    /// (`None`: no client publishes one): how often it was read.
+    external_reads: Option<Cell<u64>>,
 }
 
 impl Fake {
@@ -150,6 +154,7 @@ impl Fake {
             lost: Vec::new(),
             manifest_tick: Cell::new(0),
             unmatched: Vec::new(),
+            external_reads: None,
         };
         for k in 0..agents.len() {
             if fake.present[k] {
@@ -165,6 +170,14 @@ impl Fake {
         Self {
             router: Some(router),
             ..Self::new(agents)
+        }
+    }
+
+    /// The same, with an external target that moves by 0.01 in x each time it is read.
+    pub fn with_moving_external_target(self) -> Self {
+        Self {
+            external_reads: Some(Cell::new(0)),
+            ..self
         }
     }
 
@@ -331,6 +344,14 @@ impl Link for Fake {
         probe
     }
 
+    fn external_target(&self) -> (Option<Vec2>, u64) {
+        let Some(reads) = &self.external_reads else {
+            return (None, 0);
+        };
+        reads.set(reads.get() + 1);
+        (Some(Vec2::new(0.5 + 0.01 * reads.get() as f64, 0.3)), 0)
+    }
+
     fn now(&self) -> Instant {
         self.base + self.elapsed
     }
@@ -344,6 +365,16 @@ impl Link for Fake {
 /// 10 ms, `[clock]` keys `clock` (command timeout 100 ms, agent timeout 50 ms, start-up
 /// timeout 3 s unless given there), then `faults` (`[[faults]]`).
 pub fn config(steps: u64, clock: &str, faults: &str) -> Config {
+    config_with_target(
+        steps,
+        clock,
+        faults,
+        "motion = \"static\"\nstart = [0.5, 0.3]",
+    )
+}
+
+/// [`config`] with the `[target]` table's keys `target`.
+pub fn config_with_target(steps: u64, clock: &str, faults: &str, target: &str) -> Config {
     let mut clock = clock.to_string();
     for (key, value) in [
         ("command_timeout_ms", "100"),
@@ -362,8 +393,7 @@ gain = 1.0
 pattern = [[0.0, 0.0], [1.0, 0.0], [0.5, 1.0]]
 initial = [[0.1, 0.2], [1.3, -0.1], [0.4, 1.5]]
 [target]
-motion = "static"
-start = [0.5, 0.3]
+{target}
 [clock]
 dt = 0.01
 steps = {steps}
