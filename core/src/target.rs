@@ -318,6 +318,20 @@ impl TargetPath {
         }
         max
     }
+
+    /// The largest acceleration over ticks `0..=steps`, by second differences of the path
+    /// (0 with fewer than three ticks).
+    pub fn max_acceleration(&self, steps: u64) -> f64 {
+        let mut path = self.clone();
+        let (mut before, mut prev) = (path.position(0), path.position(1));
+        let mut max = 0.0f64;
+        for k in 2..=steps {
+            let q = path.position(k);
+            max = max.max((q - 2.0 * prev + before).norm() / (self.dt_secs * self.dt_secs));
+            (before, prev) = (prev, q);
+        }
+        max
+    }
 }
 
 fn waypoint_at(points: &[[f64; 2]], speed: f64, looping: bool, t: f64) -> Vec2 {
@@ -446,6 +460,26 @@ mod tests {
         }
         .path(1.0, 0);
         assert!(round.position(3).norm() < 1e-9);
+    }
+
+    /// A circle of radius r at omega: acceleration r omega^2 (to 1e-6 with dt = 1 ms); a
+    /// line: none.
+    #[test]
+    fn max_acceleration_is_the_paths() {
+        let circle = TargetMotion::Circle {
+            center: [1.0, 2.0],
+            radius: 0.5,
+            omega: 2.0,
+            phase: 0.3,
+        };
+        let a = circle.path(0.001, 0).max_acceleration(5000);
+        assert!((a - 2.0).abs() < 1e-6, "{a}");
+        let line = TargetMotion::Linear {
+            start: [0.0, 0.0],
+            velocity: [0.3, -0.1],
+        };
+        assert!(line.path(0.01, 0).max_acceleration(100) < 1e-9);
+        assert_eq!(line.path(0.01, 0).max_acceleration(1), 0.0);
     }
 
     #[test]

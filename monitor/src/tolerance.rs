@@ -16,9 +16,18 @@
 //! stationary variance about `a sigma_w^2 / 2`, so gamma_minus settles near
 //! `n^2 a sigma_w^2`; the convergence floor allows 5 times that.
 //! Realtime: commands answer observations one or more ticks old, mixed across agents; the
-//! monitor predicts from the tick each command answered (its age), which is exact, so the
-//! noise-free tolerances stay at 1e-9. A command that does not arrive in time is a fault and
-//! shows as a violation.
+//! monitor predicts each step from the tick each command answered (its age), which is exact,
+//! so the noise-free tolerances of the one-step checks stay at 1e-9. A command that does not
+//! arrive in time is a fault and shows as a violation. The formation's decay is another
+//! matter: `gamma_minus` shrinks as the theory says only while every agent answers the same
+//! tick. While the target accelerates, an agent whose command answers a tick older than the
+//! others' is displaced from its place by about `dt |a_target| / (K_c r)` (its tracking lag
+//! is that much older), so a run on a loaded machine, whose ages differ from agent to agent
+//! and tick to tick, settles at a floor rather than at zero (1e-17 with every age 1, 2e-5
+//! with one agent of eight always a tick behind, in an independent model of
+//! `configs/fig2-example1.toml`, `bench/scripts/realtime_ages_model.py`). The realtime floor allows half the agents a tick behind
+//! the others: `n^2 e^2 / 4`, with `e = dt min(a_max / (K_c r), 2 v_max)` from the target's
+//! path (`2 v_max dt` bounds the displacement where the path turns sharply).
 
 use enclose_core::config::{ClockMode, Config};
 use enclose_core::contracts::report::Tolerances;
@@ -45,6 +54,20 @@ fn decay_rate(config: &Config, gain: f64, s_o: f64, gain_ratio: f64) -> f64 {
             (gain * gain_ratio * (s_o / st.s_star()).min(1.0)).min(st.gain_per_sec())
         }
     }
+}
+
+/// Realtime: the formation error that commands answering ticks one tick apart leave while
+/// the target accelerates (module doc); 0 in lockstep, and for laws that are not the paper's.
+fn realtime_jitter_floor(config: &Config, gain: f64, gain_ratio: f64) -> f64 {
+    if config.clock.mode != ClockMode::Realtime || gain * gain_ratio <= 0.0 {
+        return 0.0;
+    }
+    let (dt, steps) = (config.clock.dt_secs, config.clock.steps);
+    let path = config.target.path(dt, config.sensing.seed);
+    let lag = (path.max_acceleration(steps) / (gain * gain_ratio)).min(2.0 * path.max_speed(steps));
+    let e = dt * lag;
+    let n = config.n_agents() as f64;
+    n * n * e * e / 4.0
 }
 
 /// Defaults for a run, given its initial `s_o` and gain ratio, then the overrides.
@@ -82,7 +105,9 @@ pub fn for_run(config: &Config, s_o: f64, gain_ratio: f64) -> Tolerances {
             * config.clock.dt_secs)
             .exp()
             .max(1e-12),
-        formation_floor: 1e-18 * s_o * s_o * c_s + 5.0 * n * n * a * gain_ratio * sigma_w * sigma_w,
+        formation_floor: 1e-18 * s_o * s_o * c_s
+            + 5.0 * n * n * a * gain_ratio * sigma_w * sigma_w
+            + realtime_jitter_floor(config, gain, gain_ratio),
         // A steering agent's term is no similarity motion: gamma_minus decays, not exactly.
         formation_exact: !realtime
             && sigma_w == 0.0
@@ -132,4 +157,30 @@ pub fn for_run(config: &Config, s_o: f64, gain_ratio: f64) -> Tolerances {
         t.angular_speed_rel = v;
     }
     t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn example1(mode: &str) -> Config {
+        let text = include_str!("../../configs/fig2-example1.toml")
+            .replace("mode = \"lockstep\"", &format!("mode = \"{mode}\""));
+        Config::from_toml_str(&text).unwrap()
+    }
+
+    /// Lockstep keeps its floor; realtime's covers what commands a tick apart leave: the
+    /// independent model's 2e-5 (one agent of eight always a tick behind) and the 3.9e-7 of
+    /// issue 22's failed live run, far under the formation's start (4.5).
+    #[test]
+    fn the_realtime_formation_floor_covers_commands_a_tick_apart() {
+        let (s_o, c_s) = (0.970106398087914, example1("lockstep").pattern.c_s());
+        let lockstep = for_run(&example1("lockstep"), s_o, 1.0);
+        assert_eq!(lockstep.formation_floor, 1e-18 * s_o * s_o * c_s);
+        let realtime = for_run(&example1("realtime"), s_o, 1.0);
+        let jitter = realtime.formation_floor - lockstep.formation_floor;
+        assert!((2e-5..1e-3).contains(&jitter), "{jitter}");
+        assert_eq!(realtime.formation_ratio, lockstep.formation_ratio);
+        assert_eq!(realtime.converged_error, lockstep.converged_error);
+    }
 }
