@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use std::process::Command;
 
 use anyhow::{bail, Context, Result};
+use enclose_core::config::default_run_dir;
 use enclose_core::exit::{Exit, Usage};
 use enclose_core::session::ZenohArgs;
 
@@ -20,16 +21,17 @@ pub struct AgentsArgs {
     /// Swarm name of the run.
     #[arg(long, env = "ENCLOSE_SWARM", default_value = "default")]
     pub swarm: String,
-    /// Folder for one log per agent [default: logs-agents/].
+    /// Folder for one log per agent [default: runs/agents-<swarm>-<UTC time>/, said at
+    /// start].
     #[arg(long, value_name = "DIR")]
     pub logs: Option<PathBuf>,
-    /// Agents per process [default: 1]: with K > 1, each `enclose-agent` hosts K agents
+    /// Agents per process: with K > 1, each `enclose-agent` hosts K agents
     /// (`--id a,b,..`), each with its own Zenoh session and keys; fewer processes and less
     /// CPU per tick (BENCHMARKS.md), but a crash takes the whole host down.
     #[arg(long, value_name = "K", default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..))]
     pub per_process: u16,
     /// How long each agent waits for the world at start, s.
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, value_name = "SECS", default_value_t = 60.0, value_parser = enclose_core::args::positive_secs)]
     pub wait_world: f64,
     /// Zenoh session settings, passed to every agent.
     #[command(flatten)]
@@ -97,10 +99,12 @@ fn batch(args: &AgentsArgs, ids: &[usize]) -> Result<bool> {
     if !agent.exists() {
         bail!("{} not found next to {}", agent.display(), me.display());
     }
-    let logs = args
-        .logs
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("logs-agents"));
+    let logs = args.logs.clone().unwrap_or_else(|| {
+        default_run_dir(
+            &format!("agents-{}", args.swarm),
+            std::time::SystemTime::now(),
+        )
+    });
     std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
     let mut children = Children::new()?;
     for host in ids.chunks(usize::from(args.per_process)) {

@@ -40,7 +40,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub port: Option<u16>,
     /// Give up (and stop every process) after this many seconds.
-    #[arg(long, value_name = "SECS")]
+    #[arg(long, value_name = "SECS", value_parser = enclose_core::args::positive_secs)]
     pub timeout: Option<f64>,
     /// Do not forward the monitor's progress lines (the one that says where `--foxglove`
     /// serves is still said).
@@ -127,9 +127,7 @@ pub fn run(args: &RunArgs) -> Result<Exit> {
 fn launch(args: &RunArgs, config: &Config) -> Result<Exit> {
     let lineup = plan(args, config)?;
     let started = Instant::now();
-    let deadline = args
-        .timeout
-        .map(|s| started + Duration::from_secs_f64(s.max(0.0)));
+    let deadline = args.timeout.map(|s| started + Duration::from_secs_f64(s));
     let mut run = start(args, config, lineup)?;
     let mut waited = wait(&mut run, deadline);
     shut_down(&mut run, &mut waited)?;
@@ -191,7 +189,7 @@ fn plan(args: &RunArgs, config: &Config) -> Result<Lineup> {
         enclose: std::env::current_exe().context("locating the enclose executable")?,
     };
     say(&format!(
-        "enclose: run `{}`: {n} agents, law {}, {:?}, {} steps of {} s; swarm {swarm} on {endpoint}{}; writing {}",
+        "enclose: run `{}`: {n} agents, law {}, {:?}, {} steps of {} s; swarm {swarm} on {endpoint}{}; writing {}; watch it live with `{}`",
         config.name,
         config.law.name(),
         config.clock.mode,
@@ -202,7 +200,8 @@ fn plan(args: &RunArgs, config: &Config) -> Result<Lineup> {
             (false, Some(_)) => " (through the router there)",
             _ => "",
         },
-        out.display()
+        out.display(),
+        watch_command(&swarm, &endpoint, config.transport.lowlatency)
     ));
     Ok(Lineup {
         binaries,
@@ -220,6 +219,14 @@ fn plan(args: &RunArgs, config: &Config) -> Result<Lineup> {
         foxglove: args.foxglove,
         per_process,
     })
+}
+
+/// The `enclose watch` command line that shows this run live, from this machine.
+fn watch_command(swarm: &str, endpoint: &str, lowlatency: bool) -> String {
+    format!(
+        "enclose watch --swarm {swarm} --connect {endpoint}{}",
+        if lowlatency { " --lowlatency" } else { "" }
+    )
 }
 
 /// A run under way.
@@ -609,6 +616,15 @@ mod tests {
             .unwrap()
             .as_deref()
             .is_some_and(|l| l.contains("ws://127.0.0.1:8765")));
+    }
+
+    #[test]
+    fn the_watch_command_names_the_runs_swarm_and_endpoint() {
+        assert_eq!(
+            watch_command("ex1-42", "tcp/127.0.0.1:7447", false),
+            "enclose watch --swarm ex1-42 --connect tcp/127.0.0.1:7447"
+        );
+        assert!(watch_command("s", "tcp/127.0.0.1:7447", true).ends_with(" --lowlatency"));
     }
 
     #[test]

@@ -42,9 +42,11 @@ struct Cli {
 enum Command {
     /// Run a swarm from a config: world, one process per agent, and a monitor.
     Run(launch::RunArgs),
-    /// Validate a config and print the collision-avoidance condition of Theorem 5.5 for it.
+    /// Validate a run config and print the collision-avoidance condition of Theorem 5.5 for
+    /// it, or validate a campaign file (its base config and every run's config; nothing runs)
+    /// and say what `enclose campaign` would run.
     Check {
-        /// The config (TOML).
+        /// A run config or a campaign file (TOML).
         config: PathBuf,
     },
     /// Run a matrix of fault scenarios x laws x seeds and tabulate what each did to the

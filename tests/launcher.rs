@@ -530,6 +530,13 @@ fn a_run_goes_through_a_router_started_by_hand() {
         String::from_utf8_lossy(&o.stderr)
     );
     assert!(stdout.contains("through the router there"), "{stdout}");
+    // The first line says how to watch this run live: its swarm, through the router.
+    let first = stdout.lines().next().unwrap_or_default();
+    let watch = format!(
+        "`enclose watch --swarm {} --connect {endpoint}`",
+        swarm("via")
+    );
+    assert!(first.contains(&watch), "{first}");
     let world = std::fs::read_to_string(out.join("logs/world.log")).unwrap();
     assert!(
         world.contains("connected through a Zenoh router"),

@@ -62,7 +62,7 @@ pub struct AgentArgs {
     #[arg(long, allow_hyphen_values = true)]
     pub dalpha: Option<f64>,
     /// How long to wait for the world at start, s.
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, value_name = "SECS", default_value_t = 60.0, value_parser = enclose_core::args::positive_secs)]
     pub wait_world: f64,
     /// Zenoh session settings.
     #[command(flatten)]

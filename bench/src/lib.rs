@@ -40,7 +40,7 @@ pub struct Args {
     #[arg(long)]
     pub quick: bool,
     /// Seconds of each realtime run [default: 60, quick: 2].
-    #[arg(long)]
+    #[arg(long, value_name = "SECS", value_parser = enclose_core::args::positive_secs)]
     pub secs: Option<f64>,
     /// Steps of each lockstep run [default: 3000, quick: 200].
     #[arg(long)]

@@ -23,13 +23,15 @@
 //! - [`contracts`]: the JSON files and streams one process writes and another reads.
 //! - [`faults`]: the declared faults of a run, `[[faults]]`, and who applies each.
 //! - [`wire`]: message types and the one codec (postcard); [`keys`]: every key expression.
-//! - [`exit`]: the exit codes of every binary, and how a child's code is read back.
+//! - [`exit`]: the exit codes of every binary, and how a child's code is read back;
+//!   [`args`]: the value parsers of their flags of seconds and rates.
 //! - `session` and `logging` (feature `process`): Zenoh session setup and tracing, shared by
 //!   every binary.
 //!
 //! Nothing here starts a process, opens a socket or touches a file, except the `process`
 //! modules, which build a Zenoh configuration, open a session and set up logging when asked to.
 
+pub mod args;
 pub mod clock;
 pub mod closed_loop;
 pub mod collision;

@@ -54,9 +54,10 @@ pub struct ZenohArgs {
     pub multicast_scouting: bool,
     /// Zenoh's low-latency unicast transport (`transport/unicast/lowlatency` on,
     /// `transport/unicast/qos/enabled` off): about half the round trip, but one priority for
-    /// everything and no fragmentation (a message over [`LOWLATENCY_MAX_MESSAGE_BYTES`] is
-    /// lost). Every process of a run must be given it, and the run's config must say
-    /// `[transport] lowlatency = true`; a process that disagrees with the run refuses to join.
+    /// everything and no fragmentation (a message over 64511 bytes, the wire's
+    /// LOWLATENCY_MAX_MESSAGE_BYTES, is lost). Every process of a run must be given it, and
+    /// the run's config must say `[transport] lowlatency = true`; a process that disagrees
+    /// with the run refuses to join.
     #[arg(long, env = "ENCLOSE_LOWLATENCY")]
     pub lowlatency: bool,
 }
@@ -259,6 +260,20 @@ pub fn mode_name(w: WhatAmI) -> &'static str {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `--help` is read by people: no rustdoc link markup, and the size limit it names is the
+    /// wire's.
+    #[test]
+    fn the_lowlatency_help_is_plain_text_with_the_wires_limit() {
+        use clap::Args as _;
+        let mut cmd = ZenohArgs::augment_args(clap::Command::new("t"));
+        let help = cmd.render_long_help().to_string();
+        assert!(!help.contains("[`"), "{help}");
+        assert!(
+            help.contains(&format!("over {LOWLATENCY_MAX_MESSAGE_BYTES} bytes")),
+            "{help}"
+        );
+    }
 
     #[test]
     fn defaults_give_a_listening_peer_and_a_connecting_client() {

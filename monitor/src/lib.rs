@@ -54,27 +54,28 @@ pub use run::{run_monitor, Outcome};
 #[command(
     name = "enclose-monitor",
     version,
-    about = "Watches an enclose swarm: checks the invariants live and writes trajectory.csv and report.json."
+    about = "Watches an enclose swarm: checks the invariants live and writes trajectory.csv, report.json, report.md, plots.png, recording.mcap and config.toml."
 )]
 pub struct MonitorArgs {
     /// Swarm name: every key is under `enclose/<swarm>/`.
     #[arg(long, env = "ENCLOSE_SWARM", default_value = "default")]
     pub swarm: String,
-    /// Folder for trajectory.csv, report.json and config.toml [default: runs/<swarm>-<UTC time>].
+    /// Folder for trajectory.csv, report.json, report.md, plots.png, recording.mcap and
+    /// config.toml [default: runs/<swarm>-<UTC time>].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// How long to wait for the world at start, s.
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, value_name = "SECS", default_value_t = 60.0, value_parser = enclose_core::args::positive_secs)]
     pub wait_world: f64,
     /// Seconds between progress lines on stdout.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, value_name = "SECS", default_value_t = 1.0, value_parser = enclose_core::args::positive_secs)]
     pub progress_secs: f64,
     /// What goes into recording.mcap: `all` topics, the `truth` (no observations and
     /// commands), or `none` [default: the config's `monitor.record`, else all].
     #[arg(long, value_name = "LEVEL")]
     pub record: Option<enclose_core::config::Record>,
     /// JSON status messages per second on `enclose/<swarm>/monitor/status` (0: none).
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, value_name = "HZ", default_value_t = 10.0, value_parser = enclose_core::args::rate_hz)]
     pub status_hz: f64,
     /// Serve the run live to Foxglove over its WebSocket protocol at ADDR (HOST:PORT; port
     /// 0 picks a free one, printed at start) [default ADDR: 127.0.0.1:8765, Foxglove's own

@@ -76,14 +76,14 @@ pub struct CampaignArgs {
     /// Folder for the runs and the tables [default: runs/campaign-<name>-<UTC time>].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Use only the first N seeds (a short version of the campaign).
-    #[arg(long, value_name = "N")]
+    /// Use only the first N seeds (a short version of the campaign; N at least 1).
+    #[arg(long, value_name = "N", value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     pub seeds: Option<usize>,
     /// Use only these laws (comma-separated).
     #[arg(long, value_delimiter = ',')]
     pub laws: Vec<String>,
     /// Give up on one run after this many seconds.
-    #[arg(long, value_name = "SECS", default_value_t = 300.0)]
+    #[arg(long, value_name = "SECS", default_value_t = 300.0, value_parser = enclose_core::args::positive_secs)]
     pub run_timeout: f64,
 }
 

@@ -57,7 +57,7 @@ pub struct InjectArgs {
     #[arg(long)]
     pub seed: Option<u64>,
     /// How long to wait for the world, s.
-    #[arg(long, default_value_t = 30.0, value_name = "SECS")]
+    #[arg(long, default_value_t = 30.0, value_name = "SECS", value_parser = enclose_core::args::positive_secs)]
     pub wait_world: f64,
     /// Zenoh session settings.
     #[command(flatten)]

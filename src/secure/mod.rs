@@ -22,8 +22,8 @@ use serde_json::{json, Value};
 /// Arguments of `enclose secure-config`.
 #[derive(Debug, clap::Args)]
 pub struct SecureArgs {
-    /// Number of agents.
-    #[arg(long)]
+    /// Number of agents (at least 1).
+    #[arg(long, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     pub agents: usize,
     /// Swarm name the ACL is written for.
     #[arg(long, default_value = "secure")]
