@@ -88,7 +88,7 @@ faults = [{ kind = "freeze", start = 0.5, duration = 0.5, agents = [0] }]
     }
     let md = std::fs::read_to_string(out.join("campaign.md")).unwrap();
     assert!(
-        md.contains("- freeze, fixed law: invariants held after recovery in 2 of 2 seeds; 0 with a collision"),
+        md.contains("- freeze, fixed law: 2 of 2 seeds passed the verdict; invariants held after recovery in 2 of 2; 0 with a collision"),
         "{md}"
     );
     // The run folders are complete runs.

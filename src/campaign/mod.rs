@@ -143,7 +143,13 @@ struct Row {
     collisions: bool,
     min_safety_margin: f64,
     reconvergence_secs: Option<f64>,
+    /// Faults the monitor saw that did not re-converge by the end (those that never
+    /// recovered included).
     not_reconverged: usize,
+    /// Faults the monitor saw that never recovered: still on at the end (an agent crashed for
+    /// good), so there was nothing to re-converge from and the liveness checks stayed
+    /// `unknown`.
+    not_recovered: usize,
     /// Messages the world's `drop` faults dropped (none: no `world.json`).
     lost: Option<u64>,
     /// Messages rejected by the process they were for: commands by the world, observations
@@ -248,6 +254,7 @@ fn row_of(cell: &Cell, exit: Option<i32>, files: &RunFiles, dir: &Path, wall: f6
         .iter()
         .filter(|f| f.reconvergence_secs.is_none())
         .count();
+    let not_recovered = seen.iter().filter(|f| f.recovered_tick.is_none()).count();
     let world = files.world.as_ref();
     let lost = world.map(|w| {
         w.faults
@@ -291,6 +298,7 @@ fn row_of(cell: &Cell, exit: Option<i32>, files: &RunFiles, dir: &Path, wall: f6
         min_safety_margin,
         reconvergence_secs,
         not_reconverged,
+        not_recovered,
         lost,
         rejected,
         missed,
@@ -327,13 +335,10 @@ pub fn check(path: &Path) -> Result<(), Usage> {
     let plan = plan(&args).map_err(|e| Usage(format!("{e:#}")))?;
     let twins = plan.cells.iter().filter(|c| c.twin.is_some()).count();
     say!(
-        "{}: a campaign (run it with `enclose campaign {}`), valid: {} scenarios x {} laws x {} seeds = {} runs{}, every run's config valid",
+        "{}: a campaign (run it with `enclose campaign {}`), valid: {}{}, every run's config valid",
         path.display(),
         path.display(),
-        plan.scenarios,
-        plan.laws,
-        plan.seeds,
-        plan.cells.len(),
+        plan.matrix(),
         if twins > 0 {
             format!(" (and {twins} twin runs without the faults, for the `unchanged` scenarios)")
         } else {
@@ -365,6 +370,19 @@ struct Plan {
     laws: usize,
     seeds: usize,
     cells: Vec<Cell>,
+}
+
+impl Plan {
+    /// `2 scenarios x 1 law x 3 seeds = 6 runs`.
+    fn matrix(&self) -> String {
+        format!(
+            "{} x {} x {} = {}",
+            table::count_of(self.scenarios, "scenario"),
+            table::count_of(self.laws, "law"),
+            table::count_of(self.seeds, "seed"),
+            table::count_of(self.cells.len(), "run")
+        )
+    }
 }
 
 fn plan(args: &CampaignArgs) -> Result<Plan> {
@@ -501,12 +519,9 @@ fn carry_out(args: &CampaignArgs, plan: &Plan) -> Result<Exit> {
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let me = std::env::current_exe()?;
     say(&format!(
-        "enclose campaign `{}`: {} scenarios x {} laws x {} seeds = {} runs; writing {}",
+        "enclose campaign `{}`: {}; writing {}",
         plan.name,
-        plan.scenarios,
-        plan.laws,
-        plan.seeds,
-        plan.cells.len(),
+        plan.matrix(),
         out.display()
     ));
     let mut rows: Vec<Row> = Vec::new();

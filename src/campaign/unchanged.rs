@@ -25,6 +25,8 @@ pub struct Unchanged {
     pub telemetry_kept: bool,
     /// Messages the injector sent.
     pub injected: u64,
+    /// Of them, replays of genuine commands, which the world counts as stale, not rejected.
+    pub replays: u64,
     /// Messages it had to send at least (`min_injected` of the scenario).
     pub min_injected: u64,
     /// `Ok` when every receiver's count matches what was sent to it, else what did not.
@@ -80,8 +82,15 @@ impl Unchanged {
             _ => "ticks/s unknown".to_string(),
         };
         if what.is_empty() {
+            let how = match self.replays {
+                0 => String::new(),
+                r => format!(
+                    " ({} as invalid, the table's `rejected`, and {r} replays of old commands as stale by the world)",
+                    self.injected.saturating_sub(r)
+                ),
+            };
             format!(
-                "unchanged: same trajectory byte for byte, 0 missed, every telemetry message kept, all {} injected messages rejected by their receivers; {rates}",
+                "unchanged: same trajectory byte for byte, 0 missed, every telemetry message kept, all {} injected messages refused by their receivers{how}; {rates}",
                 self.injected
             )
         } else {
@@ -127,6 +136,7 @@ pub fn check(
         panicked: panicked(&faulted_dir.join("logs")),
         telemetry_kept: telemetry(faulted).is_some() && telemetry(faulted) == telemetry(twin),
         injected: faulted.sent.as_ref().map_or(0, |s| s.messages),
+        replays: faulted.sent.as_ref().map_or(0, |s| s.cmd_replays),
         min_injected,
         accounted,
         ticks_per_sec: (
