@@ -47,6 +47,7 @@
 //! byte for byte, no command was missed and every injected message was counted as
 //! rejected by its receiver ([`unchanged`]).
 
+mod disk;
 mod files;
 mod laws;
 mod table;
@@ -57,7 +58,7 @@ use std::process::Command;
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
-use enclose_core::config::{default_run_dir, Config};
+use enclose_core::config::{default_run_dir, Config, Record};
 use enclose_core::contracts::report::{InvariantStatus, Verdict};
 use enclose_core::exit::{Exit, Usage};
 use enclose_core::faults::FaultKind;
@@ -103,6 +104,10 @@ struct CampaignFile {
     /// `[law.<name>]`: the `[law]` table of the runs of law `<name>`.
     #[serde(default)]
     law: toml::Table,
+    /// `[monitor] record` of every run; default: the base config's if it says, else `none`
+    /// (a campaign reads the reports, not the recordings; [`disk`]).
+    #[serde(default)]
+    record: Option<Record>,
     scenario: Vec<Scenario>,
 }
 
@@ -217,6 +222,18 @@ fn cell_config(
         clock.insert(k.clone(), v.clone());
     }
     t.insert("clock".into(), toml::Value::Table(clock));
+    let mut monitor = table(&mut t, "monitor")?;
+    match c.record {
+        Some(level) => {
+            monitor.insert("record".into(), toml::Value::String(level.name().into()));
+        }
+        None => {
+            monitor
+                .entry("record")
+                .or_insert_with(|| toml::Value::String(disk::CAMPAIGN_RECORD.name().into()));
+        }
+    }
+    t.insert("monitor".into(), toml::Value::Table(monitor));
     t.insert(
         "faults".into(),
         toml::Value::Array(s.faults.iter().cloned().map(toml::Value::Table).collect()),
@@ -359,6 +376,8 @@ struct Cell {
     min_injected: u64,
     /// It declares `garbage` faults, so an injector runs and writes `inject.json`.
     injector: bool,
+    /// What its run (and its twin's) will write, estimated.
+    bytes: u64,
 }
 
 /// The campaign read and every cell's config validated, before anything runs.
@@ -475,6 +494,7 @@ fn cell(
             .faults
             .iter()
             .any(|f| matches!(f.kind, FaultKind::Garbage { .. })),
+        bytes: disk::run_bytes(&parsed) * if s.unchanged { 2 } else { 1 },
     })
 }
 
@@ -516,10 +536,11 @@ fn carry_out(args: &CampaignArgs, plan: &Plan) -> Result<Exit> {
             std::time::SystemTime::now(),
         )
     });
+    let size = disk::announce(plan.cells.iter().map(|c| c.bytes), &out);
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let me = std::env::current_exe()?;
     say(&format!(
-        "enclose campaign `{}`: {}; writing {}",
+        "enclose campaign `{}`: {}; writing {}, {size}",
         plan.name,
         plan.matrix(),
         out.display()

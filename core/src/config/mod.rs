@@ -268,6 +268,17 @@ pub enum Record {
     None,
 }
 
+impl Record {
+    /// Its name in a config (`all`, `truth`, `none`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Record::All => "all",
+            Record::Truth => "truth",
+            Record::None => "none",
+        }
+    }
+}
+
 impl std::str::FromStr for Record {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
