@@ -308,6 +308,11 @@ fn a_foxglove_client_subscribes_to_a_live_run_and_what_it_gets_meets_the_officia
 
     // Every message the client got meets the official schema, and the scene is this run's.
     let messages = received(&got);
+    // The file holds every message the client counted (its last ones were once lost).
+    for (topic, n) in summary["received"].as_object().unwrap() {
+        let written = messages.iter().filter(|m| &m.topic == topic).count();
+        assert_eq!(Some(written as u64), n.as_u64(), "{topic}: {summary}");
+    }
     let (checked, ok) = validate(&modules, dir.path(), &messages);
     assert!(ok, "validation failed: {checked:#}");
     assert_eq!(checked["valid"].as_u64(), Some(messages.len() as u64));

@@ -25,7 +25,11 @@ function done(code, why) {
   if (finished) return;
   finished = true;
   if (why) summary.why = why;
-  out.end(() => {
+  out.end((err) => {
+    if (err) {
+      summary.why = `${summary.why || ""} writing ${outPath}: ${err.message}`;
+      code = 1;
+    }
     console.log(JSON.stringify(summary));
     process.exit(code);
   });
@@ -53,6 +57,10 @@ client.on("advertise", (advertised) => {
   }
 });
 client.on("message", ({ subscriptionId, data }) => {
+  // Messages already on their way when we close still arrive: once done, the output stream
+  // is ending, and a write after its end errors it, which ran end's callback (and exit)
+  // before the lines written so far reached the file (issue 22's CI: 101 counted, 98 in it).
+  if (finished) return;
   const ch = channels.get(subscriptionId);
   if (!ch) return;
   let parsed;
