@@ -91,8 +91,12 @@ faults = [{ kind = "freeze", start = 0.5, duration = 0.5, agents = [0] }]
         md.contains("- freeze, fixed law: 2 of 2 seeds passed the verdict; invariants held after recovery in 2 of 2; 0 with a collision"),
         "{md}"
     );
-    // The run folders are complete runs.
+    // The run folders are complete runs, without recordings (a campaign reads the reports),
+    // and the campaign said first what it would write.
     assert!(out.join("001/report.json").exists() && out.join("008/world.json").exists());
+    assert!(!out.join("001/recording.mcap").exists());
+    let first = stdout.lines().next().unwrap_or_default();
+    assert!(first.contains("MB (8 runs of"), "{first}");
 }
 
 #[test]
