@@ -81,7 +81,8 @@ pub fn ticks_per_sec(ticks: u64, since_first_secs: f64) -> f64 {
     ticks.saturating_sub(1) as f64 / since_first_secs.max(1e-9)
 }
 
-/// The live status, published about 10 times a second (documented in the README).
+/// The live status, published about 10 times a second (documented in docs/monitor.md,
+/// "Live status").
 /// `since_first_tick_secs` is the monitor's wall time since the first tick it saw.
 pub fn status(analyzer: &Analyzer, swarm: &str, since_first_tick_secs: f64) -> Status {
     let invariants = analyzer.invariants(false);

@@ -258,7 +258,7 @@ fn markdown(
         let _ = writeln!(md, "{}\n", on_claim(&rows[0], baseline));
     }
     if matching.is_some() {
-        md.push_str("Any gains whose speed is within the band match as the paper describes it; the search keeps the first it finds, and where in the band the baseline's initial speed lands can decide which law is quicker (README, \"The encircle law and comparing laws\", measures it for configs/fig3-compare.toml).\n\n");
+        md.push_str("Any gains whose speed is within the band match as the paper describes it; the search keeps the first it finds, and where in the band the baseline's initial speed lands can decide which law is quicker (docs/laws.md, \"The encircle law and comparing laws\", measures it for configs/fig3-compare.toml).\n\n");
     }
     md.push_str("compare.png: gamma and gamma_minus over time (log scale) and each run's mean agent speed with the target's (dashed), as Fig. 3; the paths below, left to right in the order of the table. compare.csv: the same per tick.\n");
     md

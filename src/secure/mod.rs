@@ -40,7 +40,7 @@ pub struct SecureArgs {
     /// Mutual TLS on top: a CA of the swarm's own, a certificate and key per process, the
     /// router accepting only clients this CA signed, over QUIC (`quic/HOST:PORT`; the
     /// default endpoint becomes `quic/127.0.0.1:7447`) or TLS over TCP (`tls/HOST:PORT`,
-    /// which zenoh 1.10 breaks under a swarm's two-way load: see README).
+    /// which zenoh 1.10 breaks under a swarm's two-way load: see docs/secure.md).
     #[arg(long)]
     pub tls: bool,
     /// With `--tls`: more names (DNS or IP) clients may reach the router by, besides the

@@ -13,7 +13,7 @@
 //! motion = "static"
 //! start = [0.5, 0.3]
 //! ```
-//! Every other key has a default; see the README's configuration reference.
+//! Every other key has a default; docs/configuration.md is the configuration reference.
 
 use std::time::Duration;
 
@@ -73,7 +73,7 @@ fn parse_error(e: toml::de::Error) -> ConfigError {
             return ConfigError::Invalid {
                 key: field.to_string(),
                 message: format!(
-                    "is required: add {table} (README, \"Configuration\", lists every key)"
+                    "is required: add {table} (docs/configuration.md lists every key)"
                 ),
             };
         }
