@@ -24,12 +24,20 @@ fn is_campaign(path: &Path) -> bool {
         .is_some_and(|t| t.contains_key("base") && t.contains_key("scenario"))
 }
 
-/// Validate the config at `path` and print Theorem 5.5 for its initial configuration; a
-/// campaign file is checked as one (its base and every run's config).
-pub fn check(path: &Path) -> Result<(), Usage> {
+/// `enclose check FILE`: a campaign file is validated as one (its base and every run's
+/// config), then its base described as a run config ([`describe_run_config`]).
+pub fn check_file(path: &Path) -> Result<(), Usage> {
     if is_campaign(path) {
-        return crate::campaign::check(path);
+        let base = crate::campaign::validate(path)?;
+        say!("its base config:");
+        return describe_run_config(&base);
     }
+    describe_run_config(path)
+}
+
+/// Validate the run config at `path` and print what it runs, its laws' preconditions and
+/// Theorem 5.5 for its initial configuration.
+fn describe_run_config(path: &Path) -> Result<(), Usage> {
     let (config, _) = load(path)?;
     let c = &config;
     say!("{}: valid", path.display());

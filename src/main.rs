@@ -100,7 +100,7 @@ fn run(command: Command) -> Result<Exit> {
     let done = |()| Exit::Success;
     match command {
         Command::Run(args) => launch::run(&args),
-        Command::Check { config } => Ok(check::check(&config).map(done)?),
+        Command::Check { config } => Ok(check::check_file(&config).map(done)?),
         Command::Replay { recording, out } => replay(&recording, out),
         Command::Campaign(args) => campaign::run(&args),
         Command::Compare(args) => compare::run(&args),

@@ -60,8 +60,9 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use enclose_core::config::default_run_dir;
-use enclose_core::contracts::report::{InvariantStatus, Verdict};
+use enclose_core::contracts::report::{InvariantStatus, Verdict, SAFETY_INVARIANTS};
 use enclose_core::exit::{Exit, Usage};
+use enclose_core::faults::Kind;
 
 use files::RunFiles;
 pub use plan::UNCHANGED_DRAIN_TICKS;
@@ -96,7 +97,8 @@ struct Row {
     law: String,
     seed: u64,
     exit: Option<i32>,
-    verdict: String,
+    /// The run's verdict; none when it wrote no report.
+    verdict: Option<Verdict>,
     violated: Vec<String>,
     liveness_held: bool,
     collisions: bool,
@@ -127,7 +129,16 @@ struct Row {
     dir: PathBuf,
 }
 
-const SAFETY: [&str; 2] = ["agent-collisions", "target-collisions"];
+impl Row {
+    /// `pass`, `fail`, or `none` (no report), as campaign.csv writes it.
+    fn verdict_word(&self) -> &'static str {
+        self.verdict.map_or("none", Verdict::word)
+    }
+
+    fn passed(&self) -> bool {
+        self.verdict == Some(Verdict::Pass)
+    }
+}
 
 /// The row of the run of `cell` that ended with `exit` after `wall` s, from its files in
 /// `dir`.
@@ -140,7 +151,7 @@ fn row_of(cell: &Cell, exit: Option<i32>, files: &RunFiles, dir: &Path, wall: f6
         .collect();
     let min_safety_margin = invariants
         .iter()
-        .filter(|i| SAFETY.contains(&i.name.as_str()))
+        .filter(|i| SAFETY_INVARIANTS.contains(&i.name.as_str()))
         .map(|i| i.min_margin)
         .filter(|m| !m.is_nan())
         .fold(f64::INFINITY, f64::min);
@@ -164,7 +175,7 @@ fn row_of(cell: &Cell, exit: Option<i32>, files: &RunFiles, dir: &Path, wall: f6
     let lost = world.map(|w| {
         w.faults
             .iter()
-            .filter(|f| f.kind == "drop")
+            .filter(|f| f.kind == Kind::Drop)
             .map(|f| f.acted)
             .sum()
     });
@@ -180,22 +191,19 @@ fn row_of(cell: &Cell, exit: Option<i32>, files: &RunFiles, dir: &Path, wall: f6
         .zip(others_rejected)
         .map(|(w, others)| w.rejected + others);
     let missed = world.map(|w| w.missed.iter().sum());
-    let collisions = violated.iter().any(|v| SAFETY.contains(&v.as_str()));
-    let verdict = files
-        .report
-        .as_ref()
-        .map_or("none", |r| match r.verdict {
-            Verdict::Pass => "pass",
-            Verdict::Fail => "fail",
-        })
-        .to_string();
+    let collisions = violated
+        .iter()
+        .any(|v| SAFETY_INVARIANTS.contains(&v.as_str()));
+    let verdict = files.report.as_ref().map(|r| r.verdict);
     Row {
         scenario: cell.scenario.clone(),
         law: cell.law.clone(),
         seed: cell.seed,
         exit,
-        liveness_held: verdict != "none"
-            && violated.iter().all(|v| SAFETY.contains(&v.as_str()))
+        liveness_held: verdict.is_some()
+            && violated
+                .iter()
+                .all(|v| SAFETY_INVARIANTS.contains(&v.as_str()))
             && not_reconverged == 0,
         verdict,
         violated,
@@ -228,8 +236,9 @@ pub fn run(args: &CampaignArgs) -> Result<Exit> {
 }
 
 /// `enclose check` on a campaign file: its base config and every run's config validated,
-/// nothing run; says what the campaign would run, then checks the base as a run config.
-pub fn check(path: &Path) -> Result<(), Usage> {
+/// nothing run; says what the campaign would run and returns its base config's path (which
+/// `enclose check` then describes as a run config).
+pub fn validate(path: &Path) -> Result<PathBuf, Usage> {
     let args = CampaignArgs {
         campaign: path.to_path_buf(),
         out: None,
@@ -250,8 +259,7 @@ pub fn check(path: &Path) -> Result<(), Usage> {
             String::new()
         }
     );
-    say!("its base config:");
-    crate::check::check(&plan.base)
+    Ok(plan.base)
 }
 
 /// Run every cell, write the tables, and say what came of it.
@@ -286,7 +294,7 @@ fn carry_out(args: &CampaignArgs, plan: &Plan) -> Result<Exit> {
             cell.scenario,
             cell.law,
             cell.seed,
-            row.verdict.to_uppercase(),
+            row.verdict_word().to_uppercase(),
             if row.violated.is_empty() {
                 String::new()
             } else {
@@ -325,7 +333,7 @@ fn run_cell(me: &Path, dir: &Path, cell: &Cell, timeout: f64) -> Result<(Row, bo
         && twin_code.is_none_or(|c| Exit::of_code(c) == Some(Exit::Success));
     if cell.twin.is_some() {
         let twin_dir = dir.join("twin");
-        let u = unchanged::check(
+        let u = unchanged::compare_with_twin(
             &RunFiles::read(&twin_dir),
             &twin_dir,
             &files,
@@ -333,8 +341,8 @@ fn run_cell(me: &Path, dir: &Path, cell: &Cell, timeout: f64) -> Result<(Row, bo
             cell.injector,
             cell.min_injected,
         );
-        if !u.holds() && row.verdict == "pass" {
-            row.verdict = "fail".into();
+        if !u.holds() && row.passed() {
+            row.verdict = Some(Verdict::Fail);
             row.violated.push("unchanged".into());
         }
         row.unchanged = Some(u);
@@ -369,11 +377,11 @@ pub(crate) fn run_one(
 /// Say which runs did not pass, and give the campaign's exit: a run not carried out wins
 /// over a run that failed its verdict.
 fn exit_code(rows: &[Row], failed_to_run: usize, out: &Path) -> Exit {
-    let not_passed: Vec<&Row> = rows.iter().filter(|r| r.verdict != "pass").collect();
+    let not_passed: Vec<&Row> = rows.iter().filter(|r| !r.passed()).collect();
     say(&format!(
         "enclose campaign: {} runs, {} failed their verdict, {failed_to_run} could not be carried out; tables in {}/campaign.md and campaign.csv",
         rows.len(),
-        rows.iter().filter(|r| r.verdict == "fail").count(),
+        rows.iter().filter(|r| r.verdict == Some(Verdict::Fail)).count(),
         out.display()
     ));
     for r in &not_passed {
@@ -382,7 +390,7 @@ fn exit_code(rows: &[Row], failed_to_run: usize, out: &Path) -> Exit {
             r.scenario,
             r.law,
             r.seed,
-            r.verdict,
+            r.verdict_word(),
             r.exit.map_or("signal".into(), |c| c.to_string()),
             r.dir.display()
         ));

@@ -21,7 +21,7 @@ pub fn csv(rows: &[Row]) -> String {
             r.law,
             r.seed,
             r.exit.map_or("signal".into(), |c| c.to_string()),
-            r.verdict,
+            r.verdict_word(),
             r.violated.join(" "),
             r.liveness_held,
             r.collisions,
@@ -53,7 +53,7 @@ pub fn count_of(n: usize, noun: &str) -> String {
 /// once the fault was over (and where it never was), collisions, re-convergence.
 fn summary(rs: &[&Row]) -> String {
     let n = rs.len();
-    let passed = rs.iter().filter(|r| r.verdict == "pass").count();
+    let passed = rs.iter().filter(|r| r.passed()).count();
     let mut parts = vec![format!(
         "{passed} of {} passed the verdict",
         count_of(n, "seed")
@@ -122,7 +122,7 @@ pub fn markdown(name: &str, rows: &[Row]) -> String {
             r.scenario,
             r.law,
             r.seed,
-            r.verdict,
+            r.verdict_word(),
             if r.violated.is_empty() {
                 "-".to_string()
             } else {
@@ -149,15 +149,16 @@ pub fn markdown(name: &str, rows: &[Row]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use enclose_core::contracts::report::Verdict;
 
     /// A passing run with nothing to say but what is given.
-    fn row(verdict: &str, not_recovered: usize, liveness_held: bool) -> Row {
+    fn row(verdict: Verdict, not_recovered: usize, liveness_held: bool) -> Row {
         Row {
             scenario: "crash".into(),
             law: "fixed".into(),
             seed: 1,
             exit: Some(0),
-            verdict: verdict.into(),
+            verdict: Some(verdict),
             violated: Vec::new(),
             liveness_held,
             collisions: false,
@@ -181,13 +182,13 @@ mod tests {
     /// so, not "held after recovery in 0 of 1".
     #[test]
     fn a_fault_that_never_recovered_is_said_as_such() {
-        let r = row("pass", 1, false);
+        let r = row(Verdict::Pass, 1, false);
         let s = summary(&[&r]);
         assert_eq!(
             s,
             "1 of 1 seed passed the verdict; in 1 of 1 the fault never recovered (it lasted to the end of the run): nothing to re-converge from, the liveness checks stayed unknown, safety was checked throughout; 0 with a collision (smallest safety margin 0.250)"
         );
-        let (held, lasting) = (row("pass", 0, true), row("pass", 1, false));
+        let (held, lasting) = (row(Verdict::Pass, 0, true), row(Verdict::Pass, 1, false));
         let s = summary(&[&held, &lasting]);
         assert!(s.starts_with("2 of 2 seeds passed the verdict; invariants held after recovery in 1 of 1; in 1 of 2 the fault never recovered"), "{s}");
     }

@@ -101,7 +101,7 @@ impl Unchanged {
 
 /// Compare the faulted run (its files `faulted`, in `faulted_dir`) with its twin (`twin`,
 /// in `twin_dir`); with an `injector`, it must have sent at least `min_injected` messages.
-pub fn check(
+pub fn compare_with_twin(
     twin: &RunFiles,
     twin_dir: &Path,
     faulted: &RunFiles,

@@ -123,6 +123,14 @@ pub struct SaturationReport {
     pub per_agent: Vec<u64>,
 }
 
+/// The name of the check that no two agents come closer than `2r` (Theorem 5.5).
+pub const AGENT_COLLISIONS: &str = "agent-collisions";
+/// The name of the check that no agent comes closer than `r + r_t` to the target.
+pub const TARGET_COLLISIONS: &str = "target-collisions";
+/// The safety checks: what a campaign counts as a collision, and what must hold through
+/// every fault (the others are liveness claims a fault may suspend).
+pub const SAFETY_INVARIANTS: [&str; 2] = [AGENT_COLLISIONS, TARGET_COLLISIONS];
+
 /// The verdict of a run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -140,6 +148,14 @@ impl Verdict {
             Verdict::Pass
         } else {
             Verdict::Fail
+        }
+    }
+
+    /// `pass` or `fail`, as report.json and campaign.csv write it.
+    pub fn word(self) -> &'static str {
+        match self {
+            Verdict::Pass => "pass",
+            Verdict::Fail => "fail",
         }
     }
 

@@ -8,6 +8,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::config::ClockMode;
+use crate::faults::Kind;
 
 /// What the world saw over a run; `world.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -148,8 +149,8 @@ pub struct LivelinessChange {
 pub struct FaultTally {
     /// Index in `[[faults]]`.
     pub index: usize,
-    /// Kind, as in the config (`"drop"`, `"freeze"`, ...).
-    pub kind: String,
+    /// Kind, written as in the config (`"drop"`, `"freeze"`, ...).
+    pub kind: Kind,
     /// Window, ticks `[start, end)`.
     pub ticks: (u64, u64),
     /// Messages (or ticks, for freeze) it acted on.
@@ -180,7 +181,7 @@ mod tests {
             non_finite: 0,
             faults: vec![FaultTally {
                 index: 2,
-                kind: "freeze".into(),
+                kind: Kind::Freeze,
                 ticks: (100, 200),
                 acted: 100,
             }],

@@ -248,6 +248,31 @@ impl Kind {
             .find(|s| s.kind == self)
             .expect("every kind has a row in KINDS")
     }
+
+    /// The kind the config calls `name` (`"drop"`, `"freeze"`, ...).
+    pub fn named(name: &str) -> Option<Kind> {
+        KINDS.iter().find(|s| s.name == name).map(|s| s.kind)
+    }
+}
+
+/// Written as the config's name of the kind (`"drop"`), as `world.json` has it.
+impl Serialize for Kind {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.spec().name)
+    }
+}
+
+impl<'de> Deserialize<'de> for Kind {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let name = String::deserialize(d)?;
+        Kind::named(&name).ok_or_else(|| {
+            let known: Vec<&str> = KINDS.iter().map(|s| s.name).collect();
+            serde::de::Error::custom(format!(
+                "unknown fault kind `{name}` (known: {})",
+                known.join(", ")
+            ))
+        })
+    }
 }
 
 /// Who carries a fault out.
@@ -408,6 +433,21 @@ steps = 1000
             Err(ConfigError::Invalid { key, .. }) => key,
             other => panic!("expected an invalid key, got {other:?}"),
         }
+    }
+
+    /// world.json writes a kind by its config name, and reads back only names the config knows.
+    #[test]
+    fn a_kind_is_written_and_read_by_its_config_name() {
+        for spec in &super::KINDS {
+            let json = serde_json::to_string(&spec.kind).unwrap();
+            assert_eq!(json, format!("\"{}\"", spec.name));
+            assert_eq!(
+                serde_json::from_str::<super::Kind>(&json).unwrap(),
+                spec.kind
+            );
+        }
+        let e = serde_json::from_str::<super::Kind>("\"melt\"").unwrap_err();
+        assert!(e.to_string().contains("unknown fault kind `melt`"), "{e}");
     }
 
     #[test]

@@ -3,6 +3,7 @@
 //! under which the paper's laws keep this (Theorem 5.5; `summary.preconditions`).
 
 use enclose_core::config::Config;
+use enclose_core::contracts::report::{AGENT_COLLISIONS, TARGET_COLLISIONS};
 
 use super::{Bound, Invariant, Invariants, Measured, TickView};
 
@@ -26,7 +27,7 @@ pub struct AgentsApart {
 
 impl Invariant<TickView<'_>> for AgentsApart {
     fn name(&self) -> &'static str {
-        "agent-collisions"
+        AGENT_COLLISIONS
     }
     fn prediction(&self) -> String {
         format!("agents stay at least 2r = {} apart", 2.0 * self.radius)
@@ -49,7 +50,7 @@ pub struct TargetApart {
 
 impl Invariant<TickView<'_>> for TargetApart {
     fn name(&self) -> &'static str {
-        "target-collisions"
+        TARGET_COLLISIONS
     }
     fn prediction(&self) -> String {
         format!(

@@ -128,7 +128,7 @@ impl FaultPlan {
             .iter()
             .map(|f| FaultTally {
                 index: f.index,
-                kind: f.kind.name().to_string(),
+                kind: f.kind.kind(),
                 ticks: (f.start_tick, f.end_tick),
                 acted: 0,
             })
