@@ -152,22 +152,8 @@ mod tests {
 
     /// Three agents, 500 steps of 0.01 s, and the given `[[faults]]`.
     fn with_faults(faults: &str) -> Config {
-        Config::from_toml_str(&format!(
-            r#"
-name = "p"
-[swarm]
-law = "fixed"
-gain = 1.0
-pattern = [[0.0, 0.0], [1.0, 0.0], [0.5, 1.0]]
-initial = [[0.1, 0.2], [1.3, -0.1], [0.4, 1.5]]
-[target]
-motion = "static"
-start = [0.5, 0.3]
-[clock]
-steps = 500
-{faults}"#
-        ))
-        .unwrap()
+        let base = enclose_core::config::fixture::three_agents("p", 500);
+        Config::from_toml_str(&format!("{base}{faults}")).unwrap()
     }
 
     #[test]

@@ -15,9 +15,8 @@ pub use run::{run_agent, run_agents, AgentSummary};
 /// The Zenoh runtime an agent uses unless `ZENOH_RUNTIME` says otherwise: every Zenoh
 /// task (receive, transmit, accept, network) on one worker thread. An agent has one link
 /// and one message in flight; with one thread, the observation is received, answered and
-/// its command written without waking another thread. Measured with enclose-bench on 2
-/// cores (BENCHMARKS.md): lockstep with 8 agents 17 % faster per tick, realtime latency
-/// p50 and p99 lower.
+/// its command written without waking another thread: faster per tick in lockstep, lower
+/// latency in realtime (BENCHMARKS.md, "Numbers behind the code").
 pub const ZENOH_RUNTIME: &str = "(rx: (handover: app), acc: (handover: app), tx: (handover: app), net: (handover: app), app: (worker_threads: 1))";
 
 /// Set `ZENOH_RUNTIME` to [`ZENOH_RUNTIME`] unless it is set already. Call first thing in

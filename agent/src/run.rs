@@ -413,9 +413,9 @@ fn brain(
 ///
 /// Realtime commands are express; lockstep ones are batched. A router forwards every
 /// agent's command into its one queue to the world, and an express message takes a batch
-/// of that queue to itself: 64 express commands at once overflowed its 16 batches, and the
-/// world asked again for a lost command on nearly every tick (2500 asks in 2000 ticks, 67
-/// ticks/s). Batched, they share batches: no ask, 76-110 ticks/s (BENCHMARKS.md).
+/// of that queue to itself: a large team's express commands at once overflowed its 16
+/// batches, and the world asked again for a lost command on nearly every tick. Batched,
+/// they share batches and none is lost (BENCHMARKS.md, "Numbers behind the code").
 fn publishers(
     session: &zenoh::Session,
     keys: &Keys,

@@ -15,7 +15,6 @@ use crate::stats::Dist;
 pub struct Row {
     /// `floor`, `lockstep`, `realtime`, `topology`.
     pub section: &'static str,
-    /// Transport.
     pub topology: Topology,
     /// `enclose-agent`, `python`, or `zenoh` for the floor.
     pub agent: &'static str,

@@ -144,20 +144,10 @@ pub enum AgentProgram {
     /// enclose-agent.
     Ours,
     /// A Python agent of the kit (`python/examples/controller1.py`).
-    Python {
-        /// Interpreter.
-        python: PathBuf,
-        /// The script.
-        script: PathBuf,
-    },
+    Python { python: PathBuf, script: PathBuf },
     /// The same run with both: the odd agents are the kit's Python agent, the even ones
     /// `enclose-agent`, so their latencies are measured under the same load.
-    Mixed {
-        /// Interpreter.
-        python: PathBuf,
-        /// The script.
-        script: PathBuf,
-    },
+    Mixed { python: PathBuf, script: PathBuf },
 }
 
 impl AgentProgram {
@@ -188,11 +178,9 @@ impl AgentProgram {
 /// One run to measure.
 #[derive(Debug, Clone)]
 pub struct Spec {
-    /// Agents.
     pub n: usize,
     /// Clock.
     pub clock: Clock,
-    /// Transport.
     pub topology: Topology,
     /// Agent program.
     pub agent: AgentProgram,
@@ -249,7 +237,6 @@ pub struct Outcome {
     pub slots: u64,
     /// World, agent, monitor.
     pub world_proc: KindStats,
-    /// Agents.
     pub agent_proc: KindStats,
     /// Monitor.
     pub monitor_proc: KindStats,

@@ -31,6 +31,9 @@
 //! Nothing here starts a process, opens a socket or touches a file, except the `process`
 //! modules, which build a Zenoh configuration, open a session and set up logging when asked to.
 
+// Every public item documented: this is the API the other crates and readers build on.
+#![warn(missing_docs)]
+
 pub mod args;
 pub mod clock;
 pub mod closed_loop;

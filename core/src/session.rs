@@ -26,7 +26,7 @@ pub const DEFAULT_ENDPOINT: &str = "tcp/127.0.0.1:7447";
 /// states and commands) and `data_high` (lockstep's, which block instead of dropping).
 /// Routers only (`enclose router`, the bench's, `enclose secure-config`'s router.json5):
 /// every other session keeps Zenoh's 2, because each link then cycles through 16 batches
-/// of 64 KB, and a 64-agent lockstep world measured 0.65-0.75x the ticks/s with them.
+/// of 64 KB, which slowed a large lockstep world (BENCHMARKS.md, "Transmit queue depth").
 pub const TX_QUEUE_BATCHES: [(&str, u8); 2] = [("real_time", 16), ("data_high", 16)];
 
 /// Zenoh flags common to every enclose binary.

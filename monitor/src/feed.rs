@@ -53,9 +53,7 @@ pub enum FeedError {
     /// `trajectory.csv` could not be created or written.
     #[error("writing {}: {source}", path.display())]
     Trajectory {
-        /// The file.
         path: PathBuf,
-        /// Why.
         source: std::io::Error,
     },
     /// `recording.mcap` could not be written.

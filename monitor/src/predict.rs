@@ -35,7 +35,6 @@ pub const HISTORY: usize = 64;
 /// A recent tick, to predict later ones from and to check agents' estimates against.
 #[derive(Debug, Clone)]
 pub struct Past {
-    /// Tick.
     pub tick: u64,
     /// Time, s.
     pub t: f64,

@@ -50,9 +50,7 @@ pub enum RecordingError {
     /// The file could not be created.
     #[error("creating {}: {source}", path.display())]
     Create {
-        /// The file.
         path: std::path::PathBuf,
-        /// Why.
         source: std::io::Error,
     },
     /// MCAP could not write a record.

@@ -20,27 +20,15 @@ pub enum ReplayError {
     /// The recording could not be read.
     #[error("reading {}: {source}", path.display())]
     Read {
-        /// The file.
         path: PathBuf,
-        /// Why.
         source: std::io::Error,
     },
     /// It is not MCAP.
     #[error("{} is not an MCAP file ({why})", path.display())]
-    NotMcap {
-        /// The file.
-        path: PathBuf,
-        /// Why.
-        why: String,
-    },
+    NotMcap { path: PathBuf, why: String },
     /// It is MCAP, but holds no enclose run.
     #[error("{} holds no enclose run ({why})", path.display())]
-    NoRun {
-        /// The file.
-        path: PathBuf,
-        /// Why.
-        why: String,
-    },
+    NoRun { path: PathBuf, why: String },
     /// Its config does not validate.
     #[error("the recording's config: {0}")]
     Config(#[from] ConfigError),
@@ -54,7 +42,6 @@ pub enum ReplayError {
         kind: &'static str,
         /// Its channel.
         topic: String,
-        /// Why.
         why: String,
     },
     /// The trajectory could not be written, or a message came on the wrong topic.

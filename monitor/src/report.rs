@@ -217,9 +217,7 @@ pub enum OutputError {
     /// A file could not be written.
     #[error("writing {}: {source}", path.display())]
     Write {
-        /// The file.
         path: PathBuf,
-        /// Why.
         source: std::io::Error,
     },
     /// The report could not be put in JSON.

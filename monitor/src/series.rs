@@ -44,7 +44,6 @@ pub struct Series {
 /// One tick's values, as [`Series::push`] takes them.
 #[derive(Debug, Clone, Copy)]
 pub struct Sample<'a> {
-    /// Tick.
     pub tick: u64,
     /// Time, s.
     pub t: f64,

@@ -11,7 +11,6 @@ use enclose_core::Vec2;
 /// What the monitor derives from one tick, for `trajectory.csv` and the live view.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TickRecord {
-    /// Tick.
     pub tick: u64,
     /// Time, s.
     pub t: f64,

@@ -31,7 +31,6 @@ pub struct Tried {
     pub k_radius: f64,
     /// `law.k_phase`, 1/s.
     pub k_phase: f64,
-    /// Its folder.
     pub dir: PathBuf,
     /// Its config, verbatim TOML.
     pub text: String,

@@ -59,7 +59,6 @@ pub struct Side {
     pub gains: String,
     /// The config, verbatim TOML.
     pub text: String,
-    /// Its folder.
     pub dir: PathBuf,
 }
 

@@ -15,25 +15,19 @@ pub enum ConfigFileError {
     /// It cannot be read.
     #[error("cannot read config {}: {error}", path.display())]
     Read {
-        /// The file.
         path: PathBuf,
-        /// Why.
         error: std::io::Error,
     },
     /// It is not a valid config.
     #[error("invalid config {}: {error}", path.display())]
     Invalid {
-        /// The file.
         path: PathBuf,
         /// What is wrong, with the key to fix.
         error: ConfigError,
     },
     /// `--lowlatency` was given and the config does not ask for it.
     #[error("--lowlatency: config {} does not set `lowlatency = true` under `[transport]`, and the agents and the monitor learn the run's transport from the config: set it there (then `--lowlatency` may be left out here; every other process needs it), or drop --lowlatency", path.display())]
-    Lowlatency {
-        /// The file.
-        path: PathBuf,
-    },
+    Lowlatency { path: PathBuf },
 }
 
 /// The swarm did not come together before tick 0.
@@ -82,7 +76,6 @@ pub enum WorldError {
         what: &'static str,
         /// The folder or file.
         path: PathBuf,
-        /// Why.
         error: std::io::Error,
     },
     /// `world.json` could not be serialised.

@@ -26,7 +26,6 @@ pub enum Event {
     },
     /// A liveliness token appeared (`present`) or vanished.
     Liveliness {
-        /// Whose.
         role: Role,
         /// Id within the role.
         id: usize,

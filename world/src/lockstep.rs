@@ -32,9 +32,9 @@ use crate::world::World;
 pub const ASK_AGAIN_AFTER: Duration = Duration::from_millis(25);
 
 /// The first ask waits at least this many times the smoothed time a tick's commands took
-/// ([`AnswerTime`]). A fixed 25 ms asked again for nearly every agent of a 64-agent run
-/// through a router on a loaded machine, whose ticks took 30 ms: 29,000 asks, every one a
-/// duplicate, in 2000 ticks, and the asks' messages slowed the ticks further.
+/// ([`AnswerTime`]): on a loaded machine whose ticks take longer than [`ASK_AGAIN_AFTER`],
+/// a fixed wait would ask again for nearly every agent, every ask a duplicate, and the
+/// asks' messages would slow the ticks further (BENCHMARKS.md, "Numbers behind the code").
 pub const ASK_AGAIN_FACTOR: u32 = 4;
 
 /// How long a lockstep tick's commands take to come in, smoothed over the ticks that got

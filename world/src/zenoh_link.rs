@@ -43,9 +43,8 @@ impl Qos {
     /// Batched lockstep observations: through a router the world's n observations of a
     /// tick share one link, and as express messages each took one of its transmit queue's
     /// 2 batches, so the world's put blocked until the last-but-one was written out. Batched,
-    /// they go out in a few writes. 64 agents through `enclose run --local-router`, 2000
-    /// steps, alternated: 124-157 ticks/s against 96-110 express (BENCHMARKS.md); peer to
-    /// peer, where every agent has a link of its own, 0.87-0.97 of the CPU per tick.
+    /// they go out in a few writes, faster through a router and no slower peer to peer
+    /// (BENCHMARKS.md, "Numbers behind the code").
     pub fn of(mode: ClockMode) -> Self {
         match mode {
             ClockMode::Lockstep => Self {

@@ -20,6 +20,7 @@ use std::time::Duration;
 use serde::{Deserialize, Serialize};
 
 mod compare;
+pub mod fixture;
 mod model;
 mod sensing;
 mod steer;

@@ -408,24 +408,12 @@ pub(crate) fn validate_all(faults: &[Fault]) -> Result<(), FaultError> {
 
 #[cfg(test)]
 mod tests {
+    use crate::config::fixture::three_agents;
     use crate::config::{Config, ConfigError};
 
-    const BASE: &str = r#"
-name = "f"
-[swarm]
-law = "fixed"
-gain = 1.0
-pattern = [[0.0, 0.0], [1.0, 0.0], [0.5, 1.0]]
-initial = [[0.1, 0.2], [1.3, -0.1], [0.4, 1.5]]
-[target]
-motion = "static"
-start = [0.5, 0.3]
-[clock]
-steps = 1000
-"#;
-
     fn with(fault: &str) -> Result<Config, ConfigError> {
-        Config::from_toml_str(&format!("{BASE}[[faults]]\n{fault}\n"))
+        let base = three_agents("f", 1000);
+        Config::from_toml_str(&format!("{base}[[faults]]\n{fault}\n"))
     }
 
     fn key_of(fault: &str) -> String {
@@ -527,8 +515,9 @@ steps = 1000
 
     #[test]
     fn two_process_faults_on_one_agent_may_not_overlap() {
+        let base = three_agents("f", 1000);
         let text = format!(
-            "{BASE}[[faults]]\nkind = \"pause\"\nstart = 1.0\nduration = 1.0\nagents = [0]\n\
+            "{base}[[faults]]\nkind = \"pause\"\nstart = 1.0\nduration = 1.0\nagents = [0]\n\
              [[faults]]\nkind = \"crash\"\nstart = 1.5\nagents = [0]\n"
         );
         match Config::from_toml_str(&text) {

@@ -348,19 +348,9 @@ fn frame(record: &TickRecord, invariants: &[InvariantReport]) -> InvariantsFrame
 mod tests {
     use super::*;
 
-    const CONFIG: &str = r#"name = "fox"
-[swarm]
-law = "fixed"
-gain = 1.0
-pattern = [[0.0, 0.0], [1.0, 0.0], [0.5, 1.0]]
-initial = [[0.1, 0.2], [1.3, -0.1], [0.4, 1.5]]
-[target]
-motion = "static"
-start = [0.5, 0.3]
-[clock]
-dt = 0.01
-steps = 1000
-"#;
+    fn config_text() -> String {
+        enclose_core::config::fixture::three_agents("fox", 1000)
+    }
 
     fn record(tick: u64, agents: Vec<Vec2>, s_o: f64, alpha_o: f64) -> TickRecord {
         TickRecord {
@@ -379,7 +369,7 @@ steps = 1000
 
     #[test]
     fn the_placed_pattern_lies_on_agents_in_formation() {
-        let config = Config::from_toml_str(CONFIG).unwrap();
+        let config = Config::from_toml_str(&config_text()).unwrap();
         let views = Views::new(&config);
         let (s, alpha, shift) = (2.5, 0.7, Vec2::new(-3.0, 4.0));
         let agents: Vec<Vec2> = config
@@ -401,7 +391,7 @@ steps = 1000
 
     #[test]
     fn paths_are_written_every_stride_and_at_the_end_with_bounded_points() {
-        let config = Config::from_toml_str(CONFIG).unwrap();
+        let config = Config::from_toml_str(&config_text()).unwrap();
         let mut views = Views::new(&config);
         let stride = views.path_stride();
         assert_eq!(stride, 8);
@@ -430,7 +420,7 @@ steps = 1000
     /// heading; single integrators have none.
     #[test]
     fn unicycles_are_drawn_with_their_heading() {
-        let text = CONFIG.replace(
+        let text = config_text().replace(
             "[target]",
             "[unicycle]\noffset = 0.2\nv_max = 2.0\nomega_max = 8.0\nheadings = [0.0, 1.0, 2.0]\n[target]",
         );
@@ -460,7 +450,7 @@ steps = 1000
             );
         }
         // Single integrators: no body.
-        let mut plain = Views::new(&Config::from_toml_str(CONFIG).unwrap());
+        let mut plain = Views::new(&Config::from_toml_str(&config_text()).unwrap());
         assert!(plain.tick(&r, false, &[]).scene.entities[0]
             .lines
             .is_empty());

@@ -113,11 +113,8 @@ pub struct KeyValuePair {
 /// `foxglove.Vector3` (also used for `foxglove.Point3`, which has the same fields).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Vector3 {
-    /// x.
     pub x: f64,
-    /// y.
     pub y: f64,
-    /// z.
     pub z: f64,
 }
 
@@ -135,13 +132,9 @@ impl Vector3 {
 /// `foxglove.Quaternion`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Quaternion {
-    /// x.
     pub x: f64,
-    /// y.
     pub y: f64,
-    /// z.
     pub z: f64,
-    /// w.
     pub w: f64,
 }
 
@@ -227,7 +220,6 @@ pub struct LinePrimitive {
     pub line_type: LineType,
     /// The points' frame within the entity's.
     pub pose: Pose,
-    /// Width.
     pub thickness: f64,
     /// Width in pixels rather than metres.
     pub scale_invariant: bool,

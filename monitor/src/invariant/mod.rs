@@ -123,7 +123,6 @@ pub struct Prediction {
 pub struct RuledStep {
     /// Agents that ran the rule's law.
     pub below: usize,
-    /// Agents.
     pub agents: usize,
     /// The law most of them ran.
     pub majority: enclose_core::control::Controller,

@@ -58,7 +58,6 @@ pub struct Outgoing {
 /// A command as it reached the world.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Received {
-    /// Whose.
     pub agent_id: usize,
     /// The tick it answers.
     pub tick: u64,
@@ -201,22 +200,8 @@ mod test_support {
     use enclose_core::wire::{Header, NodeId, Observation};
 
     pub(super) fn config(faults: &str) -> Config {
-        Config::from_toml_str(&format!(
-            r#"
-name = "f"
-[swarm]
-law = "fixed"
-gain = 1.0
-pattern = [[0.0, 0.0], [1.0, 0.0], [0.5, 1.0]]
-initial = [[0.1, 0.2], [1.3, -0.1], [0.4, 1.5]]
-[target]
-motion = "static"
-start = [0.5, 0.3]
-[clock]
-steps = 100
-{faults}"#
-        ))
-        .unwrap()
+        let base = enclose_core::config::fixture::three_agents("f", 100);
+        Config::from_toml_str(&format!("{base}{faults}")).unwrap()
     }
 
     pub(super) fn obs(tick: u64) -> Vec<Observation> {
