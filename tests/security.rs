@@ -419,3 +419,64 @@ fn secure_run(dir: &Path, swarm: &str, mut router: Proc, flags: &[&str]) {
     assert_eq!(lost, 0, "a link was lost: {}", world["liveliness"]);
     router.kill();
 }
+
+/// Presence cannot be forged: with agent 2's credentials a client may declare its own
+/// liveliness token, and the router refuses the tokens of agent 1, the world and the monitor
+/// (a forged agent token would keep a dead agent "present", forged world or monitor tokens
+/// would fake them). The monitor's credentials, which hear every token, hear only agent 2's,
+/// and the world's, which ask the router who is there, are told only of agent 2.
+#[test]
+fn presence_cannot_be_forged_with_another_subjects_credentials() {
+    let py = python();
+    let dir = tempfile::tempdir().unwrap();
+    let swarm = "sec-presence";
+    let (mut router, endpoint) = deploy(dir.path(), swarm);
+    let o = run_with_timeout(
+        {
+            let mut c = Command::new(&py);
+            c.arg(repo().join("tests/python/forge_presence.py")).args([
+                endpoint.as_str(),
+                swarm,
+                "agent-2",
+                &credentials(dir.path(), "agent-2"),
+                "2",
+                "monitor",
+                &credentials(dir.path(), "monitor"),
+                "world",
+                &credentials(dir.path(), "world"),
+            ]);
+            c
+        },
+        Duration::from_secs(90),
+    );
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{stdout}\n{}\nrouter log:\n{}",
+        String::from_utf8_lossy(&o.stderr),
+        tail(&dir.path().join("router.log"))
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(stdout.trim()).unwrap_or_else(|e| panic!("{e}: {stdout}"));
+    let keys = |field: &str| -> Vec<String> {
+        v[field]
+            .as_array()
+            .unwrap_or_else(|| panic!("no {field}: {v}"))
+            .iter()
+            .map(|k| k.as_str().unwrap().to_string())
+            .collect()
+    };
+    let own = v["own"].as_str().unwrap();
+    let (heard, queried, forged) = (keys("heard"), keys("queried"), keys("forged"));
+    assert_eq!(forged.len(), 3, "{v}");
+    // The rogue's own token went through both ways: the probe could have heard the others.
+    assert!(heard.iter().any(|k| k == own), "{v}");
+    assert!(queried.iter().any(|k| k == own), "{v}");
+    for key in &forged {
+        assert!(
+            !heard.contains(key) && !queried.contains(key),
+            "a forged token reached the monitor's credentials: {key}: {v}"
+        );
+    }
+    router.kill();
+}

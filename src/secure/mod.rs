@@ -15,7 +15,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use enclose_core::keys::Keys;
+use enclose_core::keys::{Keys, Role as KeyRole};
 use rand::{Rng, SeedableRng};
 use serde_json::{json, Value};
 
@@ -61,10 +61,12 @@ fn rule(id: &str, messages: &[&str], flows: &[&str], keys: &[String]) -> Value {
 }
 
 /// The router's access control: default deny, one subject per process.
-/// The rules every process gets: the liveliness tokens (start-up), the manifest (queries
-/// and replies).
-const COMMON: [&str; 3] = [
+/// The rules every process gets: hearing every liveliness token (subscribing, querying, and
+/// the tokens coming to it), the manifest (queries and replies). Declaring a token is each
+/// subject's own rule ([`presence_rule`]), for its own token only.
+const COMMON: [&str; 4] = [
     "everyone-liveliness",
+    "everyone-liveliness-hear",
     "everyone-manifest-query",
     "everyone-manifest-reply",
 ];
@@ -73,17 +75,31 @@ fn common_rules(keys: &Keys) -> Vec<Value> {
     vec![
         rule(
             COMMON[0],
-            &[
-                "liveliness_token",
-                "declare_liveliness_subscriber",
-                "liveliness_query",
-            ],
+            &["declare_liveliness_subscriber", "liveliness_query"],
             &["ingress", "egress"],
             &[keys.alive_all()],
         ),
-        rule(COMMON[1], &["query"], &["ingress"], &[keys.manifest()]),
-        rule(COMMON[2], &["reply"], &["egress"], &[keys.manifest()]),
+        rule(
+            "everyone-liveliness-hear",
+            &["liveliness_token"],
+            &["egress"],
+            &[keys.alive_all()],
+        ),
+        rule(COMMON[2], &["query"], &["ingress"], &[keys.manifest()]),
+        rule(COMMON[3], &["reply"], &["egress"], &[keys.manifest()]),
     ]
+}
+
+/// Subject `id` may declare only its own liveliness token, `alive/<role>/<k>`: presence
+/// cannot be forged by another subject's credentials (a forged agent token would keep a
+/// dead agent "present", a forged world or monitor token would fake them).
+fn presence_rule(keys: &Keys, id: &str, role: KeyRole, k: usize) -> Value {
+    rule(
+        &format!("{id}-presence"),
+        &["liveliness_token"],
+        &["ingress"],
+        &[keys.alive(role, k)],
+    )
 }
 
 /// The world publishes observations and the truth, serves the manifest, hears commands and
@@ -108,6 +124,18 @@ fn world_rules(keys: &Keys) -> Vec<Value> {
             &["ingress", "egress"],
             &[keys.cmd_all(), keys.target(), keys.obs_all(), keys.state()],
         ),
+        presence_rule(keys, "world", KeyRole::World, 0),
+        // Zenoh (1.10) filters the replies to a liveliness query by the querier's own
+        // permission to declare those tokens, and the world asks the router who is there
+        // (`world/src/router.rs`, after a vanished token or a late command): it holds that
+        // permission for every token. The world is the run's trusted centre (it integrates
+        // the motion and decides whom to wait for); agents and the monitor may not.
+        rule(
+            "world-presence-query",
+            &["liveliness_token"],
+            &["ingress"],
+            &[keys.alive_all()],
+        ),
     ]
 }
 
@@ -128,6 +156,7 @@ fn monitor_rules(keys: &Keys) -> Vec<Value> {
             &[keys.monitor_status()],
         ),
         rule("monitor-receive", &["put"], &["egress"], &[keys.all()]),
+        presence_rule(keys, "monitor", KeyRole::Monitor, 0),
     ]
 }
 
@@ -153,6 +182,7 @@ fn agent_rules(keys: &Keys, a: usize, id: &str) -> Vec<Value> {
             &["egress"],
             &[keys.cmd(a), keys.cmd_all()],
         ),
+        presence_rule(keys, id, KeyRole::Agent, a),
     ]
 }
 
