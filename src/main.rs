@@ -129,8 +129,25 @@ fn replay(recording: &std::path::Path, out: Option<PathBuf>) -> Result<Exit> {
         .into());
     }
     let out = out.unwrap_or_else(|| recording.with_file_name("replay"));
-    let outcome = enclose_monitor::replay::replay(recording, &out)?;
-    let pass = outcome == enclose_monitor::Outcome::Pass;
+    let replayed = enclose_monitor::replay::replay(recording, &out)?;
+    if let Some(t) = &replayed.torn {
+        say!(
+            "enclose: {} was torn (its monitor did not finish it): {}; replayed its first {} of {} bytes, up to tick {}; {}",
+            recording.display(),
+            t.why,
+            t.kept,
+            t.total,
+            replayed.ticks.saturating_sub(1),
+            match &t.repaired {
+                Ok(original) => format!(
+                    "it is repaired in place for stock readers, the torn original kept as {}",
+                    original.display()
+                ),
+                Err(e) => e.clone(),
+            }
+        );
+    }
+    let pass = replayed.outcome == enclose_monitor::Outcome::Pass;
     say!(
         "enclose: replayed {}: verdict {}; report in {}",
         recording.display(),

@@ -441,6 +441,15 @@ fn the_monitor_is_killed_and_its_successor_reports_from_where_it_joined() {
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(md.contains(&format!("it joined at tick {first}")), "{md}");
     assert!(out.join("logs/monitor.r1.log").exists());
+    // The killed monitor's recording, torn, was kept apart by its successor and repaired:
+    // a stock reader reads it to its end, and the successor's own recording is whole.
+    for name in ["recording.part-1.mcap", "recording.mcap"] {
+        let bytes = std::fs::read(out.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let read: Result<usize, _> = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .try_fold(0, |n, m| m.map(|_| n + 1));
+        assert!(read.is_ok(), "{name}: {read:?}");
+    }
 }
 
 /// Every variety of bad bytes on the real keys: nobody panics, and the world and the agents

@@ -326,3 +326,72 @@ fn python_zenoh_drives_an_external_target() {
         "{rejected} of {malformed}"
     );
 }
+
+/// A recording its monitor did not finish (cut at 60 %, as a SIGKILL leaves it): `enclose
+/// replay` says it is torn and where, replays it up to its last complete chunk, repairs it in
+/// place (the torn original kept beside it), and Python's `mcap` then reads the repaired file,
+/// every state of the replayed ticks in it.
+#[test]
+fn a_torn_recording_is_replayed_to_its_last_complete_chunk_and_repaired() {
+    let py = python();
+    let dir = tempfile::tempdir().unwrap();
+    let config = write_config(
+        dir.path(),
+        "torn.toml",
+        &three_agents("torn", "fixed", 0.0, 600, "", ""),
+    );
+    let out = dir.path().join("out");
+    run_passing(&config, &out, "torn");
+    let whole = std::fs::read(out.join("recording.mcap")).unwrap();
+    let torn = dir.path().join("torn.mcap");
+    std::fs::write(&torn, &whole[..whole.len() * 6 / 10]).unwrap();
+    let replayed = dir.path().join("replayed");
+    let o = run_with_timeout(
+        {
+            let mut c = enclose();
+            c.arg("replay").arg(&torn).arg("--out").arg(&replayed);
+            c
+        },
+        Duration::from_secs(120),
+    );
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    // The replayed run ends before its last tick: a failed verdict, not a broken file.
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(stdout.contains("was torn"), "{stdout}");
+    assert_eq!(
+        std::fs::read(dir.path().join("torn.mcap.torn"))
+            .unwrap()
+            .len(),
+        whole.len() * 6 / 10,
+        "the torn original is kept as it was"
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(replayed.join("report.json")).unwrap())
+            .unwrap();
+    let ticks = report["ticks"].as_u64().unwrap();
+    assert!(ticks > 0 && ticks < 601, "{ticks} ticks replayed");
+    let o = run_with_timeout(
+        {
+            let mut c = Command::new(&py);
+            c.arg(repo().join("tests/python/read_recording.py"))
+                .arg(&torn);
+            c
+        },
+        Duration::from_secs(120),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let seen: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(seen["metadata"], serde_json::json!(["enclose"]));
+    let states = seen["topics"]
+        .as_object()
+        .unwrap()
+        .iter()
+        .find(|(t, _)| t.ends_with("/state"))
+        .map(|(_, v)| v["count"].as_u64().unwrap());
+    assert_eq!(states, Some(ticks), "{seen}");
+}

@@ -84,6 +84,9 @@ pub struct Feed {
     keys: Keys,
     csv: BufWriter<File>,
     csv_path: PathBuf,
+    /// One row of `trajectory.csv`, written to `csv` whole, so that the file always ends
+    /// at the end of a row, even when the monitor is killed.
+    row: Vec<u8>,
     recorder: Option<Recorder>,
     /// The Foxglove views of the run, kept with the recording or the live server.
     views: Option<Views>,
@@ -115,6 +118,7 @@ impl Feed {
             keys,
             csv,
             csv_path: csv_path.to_path_buf(),
+            row: Vec::new(),
             recorder,
             live: None,
         })
@@ -161,12 +165,13 @@ impl Feed {
         match (topic, message) {
             (_, Message::State(state)) => {
                 let row = self.analyzer.push(&state);
-                trajectory::write_row(&mut self.csv, &row).map_err(|source| {
-                    FeedError::Trajectory {
+                self.row.clear();
+                trajectory::write_row(&mut self.row, &row)
+                    .and_then(|()| self.csv.write_all(&self.row))
+                    .map_err(|source| FeedError::Trajectory {
                         path: self.csv_path.clone(),
                         source,
-                    }
-                })?;
+                    })?;
                 self.record_views(&row, state.last)?;
                 if state.last {
                     return Ok(Fed::LastTick);

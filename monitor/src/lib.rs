@@ -37,6 +37,7 @@ pub mod saturation;
 pub mod series;
 pub mod tick;
 pub mod tolerance;
+pub mod torn;
 pub mod trajectory;
 pub mod words;
 

@@ -35,6 +35,10 @@ pub struct LivelinessRecord {
     pub at_secs: f64,
 }
 
+/// How often the recording's current chunk is finished and written out, at most: a monitor
+/// killed mid-run loses at most this much of its recording ([`crate::torn`] reads the rest).
+pub const FLUSH_EVERY: std::time::Duration = std::time::Duration::from_secs(1);
+
 /// Writes `recording.mcap`.
 pub struct Recorder {
     writer: mcap::Writer<BufWriter<File>>,
@@ -42,6 +46,7 @@ pub struct Recorder {
     channels: HashMap<String, u16>,
     sequence: u32,
     buf: Vec<u8>,
+    flushed: std::time::Instant,
 }
 
 /// What went wrong writing `recording.mcap`.
@@ -99,6 +104,7 @@ impl Recorder {
             channels: HashMap::new(),
             sequence: 0,
             buf: Vec::new(),
+            flushed: std::time::Instant::now(),
         })
     }
 
@@ -147,7 +153,13 @@ impl Recorder {
             publish_time: now,
         };
         self.sequence = self.sequence.wrapping_add(1);
-        Ok(self.writer.write_to_known_channel(&header, data)?)
+        self.writer.write_to_known_channel(&header, data)?;
+        // A finished chunk is complete on disk: a reader of a torn file keeps it.
+        if self.flushed.elapsed() >= FLUSH_EVERY {
+            self.writer.flush()?;
+            self.flushed = std::time::Instant::now();
+        }
+        Ok(())
     }
 
     /// Record one message of a well-known Foxglove schema on `topic` (JSON, encoding

@@ -13,6 +13,7 @@ use crate::feed::{Feed, FeedError, Message};
 use crate::recording::METADATA_NAME;
 use crate::report::{write_outputs, OutputError};
 use crate::run::Outcome;
+use crate::torn;
 
 /// What went wrong replaying a recording.
 #[derive(Debug, thiserror::Error)]
@@ -53,7 +54,31 @@ pub enum ReplayError {
 }
 
 /// Replay `recording` into `out`.
-pub fn replay(recording: &Path, out: &Path) -> Result<Outcome, ReplayError> {
+/// What a replay found.
+#[derive(Debug)]
+pub struct Replayed {
+    /// The replayed run's verdict.
+    pub outcome: Outcome,
+    /// Ticks the replayed report covers.
+    pub ticks: u64,
+    /// The recording was torn (its monitor was killed): what was kept of it.
+    pub torn: Option<TornRecording>,
+}
+
+/// A torn recording, read up to its last complete record.
+#[derive(Debug)]
+pub struct TornRecording {
+    /// Bytes kept, of the file's.
+    pub kept: usize,
+    /// The file's length.
+    pub total: usize,
+    /// Why it ends where it does.
+    pub why: String,
+    /// Where the torn original went, if the recording was repaired in place (else why not).
+    pub repaired: Result<PathBuf, String>,
+}
+
+pub fn replay(recording: &Path, out: &Path) -> Result<Replayed, ReplayError> {
     let path = || recording.to_path_buf();
     let bytes = std::fs::read(recording).map_err(|source| ReplayError::Read {
         path: path(),
@@ -65,6 +90,7 @@ pub fn replay(recording: &Path, out: &Path) -> Result<Outcome, ReplayError> {
             why: "it does not start with the MCAP magic bytes".into(),
         });
     }
+    let (bytes, torn) = readable(recording, bytes);
     let (swarm, toml) = metadata(recording, &bytes)?;
     let config = Config::from_toml_str(&toml)?;
     let keys = Keys::new(&swarm)?;
@@ -99,7 +125,36 @@ pub fn replay(recording: &Path, out: &Path) -> Result<Outcome, ReplayError> {
     }
     let analyzer = feed.finish()?;
     let report = write_outputs(&analyzer, &swarm, &toml, out, 0.0, None)?;
-    Ok(Outcome::of(report.verdict))
+    Ok(Replayed {
+        outcome: Outcome::of(report.verdict),
+        ticks: report.ticks,
+        torn,
+    })
+}
+
+/// The recording's bytes as stock readers can read them: a torn recording (its monitor was
+/// killed) up to its last complete record with a valid end ([`torn`]), repaired in place
+/// when its folder can be written (the original kept as `<file>.torn`).
+fn readable(recording: &Path, bytes: Vec<u8>) -> (Vec<u8>, Option<TornRecording>) {
+    let torn::Shape::Torn {
+        complete,
+        total,
+        why,
+    } = torn::shape(&bytes)
+    else {
+        return (bytes, None);
+    };
+    let repaired = torn::repair_in_place(recording, &bytes)
+        .map(|r| r.map_or_else(|| recording.to_path_buf(), |r| r.torn))
+        .map_err(|e| format!("could not repair it in place: {e}"));
+    let fixed = torn::repaired(&bytes, complete);
+    let note = TornRecording {
+        kept: complete,
+        total,
+        why,
+        repaired,
+    };
+    (fixed, Some(note))
 }
 
 /// The run's swarm and config, from the metadata record outside the chunks.

@@ -251,11 +251,19 @@ fn open_outputs(
     std::fs::write(out.join("config.toml"), config_toml).context("writing config.toml")?;
     let recorder = match record {
         Record::None => None,
-        _ => Some(Recorder::create(
-            &out.join("recording.mcap"),
-            swarm,
-            config_toml,
-        )?),
+        _ => {
+            let path = out.join("recording.mcap");
+            let earlier = crate::torn::set_aside(&path)
+                .with_context(|| format!("setting aside the earlier {}", path.display()))?;
+            if let Some((part, torn)) = earlier {
+                tracing::info!(
+                    part = %part.display(),
+                    torn = torn.as_deref().unwrap_or("no"),
+                    "an earlier monitor's recording is kept apart"
+                );
+            }
+            Some(Recorder::create(&path, swarm, config_toml)?)
+        }
     };
     Ok(Feed::new(
         Analyzer::new(config.clone()),
