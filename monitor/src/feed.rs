@@ -82,7 +82,8 @@ pub enum Fed {
 pub struct Feed {
     analyzer: Analyzer,
     keys: Keys,
-    csv: BufWriter<File>,
+    /// `trajectory.csv`, until a write to it fails.
+    csv: Option<BufWriter<File>>,
     csv_path: PathBuf,
     /// One row of `trajectory.csv`, written to `csv` whole, so that the file always ends
     /// at the end of a row, even when the monitor is killed.
@@ -116,7 +117,7 @@ impl Feed {
             views,
             analyzer,
             keys,
-            csv,
+            csv: Some(csv),
             csv_path: csv_path.to_path_buf(),
             row: Vec::new(),
             recorder,
@@ -154,25 +155,21 @@ impl Feed {
         }
         if let Some(r) = self.recorder.as_mut() {
             let key = key_of(&self.keys, topic);
-            match &message {
-                Message::State(s) => r.record(&key, s.as_ref())?,
-                Message::Telemetry(t) => r.record(&key, t)?,
-                Message::Liveliness(l) => r.record(&key, l)?,
-                Message::Status(s) => r.record(&key, s.as_ref())?,
-                Message::Wire(bytes) => r.record_raw(&key, bytes)?,
-            }
+            let recorded = match &message {
+                Message::State(s) => r.record(&key, s.as_ref()),
+                Message::Telemetry(t) => r.record(&key, t),
+                Message::Liveliness(l) => r.record(&key, l),
+                Message::Status(s) => r.record(&key, s.as_ref()),
+                Message::Wire(bytes) => r.record_raw(&key, bytes),
+            };
+            self.keep_recording(recorded);
         }
         match (topic, message) {
             (_, Message::State(state)) => {
                 let row = self.analyzer.push(&state);
-                self.row.clear();
-                trajectory::write_row(&mut self.row, &row)
-                    .and_then(|()| self.csv.write_all(&self.row))
-                    .map_err(|source| FeedError::Trajectory {
-                        path: self.csv_path.clone(),
-                        source,
-                    })?;
-                self.record_views(&row, state.last)?;
+                self.write_row(&row);
+                let recorded = self.record_views(&row, state.last);
+                self.keep_recording(recorded);
                 if state.last {
                     return Ok(Fed::LastTick);
                 }
@@ -190,9 +187,46 @@ impl Feed {
         Ok(Fed::More)
     }
 
+    /// A write to the recording failed (a full disk, most likely): stop recording, say so
+    /// once with the tick, and go on checking. The verdict does not depend on the recording.
+    fn keep_recording(&mut self, recorded: Result<(), RecordingError>) {
+        if let Err(e) = recorded {
+            self.recorder = None;
+            let tick = self.analyzer.last().map_or(0, |r| r.tick);
+            tracing::warn!("recording stopped at tick {tick}: {e}; the checks go on");
+        }
+    }
+
+    /// Append `row` to `trajectory.csv`, whole; a failed write (a full disk) stops the file
+    /// there, said once, and the checks go on.
+    fn write_row(&mut self, row: &TickRecord) {
+        let Some(csv) = self.csv.as_mut() else {
+            return;
+        };
+        self.row.clear();
+        let written =
+            trajectory::write_row(&mut self.row, row).and_then(|()| csv.write_all(&self.row));
+        if let Err(e) = written {
+            // What the buffer still holds is dropped unwritten, and what a full disk took
+            // of a row is cut off: the file ends with its last whole row.
+            if let Some(csv) = self.csv.take() {
+                drop(csv.into_parts());
+            }
+            let cut = trajectory::cut_to_last_row(&self.csv_path);
+            tracing::warn!(
+                "{} stopped at tick {}: {e}; the checks go on{}",
+                self.csv_path.display(),
+                row.tick,
+                cut.err().map_or(String::new(), |e| format!(
+                    " (its last row may be cut: {e})"
+                ))
+            );
+        }
+    }
+
     /// Record the Foxglove views of the tick just analysed and serve them live (with a
     /// recording or a live server only).
-    fn record_views(&mut self, row: &TickRecord, last: bool) -> Result<(), FeedError> {
+    fn record_views(&mut self, row: &TickRecord, last: bool) -> Result<(), RecordingError> {
         let Some(views) = self.views.as_mut() else {
             return Ok(());
         };
@@ -213,11 +247,12 @@ impl Feed {
     }
 
     /// The run is over: flush `trajectory.csv`, finish the recording, and give the
-    /// analysis back, marked ended.
-    pub fn finish(self) -> Result<Analyzer, FeedError> {
+    /// analysis back, marked ended. A file that cannot be finished (a full disk) is said,
+    /// not fatal: the verdict is the analysis's.
+    pub fn finish(self) -> Analyzer {
         let Feed {
             mut analyzer,
-            mut csv,
+            csv,
             csv_path,
             recorder,
             live,
@@ -226,15 +261,14 @@ impl Feed {
         if let Some(live) = live {
             live.stop();
         }
-        csv.flush().map_err(|source| FeedError::Trajectory {
-            path: csv_path,
-            source,
-        })?;
-        if let Some(r) = recorder {
-            r.finish()?;
+        if let Some(Err(e)) = csv.map(|mut c| c.flush()) {
+            tracing::warn!("{} could not be finished: {e}", csv_path.display());
+        }
+        if let Some(Err(e)) = recorder.map(Recorder::finish) {
+            tracing::warn!("recording.mcap could not be finished: {e}");
         }
         analyzer.mark_ended();
-        Ok(analyzer)
+        analyzer
     }
 }
 

@@ -123,7 +123,7 @@ pub fn replay(recording: &Path, out: &Path) -> Result<Replayed, ReplayError> {
             feed.feed(topic, m)?;
         }
     }
-    let analyzer = feed.finish()?;
+    let analyzer = feed.finish();
     let report = write_outputs(&analyzer, &swarm, &toml, out, 0.0, None)?;
     Ok(Replayed {
         outcome: Outcome::of(report.verdict),

@@ -271,13 +271,34 @@ pub fn write_outputs(
         }
     };
     let report = report(analyzer, swarm, config_toml, wall_secs, plots, monitor);
-    let write = |name: &str, text: String| {
+    let md = markdown(&report, cfg);
+    let mut unwritten = false;
+    for (name, text) in [
+        ("report.json", serde_json::to_string_pretty(&report)?),
+        ("report.md", md.clone()),
+    ] {
         let path = out.join(name);
-        std::fs::write(&path, text).map_err(|source| OutputError::Write { path, source })
-    };
-    write("report.json", serde_json::to_string_pretty(&report)?)?;
-    write("report.md", markdown(&report, cfg))?;
+        if let Err(e) = std::fs::write(&path, text) {
+            tracing::warn!("{} could not be written: {e}", path.display());
+            // A report cut short would read as another: none is better.
+            let _ = std::fs::remove_file(&path);
+            unwritten = true;
+        }
+    }
+    if unwritten {
+        print_unwritten(&md);
+    }
     Ok(report)
+}
+
+/// A report that did not fit on the disk goes to stdout (which the launcher shows): the
+/// verdict and what held are never lost with the files. A closed stdout is ignored.
+fn print_unwritten(md: &str) {
+    use std::io::Write as _;
+    let _ = writeln!(
+        std::io::stdout(),
+        "the report could not be written to disk; here it is:\n{md}"
+    );
 }
 
 /// The law's preconditions for the run, as report.json and the status carry them.

@@ -262,7 +262,14 @@ fn open_outputs(
                     "an earlier monitor's recording is kept apart"
                 );
             }
-            Some(Recorder::create(&path, swarm, config_toml)?)
+            match Recorder::create(&path, swarm, config_toml) {
+                Ok(r) => Some(r),
+                // A full disk: the checks do not need the recording.
+                Err(e) => {
+                    tracing::warn!("no recording: {e}; the checks go on");
+                    None
+                }
+            }
         }
     };
     Ok(Feed::new(
@@ -481,7 +488,7 @@ impl Watch {
             statuses,
             ..
         } = self;
-        let analyzer = feed.finish()?;
+        let analyzer = feed.finish();
         // One last status, so a follower sees the end: never dropped.
         let last_status = status(&analyzer, &swarm, since_first_tick);
         if let Err(e) = session

@@ -131,7 +131,8 @@ pub fn repair_in_place(path: &Path, bytes: &[u8]) -> std::io::Result<Option<Repa
 /// repaired on the way if it is torn, so that the successor's file does not overwrite it.
 /// Returns where it went and whether it was torn (why).
 pub fn set_aside(path: &Path) -> std::io::Result<Option<(PathBuf, Option<String>)>> {
-    if !path.exists() {
+    // A regular file only: not a device or a link to one, which would read forever.
+    if !std::fs::symlink_metadata(path).is_ok_and(|m| m.is_file()) {
         return Ok(None);
     }
     let stem = path.file_stem().unwrap_or_default().to_string_lossy();

@@ -37,10 +37,40 @@ pub fn write_row(out: &mut impl Write, r: &TickRecord) -> std::io::Result<()> {
     writeln!(out)
 }
 
+/// Cut the file at `path` after its last newline, so that it ends with a whole row (a
+/// full disk can leave part of one).
+pub fn cut_to_last_row(path: &std::path::Path) -> std::io::Result<()> {
+    use std::os::unix::fs::FileExt;
+    let file = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .open(path)?;
+    let len = file.metadata()?.len();
+    let tail_len = len.min(1 << 20);
+    let mut tail = vec![0; tail_len as usize];
+    file.read_exact_at(&mut tail, len - tail_len)?;
+    let keep = tail
+        .iter()
+        .rposition(|&b| b == b'\n')
+        .map_or(len - tail_len, |i| len - tail_len + i as u64 + 1);
+    file.set_len(keep)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use enclose_core::Vec2;
+
+    #[test]
+    fn a_cut_row_is_cut_off() {
+        let path = std::env::temp_dir().join(format!("enclose-cut-{}.csv", std::process::id()));
+        std::fs::write(&path, "a,b\n1,2\n3,").unwrap();
+        cut_to_last_row(&path).unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "a,b\n1,2\n");
+        cut_to_last_row(&path).unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "a,b\n1,2\n");
+        std::fs::remove_file(&path).unwrap();
+    }
 
     #[test]
     fn rows_read_back_bit_exact() {

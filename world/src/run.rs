@@ -105,7 +105,10 @@ pub fn run_world(
     tracing::info!("everyone is here: starting tick 0");
     world.run()?;
     if let Some(dir) = &args.out {
-        write_summary(dir, world.summary())?;
+        // A full disk: the run is done all the same, and the monitor has the verdict.
+        if let Err(e) = write_summary(dir, world.summary()) {
+            tracing::warn!("{e}");
+        }
     }
     // Let the monitor read the last state and write its report before we go: it leaves
     // when it is done, and agents leave when we do.
