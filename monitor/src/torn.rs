@@ -162,8 +162,8 @@ mod tests {
     fn messages(bytes: &[u8]) -> usize {
         mcap::MessageStream::new(bytes)
             .unwrap()
-            .map(|m| m.unwrap())
-            .count()
+            .try_fold(0, |n, m| m.map(|_| n + 1))
+            .unwrap()
     }
 
     #[test]
