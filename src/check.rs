@@ -78,8 +78,65 @@ fn describe_run_config(path: &Path) -> Result<(), Usage> {
             100.0 * m.ring_within
         );
     }
+    failover(c);
+    faults(c);
     theorem_5_5(c);
     Ok(())
+}
+
+/// `[swarm.failover]`: the settings in ticks and seconds, and what the agents detect in.
+fn failover(c: &Config) {
+    let Some(f) = c.failover else {
+        return;
+    };
+    let secs = |ticks: u64| ticks as f64 * c.clock.dt_secs;
+    say!(
+        "  failover: an agent whose relative residual (summed over {} ticks, {} s) stays above {} for {} ticks ({} s) is excluded by every agent that sees it so; survivors re-form by `{}`; never below 2 agents; no re-admission",
+        f.average_ticks,
+        secs(f.average_ticks),
+        f.threshold,
+        f.window_ticks,
+        secs(f.window_ticks),
+        f.rule.name()
+    );
+    let unit = match c.sensing.scales {
+        enclose_core::sensing::ScaleSpec::Unit => "metric: a command moves an agent by dt u, known",
+        _ => "not metric: the unit of motion is learnt from the team's relative motion before anyone is judged",
+    };
+    say!("  failover: {unit}");
+}
+
+/// The declared faults, each with who carries it out.
+fn faults(c: &Config) {
+    use enclose_core::faults::{Actor, FaultKind, Wrong};
+    for f in &c.faults {
+        let who = match f.kind.actor() {
+            Actor::World => "the world",
+            Actor::Launcher => "the launcher, on the processes",
+            Actor::Injector => "the injector, on the wire",
+            Actor::Agent => "the agent itself",
+        };
+        let what = match &f.kind {
+            FaultKind::WrongLaw(Wrong::Law { name, dalpha }) => format!(
+                ": it commands by law {name}{} instead of the run's",
+                dalpha.map_or(String::new(), |d| format!(" (dalpha {d} rad)"))
+            ),
+            FaultKind::WrongLaw(Wrong::Velocity(v)) => format!(
+                ": it commands the velocity [{}, {}] (its own frame) instead of the run's law",
+                v[0], v[1]
+            ),
+            _ => String::new(),
+        };
+        say!(
+            "  fault: {} (by {who}{}){what}",
+            f.label(),
+            if f.kind.disturbs_motion() {
+                ", disturbs the motion"
+            } else {
+                ""
+            }
+        );
+    }
 }
 
 /// What Remark 5 adds to the run: a steering agent, a schedule of switches, a rule.

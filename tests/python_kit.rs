@@ -12,7 +12,7 @@ use std::time::Duration;
 
 use common::*;
 use enclose_core::config::Config;
-use enclose_core::wire::{self, Limits, Message, Observation, RunKey, State};
+use enclose_core::wire::{self, Exclusion, Limits, Message, Observation, RunKey, State};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{json, Value};
@@ -70,6 +70,46 @@ fn mutate(bytes: &[u8], rng: &mut ChaCha8Rng, reseal: Option<(&RunKey, &str)>) -
     b
 }
 
+/// The captured command and state again, with failover exclusions in the command's report
+/// and in every relayed entry (the captured run has none), so that the mutations reach them.
+fn with_exclusions(
+    golden: &[(String, String, Vec<u8>)],
+    key: &RunKey,
+    limits: &Limits,
+) -> Vec<(String, String, Vec<u8>)> {
+    let some = |tick: u64| {
+        vec![
+            Exclusion { agent: 0, tick },
+            Exclusion {
+                agent: 2,
+                tick: tick.saturating_sub(1),
+            },
+        ]
+    };
+    let mut out = Vec::new();
+    for (kind, on, bytes) in golden {
+        let again = match kind.as_str() {
+            "command" => {
+                let mut c: wire::Command = wire::decode(bytes, key, on, limits).unwrap();
+                let tick = c.header.tick;
+                c.report.as_mut().unwrap().exclusions = some(tick);
+                wire::encode(&c, key, on).unwrap()
+            }
+            "state" => {
+                let mut st: State = wire::decode(bytes, key, on, limits).unwrap();
+                for t in &mut st.telemetry {
+                    t.exclusions = some(t.header.tick);
+                }
+                wire::encode(&st, key, on).unwrap()
+            }
+            _ => continue,
+        };
+        assert!(rust_accepts(kind, &again, key, on, limits));
+        out.push((kind.clone(), on.clone(), again));
+    }
+    out
+}
+
 #[test]
 fn the_kit_rejects_exactly_what_the_rust_decoder_rejects() {
     let py = python();
@@ -93,6 +133,7 @@ fn the_kit_rejects_exactly_what_the_rust_decoder_rejects() {
             )
         })
         .collect();
+    golden.extend(with_exclusions(&golden, &key, &limits));
     golden.push(("manifest".into(), String::new(), manifest_bytes));
     let mut rng = ChaCha8Rng::seed_from_u64(15);
     let mut cases = Vec::new();
@@ -296,15 +337,13 @@ fn a_python_law_that_returns_nan_or_raises_sends_nothing_and_is_reported() {
     assert!(rows.iter().flatten().all(|v| v.is_finite()));
 }
 
-/// The kit commands single integrators: in a unicycle run, whose commands are a robot's
-/// inputs `[v, omega]`, it refuses to serve, names the model, and sends nothing.
-#[test]
-fn the_kit_refuses_a_unicycle_run_rather_than_send_a_velocity_as_inputs() {
+/// Run the kit's Controller 1 example as agent 2 of `config`'s world: it must exit 1 before
+/// joining, its error saying each of `says`.
+fn kit_refuses(config: &str, test: &str, says: &[&str]) {
     let py = python();
     let dir = tempfile::tempdir().unwrap();
-    let config = repo().join("configs/unicycle.toml");
-    let run = ByHand::new(dir.path(), "kit-unicycle");
-    let _world = run.world(&config, &[]);
+    let run = ByHand::new(dir.path(), test);
+    let _world = run.world(&repo().join(config), &[]);
     let mut py = Command::new(py);
     py.arg(repo().join("python/examples/controller1.py")).args([
         "--id",
@@ -317,9 +356,28 @@ fn the_kit_refuses_a_unicycle_run_rather_than_send_a_velocity_as_inputs() {
     let o = run_with_timeout(py, Duration::from_secs(90));
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{stderr}");
-    assert!(
-        stderr.contains("swarm.model is 'unicycle'") && stderr.contains("enclose-agent"),
-        "{stderr}"
-    );
+    assert!(says.iter().all(|s| stderr.contains(s)), "{stderr}");
     assert!(!stderr.contains("joined"), "{stderr}");
+}
+
+/// The kit commands single integrators: in a unicycle run, whose commands are a robot's
+/// inputs `[v, omega]`, it refuses to serve, names the model, and sends nothing.
+#[test]
+fn the_kit_refuses_a_unicycle_run_rather_than_send_a_velocity_as_inputs() {
+    kit_refuses(
+        "configs/unicycle.toml",
+        "kit-unicycle",
+        &["swarm.model is 'unicycle'", "enclose-agent"],
+    );
+}
+
+/// The kit does not run failover: in a run with `[swarm.failover]` it refuses to serve, names
+/// the key, and sends nothing (its agent would go on counting on robots that stopped).
+#[test]
+fn the_kit_refuses_a_failover_run() {
+    kit_refuses(
+        "configs/failover-kill.toml",
+        "kit-failover",
+        &["[swarm.failover]", "enclose-agent"],
+    );
 }

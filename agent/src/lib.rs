@@ -3,6 +3,7 @@
 //! its own estimate of the optimal rotation and scale. It never talks to another agent.
 
 pub mod intake;
+pub mod liar;
 pub mod respond;
 
 mod run;

@@ -4,26 +4,37 @@
 //! own entry is its offset point, which gives its heading in its own frame; positions are
 //! re-centred on that point, the law runs on the offset points, and its velocity becomes
 //! the inputs `[v, omega]` that move the point by exactly `dt u` ([`Unicycle::inputs`]).
+//!
+//! With failover (`[swarm.failover]`) the command comes from [`Failover`], which runs the
+//! law on the team the agent still counts on; a [`Liar`] overrides either while it lies.
 
+use enclose_core::config::Config;
 use enclose_core::control::Controller;
-use enclose_core::law::{Law, LawError, Sight};
+use enclose_core::failover::{Excluded, Failover};
+use enclose_core::law::{Law, LawConfigError, LawError, LawSpec, Sight};
 use enclose_core::pattern::Pattern;
-use enclose_core::pattern_fit::fit;
+use enclose_core::pattern_fit::{fit, FitError, PatternFit};
+use enclose_core::schedule::{Ruled, Scheduled};
 use enclose_core::sensing::{normalise_pair, NormaliseError};
 use enclose_core::steer::Steer;
 use enclose_core::unicycle::Unicycle;
-use enclose_core::wire::Observation;
+use enclose_core::wire::{Exclusion, Observation};
 use enclose_core::Vec2;
 
+use crate::liar::Liar;
+
 /// What an agent makes of one observation.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Response {
     /// The command: the velocity in the agent's frame, or for a unicycle its inputs
     /// `[v, omega]` (m/s, rad/s).
     pub velocity: Vec2,
     /// The agent's own fit, `(alpha_o, s_o)` in its frame and scale (after any rescaling),
-    /// for its telemetry; none when the configuration is degenerate.
+    /// for its telemetry; none when the configuration is degenerate. With failover, of the
+    /// team it still counts on (once it excluded itself, of the team it counted on then).
     pub fit: Option<(f64, f64)>,
+    /// The agents failover excluded at this tick.
+    pub excluded: Vec<Excluded>,
 }
 
 /// Why no command could be computed from an observation.
@@ -59,9 +70,52 @@ pub struct Brain {
     /// If this agent steers the team's scale (Remark 5): the term, and the law's controller
     /// whose turn per tick the term follows.
     pub steer: Option<(Steer, Controller)>,
+    /// Failover, if the run has it: the command then comes from the team it still counts on.
+    pub failover: Option<Failover>,
+    /// If this agent moves wrong on purpose, and when.
+    pub liar: Option<Liar>,
 }
 
 impl Brain {
+    /// Agent `agent_id` of the run `config`, commanding by `law` (the run's, or one given on
+    /// the command line). Remark 5: with a schedule every agent switches laws at its own
+    /// observations' ticks, with a rule on its own estimate of the target's speed (a law of
+    /// the command line replaces either). With failover the agent predicts its teammates by
+    /// the run's law, and a law of the command line makes it a liar from the first tick.
+    pub fn of(config: &Config, agent_id: usize, law: &LawSpec) -> Result<Self, LawConfigError> {
+        let overridden = *law != config.law;
+        let pattern = || config.pattern.clone();
+        let own_law: Box<dyn Law> = match (&config.schedule, config.rule) {
+            (Some(schedule), _) if !overridden => Box::new(Scheduled {
+                schedule: schedule.clone(),
+                pattern: pattern(),
+            }),
+            (_, Some(rule)) if !overridden => Box::new(Ruled {
+                rule,
+                pattern: pattern(),
+                estimate: Default::default(),
+            }),
+            _ => law.build()?,
+        };
+        let failover = Failover::of(config, agent_id).transpose()?;
+        let command_line = (overridden && failover.is_some()).then_some(law);
+        Ok(Self {
+            agent_id,
+            pattern: pattern(),
+            law: own_law,
+            normalise: config.normalise,
+            dt_secs: config.clock.dt_secs,
+            robot: config.model.unicycle().copied(),
+            // Remark 5: only the steering agent adds the term, following the law it runs.
+            steer: config
+                .steer
+                .filter(|s| s.agent_id() == agent_id)
+                .zip(law.controller()),
+            liar: Liar::of(config, agent_id, command_line)?,
+            failover,
+        })
+    }
+
     /// Compute the command for an already validated observation.
     pub fn respond(
         &mut self,
@@ -90,16 +144,36 @@ impl Brain {
             }
             _ => Vec2::zeros(),
         };
-        let f = fit(&self.pattern, scratch);
-        let velocity = extra
-            + self.law.command(&Sight {
-                agent_id: self.agent_id,
-                tick: obs.header.tick,
-                dt_secs: self.dt_secs,
-                agents: scratch,
-                target,
-                fit: &f,
-            })?;
+        let tick = obs.header.tick;
+        let mut excluded = Vec::new();
+        let mut f: Option<Result<PatternFit, FitError>> = None;
+        let (velocity, own_fit) = match &mut self.failover {
+            Some(failover) => {
+                let answer = failover.respond(tick, scratch, target, gain_ratio)?;
+                excluded = answer.excluded;
+                (answer.command, answer.fit)
+            }
+            None => {
+                let full = f.insert(fit(&self.pattern, scratch));
+                let u = self.law.command(&self.sight(tick, scratch, target, full))?;
+                (extra + u, full.as_ref().ok().copied())
+            }
+        };
+        let velocity = match &mut self.liar {
+            Some(liar) if liar.lies_at(tick) => {
+                let full = f.get_or_insert_with(|| fit(&self.pattern, scratch));
+                let sight = Sight {
+                    agent_id: self.agent_id,
+                    tick,
+                    dt_secs: self.dt_secs,
+                    agents: scratch,
+                    target,
+                    fit: full,
+                };
+                liar.command(&sight).unwrap_or(Ok(velocity))?
+            }
+            _ => velocity,
+        };
         let velocity = match &self.robot {
             None => velocity,
             Some(robot) => {
@@ -112,8 +186,33 @@ impl Brain {
         }
         Ok(Response {
             velocity,
-            fit: f.ok().map(|f| (f.alpha_o, f.s_o)),
+            fit: own_fit.map(|f| (f.alpha_o, f.s_o)),
+            excluded,
         })
+    }
+
+    /// What this tick shows the agent, for its law.
+    fn sight<'a>(
+        &self,
+        tick: u64,
+        agents: &'a [Vec2],
+        target: Vec2,
+        fit: &'a Result<PatternFit, FitError>,
+    ) -> Sight<'a> {
+        Sight {
+            agent_id: self.agent_id,
+            tick,
+            dt_secs: self.dt_secs,
+            agents,
+            target,
+            fit,
+        }
+    }
+
+    /// The agents failover excluded so far (itself included) and on which tick, sorted by
+    /// agent; none without failover.
+    pub fn exclusions(&self) -> &[Exclusion] {
+        self.failover.as_ref().map_or(&[], |f| f.exclusions())
     }
 }
 
@@ -144,6 +243,8 @@ mod tests {
             dt_secs: 0.01,
             robot: None,
             steer: None,
+            failover: None,
+            liar: None,
         }
     }
 

@@ -130,6 +130,27 @@ impl Responder {
             }
         };
         self.summary.rejected = self.intake.rejected();
+        if let Some(f) = &self.brain.failover {
+            let worst = f
+                .residuals()
+                .iter()
+                .zip(0..)
+                .filter(|(e, j)| e.is_some() && f.team().contains(*j))
+                .map(|(e, _)| e.unwrap_or(0.0))
+                .fold(None, |w: Option<f64>, e| Some(w.map_or(e, |w| w.max(e))));
+            tracing::debug!(agent_id = k, tick = obs.header.tick, worst = ?worst, "failover: the largest relative residual in the team");
+        }
+        for e in &response.excluded {
+            tracing::info!(
+                agent_id = k,
+                tick = obs.header.tick,
+                excluded = e.agent_id,
+                residual = ?e.residual,
+                "failover: excluded agent {} (its residual {})",
+                e.agent_id,
+                e.residual.map_or("undefined: a gap in this agent's own observations".into(), |r| format!("{r:.3}"))
+            );
+        }
         // The agent's own fit is the monitor's yardstick for every law (the world relays it
         // in the state); a law that commands from a degenerate configuration has none.
         let report = response.fit.map(|(alpha_o, s_o)| Report {
@@ -137,6 +158,7 @@ impl Responder {
             s_o,
             rejected: self.summary.rejected,
             degenerate: self.summary.degenerate,
+            exclusions: self.brain.exclusions().to_vec(),
         });
         let command = Command {
             header: Header::new(NodeId::Agent(k as u32), obs.header.tick, self.seq),
@@ -373,37 +395,12 @@ fn brain(
     if spec != config.law {
         tracing::warn!(agent_id = k, law = spec.name(), gain = ?spec.gain(), dalpha = ?spec.dalpha(), "running with overrides, unlike the manifest");
     }
-    let brain = Brain {
-        agent_id: k,
-        pattern: config.pattern.clone(),
-        // Remark 5: with a schedule every agent switches laws at its own observations' ticks,
-        // with a rule on its own estimate of the target's speed (an override on the command
-        // line replaces either).
-        law: match config.schedule.clone().filter(|_| spec == config.law) {
-            Some(schedule) => Box::new(enclose_core::schedule::Scheduled {
-                schedule,
-                pattern: config.pattern.clone(),
-            }),
-            None => match config.rule.filter(|_| spec == config.law) {
-                Some(rule) => Box::new(enclose_core::schedule::Ruled {
-                    rule,
-                    pattern: config.pattern.clone(),
-                    estimate: Default::default(),
-                }),
-                None => spec
-                    .build()
-                    .context("building the law given on the command line")?,
-            },
-        },
-        normalise: config.normalise,
-        dt_secs: config.clock.dt_secs,
-        robot: config.model.unicycle().copied(),
-        // Remark 5: only the steering agent adds the term, following the law it runs.
-        steer: config
-            .steer
-            .filter(|s| s.agent_id() == k)
-            .zip(spec.controller()),
-    };
+    let brain = Brain::of(config, k, &spec).context("building the agent's law")?;
+    if let Some(liar) = &brain.liar {
+        for (from, to) in liar.spans() {
+            tracing::warn!(agent_id = k, from_tick = from, to_tick = to, "this agent moves wrong on purpose (a `wrong-law` fault, or --law in a failover run)");
+        }
+    }
     Ok((brain, spec.name()))
 }
 

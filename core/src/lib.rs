@@ -21,6 +21,8 @@
 //! - [`unicycle`]: unicycle robots through an offset point, with sampled-exact inputs.
 //! - [`config`]: the run's TOML configuration, parsed and validated.
 //! - [`contracts`]: the JSON files and streams one process writes and another reads.
+//! - [`failover`]: each agent finds a failed teammate from its own observations, leaves it
+//!   out and re-forms with the survivors, with no communication (issue 25).
 //! - [`faults`]: the declared faults of a run, `[[faults]]`, and who applies each.
 //! - [`wire`]: message types and the one codec (postcard); [`keys`]: every key expression.
 //! - [`exit`]: the exit codes of every binary, and how a child's code is read back;
@@ -43,6 +45,7 @@ pub mod contracts;
 pub mod control;
 pub mod cost;
 pub mod exit;
+pub mod failover;
 pub mod faults;
 pub mod keys;
 pub mod law;

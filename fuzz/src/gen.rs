@@ -3,8 +3,8 @@
 
 use enclose_core::contracts::status::{AgentNow, Status};
 use enclose_core::wire::{
-    Command, Header, Limits, Manifest, NodeId, Observation, Report, RunKey, State, Telemetry,
-    RELAYED_PER_AGENT,
+    Command, Exclusion, Header, Limits, Manifest, NodeId, Observation, Report, RunKey, State,
+    Telemetry, RELAYED_PER_AGENT,
 };
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -58,6 +58,55 @@ pub fn observation(rng: &mut ChaCha8Rng, limits: &Limits) -> Observation {
     }
 }
 
+/// Valid exclusions at tick `t`: some agents, sorted, each once, at ticks up to `t`.
+fn exclusions(rng: &mut ChaCha8Rng, limits: &Limits, t: u64) -> Vec<Exclusion> {
+    if rng.random_bool(0.5) {
+        return Vec::new();
+    }
+    let mut e = Vec::new();
+    for agent in 0..limits.n_agents as u32 {
+        if rng.random_bool(0.3) {
+            e.push(Exclusion {
+                agent,
+                tick: rng.random_range(0..=t),
+            });
+        }
+    }
+    e
+}
+
+/// Exclusions made invalid one way: too many, unsorted or repeated, an id out of range, or
+/// a tick after the report's `t`.
+fn spoil_exclusions(rng: &mut ChaCha8Rng, limits: &Limits, t: u64, e: &mut Vec<Exclusion>) {
+    let n = limits.n_agents as u32;
+    let any = |rng: &mut ChaCha8Rng| Exclusion {
+        agent: rng.random_range(0..n),
+        tick: rng.random_range(0..=t),
+    };
+    match rng.random_range(0..4) {
+        0 => {
+            *e = (0..=n)
+                .map(|agent| Exclusion {
+                    agent: agent % n,
+                    tick: t,
+                })
+                .collect()
+        }
+        1 => {
+            let x = e.first().copied().unwrap_or_else(|| any(rng));
+            e.insert(0, x);
+        }
+        2 => e.push(Exclusion {
+            agent: n + rng.random_range(0..1000),
+            tick: t,
+        }),
+        _ => e.push(Exclusion {
+            agent: n - 1,
+            tick: t + 1 + rng.random_range(0..1000),
+        }),
+    }
+}
+
 /// A valid command from agent `k`.
 pub fn command(rng: &mut ChaCha8Rng, limits: &Limits, k: u32) -> Command {
     let t = tick(rng, limits);
@@ -69,6 +118,7 @@ pub fn command(rng: &mut ChaCha8Rng, limits: &Limits, k: u32) -> Command {
             s_o: num(rng),
             rejected: rng.random(),
             degenerate: rng.random_range(0..10),
+            exclusions: exclusions(rng, limits, t),
         }),
     }
 }
@@ -82,6 +132,7 @@ pub fn telemetry(rng: &mut ChaCha8Rng, limits: &Limits, k: u32) -> Telemetry {
         s_o: num(rng),
         rejected: rng.random(),
         degenerate: rng.random_range(0..10),
+        exclusions: exclusions(rng, limits, t),
     }
 }
 
@@ -204,7 +255,12 @@ pub fn bad_observation(rng: &mut ChaCha8Rng, limits: &Limits, how: Invalid) -> O
 /// A command from agent `k` that must be rejected (`Sender`: an id out of range).
 pub fn bad_command(rng: &mut ChaCha8Rng, limits: &Limits, k: u32, how: Invalid) -> Command {
     let mut m = command(rng, limits, k);
+    let t = m.header.tick;
     match how {
+        Invalid::Length if m.report.is_some() && rng.random() => {
+            let r = m.report.as_mut().expect("checked");
+            spoil_exclusions(rng, limits, t, &mut r.exclusions);
+        }
         Invalid::NotFinite | Invalid::Length | Invalid::LastFlag => match &mut m.report {
             Some(r) if rng.random() => {
                 if rng.random() {
@@ -231,6 +287,10 @@ pub fn bad_command(rng: &mut ChaCha8Rng, limits: &Limits, k: u32, how: Invalid) 
 fn bad_telemetry(rng: &mut ChaCha8Rng, limits: &Limits, k: u32, how: Invalid) -> Telemetry {
     let mut m = telemetry(rng, limits, k);
     match how {
+        Invalid::Length if rng.random() => {
+            let t = m.header.tick;
+            spoil_exclusions(rng, limits, t, &mut m.exclusions);
+        }
         Invalid::NotFinite | Invalid::Length | Invalid::LastFlag => {
             if rng.random() {
                 m.alpha_o = bad_number(rng)

@@ -61,6 +61,7 @@ fn run(perturb: bool) -> Vec<InvariantReport> {
                     s_o,
                     rejected: 0,
                     degenerate: 0,
+                    exclusions: Vec::new(),
                 });
                 u
             })

@@ -131,6 +131,7 @@ mod tests {
             s_o: 1.0,
             rejected: 2,
             degenerate: 0,
+            exclusions: Vec::new(),
         }
     }
 

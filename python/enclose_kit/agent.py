@@ -49,6 +49,13 @@ class Agent:
                 f"this run's swarm.model is {model!r}, and enclose_kit's Agent commands single "
                 "integrators (a velocity per agent): run enclose-agent for this agent"
             )
+        if "failover" in run.config["swarm"]:
+            # Failover predicts every teammate by the run's law and excludes the failed ones;
+            # the kit's agents do not, and would go on counting on robots that stopped.
+            raise SystemExit(
+                "this run has [swarm.failover], which enclose_kit's Agent does not implement: "
+                "run enclose-agent for this agent"
+            )
         self.run = run
         self.id = agent_id
         self.gain = run.gain

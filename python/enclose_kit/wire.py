@@ -1,4 +1,4 @@
-"""The wire of enclose, schema version 4, written from docs/wire.md (not generated from the
+"""The wire of enclose, schema version 5, written from docs/wire.md (not generated from the
 Rust code): postcard's byte layout, the seal, and the checks a receiver makes, in the order
 the spec gives them.
 
@@ -14,8 +14,8 @@ import math
 import struct
 from dataclasses import dataclass, field
 
-SCHEMA_VERSION = 4
-SCHEMA_NAME = "enclose.postcard.v4"
+SCHEMA_VERSION = 5
+SCHEMA_NAME = "enclose.postcard.v5"
 ENCODING = "application/octet-stream;" + SCHEMA_NAME
 MAX_MESSAGE_BYTES = 1 << 20
 TAG_BYTES = 16
@@ -60,12 +60,14 @@ class Observation:
 
 @dataclass
 class Report:
-    """What an agent made of the observation it answers, carried in its command."""
+    """What an agent made of the observation it answers, carried in its command. The kit
+    does not run failover: its agents' `exclusions` are always empty."""
 
     alpha_o: float
     s_o: float
     rejected: int
     degenerate: int
+    exclusions: list[tuple[int, int]] = field(default_factory=list)  # (agent, tick)
 
 
 @dataclass
@@ -84,6 +86,7 @@ class Telemetry:
     s_o: float
     rejected: int
     degenerate: int
+    exclusions: list[tuple[int, int]]  # (agent, tick): whom the agent excluded, and when
 
 
 @dataclass
@@ -187,6 +190,10 @@ class _Reader:
         agent = self.varint(_U32) if sender == AGENT else None
         return Header(schema, sender, agent, self.varint(_U64), self.varint(_U64))
 
+    def exclusions(self) -> list[tuple[int, int]]:
+        """A report's exclusions: a length, then (agent u32, tick u64) varints."""
+        return [(self.varint(_U32), self.varint(_U64)) for _ in range(self.length(2))]
+
     def end(self):
         if self.i != len(self.buf):
             raise WireError(f"{len(self.buf) - self.i} trailing bytes after the message")
@@ -259,6 +266,21 @@ def _tick(h: Header, last: bool | None, limits: Limits) -> None:
         raise WireError(f"`last` is {last} on tick {h.tick}, but the run's last tick is {limits.steps}")
 
 
+def _exclusions(name: str, exclusions, h: Header, limits: Limits) -> None:
+    """At most one per agent, sorted by agent (so each once), ids in range, no tick after the
+    report's."""
+    n = limits.n_agents
+    if len(exclusions) > n:
+        raise WireError(f"field `{name}` has {len(exclusions)} entries, at most {n}")
+    for i, (agent, tick) in enumerate(exclusions):
+        if agent >= n:
+            raise WireError(f"{name}: agent {agent} is not in the run")
+        if tick > h.tick:
+            raise WireError(f"{name}: agent {agent} excluded at tick {tick}, after the report's tick {h.tick}")
+        if i > 0 and exclusions[i - 1][0] >= agent:
+            raise WireError(f"{name}: not sorted by agent, each once")
+
+
 # --- Decoders ---------------------------------------------------------------------------
 
 def decode_observation(buf: bytes, run_key: bytes, key_expr: str, limits: Limits) -> Observation:
@@ -279,7 +301,9 @@ def decode_command(buf: bytes, run_key: bytes, key_expr: str, limits: Limits) ->
     r = _Reader(_unseal(buf, run_key, key_expr))
     h = r.header()
     velocity = r.point()
-    report = Report(r.f64(), r.f64(), r.varint(_U64), r.varint(_U64)) if r.boolean() else None
+    report = None
+    if r.boolean():
+        report = Report(r.f64(), r.f64(), r.varint(_U64), r.varint(_U64), r.exclusions())
     m = Command(h, velocity, report)
     r.end()
     _tick(h, None, limits)
@@ -288,17 +312,19 @@ def decode_command(buf: bytes, run_key: bytes, key_expr: str, limits: Limits) ->
     if report is not None:
         _finite("report.alpha_o", [report.alpha_o])
         _finite("report.s_o", [report.s_o])
+        _exclusions("exclusions", report.exclusions, h, limits)
     return m
 
 
 def _telemetry(r: "_Reader", limits: Limits) -> Telemetry:
     """One relayed entry of a state, checked as the command it came in."""
     h = r.header()
-    m = Telemetry(h, r.f64(), r.f64(), r.varint(_U64), r.varint(_U64))
+    m = Telemetry(h, r.f64(), r.f64(), r.varint(_U64), r.varint(_U64), r.exclusions())
     _tick(h, None, limits)
     _from_agent(h, limits)
     _finite("telemetry.alpha_o", [m.alpha_o])
     _finite("telemetry.s_o", [m.s_o])
+    _exclusions("telemetry.exclusions", m.exclusions, h, limits)
     return m
 
 
@@ -315,7 +341,7 @@ def decode_state(buf: bytes, run_key: bytes, key_expr: str, limits: Limits) -> S
     rejected = r.varint(_U64)
     headings = [r.f64() for _ in range(r.length(8))]
     saturated = [r.varint(_U32) for _ in range(r.length(1))]
-    relayed = r.length(23)  # an entry's shortest: a 5-byte header, 2 f64, 2 varints
+    relayed = r.length(24)  # an entry's shortest: a 5-byte header, 2 f64, 2 varints, no exclusion
     if relayed > RELAYED_PER_AGENT * limits.n_agents:
         raise WireError(f"field `telemetry` has {relayed} entries, at most "
                         f"{RELAYED_PER_AGENT * limits.n_agents}")
@@ -391,4 +417,8 @@ def encode_command(run_key: bytes, key_expr: str, agent_id: int, tick: int, seq:
         out += struct.pack("<dd", report.alpha_o, report.s_o)
         _varint(out, report.rejected)
         _varint(out, report.degenerate)
+        _varint(out, len(report.exclusions))
+        for agent, tick in report.exclusions:
+            _varint(out, agent)
+            _varint(out, tick)
     return bytes(out) + tag(run_key, key_expr, bytes(out))

@@ -82,6 +82,7 @@ mod tests {
                 s_o: 1.0,
                 rejected: 0,
                 degenerate: 0,
+                exclusions: Vec::new(),
             }),
         }
     }

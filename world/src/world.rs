@@ -287,6 +287,10 @@ fn log_faults(config: &Config) {
                 "fault declared: {} (carried out by the injector, not by the world)",
                 f.label()
             ),
+            Actor::Agent => tracing::info!(
+                "fault declared: {} (carried out by the agent itself, not by the world)",
+                f.label()
+            ),
         }
     }
 }

@@ -20,6 +20,7 @@ use std::time::Duration;
 use serde::{Deserialize, Serialize};
 
 mod compare;
+mod failover;
 pub mod fixture;
 mod model;
 mod sensing;
@@ -29,6 +30,7 @@ mod transport;
 
 pub use compare::CompareSettings;
 use compare::{validate_compare, RawCompare};
+use failover::{validate_failover, RawFailover};
 pub use model::Model;
 use model::{validate_model, ModelName, RawUnicycle};
 pub use sensing::Sensing;
@@ -146,6 +148,8 @@ struct RawSwarm {
     switch: Vec<RawSwitch>,
     #[serde(default)]
     rule: Option<RawRule>,
+    #[serde(default)]
+    failover: Option<RawFailover>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -353,6 +357,8 @@ pub struct Config {
     pub rule: Option<crate::schedule::Rule>,
     /// How `enclose compare` runs this config against its baseline (`[compare]`).
     pub compare: CompareSettings,
+    /// Failover without communication, if on (`[swarm.failover]`).
+    pub failover: Option<crate::failover::Settings>,
 }
 
 /// Whether `name` may be used as a run or swarm name (it goes into key expressions and
@@ -380,7 +386,10 @@ impl Config {
     pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
         let raw: RawConfig = toml::from_str(text).map_err(parse_error)?;
         let config = Self::validate(raw)?;
-        config.transport.check_sizes(text, config.n_agents())?;
+        let failover_steps = config.failover.map(|_| config.clock.steps);
+        config
+            .transport
+            .check_sizes(text, config.n_agents(), failover_steps)?;
         Ok(config)
     }
 
@@ -476,7 +485,8 @@ impl Config {
             clock.dt_secs,
             clock.steps as f64 * clock.dt_secs,
         )?;
-        Ok(Config {
+        crate::faults::validate_wrong_laws(&faults, &law)?;
+        let mut config = Config {
             name: raw.name,
             law,
             pattern_points,
@@ -495,7 +505,13 @@ impl Config {
             schedule,
             rule,
             compare,
-        })
+            failover: None,
+        };
+        config.failover = s
+            .failover
+            .map(|f| validate_failover(f, &config))
+            .transpose()?;
+        Ok(config)
     }
 }
 

@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::ConfigError;
-use crate::wire::{self, Header, Manifest, NodeId, Point, RunKey, State, Telemetry};
+use crate::wire::{self, Exclusion, Header, Manifest, NodeId, Point, RunKey, State, Telemetry};
 
 /// `[transport]` of a run's config. The manifest carries the config, so every process that
 /// joins learns what the run uses and refuses to join if its own session differs.
@@ -20,8 +20,25 @@ impl Transport {
     /// With the low-latency transport every message must fit in one Zenoh batch
     /// ([`wire::LOWLATENCY_MAX_MESSAGE_BYTES`]): the largest are the manifest, which
     /// carries the config `text`, and the state of `n` agents (observations, commands and
-    /// telemetry are smaller).
-    pub(super) fn check_sizes(&self, text: &str, n: usize) -> Result<(), ConfigError> {
+    /// telemetry are smaller). With failover (`failover_steps`, the run's last tick) every
+    /// relayed report may carry an exclusion of every agent, and the state must also stay
+    /// within what any receiver decodes ([`wire::MAX_MESSAGE_BYTES`]).
+    pub(super) fn check_sizes(
+        &self,
+        text: &str,
+        n: usize,
+        failover_steps: Option<u64>,
+    ) -> Result<(), ConfigError> {
+        let state = largest_state_bytes(n, failover_steps);
+        if failover_steps.is_some() && state > wire::MAX_MESSAGE_BYTES {
+            return Err(ConfigError::Invalid {
+                key: "swarm.failover".into(),
+                message: format!(
+                    "with {n} agents a state relaying every agent's exclusions takes up to {state} bytes, over the {} a message may have: run failover with fewer agents",
+                    wire::MAX_MESSAGE_BYTES
+                ),
+            });
+        }
         if !self.lowlatency {
             return Ok(());
         }
@@ -31,7 +48,7 @@ impl Transport {
                 "the manifest (it carries this config file)",
                 manifest_bytes(text),
             ),
-            ("the state of every agent", largest_state_bytes(n)),
+            ("the state of every agent", state),
         ] {
             if bytes > limit {
                 return Err(ConfigError::Invalid {
@@ -59,15 +76,27 @@ pub fn manifest_bytes(text: &str) -> usize {
 }
 
 /// The largest state of `n` agents, sealed: every agent missed and saturated (unicycles,
-/// with headings), relaying as much telemetry as it may, every varint at its widest.
-pub fn largest_state_bytes(n: usize) -> usize {
+/// with headings), relaying as much telemetry as it may, every varint at its widest. With
+/// failover (`failover_steps`, the run's last tick) each relayed report excludes every agent
+/// (ids below `n`, ticks up to the last).
+pub fn largest_state_bytes(n: usize, failover_steps: Option<u64>) -> usize {
     let p: Point = [1.0, 1.0];
+    let exclusions = match failover_steps {
+        Some(steps) => (0..n)
+            .map(|k| Exclusion {
+                agent: k as u32,
+                tick: steps,
+            })
+            .collect(),
+        None => Vec::new(),
+    };
     let relayed = Telemetry {
         header: Header::new(NodeId::Agent(u32::MAX), u64::MAX, u64::MAX),
         alpha_o: 1.0,
         s_o: 1.0,
         rejected: u64::MAX,
         degenerate: u64::MAX,
+        exclusions,
     };
     let s = State {
         header: Header::new(NodeId::World, u64::MAX, u64::MAX),
@@ -114,7 +143,7 @@ mod tests {
     fn two_hundred_and_fifty_six_agents_fit_the_low_latency_batch() {
         let text = ring_config(256, true);
         let manifest = manifest_bytes(&text);
-        let state = largest_state_bytes(256);
+        let state = largest_state_bytes(256, None);
         assert!(manifest < wire::LOWLATENCY_MAX_MESSAGE_BYTES, "{manifest}");
         assert!(state < wire::LOWLATENCY_MAX_MESSAGE_BYTES, "{state}");
         eprintln!("256 agents: manifest {manifest} B, largest state {state} B");

@@ -49,7 +49,7 @@ pub(super) struct Built {
 }
 
 impl Options<'_> {
-    fn with(&self, kind: FaultKind) -> Result<Built, FaultError> {
+    pub(super) fn with(&self, kind: FaultKind) -> Result<Built, FaultError> {
         Ok(Built {
             kind,
             end_tick: self.end_tick,
@@ -122,7 +122,7 @@ impl Options<'_> {
 }
 
 /// Every fault kind a config may name.
-pub const KINDS: [KindSpec; 13] = [
+pub const KINDS: [KindSpec; 14] = [
     KindSpec {
         kind: Kind::Drop,
         name: "drop",
@@ -303,6 +303,16 @@ pub const KINDS: [KindSpec; 13] = [
         hits_agents: true,
         no_agents: "",
         build: garbage,
+    },
+    KindSpec {
+        kind: Kind::WrongLaw,
+        name: "wrong-law",
+        keys: &["law", "dalpha", "velocity"],
+        actor: Actor::Agent,
+        disturbs_motion: true,
+        hits_agents: true,
+        no_agents: "",
+        build: super::wrong::build,
     },
 ];
 

@@ -13,16 +13,21 @@
 //! Times are run time (`tick * dt`), in both clock modes, so a fault hits the same ticks in
 //! every run of a config. Who applies a fault: the world (`drop`, `delay`, `duplicate`,
 //! `reorder`, `freeze`, `noise-burst`, `outlier`, `target-jump`, deterministic from the
-//! seed), the launcher on the real OS processes (`crash`, `pause`, `monitor-crash`), or a
-//! separate injector process on the real keys (`garbage`). This module only describes and
-//! validates the schedule; it does no I/O.
+//! seed), the launcher on the real OS processes (`crash`, `pause`, `monitor-crash`), a
+//! separate injector process on the real keys (`garbage`), or the agent itself
+//! (`wrong-law`: it commands by another law, or a constant velocity, a teammate that lies
+//! about nothing but moves wrong). This module only describes and validates the schedule;
+//! it does no I/O.
 
 mod kinds;
 mod raw;
 mod validate;
+mod wrong;
 
 pub use kinds::{KindSpec, KINDS};
 pub(crate) use raw::{RawFault, RunShape};
+pub(crate) use wrong::validate_wrong_laws;
+pub use wrong::Wrong;
 
 use serde::{Deserialize, Serialize};
 
@@ -207,6 +212,9 @@ pub enum FaultKind {
         /// Varieties in each round.
         varieties: Vec<Garbage>,
     },
+    /// The agent commands by another law (`law`, with `dalpha`), or a constant velocity in
+    /// its own frame (`velocity`), instead of the run's law.
+    WrongLaw(Wrong),
 }
 
 /// A fault kind without its options: the key into the table of [`KINDS`].
@@ -238,6 +246,8 @@ pub enum Kind {
     RouterRestart,
     /// `garbage`.
     Garbage,
+    /// `wrong-law`.
+    WrongLaw,
 }
 
 impl Kind {
@@ -285,6 +295,8 @@ pub enum Actor {
     Launcher,
     /// The injector process, on the wire.
     Injector,
+    /// The agent process itself (`wrong-law`).
+    Agent,
 }
 
 impl FaultKind {
@@ -304,6 +316,7 @@ impl FaultKind {
             FaultKind::MonitorCrash { .. } => Kind::MonitorCrash,
             FaultKind::RouterRestart => Kind::RouterRestart,
             FaultKind::Garbage { .. } => Kind::Garbage,
+            FaultKind::WrongLaw(_) => Kind::WrongLaw,
         }
     }
 
@@ -411,12 +424,12 @@ mod tests {
     use crate::config::fixture::three_agents;
     use crate::config::{Config, ConfigError};
 
-    fn with(fault: &str) -> Result<Config, ConfigError> {
+    pub(super) fn with(fault: &str) -> Result<Config, ConfigError> {
         let base = three_agents("f", 1000);
         Config::from_toml_str(&format!("{base}[[faults]]\n{fault}\n"))
     }
 
-    fn key_of(fault: &str) -> String {
+    pub(super) fn key_of(fault: &str) -> String {
         match with(fault) {
             Err(ConfigError::Invalid { key, .. }) => key,
             other => panic!("expected an invalid key, got {other:?}"),

@@ -24,6 +24,9 @@ pub(crate) struct RawFault {
     pub(super) restart_after: Option<f64>,
     pub(super) count: Option<u32>,
     pub(super) varieties: Option<Vec<Garbage>>,
+    pub(super) law: Option<String>,
+    pub(super) dalpha: Option<f64>,
+    pub(super) velocity: Option<[f64; 2]>,
 }
 
 /// The run's shape, as far as fault validation needs it.
@@ -49,7 +52,7 @@ impl RunShape {
 impl RawFault {
     /// The option keys given (besides `kind`, `start`, `duration`, `end`, `agents`).
     pub(super) fn given(&self) -> Vec<&'static str> {
-        let opts: [(&'static str, bool); 10] = [
+        let opts: [(&'static str, bool); 13] = [
             ("on", self.on.is_some()),
             ("probability", self.probability.is_some()),
             ("delay", self.delay.is_some()),
@@ -60,6 +63,9 @@ impl RawFault {
             ("restart_after", self.restart_after.is_some()),
             ("count", self.count.is_some()),
             ("varieties", self.varieties.is_some()),
+            ("law", self.law.is_some()),
+            ("dalpha", self.dalpha.is_some()),
+            ("velocity", self.velocity.is_some()),
         ];
         opts.into_iter()
             .filter(|(_, p)| *p)

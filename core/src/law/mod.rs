@@ -337,6 +337,18 @@ impl LawSpec {
         )
     }
 
+    /// This law for another pattern (a reduced team's, after failover excludes agents).
+    pub fn with_pattern(&self, pattern: &Pattern) -> Result<Self, LawConfigError> {
+        Self::new(
+            self.name(),
+            pattern,
+            self.dt_secs,
+            self.gain,
+            self.dalpha,
+            self.params.clone(),
+        )
+    }
+
     /// The law's preconditions, judged for a run.
     pub fn preconditions(&self, run: &Conditions<'_>) -> Vec<Precondition> {
         self.build()

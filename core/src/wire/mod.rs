@@ -15,17 +15,20 @@
 
 pub mod agent_to_world;
 pub mod fresh;
+mod grow;
 pub mod manifest;
 pub mod seal;
 pub mod world_to_agent;
 pub mod world_to_monitor;
 
-pub use agent_to_world::{Command, Report, Telemetry};
+pub use agent_to_world::{Command, Exclusion, Report, Telemetry};
 pub use fresh::{Fresh, Newest};
 pub use manifest::Manifest;
 pub use seal::{RunKey, TAG_BYTES};
 pub use world_to_agent::Observation;
 pub use world_to_monitor::{State, RELAYED_PER_AGENT};
+
+pub(crate) use grow::grown;
 
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -36,10 +39,11 @@ use serde::{Deserialize, Serialize};
 /// 3: the state carries the unicycles' headings and saturated robots.
 /// 4: the command carries the agent's report; the state relays them as telemetry (no
 /// telemetry key any more).
-pub const SCHEMA_VERSION: u16 = 4;
+/// 5: the report (and so the relayed telemetry) carries the agent's exclusions (failover).
+pub const SCHEMA_VERSION: u16 = 5;
 
 /// Name of the format, for the Zenoh encoding's schema field.
-pub const SCHEMA_NAME: &str = "enclose.postcard.v4";
+pub const SCHEMA_NAME: &str = "enclose.postcard.v5";
 
 /// Largest message [`decode`] accepts, bytes.
 pub const MAX_MESSAGE_BYTES: usize = 1 << 20;
@@ -182,6 +186,9 @@ pub enum WireError {
         /// The run's last tick.
         steps: u64,
     },
+    /// An agent's exclusions out of order, repeated, out of range or from a later tick.
+    #[error("exclusions: {0}")]
+    Exclusions(String),
     /// Could not encode (should not happen for well-formed values).
     #[error("could not encode: {0}")]
     Encode(String),

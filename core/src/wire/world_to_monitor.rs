@@ -4,8 +4,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::{
-    check_finite, check_last, check_len, check_tick, check_world_sender, flat, Header, Limits,
-    Message, Point, Telemetry, WireError,
+    check_finite, check_last, check_len, check_tick, check_world_sender, flat, grown, Header,
+    Limits, Message, Point, Telemetry, WireError,
 };
 
 /// A state relays at most this many telemetry entries per agent of the run (the world
@@ -56,33 +56,6 @@ pub struct State {
     pub telemetry: Vec<Telemetry>,
     /// The last tick of the run.
     pub last: bool,
-}
-
-/// A sequence read without trusting its length prefix for the allocation: serde's `Vec`
-/// reserves room for as many elements as the prefix claims (capped by the bytes left), and a
-/// `Telemetry` takes several times more memory than its smallest encoding, so a forged
-/// prefix would make the decoder allocate far more than the message is long (enclose-fuzz's
-/// allocation check found it). Growing as elements actually decode keeps it proportional.
-fn grown<'de, D, T>(d: D) -> Result<Vec<T>, D::Error>
-where
-    D: serde::Deserializer<'de>,
-    T: Deserialize<'de>,
-{
-    struct Grow<T>(std::marker::PhantomData<T>);
-    impl<'de, T: Deserialize<'de>> serde::de::Visitor<'de> for Grow<T> {
-        type Value = Vec<T>;
-        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-            f.write_str("a sequence")
-        }
-        fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Vec<T>, A::Error> {
-            let mut v = Vec::new();
-            while let Some(x) = seq.next_element()? {
-                v.push(x);
-            }
-            Ok(v)
-        }
-    }
-    d.deserialize_seq(Grow(std::marker::PhantomData))
 }
 
 impl Message for State {
@@ -137,7 +110,7 @@ impl Message for State {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::wire::{decode, encode, NodeId, RunKey};
+    use crate::wire::{decode, encode, Exclusion, NodeId, RunKey};
 
     const LIMITS: Limits = Limits {
         n_agents: 3,
@@ -153,6 +126,10 @@ mod tests {
             s_o: 1.5,
             rejected: 0,
             degenerate: 0,
+            exclusions: vec![Exclusion {
+                agent: (k + 1) % 3,
+                tick: tick.saturating_sub(1),
+            }],
         }
     }
 
@@ -227,6 +204,17 @@ mod tests {
                 steps: 10
             })
         );
+        let unsorted = Telemetry {
+            exclusions: vec![
+                Exclusion { agent: 2, tick: 1 },
+                Exclusion { agent: 0, tick: 1 },
+            ],
+            ..relayed(1, 4)
+        };
+        assert!(matches!(
+            open(&state(vec![unsorted])),
+            Err(WireError::Exclusions(_))
+        ));
         let too_many = state((0..7).map(|i| relayed(i % 3, 4)).collect());
         assert_eq!(
             open(&too_many),

@@ -51,6 +51,11 @@ pub fn report_for(tick: u64, agent_id: usize) -> Report {
         s_o: 1.0 + tick as f64,
         rejected: 0,
         degenerate: agent_id as u64,
+        // Relayed as they come: a failover agent's list, here one of itself.
+        exclusions: vec![enclose_core::wire::Exclusion {
+            agent: agent_id as u32,
+            tick,
+        }],
     }
 }
 

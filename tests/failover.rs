@@ -1,0 +1,180 @@
+//! Failover end to end (issue 25): the shipped failover configs run through `enclose run` as
+//! real processes over Zenoh; what the agents decided is read from their own logs, what the
+//! robots did from trajectory.csv. (The monitor does not check failover yet: its verdict is
+//! not what these tests judge.)
+
+mod common;
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use common::*;
+use enclose_core::config::Config;
+use enclose_core::cost::costs;
+use enclose_core::failover::team::reduced_pattern;
+use enclose_core::Vec2;
+
+/// Every "excluded" line of every agent's log: excluded agent -> [(observer, tick)].
+fn exclusions(out: &Path) -> BTreeMap<usize, Vec<(usize, u64)>> {
+    let mut all: BTreeMap<usize, Vec<(usize, u64)>> = BTreeMap::new();
+    for entry in std::fs::read_dir(out.join("logs")).unwrap() {
+        let path = entry.unwrap().path();
+        let text = std::fs::read_to_string(&path).unwrap();
+        for line in text
+            .lines()
+            .filter(|l| l.contains("failover: excluded agent"))
+        {
+            let field = |name: &str| -> u64 {
+                let at = line
+                    .find(&format!(" {name}="))
+                    .unwrap_or_else(|| panic!("{name}: {line}"));
+                line[at + name.len() + 2..]
+                    .split(|c: char| !c.is_ascii_digit())
+                    .next()
+                    .unwrap()
+                    .parse()
+                    .unwrap()
+            };
+            let excluded = field("excluded") as usize;
+            all.entry(excluded)
+                .or_default()
+                .push((field("agent_id") as usize, field("tick")));
+        }
+    }
+    all.values_mut().for_each(|v| v.sort_unstable());
+    all
+}
+
+/// The run's positions, tick by tick: `(ticks, agents per tick, target per tick)`.
+fn positions(out: &Path, n: usize) -> (Vec<u64>, Vec<Vec<Vec2>>, Vec<Vec2>) {
+    let (header, rows) = trajectory(out);
+    let at = |name: &str| column(&header, name);
+    let ticks = rows.iter().map(|r| r[at("step")] as u64).collect();
+    let agents = rows
+        .iter()
+        .map(|r| {
+            (0..n)
+                .map(|k| Vec2::new(r[at(&format!("agent{k}_x"))], r[at(&format!("agent{k}_y"))]))
+                .collect()
+        })
+        .collect();
+    let target = rows
+        .iter()
+        .map(|r| Vec2::new(r[at("target_x")], r[at("target_y")]))
+        .collect();
+    (ticks, agents, target)
+}
+
+/// `enclose run configs/NAME.toml` into a fresh folder: the config and the run's folder (in
+/// the returned temporary directory). The monitor's verdict is not judged: any verdict, no
+/// run error.
+fn run_shipped(name: &str) -> (Config, std::path::PathBuf, tempfile::TempDir) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join(name);
+    let path = repo().join(format!("configs/{name}.toml"));
+    let config = Config::from_toml_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let o = run_config(&path, &out, name);
+    assert!(
+        o.status.code().is_some_and(|c| c <= 1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    (config, out, dir)
+}
+
+/// The first tick from which agent `k` never moves again.
+fn stopped_from(ticks: &[u64], agents: &[Vec<Vec2>], k: usize) -> u64 {
+    let moved = (1..agents.len())
+        .rev()
+        .find(|&i| agents[i][k] != agents[i - 1][k])
+        .expect("it moved at first");
+    ticks[moved]
+}
+
+/// Two agents SIGKILLed for good at different ticks while the target moves: each survivor
+/// (and no one else) excludes each on one tick, `window` ticks after it stopped; after each
+/// exclusion the survivors' gamma_minus over their reduced pattern falls below 1e-6 of its
+/// value then; no survivor comes within 2r of a stopped robot.
+#[test]
+fn two_kills_are_excluded_by_every_survivor_on_one_tick_and_the_survivors_reform() {
+    let (config, out, _dir) = run_shipped("failover-kill");
+    let n = config.n_agents();
+    let (ticks, agents, target) = positions(&out, n);
+    assert_eq!(
+        ticks.len() as u64,
+        config.clock.steps + 1,
+        "every tick recorded"
+    );
+    let found = exclusions(&out);
+    assert_eq!(
+        found.keys().copied().collect::<Vec<_>>(),
+        vec![6, 7],
+        "{found:?}"
+    );
+    let window = config.failover.unwrap().window_ticks;
+    let mut survivors: Vec<usize> = (0..n).collect();
+    let mut stops = Vec::new();
+    for k in [6, 7] {
+        survivors.retain(|&j| j != k);
+        let stop = stopped_from(&ticks, &agents, k);
+        let expect: Vec<(usize, u64)> = survivors.iter().map(|&j| (j, stop + window)).collect();
+        assert_eq!(found[&k], expect, "agent {k} stopped from tick {stop}");
+        stops.push((k, stop, stop + window));
+    }
+    let rule = config.failover.unwrap().rule;
+    let mut members: Vec<usize> = (0..n).collect();
+    for (i, &(k, _, excluded)) in stops.iter().enumerate() {
+        members.retain(|&j| j != k);
+        let pattern = reduced_pattern(&config.pattern, &members, rule).unwrap();
+        let gamma = |tick: u64| {
+            let row = ticks.iter().position(|&t| t == tick).unwrap();
+            let q: Vec<Vec2> = members.iter().map(|&j| agents[row][j]).collect();
+            costs(&pattern, &q, target[row]).unwrap().gamma_minus
+        };
+        let until = stops.get(i + 1).map_or(config.clock.steps, |s| s.1 - 1);
+        let (g0, g1) = (gamma(excluded), gamma(until));
+        assert!(
+            g1 < 1e-6 * g0,
+            "after agent {k}: gamma_minus {g1:e} at {until}, {g0:e} at {excluded}"
+        );
+    }
+    let mut closest = f64::INFINITY;
+    for (row, &tick) in ticks.iter().enumerate() {
+        for &(k, stop, _) in &stops {
+            for j in
+                (0..n).filter(|&j| tick >= stop && !stops.iter().any(|s| s.0 == j && tick >= s.1))
+            {
+                closest = closest.min((agents[row][j] - agents[row][k]).norm());
+            }
+        }
+    }
+    let two_r = 2.0 * config.safety.agent_radius;
+    assert!(
+        closest > two_r,
+        "a survivor came within {closest} of a stopped robot"
+    );
+    eprintln!("closest approach to a stopped robot {closest:.4} (2r = {two_r}); stops and exclusions {stops:?}");
+}
+
+/// A liar with valid credentials that moves by another law from 5 s on: every agent (the
+/// liar too, which sees its own error) excludes it, on one tick, and no one else.
+#[test]
+fn a_liar_is_excluded_by_every_agent_on_one_tick() {
+    let (config, out, _dir) = run_shipped("failover-liar");
+    let found = exclusions(&out);
+    assert_eq!(
+        found.keys().copied().collect::<Vec<_>>(),
+        vec![3],
+        "{found:?}"
+    );
+    let start = config.faults[0].start_tick;
+    let tick = found[&3][0].1;
+    let every: Vec<(usize, u64)> = (0..config.n_agents()).map(|j| (j, tick)).collect();
+    assert_eq!(found[&3], every);
+    assert!(
+        tick > start && tick <= start + 100,
+        "excluded at {tick}, lying from {start}"
+    );
+    let liar_log = std::fs::read_to_string(out.join("logs/agent-3.log")).unwrap();
+    assert!(liar_log.contains("moves wrong on purpose"), "{liar_log}");
+}
