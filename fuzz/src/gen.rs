@@ -93,8 +93,12 @@ fn spoil_exclusions(rng: &mut ChaCha8Rng, limits: &Limits, t: u64, e: &mut Vec<E
                 .collect()
         }
         1 => {
+            // Repeated: an empty list gets one entry twice, so it is never left valid.
             let x = e.first().copied().unwrap_or_else(|| any(rng));
             e.insert(0, x);
+            if e.len() == 1 {
+                e.push(x);
+            }
         }
         2 => e.push(Exclusion {
             agent: n + rng.random_range(0..1000),
