@@ -472,20 +472,13 @@ impl Config {
             steps: clock.steps,
             mode: clock.mode,
         };
-        let faults = raw
-            .faults
-            .into_iter()
-            .enumerate()
-            .map(|(i, f)| f.validate(i, &shape))
-            .collect::<Result<Vec<_>, _>>()?;
-        crate::faults::validate_all(&faults)?;
+        let faults = validate_faults(raw.faults, &shape, &law)?;
         let compare = validate_compare(
             raw.compare,
             &law,
             clock.dt_secs,
             clock.steps as f64 * clock.dt_secs,
         )?;
-        crate::faults::validate_wrong_laws(&faults, &law)?;
         let mut config = Config {
             name: raw.name,
             law,
@@ -513,6 +506,22 @@ impl Config {
             .transpose()?;
         Ok(config)
     }
+}
+
+/// `[[faults]]`, each on its own, then together, then the laws of `wrong-law` faults.
+fn validate_faults(
+    raw: Vec<RawFault>,
+    shape: &RunShape,
+    law: &LawSpec,
+) -> Result<Vec<Fault>, ConfigError> {
+    let faults = raw
+        .into_iter()
+        .enumerate()
+        .map(|(i, f)| f.validate(i, shape))
+        .collect::<Result<Vec<_>, _>>()?;
+    crate::faults::validate_all(&faults)?;
+    crate::faults::validate_wrong_laws(&faults, law)?;
+    Ok(faults)
 }
 
 /// `swarm.initial`, one finite position per agent, and `swarm.normalise`, two different ids.
