@@ -262,3 +262,28 @@ fn with_unknown_scales_every_survivor_excludes_on_one_tick() {
     // The effective gain is K_c / |q_0 - q_1| (about 0.8 / s): slower than metric.
     assert!(sim.gamma_minus(&[0, 1, 2, 4, 5]) < 1e-6 * g0);
 }
+
+/// Remark 5's switches (configs/remark5-switch.toml: Controller 1, 2, 1, 2 at 3, 6 and 8 s):
+/// the schedule is known to every agent, so each predicts its teammates with the law in
+/// force at the observation's tick. A healthy run never excludes (the residual floor stays
+/// rounding across every switch); a robot stopped while the team turns under Controller 2
+/// is excluded by every other agent on one tick, `window` ticks later.
+#[test]
+fn with_switches_a_healthy_team_is_never_judged_and_a_kill_is_found_on_one_tick() {
+    let text = repo_config("remark5-switch.toml");
+    let mut healthy = Sim::new(with_failover(&text, "window = 10", 1000));
+    healthy.run_to(1000);
+    assert!(healthy.exclusions.is_empty(), "{:?}", healthy.exclusions);
+    assert!(healthy.peak < 1e-10, "healthy floor {:e}", healthy.peak);
+    let mut sim = Sim::new(with_failover(&text, "window = 10", 1000));
+    sim.fates = vec![(2, 400, Fate::Killed)];
+    sim.run_to(500);
+    let seen = sim.excluded(2);
+    assert_eq!(
+        seen,
+        vec![(0, 410), (1, 410), (3, 410), (4, 410)],
+        "{:?}",
+        sim.exclusions
+    );
+    assert_eq!(sim.exclusions.len(), 4, "no one else: {:?}", sim.exclusions);
+}
