@@ -28,6 +28,7 @@ pub mod robots;
 pub mod sim;
 pub mod zenoh_link;
 
+mod ask_again;
 mod lockstep;
 mod outage;
 mod realtime;
@@ -36,10 +37,10 @@ mod router;
 mod run;
 mod world;
 
+pub use ask_again::{ASK_AGAIN_AFTER, ASK_AGAIN_FACTOR};
 pub use enclose_core::contracts::world::{LivelinessChange, WorldSummary};
 pub use error::{ConfigFileError, RouterGone, StartupError, WorldError};
 pub use link::{Event, Link, LinkError, Probe, RouterId};
-pub use lockstep::{ASK_AGAIN_AFTER, ASK_AGAIN_FACTOR};
 pub use run::{load_config, run_world, with_transport, WorldArgs};
 pub use world::World;
 pub use zenoh_link::WorldLink;

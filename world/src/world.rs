@@ -10,10 +10,10 @@ use enclose_core::contracts::world::WorldSummary;
 use enclose_core::faults::Actor;
 use enclose_core::Vec2;
 
+use crate::ask_again::AnswerTime;
 use crate::error::{StartupError, WorldError};
 use crate::faults::{Applied, FaultPlan, Outgoing};
 use crate::link::{Event, Link, LinkError};
-use crate::lockstep::AnswerTime;
 use crate::presence::Presence;
 use crate::relay::Relay;
 use crate::router::RouterWatch;

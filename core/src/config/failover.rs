@@ -15,7 +15,8 @@
 use serde::Deserialize;
 
 use super::{invalid, Config, ConfigError};
-use crate::failover::{team::circle_radius, Rule, Settings};
+use crate::failover::settings::Settings;
+use crate::failover::team::{circle_radius, Rule};
 use crate::sensing::ScaleSpec;
 
 #[derive(Debug, Deserialize)]
@@ -153,7 +154,7 @@ fn span(
 mod tests {
     use crate::config::tests::key_of;
     use crate::config::Config;
-    use crate::failover::Rule;
+    use crate::failover::team::Rule;
 
     const BASE: &str = r#"
 name = "failover"

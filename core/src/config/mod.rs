@@ -358,7 +358,7 @@ pub struct Config {
     /// How `enclose compare` runs this config against its baseline (`[compare]`).
     pub compare: CompareSettings,
     /// Failover without communication, if on (`[swarm.failover]`).
-    pub failover: Option<crate::failover::Settings>,
+    pub failover: Option<crate::failover::settings::Settings>,
 }
 
 /// Whether `name` may be used as a run or swarm name (it goes into key expressions and

@@ -14,11 +14,13 @@
 
 pub mod predict;
 pub mod robust;
+pub mod settings;
 pub mod team;
 pub mod units;
 mod watch;
 mod window;
 
+pub use settings::Settings;
 pub use team::{Rule, Team, TeamError};
 pub use watch::{Answer, Excluded, Failover, Setup};
 
@@ -29,19 +31,6 @@ use crate::pattern::Pattern;
 use crate::schedule::{Schedule, Scheduled};
 use crate::sensing::ScaleSpec;
 use units::{Coordinates, Unit};
-
-/// `[swarm.failover]`, validated.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Settings {
-    /// Ticks a residual must stay above the threshold before its agent is excluded.
-    pub window_ticks: u64,
-    /// Ticks summed in each residual (numerators and denominators apart).
-    pub average_ticks: u64,
-    /// The relative residual above which an agent counts as failing.
-    pub threshold: f64,
-    /// How the survivors re-form.
-    pub rule: Rule,
-}
 
 /// The law a team runs, for any pattern the survivors re-form to: the run's law, or its
 /// schedule of switches (known to every agent, so every agent predicts each teammate with

@@ -2,8 +2,8 @@
 //! it out, whether it disturbs the motion, whether it hits agents, and how its options
 //! become a [`FaultKind`]. A new kind is a row here and a variant of `FaultKind`.
 
-use super::raw::{RawFault, RunShape};
-use super::{invalid, Actor, Channel, FaultError, FaultKind, Garbage, Kind, MAX_DELAY_TICKS};
+use super::options::{Built, Options};
+use super::{invalid, Actor, FaultError, FaultKind, Garbage, Kind, MAX_DELAY_TICKS};
 use crate::clock::ClockMode;
 
 /// One fault kind.
@@ -30,95 +30,6 @@ pub struct KindSpec {
     pub no_agents: &'static str,
     /// Its options, validated.
     pub(super) build: fn(&Options) -> Result<Built, FaultError>,
-}
-
-/// What a kind's options are validated with.
-pub(super) struct Options<'a> {
-    pub raw: &'a RawFault,
-    pub i: usize,
-    pub run: &'a RunShape,
-    pub start_tick: u64,
-    /// From `duration` or `end` (the run's end when neither is given).
-    pub end_tick: u64,
-}
-
-/// A kind's options, validated, and its window's end.
-pub(super) struct Built {
-    pub kind: FaultKind,
-    pub end_tick: u64,
-}
-
-impl Options<'_> {
-    pub(super) fn with(&self, kind: FaultKind) -> Result<Built, FaultError> {
-        Ok(Built {
-            kind,
-            end_tick: self.end_tick,
-        })
-    }
-
-    fn probability(&self) -> Result<f64, FaultError> {
-        let p = self.raw.probability.unwrap_or(1.0);
-        if !(0.0..=1.0).contains(&p) {
-            return Err(invalid(
-                self.i,
-                "probability",
-                format!("must be in [0, 1], got {p}"),
-            ));
-        }
-        Ok(p)
-    }
-
-    fn on(&self) -> Channel {
-        self.raw.on.unwrap_or(Channel::Both)
-    }
-
-    fn positive(&self, key: &str, v: Option<f64>) -> Result<f64, FaultError> {
-        match v {
-            Some(v) if v.is_finite() && v > 0.0 => Ok(v),
-            Some(v) => Err(invalid(self.i, key, format!("must be > 0, got {v}"))),
-            None => Err(invalid(
-                self.i,
-                key,
-                format!("is required by kind `{}`", self.raw.kind),
-            )),
-        }
-    }
-
-    /// A crash's restart: no window, an optional `restart_after` that ends it.
-    fn restart(&self) -> Result<(Option<f64>, u64), FaultError> {
-        let raw = self.raw;
-        if raw.duration.is_some() || raw.end.is_some() {
-            return Err(invalid(
-                self.i,
-                if raw.duration.is_some() {
-                    "duration"
-                } else {
-                    "end"
-                },
-                "a crash has no duration: give `restart_after` (s of run time) for a restart",
-            ));
-        }
-        let restart = match raw.restart_after {
-            Some(r) if r.is_finite() && r > 0.0 => Some(r),
-            Some(r) => {
-                return Err(invalid(
-                    self.i,
-                    "restart_after",
-                    format!("must be > 0 s, got {r}"),
-                ))
-            }
-            None => None,
-        };
-        let end = restart
-            .map(|r| {
-                self.run
-                    .tick_of(raw.start + r)
-                    .max(self.start_tick + 1)
-                    .min(self.run.end())
-            })
-            .unwrap_or(self.run.end());
-        Ok((restart, end))
-    }
 }
 
 /// Every fault kind a config may name.

@@ -20,6 +20,7 @@
 //! it does no I/O.
 
 mod kinds;
+mod options;
 mod raw;
 mod validate;
 mod wrong;

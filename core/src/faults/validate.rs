@@ -2,7 +2,7 @@
 //! in ticks, the agents hit. What a kind makes of its own options is its row of
 //! [`KINDS`](super::KINDS).
 
-use super::kinds::Options;
+use super::options::Options;
 use super::raw::{RawFault, RunShape};
 use super::{invalid, Fault, FaultError, KINDS};
 

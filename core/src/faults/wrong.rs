@@ -2,7 +2,7 @@
 //! itself: from the fault's start it commands by another law of the registry, or at a
 //! constant velocity in its own frame.
 
-use super::kinds::{Built, Options};
+use super::options::{Built, Options};
 use super::{invalid, Fault, FaultError, FaultKind};
 use crate::law::LawSpec;
 
