@@ -449,7 +449,8 @@ fn unicycle_offset_points_hold_s_o_and_alpha_o_exactly() {
     assert!(turned > 0.5, "robot 3 turned by at most {turned} rad");
 }
 
-/// A config added to configs/ must get a test here (and so must run and pass).
+/// A config added to configs/ must get a test here, or in tests/failover.rs for the failover
+/// configs (and so must run and pass).
 #[test]
 fn every_config_in_configs_is_covered() {
     let mut found: Vec<String> = std::fs::read_dir(repo().join("configs"))
@@ -466,6 +467,8 @@ fn every_config_in_configs_is_covered() {
     assert_eq!(
         found,
         [
+            "failover-kill",
+            "failover-liar",
             "fig2-example1",
             "fig2-example2",
             "fig2-example3",
