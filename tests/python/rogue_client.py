@@ -28,7 +28,9 @@ import time
 
 import zenoh
 
-SCHEMA_VERSION = 4
+# The wire's schema version, read from the first genuine command the probe captures (the
+# header's first varint), so that the forgeries are well-formed for this build's wire.
+SCHEMA_VERSION = None
 TAG_BYTES = 16
 
 
@@ -78,6 +80,7 @@ def run_key_of(manifest):
 
 
 def command(run_key, key_expr, sender, tick, seq, vx, vy):
+    assert SCHEMA_VERSION is not None, "no genuine command captured yet"
     """Our wire format (postcard): header {schema u16, sender NodeId, tick u64, seq u64},
     velocity [f64; 2] little-endian (NodeId::Agent(k) is variant 1), no report (0), then the
     seal: keyed BLAKE2b-128 over the key expression, a zero byte and the body."""
@@ -126,6 +129,8 @@ def main() -> int:
         payload = bytes(sample.payload.to_bytes())
         if agent2["first"] is None:
             agent2["first"] = payload
+            global SCHEMA_VERSION
+            SCHEMA_VERSION = read_varint(payload, 0)[0]
         agent2["newest"] = max(agent2["newest"], tick_of(payload))
         # Five ticks past the captured one, so its replay is certainly older than agent
         # 2's newest (not a duplicate of it).
