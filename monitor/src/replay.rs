@@ -144,10 +144,9 @@ fn readable(recording: &Path, bytes: Vec<u8>) -> (Vec<u8>, Option<TornRecording>
     else {
         return (bytes, None);
     };
-    let repaired = torn::repair_in_place(recording, &bytes)
-        .map(|r| r.map_or_else(|| recording.to_path_buf(), |r| r.torn))
-        .map_err(|e| format!("could not repair it in place: {e}"));
     let fixed = torn::repaired(&bytes, complete);
+    let repaired = torn::replace_with_repaired(recording, &fixed)
+        .map_err(|e| format!("could not repair it in place: {e}"));
     let note = TornRecording {
         kept: complete,
         total,

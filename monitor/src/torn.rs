@@ -84,46 +84,19 @@ pub fn repaired(bytes: &[u8], complete: usize) -> Vec<u8> {
     out
 }
 
-/// What [`repair_in_place`] did.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Repair {
-    /// The torn original, kept beside it.
-    pub torn: PathBuf,
-    /// Bytes kept of the original's.
-    pub kept: usize,
-    /// The original's length.
-    pub total: usize,
-    /// Why the original ends where it does.
-    pub why: String,
-}
-
-/// Repair the recording at `path` if it is torn: the torn original is kept as
-/// `<path>.torn` and `path` becomes the repaired recording. `None` when it was finished.
-pub fn repair_in_place(path: &Path, bytes: &[u8]) -> std::io::Result<Option<Repair>> {
-    let Shape::Torn {
-        complete,
-        total,
-        why,
-    } = shape(bytes)
-    else {
-        return Ok(None);
+/// Put `fixed` (the [`repaired`] bytes of the torn recording at `path`) in its place: the torn
+/// original is kept as `<path>.torn`, which is returned.
+pub fn replace_with_repaired(path: &Path, fixed: &[u8]) -> std::io::Result<PathBuf> {
+    let beside = |suffix: &str| {
+        let mut p = path.as_os_str().to_owned();
+        p.push(suffix);
+        PathBuf::from(p)
     };
-    let fixed = repaired(bytes, complete);
-    let mut torn = path.as_os_str().to_owned();
-    torn.push(".torn");
-    let torn = PathBuf::from(torn);
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".repairing");
-    let tmp = PathBuf::from(tmp);
-    std::fs::write(&tmp, &fixed)?;
+    let (torn, tmp) = (beside(".torn"), beside(".repairing"));
+    std::fs::write(&tmp, fixed)?;
     std::fs::rename(path, &torn)?;
     std::fs::rename(&tmp, path)?;
-    Ok(Some(Repair {
-        torn,
-        kept: complete,
-        total,
-        why,
-    }))
+    Ok(torn)
 }
 
 /// A recording a monitor finds where it is to write its own (a monitor before it in the same
