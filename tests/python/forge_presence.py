@@ -19,17 +19,8 @@ import threading
 
 import zenoh
 
-
-def config(endpoint, user, password):
-    conf = zenoh.Config()
-    conf.insert_json5("mode", json.dumps("client"))
-    conf.insert_json5("connect/endpoints", json.dumps([endpoint]))
-    conf.insert_json5("connect/timeout_ms", "3000")
-    conf.insert_json5("connect/exit_on_failure", "true")
-    conf.insert_json5("scouting/multicast/enabled", "false")
-    conf.insert_json5("transport/auth/usrpwd/user", json.dumps(user))
-    conf.insert_json5("transport/auth/usrpwd/password", json.dumps(password))
-    return conf
+# The client config of the other rogue client beside this file (same folder, so importable).
+from rogue_client import config
 
 
 def main() -> int:
