@@ -140,6 +140,18 @@ impl Row {
     }
 }
 
+/// Messages rejected by the process each was for: commands by the world, observations by
+/// their agent, states (and their relayed telemetry) by the monitor, which also hears commands
+/// and observations when it records them; each counted once. None without both accounts.
+fn rejected(files: &RunFiles) -> Option<u64> {
+    let others = files.report.as_ref().map(|r| {
+        let by_monitor = &r.transport.rejected_by_monitor_per_topic;
+        let agents: u64 = r.transport.rejected_observations_per_agent.iter().sum();
+        agents + by_monitor.state + by_monitor.telemetry
+    })?;
+    files.world.as_ref().map(|w| w.rejected + others)
+}
+
 /// The row of the run of `cell` that ended with `exit` after `wall` s, from its files in
 /// `dir`.
 fn row_of(cell: &Cell, exit: Option<i32>, files: &RunFiles, dir: &Path, wall: f64) -> Row {
@@ -179,17 +191,7 @@ fn row_of(cell: &Cell, exit: Option<i32>, files: &RunFiles, dir: &Path, wall: f6
             .map(|f| f.acted)
             .sum()
     });
-    // Each message counted once, by the process it was for: commands by the world,
-    // observations by their agent, states (and their relayed telemetry) by the monitor,
-    // which also hears commands and observations when it records them.
-    let others_rejected = files.report.as_ref().map(|r| {
-        let by_monitor = &r.transport.rejected_by_monitor_per_topic;
-        let agents: u64 = r.transport.rejected_observations_per_agent.iter().sum();
-        agents + by_monitor.state + by_monitor.telemetry
-    });
-    let rejected = world
-        .zip(others_rejected)
-        .map(|(w, others)| w.rejected + others);
+    let rejected = rejected(files);
     let missed = world.map(|w| w.missed.iter().sum());
     let collisions = violated
         .iter()
