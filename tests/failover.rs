@@ -1,7 +1,7 @@
 //! Failover end to end (issue 25): the shipped failover configs run through `enclose run` as
 //! real processes over Zenoh; what the agents decided is read from their own logs, what the
-//! robots did from trajectory.csv. (The monitor does not check failover yet: its verdict is
-//! not what these tests judge.)
+//! robots did from trajectory.csv; the monitor's account (report.json's `failover`) must agree
+//! with both, and its verdict must be a pass.
 
 mod common;
 
@@ -10,6 +10,8 @@ use std::path::Path;
 
 use common::*;
 use enclose_core::config::Config;
+use enclose_core::contracts::failover::FailoverReport;
+use enclose_core::contracts::report::{Report, Verdict};
 use enclose_core::cost::costs;
 use enclose_core::failover::team::reduced_pattern;
 use enclose_core::Vec2;
@@ -66,20 +68,53 @@ fn positions(out: &Path, n: usize) -> (Vec<u64>, Vec<Vec<Vec2>>, Vec<Vec2>) {
 }
 
 /// `enclose run configs/NAME.toml` into a fresh folder: the config and the run's folder (in
-/// the returned temporary directory). The monitor's verdict is not judged: any verdict, no
-/// run error.
+/// the returned temporary directory). The run must pass.
 fn run_shipped(name: &str) -> (Config, std::path::PathBuf, tempfile::TempDir) {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join(name);
     let path = repo().join(format!("configs/{name}.toml"));
     let config = Config::from_toml_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
     let o = run_config(&path, &out, name);
-    assert!(
-        o.status.code().is_some_and(|c| c <= 1),
-        "{}",
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
         String::from_utf8_lossy(&o.stderr)
     );
     (config, out, dir)
+}
+
+/// report.json's `failover`, with every check holding and every segment passing, and its
+/// exclusions as the agents' logs have them (`found`: excluded -> [(observer, tick)]).
+fn monitor_agrees(out: &Path, found: &BTreeMap<usize, Vec<(usize, u64)>>) -> FailoverReport {
+    let text = std::fs::read_to_string(out.join("report.json")).unwrap();
+    let report: Report = serde_json::from_str(&text).unwrap();
+    assert_eq!(report.verdict, Verdict::Pass);
+    let f = report
+        .failover
+        .expect("a failover run reports its failover");
+    for c in &f.checks {
+        assert!(c.holds, "{} measured {}", c.name, c.measured);
+    }
+    assert!(f.passes());
+    let seen: BTreeMap<usize, Vec<usize>> = f
+        .exclusions
+        .iter()
+        .map(|e| (e.agent, e.by.clone()))
+        .collect();
+    let logged: BTreeMap<usize, Vec<usize>> = found
+        .iter()
+        .map(|(k, v)| (*k, v.iter().map(|o| o.0).collect()))
+        .collect();
+    assert_eq!(seen, logged);
+    for e in &f.exclusions {
+        assert_eq!(e.spread_ticks, 0, "{e:?}");
+        assert_eq!(e.agreed_tick, Some(found[&e.agent][0].1), "{e:?}");
+        assert!(e.fault.is_some(), "{e:?}");
+    }
+    assert_eq!(f.segments.len(), found.len());
+    f
 }
 
 /// The first tick from which agent `k` never moves again.
@@ -153,6 +188,11 @@ fn two_kills_are_excluded_by_every_survivor_on_one_tick_and_the_survivors_reform
         closest > two_r,
         "a survivor came within {closest} of a stopped robot"
     );
+    let f = monitor_agrees(&out, &found);
+    assert!((f.closest_to_excluded - closest).abs() < 1e-9 || f.closest_to_excluded >= closest);
+    for s in &f.segments {
+        assert!(s.gamma_minus_end < 1e-6 * s.gamma_minus_start, "{s:?}");
+    }
     eprintln!("closest approach to a stopped robot {closest:.4} (2r = {two_r}); stops and exclusions {stops:?}");
 }
 
@@ -177,4 +217,6 @@ fn a_liar_is_excluded_by_every_agent_on_one_tick() {
     );
     let liar_log = std::fs::read_to_string(out.join("logs/agent-3.log")).unwrap();
     assert!(liar_log.contains("moves wrong on purpose"), "{liar_log}");
+    let f = monitor_agrees(&out, &found);
+    assert_eq!(f.failures[0].delay_ticks, Some(tick - start));
 }

@@ -25,6 +25,7 @@ use enclose_core::Vec2;
 use nalgebra::Complex;
 
 use crate::claims::Claims;
+use crate::failover::Failover;
 use crate::health::Health;
 use crate::invariant::{self, EstimateView, Invariants, RunView, Step, TickView};
 use crate::outcome::{FaultOutcome, FaultView};
@@ -144,6 +145,10 @@ pub struct Analyzer {
     pub complete: bool,
     /// Unicycle runs: when the robots' limits were active.
     pub saturation: Option<Saturation>,
+    /// Runs with `[swarm.failover]`: the exclusions and the survivors' own checks.
+    failover: Option<Box<Failover>>,
+    /// The tick from which another analysis checks the team's motion (an agreed exclusion).
+    superseded_from: Option<u64>,
 }
 
 fn v(p: [f64; 2]) -> Vec2 {
@@ -183,6 +188,8 @@ impl Analyzer {
             ticks_unchecked: 0,
             complete: false,
             saturation: Saturation::of(&config),
+            failover: Failover::of(&config).map(Box::new),
+            superseded_from: None,
             config,
         }
     }
@@ -207,6 +214,38 @@ impl Analyzer {
     /// The run is over (the world left): checks decided at the end are decided now.
     pub fn mark_ended(&mut self) {
         self.ended = true;
+        if let Some(f) = &mut self.failover {
+            f.mark_ended();
+        }
+    }
+
+    /// From `tick` on another analysis checks the team's motion (the survivors of an agreed
+    /// exclusion, [`crate::failover`]): this one checks only what stays true of every robot
+    /// (collisions, the transport), and leaves the formation's fate to the other.
+    pub fn supersede(&mut self, tick: u64) {
+        self.superseded_from = Some(self.superseded_from.map_or(tick, |t| t.min(tick)));
+    }
+
+    /// The tick from which another analysis checks the team's motion, if any.
+    pub fn superseded_at(&self) -> Option<u64> {
+        let agreed = self.failover.as_ref().and_then(|f| f.first_agreed());
+        match (self.superseded_from, agreed) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        }
+    }
+
+    /// Whether a declared fault (or a hand-over) took the motion outside the theory at the
+    /// newest tick.
+    pub fn disturbed_now(&self) -> bool {
+        self.tracking()
+            .and_then(|t| t.predictor.newest())
+            .is_some_and(|p| p.disturbed)
+    }
+
+    /// The run's failover as followed so far (runs with `[swarm.failover]`).
+    pub fn failover(&self) -> Option<&Failover> {
+        self.failover.as_deref()
     }
 
     fn finished(&self) -> bool {
@@ -239,6 +278,9 @@ impl Analyzer {
     /// its tick once that tick has been seen.
     pub fn telemetry(&mut self, t: &Telemetry) {
         self.health.telemetry(t);
+        if let Some(f) = &mut self.failover {
+            f.telemetry(t);
+        }
         self.pending_telemetry.push(t.clone());
         self.match_telemetry();
     }
@@ -369,6 +411,9 @@ impl Analyzer {
         tracking.last = record.clone();
         self.phase = Phase::Tracking(tracking);
         self.match_telemetry();
+        if let Some(f) = &mut self.failover {
+            f.state(state);
+        }
         self.ticks += 1;
         if state.last {
             self.complete = true;
@@ -426,6 +471,8 @@ impl Analyzer {
         for f in &mut self.faults {
             disturbed |= f.follow(record.tick, lost, view);
         }
+        // Superseded: the survivors' own analysis counts their commands.
+        disturbed |= self.superseded_at().is_some_and(|t| record.tick >= t);
         if !disturbed {
             self.missed_undeclared += lost;
         }
@@ -517,6 +564,7 @@ impl Analyzer {
         let unresolved_from_tick = self
             .unresolved_faults()
             .map(|f| f.start_tick)
+            .chain(self.superseded_at())
             .min()
             .map(|start| start.max(t.first.tick));
         let run = RunView {

@@ -21,6 +21,7 @@
 pub mod analysis;
 pub mod check;
 pub mod claims;
+pub mod failover;
 pub mod feed;
 pub mod foxglove;
 pub mod health;

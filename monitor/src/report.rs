@@ -14,13 +14,17 @@ use crate::analysis::Analyzer;
 use crate::markdown::markdown;
 
 /// The verdict over everything so far: pass only for a complete run where every invariant
-/// holds, or is `unknown` only because a declared fault lasted to the end.
+/// holds, or is `unknown` only because a declared fault lasted to the end; with failover,
+/// where every failover check holds and the survivors pass after each exclusion.
 pub fn verdict(analyzer: &Analyzer, invariants: &[InvariantReport]) -> Verdict {
     Verdict::of(
         analyzer.complete
             && invariants
                 .iter()
-                .all(|i| i.holds || (i.status == InvariantStatus::Unknown && i.excused > 0)),
+                .all(|i| i.holds || (i.status == InvariantStatus::Unknown && i.excused > 0))
+            && analyzer
+                .failover()
+                .is_none_or(|f| f.report(analyzer.complete).passes()),
     )
 }
 
@@ -36,19 +40,23 @@ pub fn not_checked(analyzer: &Analyzer, invariants: &[InvariantReport]) -> Optio
     }
     let unresolved: Vec<&FaultReport> = analyzer.unresolved_faults().collect();
     let first_seen = analyzer.first().map_or(0, |r| r.tick);
+    let superseded = analyzer.superseded_at();
     let after_tick = unresolved
         .iter()
         .map(|f| f.start_tick.max(first_seen))
+        .chain(superseded)
         .min()
         .or_else(|| unchecked.iter().filter_map(|i| i.unchecked_from_tick).min())?;
-    let because = if unresolved.is_empty() {
+    let mut reasons: Vec<String> = unresolved.iter().map(|f| fault_phrase(f)).collect();
+    if let Some(tick) = superseded {
+        reasons.push(format!(
+            "from tick {tick} the survivors are checked on their own (failover)"
+        ));
+    }
+    let because = if reasons.is_empty() {
         "a declared fault lasted to the end".to_string()
     } else {
-        unresolved
-            .iter()
-            .map(|f| fault_phrase(f))
-            .collect::<Vec<_>>()
-            .join("; ")
+        reasons.join("; ")
     };
     Some(NotChecked {
         invariants: unchecked.iter().map(|i| i.name.clone()).collect(),
@@ -85,7 +93,8 @@ pub fn ticks_per_sec(ticks: u64, since_first_secs: f64) -> f64 {
 /// "Live status").
 /// `since_first_tick_secs` is the monitor's wall time since the first tick it saw.
 pub fn status(analyzer: &Analyzer, swarm: &str, since_first_tick_secs: f64) -> Status {
-    let invariants = analyzer.invariants(false);
+    let mut invariants = analyzer.invariants(false);
+    invariants.extend(failover_now(analyzer));
     let last = analyzer.last();
     Status {
         swarm: swarm.to_string(),
@@ -150,6 +159,22 @@ pub fn status(analyzer: &Analyzer, swarm: &str, since_first_tick_secs: f64) -> S
     }
 }
 
+/// With failover, its checks so far, then the invariants of the survivors in force, named
+/// `survivors:<name>` (the live status shows them with the run's own).
+fn failover_now(analyzer: &Analyzer) -> Vec<InvariantReport> {
+    let Some(f) = analyzer.failover() else {
+        return Vec::new();
+    };
+    let mut out = f.report(analyzer.complete).checks;
+    if let Some(s) = f.current() {
+        out.extend(s.analyzer().invariants(false).into_iter().map(|mut i| {
+            i.name = format!("survivors:{}", i.name);
+            i
+        }));
+    }
+    out
+}
+
 /// `report.json`; `plots` says whether `plots.png` was drawn, `monitor` what watching cost
 /// (live runs only).
 pub fn report(
@@ -208,6 +233,7 @@ pub fn report(
         plots,
         monitor,
         saturation: analyzer.saturation.as_ref().map(|s| s.report().clone()),
+        failover: analyzer.failover().map(|f| f.report(analyzer.complete)),
     }
 }
 

@@ -11,12 +11,15 @@
 //!   the campaign and the benchmark).
 //! - [`claims`]: `report.json`'s and the status's `claims` and `not_checked`; [`transport`]:
 //!   its `transport`.
+//! - [`failover`]: `report.json`'s `failover`, what the agents excluded and the survivors'
+//!   checks.
 //! - [`faults`]: `faults.json`, what the launcher did to the processes of a run (written by
 //!   `enclose run`, read by the campaign).
 //! - [`inject`]: `inject.json`, what the wire-level injector sent (written by `enclose
 //!   inject`, read by the campaign).
 
 pub mod claims;
+pub mod failover;
 pub mod faults;
 pub mod inject;
 mod json;

@@ -72,6 +72,9 @@ pub struct Report {
     /// Unicycle runs: how long the robots' limits were active.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub saturation: Option<SaturationReport>,
+    /// Runs with `[swarm.failover]`: the exclusions and the survivors' checks.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failover: Option<super::failover::FailoverReport>,
 }
 
 impl Report {
