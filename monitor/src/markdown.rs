@@ -32,6 +32,9 @@ pub fn markdown(report: &Report, config: &Config) -> String {
             let _ = writeln!(md, "{}", fault(f, config.clock.dt_secs));
         }
     }
+    if let Some(f) = &report.failover {
+        crate::failover::words::section(&mut md, f, config.clock.dt_secs);
+    }
     transport(&mut md, report);
     md
 }
@@ -202,7 +205,7 @@ fn saturation(md: &mut String, s: &SaturationReport) {
 }
 
 /// One row per invariant.
-fn table(md: &mut String, invariants: &[InvariantReport]) {
+pub(crate) fn table(md: &mut String, invariants: &[InvariantReport]) {
     let _ = writeln!(
         md,
         "| invariant | status | measured | bound | smallest margin | violated at |"

@@ -296,6 +296,7 @@ pub fn write_outputs(
             format!("not drawn: {e}")
         }
     };
+    survivors_plots(analyzer, &titles, out);
     let report = report(analyzer, swarm, config_toml, wall_secs, plots, monitor);
     let md = markdown(&report, cfg);
     let mut unwritten = false;
@@ -315,6 +316,40 @@ pub fn write_outputs(
         print_unwritten(&md);
     }
     Ok(report)
+}
+
+/// With failover, the survivors' panels after each agreed exclusion, from its tick:
+/// `plots-survivors-1.png`, ... (gamma_minus over their reduced pattern, and the rest).
+fn survivors_plots(analyzer: &Analyzer, titles: &crate::plots::Titles, out: &Path) {
+    let Some(f) = analyzer.failover() else {
+        return;
+    };
+    for (k, s) in f.segments().iter().enumerate() {
+        let ids: Vec<String> = s.survivors.iter().map(|j| j.to_string()).collect();
+        let claims = s.analyzer().claims();
+        let claim = |name: &str| {
+            claims
+                .iter()
+                .find(|c| c.name == name)
+                .map(|c| c.sentence.clone())
+        };
+        let titles = crate::plots::Titles {
+            scale: claim("lemma-5.1"),
+            angle: claim("lemma-5.2"),
+            main: format!(
+                "{}: survivors {} from tick {} (agents {:?} excluded), reduced pattern",
+                analyzer.config().name,
+                ids.join(", "),
+                s.from_tick,
+                s.excluded
+            ),
+            ..titles.clone()
+        };
+        let path = out.join(format!("plots-survivors-{}.png", k + 1));
+        if let Err(e) = crate::plots::draw(&s.analyzer().series, &titles, &path) {
+            tracing::warn!("no {}: {e}", path.display());
+        }
+    }
 }
 
 /// A report that did not fit on the disk goes to stdout (which the launcher shows): the

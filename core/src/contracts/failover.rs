@@ -33,9 +33,9 @@ pub struct FailoverReport {
 pub struct ExclusionReport {
     /// The robot.
     pub agent: usize,
-    /// The earliest tick an agent excluded it at.
+    /// The earliest tick another agent excluded it at (its own, if no other did).
     pub first_tick: u64,
-    /// The latest tick an agent that excluded it did so at.
+    /// The latest tick another agent that excluded it did so at.
     pub last_tick: u64,
     /// `last_tick - first_tick`: 0 when every agent decided on the same tick.
     pub spread_ticks: u64,

@@ -14,6 +14,7 @@
 //!   was excluded (the delays are in `failures`).
 
 pub mod segment;
+pub(crate) mod words;
 
 use std::collections::{BTreeSet, VecDeque};
 
@@ -269,7 +270,19 @@ impl Failover {
             .into_iter()
             .map(|(first_tick, j)| {
                 let by: Vec<usize> = (0..n).filter(|&i| self.listed(i, j).is_some()).collect();
-                let last_tick = by.iter().filter_map(|&i| self.listed(i, j)).max();
+                // The agreement is the others': a robot that excludes itself (on finding a
+                // gap in its own observations, once it hears again) is not one of them.
+                let first_tick = by
+                    .iter()
+                    .filter(|&&i| i != j)
+                    .filter_map(|&i| self.listed(i, j))
+                    .min()
+                    .unwrap_or(first_tick);
+                let last_tick = by
+                    .iter()
+                    .filter(|&&i| i != j)
+                    .filter_map(|&i| self.listed(i, j))
+                    .max();
                 let not_by = (0..n)
                     .filter(|i| !self.excluded.contains(i) && !by.contains(i) && *i != j)
                     .collect();

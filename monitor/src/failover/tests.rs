@@ -163,3 +163,22 @@ fn the_survivors_config_renumbers_places_frames_and_faults() {
     let sum: enclose_core::Vec2 = r.pattern.offsets().iter().sum();
     assert!(sum.norm() < 1e-12);
 }
+
+#[test]
+fn a_robot_that_excludes_itself_late_does_not_spread_the_agreement() {
+    let c = config(CRASH_4);
+    let lists = [
+        (0, 4, 111),
+        (1, 4, 111),
+        (2, 4, 111),
+        (3, 4, 111),
+        (4, 4, 290),
+    ];
+    let r = drive(&c, &lists).report(true);
+    let e = &r.exclusions[0];
+    assert_eq!((e.first_tick, e.last_tick, e.spread_ticks), (111, 111, 0));
+    assert_eq!(e.by, vec![0, 1, 2, 3, 4]);
+    // (The robots of these ticks stand still: the survivors' motion checks are not the
+    // point here, the failover's own checks are.)
+    assert!(r.checks.iter().all(|c| c.holds));
+}
