@@ -9,10 +9,15 @@ use sim::*;
 /// Eight agents in a square, random frames, a sinusoidal target (fig2-example1): one agent
 /// stops at tick 500 and every other excludes it on one tick, `window` ticks later; the
 /// survivors re-form (gamma_minus over the reduced pattern below 1e-6 of its value at the
-/// exclusion); a second failure at tick 1500 likewise.
+/// exclusion); a second failure at tick 1500 likewise. (The clearance is off: the survivors
+/// then re-form exactly as the theory says; see the next test for it on.)
 #[test]
 fn every_agent_excludes_a_stopped_robot_on_the_same_tick_and_the_survivors_reform() {
-    let config = with_failover(&repo_config("fig2-example1.toml"), "window = 10", 2600);
+    let config = with_failover(
+        &repo_config("fig2-example1.toml"),
+        "window = 10\nclearance = 0.0",
+        2600,
+    );
     let mut sim = Sim::new(config);
     sim.fates = vec![(5, 500, Fate::Killed), (2, 1500, Fate::Killed)];
     for (agent, stop, others) in [
@@ -48,6 +53,45 @@ fn every_agent_excludes_a_stopped_robot_on_the_same_tick_and_the_survivors_refor
     for (_, _, _, residual) in &sim.exclusions {
         assert!((residual.unwrap() - 1.0).abs() < 1e-9, "{residual:?}");
     }
+}
+
+/// A rotating ring (fig2-example1 under the sampled rotating law, as the campaign's
+/// `failover-kill` runs it) sweeps through the place where a robot stopped: with
+/// the clearance on (three agent radii by default) no survivor comes nearer than it, and no
+/// survivor steering clear is taken for a failure, since every agent predicts every teammate
+/// with the same rule.
+#[test]
+fn survivors_steer_clear_of_a_stopped_robot_and_are_not_suspected_for_it() {
+    let text = repo_config("fig2-example1.toml").replacen(
+        "law = \"fixed\"",
+        "law = \"rotating-sampled\"\ndalpha = 0.3",
+        1,
+    );
+    let config = with_failover(&text, "window = 10", 3000);
+    let clearance = config.failover.unwrap().clearance_m;
+    assert_eq!(clearance, 3.0 * config.safety.agent_radius);
+    let mut sim = Sim::new(config);
+    let (dead, stop) = (6, 200);
+    sim.fates = vec![(dead, stop, Fate::Killed)];
+    let mut closest = f64::INFINITY;
+    for tick in stop + 20..3000 {
+        sim.run_to(tick);
+        for j in (0..sim.q.len()).filter(|&j| j != dead) {
+            closest = closest.min((sim.q[j] - sim.q[dead]).norm());
+        }
+    }
+    assert!(
+        closest < 2.0 * clearance,
+        "the ring never came near the stopped robot ({closest}): the rule was not tried"
+    );
+    assert!(closest >= clearance - 1e-9, "a survivor came to {closest}");
+    assert_eq!(
+        sim.exclusions.len(),
+        sim.q.len() - 1,
+        "only the stopped robot, by every survivor: {:?}",
+        sim.exclusions
+    );
+    eprintln!("closest approach to the stopped robot {closest:.4} (clearance {clearance})");
 }
 
 /// A robot whose commands are dropped still observes: it finds its own error (every

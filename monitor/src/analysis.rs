@@ -149,6 +149,9 @@ pub struct Analyzer {
     failover: Option<Box<Failover>>,
     /// The tick from which another analysis checks the team's motion (an agreed exclusion).
     superseded_from: Option<u64>,
+    /// The first tick a step was taken outside the law by what the config says
+    /// ([`Analyzer::push_with`]): the formation's fate at the end is not the theory's.
+    off_law_from: Option<u64>,
 }
 
 fn v(p: [f64; 2]) -> Vec2 {
@@ -190,6 +193,7 @@ impl Analyzer {
             saturation: Saturation::of(&config),
             failover: Failover::of(&config).map(Box::new),
             superseded_from: None,
+            off_law_from: None,
             config,
         }
     }
@@ -241,6 +245,12 @@ impl Analyzer {
         self.tracking()
             .and_then(|t| t.predictor.newest())
             .is_some_and(|p| p.disturbed)
+    }
+
+    /// The first tick a step was taken outside the law by what the config says (a survivor
+    /// steering clear of an excluded robot), if any.
+    pub fn off_law_from(&self) -> Option<u64> {
+        self.off_law_from
     }
 
     /// The run's failover as followed so far (runs with `[swarm.failover]`).
@@ -333,6 +343,12 @@ impl Analyzer {
 
     /// Analyse one tick of truth (already validated against the run's limits).
     pub fn push(&mut self, state: &State) -> TickRecord {
+        self.push_with(state, false)
+    }
+
+    /// The same, where something the config says (a survivor steering clear of an excluded
+    /// robot) takes the step from this tick outside the law when `off_law`.
+    pub fn push_with(&mut self, state: &State, off_law: bool) -> TickRecord {
         let agents: Vec<Vec2> = state.agents.iter().map(|p| v(*p)).collect();
         let record = TickRecord::of(&self.config, state, &agents);
         let (agent_scales, ratio) = self.gain_ratio(state, &agents);
@@ -357,7 +373,10 @@ impl Analyzer {
             .extremes
             .max_centroid_distance
             .max(record.centroid_distance);
-        let disturbed = self.follow_faults(&tracking, &record, state, previous_centroid);
+        if off_law {
+            self.off_law_from.get_or_insert(record.tick);
+        }
+        let disturbed = self.follow_faults(&tracking, &record, state, previous_centroid) || off_law;
         self.count_gap(tick, tracking.predictor.newest().map(|p| p.tick));
         let previous = tracking
             .predictor
@@ -565,6 +584,7 @@ impl Analyzer {
             .unresolved_faults()
             .map(|f| f.start_tick)
             .chain(self.superseded_at())
+            .chain(self.off_law_from)
             .min()
             .map(|start| start.max(t.first.tick));
         let run = RunView {

@@ -230,7 +230,18 @@ impl Feed {
         let Some(views) = self.views.as_mut() else {
             return Ok(());
         };
-        let v = views.tick(row, last, &self.analyzer.invariants(false));
+        let survivors = self
+            .analyzer
+            .failover()
+            .and_then(|f| f.current())
+            .and_then(|s| {
+                Some(foxglove::Survivors {
+                    excluded: &s.excluded,
+                    record: s.analyzer().last()?,
+                    pattern: s.analyzer().config().pattern.offsets(),
+                })
+            });
+        let v = views.tick(row, last, &self.analyzer.invariants(false), survivors);
         if let Some(live) = self.live.as_mut() {
             live.publish(&v);
         }

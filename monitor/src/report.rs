@@ -45,12 +45,18 @@ pub fn not_checked(analyzer: &Analyzer, invariants: &[InvariantReport]) -> Optio
         .iter()
         .map(|f| f.start_tick.max(first_seen))
         .chain(superseded)
+        .chain(analyzer.off_law_from())
         .min()
         .or_else(|| unchecked.iter().filter_map(|i| i.unchecked_from_tick).min())?;
     let mut reasons: Vec<String> = unresolved.iter().map(|f| fault_phrase(f)).collect();
     if let Some(tick) = superseded {
         reasons.push(format!(
             "from tick {tick} the survivors are checked on their own (failover)"
+        ));
+    }
+    if let Some(tick) = analyzer.off_law_from() {
+        reasons.push(format!(
+            "from tick {tick} survivors steered clear of an excluded robot (outside the theory)"
         ));
     }
     let because = if reasons.is_empty() {

@@ -39,6 +39,11 @@ pub struct Series {
     pub fault_windows: Vec<(f64, f64)>,
     /// Unicycles: each robot's heading at each kept point, unwrapped (empty otherwise).
     pub headings: Vec<Vec<f64>>,
+    /// The run's id of each agent drawn, where they differ from their place in the series
+    /// (the survivors of a failover, drawn after an exclusion); empty: `k` is agent `k`.
+    pub agent_ids: Vec<usize>,
+    /// No more ticks are kept (the survivors' panels end where the next exclusion begins).
+    pub frozen: bool,
 }
 
 /// One tick's values, as [`Series::push`] takes them.
@@ -80,6 +85,11 @@ impl Series {
         }
     }
 
+    /// Agent `k`'s id in the run.
+    pub fn agent_id(&self, k: usize) -> usize {
+        self.agent_ids.get(k).copied().unwrap_or(k)
+    }
+
     /// Whether `tick` is one that is kept.
     pub fn keeps(&self, tick: u64) -> bool {
         tick % self.stride == 0
@@ -87,7 +97,7 @@ impl Series {
 
     /// Keep one tick (if it is one that is kept).
     pub fn push(&mut self, s: Sample<'_>) {
-        if !self.keeps(s.tick) {
+        if self.frozen || !self.keeps(s.tick) {
             return;
         }
         self.t.push(s.t);

@@ -59,10 +59,6 @@ pub(super) struct Scenario {
     /// config turns it on).
     #[serde(default)]
     pub(super) failover: Option<toml::Table>,
-    /// Only these of the campaign's laws run this scenario (all when absent); a law named
-    /// here that the campaign does not run is an error.
-    #[serde(default)]
-    pub(super) laws: Option<Vec<String>>,
 }
 
 /// The config text of one run: the base with the law, seed, steps, clock keys and faults
@@ -162,18 +158,12 @@ pub(super) struct Plan {
 impl Plan {
     /// `2 scenarios x 1 law x 3 seeds = 6 runs`.
     pub(super) fn matrix(&self) -> String {
-        let full = self.scenarios * self.laws * self.seeds;
         format!(
-            "{} x {} x {} = {}{}",
+            "{} x {} x {} = {}",
             table::count_of(self.scenarios, "scenario"),
             table::count_of(self.laws, "law"),
             table::count_of(self.seeds, "seed"),
-            table::count_of(self.cells.len(), "run"),
-            if self.cells.len() < full {
-                " (some scenarios run only some laws)"
-            } else {
-                ""
-            }
+            table::count_of(self.cells.len(), "run")
         )
     }
 }
@@ -208,23 +198,10 @@ pub(super) fn plan(args: &CampaignArgs) -> Result<Plan> {
     }
     let mut cells = Vec::new();
     for s in &c.scenario {
-        if let Some(only) = &s.laws {
-            if let Some(bad) = only.iter().find(|l| !c.laws.contains(l)) {
-                bail!(
-                    "scenario `{}`: `laws` names `{bad}`, which the campaign's `laws` ({}) does not run",
-                    s.name,
-                    c.laws.join(", ")
-                );
-            }
-        }
-        let mine: Vec<&String> = laws
-            .iter()
-            .filter(|l| s.laws.as_ref().is_none_or(|only| only.contains(l)))
-            .collect();
-        for (k, law) in mine.iter().enumerate() {
+        for law in &laws {
             for &seed in &seeds {
                 // A short drain is said once a scenario, not once a cell.
-                let first = k == 0 && seed == seeds[0];
+                let first = law == &laws[0] && seed == seeds[0];
                 cells.push(cell(&base, &c, s, law, seed, first)?);
             }
         }
@@ -266,7 +243,6 @@ pub(super) fn cell(
             min_injected: 0,
             law: s.law.clone(),
             failover: s.failover.clone(),
-            laws: s.laws.clone(),
         };
         Some(cell_config(base, c, &clean, law, seed)?)
     } else {

@@ -9,6 +9,9 @@
 //! average = 1          # ticks or a duration summed in each residual (default 1 tick)
 //! threshold = 0.5      # relative residual above which an agent counts as failing (> 0)
 //! rule = "keep"        # "keep" (default) or "respread" (circle patterns)
+//! clearance = 0.15     # m a survivor keeps from an excluded robot (default 3 agent radii,
+//!                      # contact plus one radius; 0: off). Needs metres: metric or given
+//!                      # scales, no `normalise` (otherwise refused, unless 0)
 //! readmit = false      # only false: an excluded robot is never taken back
 //! ```
 
@@ -32,6 +35,8 @@ pub(super) struct RawFailover {
     rule: Option<Rule>,
     #[serde(default)]
     readmit: Option<bool>,
+    #[serde(default)]
+    clearance: Option<f64>,
 }
 
 const DEFAULT_WINDOW_TICKS: u64 = 10;
@@ -70,7 +75,28 @@ pub(super) fn validate_failover(raw: RawFailover, run: &Config) -> Result<Settin
         average_ticks,
         threshold,
         rule,
+        clearance_m: clearance(raw.clearance, run)?,
     })
+}
+
+/// `clearance`, m: by default three agent radii where the agents measure in metres (or known
+/// multiples of them), off where they cannot know a metre.
+fn clearance(value: Option<f64>, run: &Config) -> Result<f64, ConfigError> {
+    let knows_metres =
+        run.normalise.is_none() && !matches!(run.sensing.scales, ScaleSpec::Unknown { .. });
+    match value {
+        None if knows_metres => Ok(3.0 * run.safety.agent_radius),
+        None => Ok(0.0),
+        Some(c) if !(c.is_finite() && c >= 0.0) => Err(invalid(
+            "swarm.failover.clearance",
+            format!("must be a finite distance >= 0 in metres (0 turns it off), got {c}"),
+        )),
+        Some(c) if c > 0.0 && !knows_metres => Err(invalid(
+            "swarm.failover.clearance",
+            "needs the agents to know a metre: with `scales = \"unknown\"` or `swarm.normalise` they cannot; set it to 0 or remove it",
+        )),
+        Some(c) => Ok(c),
+    }
 }
 
 /// The runs failover is refused for, each with the reason.

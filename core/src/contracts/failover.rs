@@ -91,6 +91,10 @@ pub struct SegmentReport {
     pub gamma_minus_end: f64,
     /// The tick of `gamma_minus_end`.
     pub end_tick: u64,
+    /// Ticks a survivor was near enough an excluded robot for the clearance rule to steer
+    /// it (`[swarm.failover] clearance`): outside the theory, their steps are not checked.
+    #[serde(default)]
+    pub clearance_ticks: u64,
     /// The theory's invariants for the survivors.
     pub invariants: Vec<InvariantReport>,
     /// Those a declared fault (or the next exclusion) left unchecked to the end.

@@ -9,9 +9,11 @@
 //!   numbers and the motion it causes in them.
 //! - [`robust`]: one tick's fit of the windowed residuals: whose error is whose.
 //! - [`team`]: the survivors and the pattern they re-form by (`keep`, `respread`).
+//! - [`clear`]: how the survivors keep clear of the robots they excluded.
 //! - [`Failover`]: one agent's state from tick to tick: the windows, the persistence of each
 //!   residual above the threshold, the exclusions, the reduced team's law.
 
+pub mod clear;
 pub mod predict;
 pub mod robust;
 pub mod settings;
@@ -85,6 +87,12 @@ impl Failover {
             unit: match scales {
                 ScaleSpec::Unit => Unit::known(1.0),
                 _ => Unit::estimated(),
+            },
+            metres_per_measurement: match scales {
+                ScaleSpec::Unit => 1.0,
+                ScaleSpec::Given(v) => 1.0 / v[agent_id],
+                // Not known (and then the config keeps the clearance off).
+                ScaleSpec::Unknown { .. } => f64::NAN,
             },
         }))
     }

@@ -14,4 +14,6 @@ pub struct Settings {
     pub threshold: f64,
     /// How the survivors re-form.
     pub rule: Rule,
+    /// How near, m, a survivor may come to an excluded robot ([`super::clear`]); 0: off.
+    pub clearance_m: f64,
 }

@@ -13,6 +13,7 @@
 
 use std::collections::VecDeque;
 
+use super::clear::Clearance;
 use super::predict::team_commands;
 use super::robust::{self, Teammate, Verdict};
 use super::team::Team;
@@ -78,6 +79,9 @@ pub struct Setup<'a> {
     pub coordinates: Coordinates,
     /// The unit of motion in them.
     pub unit: Unit,
+    /// Metres per unit of the agent's measurements (before any normalising), for the
+    /// clearance from excluded robots; unused when `settings.clearance_m` is 0.
+    pub metres_per_measurement: f64,
 }
 
 /// One agent's failover state.
@@ -114,6 +118,9 @@ pub struct Failover {
     positions: Vec<Vec2>,
     scratch: Vec<Vec2>,
     commands: Vec<Vec2>,
+    metres_per_measurement: f64,
+    /// The excluded robots' positions, this tick.
+    obstacles: Vec<Vec2>,
 }
 
 fn rms_radius(pattern: &Pattern) -> f64 {
@@ -155,6 +162,8 @@ impl Failover {
             positions: Vec::with_capacity(n),
             scratch: Vec::with_capacity(n),
             commands: Vec::with_capacity(n),
+            metres_per_measurement: setup.metres_per_measurement,
+            obstacles: Vec::new(),
         })
     }
 
@@ -240,10 +249,34 @@ impl Failover {
             self.unit.rescale(rho);
             y.iter_mut().for_each(|v| *v *= rho);
         }
-        answer.command = self.predict(tick, target, &f, unit_factor)?;
+        answer.command = self.predict(tick, (agents, target), &f, unit_factor)?;
         answer.fit = Some(f);
         self.last_y = Some(y);
         Ok(answer)
+    }
+
+    /// Every member's predicted command (its own included) keeps clear of the excluded
+    /// robots ([`super::clear`]): the same rule in every agent, so a teammate steering clear
+    /// is predicted, not suspected.
+    fn keep_clear(&mut self, agents: &[Vec2], unit_factor: f64) {
+        let clearance_m = self.settings.clearance_m;
+        if clearance_m <= 0.0 || self.exclusions.is_empty() {
+            return;
+        }
+        self.obstacles.clear();
+        let team = &self.team;
+        self.obstacles.extend(
+            (0..agents.len())
+                .filter(|&j| !team.contains(j))
+                .map(|j| agents[j]),
+        );
+        let rule = Clearance {
+            clearance_m,
+            metres_per_unit: self.metres_per_measurement / unit_factor,
+        };
+        for (u, &at) in self.commands.iter_mut().zip(&self.positions) {
+            *u = rule.steer(*u, at, &self.obstacles);
+        }
     }
 
     /// The team's positions (team order) into `positions`, and the team's fit.
@@ -401,7 +434,7 @@ impl Failover {
     fn predict(
         &mut self,
         tick: u64,
-        target: Vec2,
+        (agents, target): (&[Vec2], Vec2),
         f: &PatternFit,
         unit_factor: f64,
     ) -> Result<Vec2, LawError> {
@@ -415,6 +448,7 @@ impl Failover {
             &mut self.scratch,
             &mut self.commands,
         )?;
+        self.keep_clear(agents, unit_factor);
         let n = self.above.len();
         let mut by_id = if self.predicted.len() > self.lag as usize {
             self.predicted

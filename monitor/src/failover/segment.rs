@@ -7,6 +7,7 @@
 use enclose_core::config::Config;
 use enclose_core::contracts::failover::SegmentReport;
 use enclose_core::contracts::report::Verdict;
+use enclose_core::failover::clear::Clearance;
 use enclose_core::failover::{team::reduced_pattern, Rule, TeamError};
 use enclose_core::sensing::{FrameSpec, ScaleSpec};
 use enclose_core::wire::{NodeId, State, Telemetry};
@@ -27,6 +28,10 @@ pub struct Segment {
     /// The run's normalising pair when one of it was excluded: the survivors' scales still
     /// come from it, taken from the full truth.
     lost_pair: Option<[usize; 2]>,
+    /// `[swarm.failover] clearance`, m.
+    clearance_m: f64,
+    /// Ticks a survivor was near enough an excluded robot for the clearance rule to act.
+    clearance_ticks: u64,
     /// gamma_minus at the newest tick no fault or hand-over disturbed, and its tick.
     end: Option<(u64, f64)>,
     analyzer: Analyzer,
@@ -87,14 +92,18 @@ impl Segment {
         if lost_pair.is_some() {
             config.normalise = None;
         }
+        let mut analyzer = Analyzer::new(config);
+        analyzer.series.agent_ids = survivors.clone();
         Ok(Self {
             from_tick,
             until_tick: None,
             excluded,
             survivors,
             lost_pair,
+            clearance_m: run.failover.map_or(0.0, |f| f.clearance_m),
             end: None,
-            analyzer: Analyzer::new(config),
+            clearance_ticks: 0,
+            analyzer,
         })
     }
 
@@ -103,6 +112,7 @@ impl Segment {
     pub fn hand_over(&mut self, tick: u64) {
         self.until_tick = Some(tick);
         self.analyzer.supersede(tick);
+        self.analyzer.series.frozen = true;
     }
 
     /// One tick of the run's truth.
@@ -111,7 +121,9 @@ impl Segment {
             return;
         }
         let projected = self.project(state);
-        let record = self.analyzer.push(&projected);
+        let steering = self.steering_clear(state);
+        self.clearance_ticks += u64::from(steering);
+        let record = self.analyzer.push_with(&projected, steering);
         if !self.analyzer.disturbed_now() {
             self.end = Some((record.tick, record.gamma_minus));
         }
@@ -132,6 +144,19 @@ impl Segment {
         let mut t = t.clone();
         t.header.sender = NodeId::Agent(i as u32);
         self.analyzer.telemetry(&t);
+    }
+
+    /// Whether a survivor is near enough an excluded robot at this tick for the clearance
+    /// rule to change its command (`enclose_core::failover::clear`): the law's step from it is
+    /// not the paper's.
+    fn steering_clear(&self, s: &State) -> bool {
+        let c = self.clearance_m;
+        let at = |k: usize| enclose_core::Vec2::new(s.agents[k][0], s.agents[k][1]);
+        self.excluded.iter().any(|&j| {
+            self.survivors
+                .iter()
+                .any(|&i| Clearance::acts_at(c, (at(i) - at(j)).norm()))
+        })
     }
 
     /// The truth of the survivors only, numbered 0.. in id order.
@@ -207,6 +232,7 @@ impl Segment {
                 Verdict::Pass => crate::report::not_checked(a, &invariants),
                 Verdict::Fail => None,
             },
+            clearance_ticks: self.clearance_ticks,
             invariants,
         }
     }

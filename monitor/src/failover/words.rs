@@ -81,7 +81,15 @@ fn segment(md: &mut String, s: &SegmentReport) {
         s.from_tick,
         num(s.gamma_minus_end),
         s.end_tick,
-        s.not_checked
+        if s.clearance_ticks > 0 {
+            format!(
+                " On {} ticks a survivor was within twice the clearance of an excluded robot and steered clear of it: those steps are outside the theory and not checked.",
+                s.clearance_ticks
+            )
+        } else {
+            String::new()
+        } + &s
+            .not_checked
             .as_ref()
             .map_or(String::new(), |n| format!(" Passed {}.", n.phrase()))
     );

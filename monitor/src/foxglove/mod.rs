@@ -66,6 +66,13 @@ const CENTROID: Color = Color {
     b: 0.1,
     a: 1.0,
 };
+/// A robot the team excluded (failover): grey, half transparent.
+const EXCLUDED: Color = Color {
+    r: 0.55,
+    g: 0.55,
+    b: 0.55,
+    a: 0.7,
+};
 const TEXT: Color = Color {
     r: 1.0,
     g: 1.0,
@@ -164,12 +171,13 @@ impl Views {
     }
 
     /// The messages of the tick `record` (the last of the run if `last`), with the run's
-    /// invariants as they stand after it.
+    /// invariants as they stand after it; after an agreed exclusion, the survivors' team.
     pub fn tick(
         &mut self,
         record: &TickRecord,
         last: bool,
         invariants: &[InvariantReport],
+        survivors: Option<Survivors<'_>>,
     ) -> TickViews {
         let time = Time::from_secs(record.t);
         let paths = (record.tick % self.path_stride == 0 || last).then(|| {
@@ -180,7 +188,7 @@ impl Views {
             self.paths(time)
         });
         TickViews {
-            scene: self.scene(record, time),
+            scene: self.scene(record, time, survivors),
             paths,
             invariants: frame(record, invariants),
         }
@@ -188,29 +196,28 @@ impl Views {
 
     /// The pattern placed at the fit: `centroid + s_o R(alpha_o) c_i` (none if degenerate).
     pub fn placed_pattern(&self, record: &TickRecord) -> Option<Vec<Vec2>> {
-        if !(record.s_o.is_finite() && record.alpha_o.is_finite()) || record.agents.is_empty() {
-            return None;
-        }
-        let centroid = record.agents.iter().sum::<Vec2>() / record.agents.len() as f64;
-        Some(
-            self.pattern
-                .iter()
-                .map(|c| centroid + record.s_o * rotate(*c, record.alpha_o))
-                .collect(),
-        )
+        placed(&self.pattern, record)
     }
 
-    fn scene(&self, record: &TickRecord, time: Time) -> SceneUpdate {
+    fn scene(&self, record: &TickRecord, time: Time, team: Option<Survivors<'_>>) -> SceneUpdate {
+        let excluded = team.map_or(&[][..], |t| t.excluded);
         let mut agents = SceneEntity::new("agents".into(), FRAME, time);
         for (k, q) in record.agents.iter().enumerate() {
-            agents.spheres.push(sphere(*q, self.radius, AGENT));
+            let out = excluded.contains(&k);
+            agents
+                .spheres
+                .push(sphere(*q, self.radius, if out { EXCLUDED } else { AGENT }));
             agents.texts.push(TextPrimitive {
                 pose: Pose::at(Vector3::planar(*q)),
                 billboard: true,
                 font_size: 14.0,
                 scale_invariant: true,
                 color: TEXT,
-                text: k.to_string(),
+                text: if out {
+                    format!("{k} (excluded)")
+                } else {
+                    k.to_string()
+                },
             });
         }
         if let Some(bodies) = self.bodies(record) {
@@ -225,7 +232,12 @@ impl Views {
             .spheres
             .push(sphere(record.target, self.target_radius, TARGET));
         let mut pattern = SceneEntity::new("pattern".into(), FRAME, time);
-        if let Some(placed) = self.placed_pattern(record) {
+        // After an exclusion, the survivors' pattern placed at their own fit.
+        let (fitted, placed) = match team {
+            Some(t) => (t.record, placed(t.pattern, t.record)),
+            None => (record, self.placed_pattern(record)),
+        };
+        if let Some(placed) = placed {
             for p in &placed {
                 pattern.spheres.push(sphere(*p, self.radius, PATTERN));
             }
@@ -234,12 +246,12 @@ impl Views {
                 placed.iter().map(|p| Vector3::planar(*p)).collect(),
                 PATTERN,
             ));
-            let centroid = record.agents.iter().sum::<Vec2>() / record.agents.len() as f64;
+            let centroid = fitted.agents.iter().sum::<Vec2>() / fitted.agents.len() as f64;
             pattern
                 .spheres
                 .push(sphere(centroid, 0.5 * self.radius, CENTROID));
         }
-        for (key, value) in [("s_o", record.s_o), ("alpha_o", record.alpha_o)] {
+        for (key, value) in [("s_o", fitted.s_o), ("alpha_o", fitted.alpha_o)] {
             pattern.metadata.push(KeyValuePair {
                 key: key.into(),
                 value: value.to_string(),
@@ -286,6 +298,32 @@ impl Views {
             entities: vec![paths],
         }
     }
+}
+
+/// After an agreed exclusion (failover): who is out, and the survivors' newest tick and
+/// pattern, to draw the failed robots apart and the survivors' own placed pattern.
+#[derive(Debug, Clone, Copy)]
+pub struct Survivors<'a> {
+    /// The robots excluded, by id.
+    pub excluded: &'a [usize],
+    /// The survivors' newest tick (their positions, fit and costs).
+    pub record: &'a TickRecord,
+    /// Their pattern, indexed like `record.agents`.
+    pub pattern: &'a [Vec2],
+}
+
+/// `pattern` placed at `record`'s fit: `centroid + s_o R(alpha_o) c_i` (none if degenerate).
+fn placed(pattern: &[Vec2], record: &TickRecord) -> Option<Vec<Vec2>> {
+    if !(record.s_o.is_finite() && record.alpha_o.is_finite()) || record.agents.is_empty() {
+        return None;
+    }
+    let centroid = record.agents.iter().sum::<Vec2>() / record.agents.len() as f64;
+    Some(
+        pattern
+            .iter()
+            .map(|c| centroid + record.s_o * rotate(*c, record.alpha_o))
+            .collect(),
+    )
 }
 
 fn sphere(at: Vec2, radius: f64, color: Color) -> SpherePrimitive {
@@ -367,6 +405,41 @@ mod tests {
         }
     }
 
+    /// After an exclusion the failed robot is drawn grey and labelled, and the pattern drawn
+    /// is the survivors' own, placed at their fit.
+    #[test]
+    fn an_excluded_robot_is_drawn_apart_and_the_survivors_pattern_placed() {
+        let config = Config::from_toml_str(&config_text()).unwrap();
+        let mut views = Views::new(&config);
+        let all = record(
+            5,
+            vec![
+                Vec2::new(0.0, 0.0),
+                Vec2::new(1.0, 0.0),
+                Vec2::new(3.0, 3.0),
+            ],
+            1.0,
+            0.0,
+        );
+        let two = record(5, vec![Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0)], 1.0, 0.0);
+        let places = [Vec2::new(-0.5, 0.0), Vec2::new(0.5, 0.0)];
+        let survivors = Survivors {
+            excluded: &[2],
+            record: &two,
+            pattern: &places,
+        };
+        let scene = views.tick(&all, false, &[], Some(survivors)).scene;
+        let agents = &scene.entities[0];
+        assert_eq!(agents.spheres[2].color, EXCLUDED);
+        assert_eq!(agents.spheres[0].color, AGENT);
+        assert_eq!(agents.texts[2].text, "2 (excluded)");
+        let pattern = &scene.entities[2];
+        // Two places (and the centroid), on the survivors.
+        assert_eq!(pattern.spheres.len(), 3);
+        assert!((pattern.spheres[0].pose.position.x - 0.0).abs() < 1e-12);
+        assert!((pattern.spheres[1].pose.position.x - 1.0).abs() < 1e-12);
+    }
+
     #[test]
     fn the_placed_pattern_lies_on_agents_in_formation() {
         let config = Config::from_toml_str(&config_text()).unwrap();
@@ -403,7 +476,7 @@ mod tests {
         let mut written = 0;
         for tick in 0..=1000 {
             let r = record(tick, agents.clone(), 1.0, 0.0);
-            let v = views.tick(&r, tick == 1000, &[]);
+            let v = views.tick(&r, tick == 1000, &[], None);
             assert_eq!(v.scene.entities.len(), 3);
             assert_eq!(v.invariants.centroid_distance, None);
             if let Some(p) = v.paths {
@@ -434,7 +507,7 @@ mod tests {
         ];
         let mut r = record(0, agents.clone(), 1.0, 0.0);
         r.headings = vec![0.0, std::f64::consts::FRAC_PI_2, -3.0];
-        let scene = views.tick(&r, false, &[]).scene;
+        let scene = views.tick(&r, false, &[], None).scene;
         let body = &scene.entities[0].lines[0];
         assert_eq!(body.line_type, LineType::LineList);
         assert_eq!(body.points.len(), 6);
@@ -451,7 +524,7 @@ mod tests {
         }
         // Single integrators: no body.
         let mut plain = Views::new(&Config::from_toml_str(&config_text()).unwrap());
-        assert!(plain.tick(&r, false, &[]).scene.entities[0]
+        assert!(plain.tick(&r, false, &[], None).scene.entities[0]
             .lines
             .is_empty());
     }

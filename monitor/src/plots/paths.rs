@@ -53,9 +53,11 @@ pub(super) fn paths(s: &Series, area: &Area, caption: &str) -> Result<(), PlotEr
             ))
             .map_err(draw_err)?;
         if k < LEGEND_AGENTS {
-            drawn.label(format!("agent {k}")).legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(3))
-            });
+            drawn
+                .label(format!("agent {}", s.agent_id(k)))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(3))
+                });
         }
     }
     chart
