@@ -190,6 +190,29 @@ fn two_kills_are_excluded_by_every_survivor_on_one_tick_and_the_survivors_reform
     );
     let f = monitor_agrees(&out, &found);
     assert!((f.closest_to_excluded - closest).abs() < 1e-9 || f.closest_to_excluded >= closest);
+    // `enclose replay` of the recording comes to the same account.
+    let replayed = out.join("replayed");
+    let o = run_with_timeout(
+        {
+            let mut c = enclose();
+            c.arg("replay")
+                .arg(out.join("recording.mcap"))
+                .arg("--out")
+                .arg(&replayed);
+            c
+        },
+        std::time::Duration::from_secs(120),
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let again: Report =
+        serde_json::from_str(&std::fs::read_to_string(replayed.join("report.json")).unwrap())
+            .unwrap();
+    assert_eq!(again.failover.as_ref(), Some(&f));
     for s in &f.segments {
         assert!(s.gamma_minus_end < 1e-6 * s.gamma_minus_start, "{s:?}");
     }
