@@ -243,3 +243,108 @@ fn a_liar_is_excluded_by_every_agent_on_one_tick() {
     let f = monitor_agrees(&out, &found);
     assert_eq!(f.failures[0].delay_ticks, Some(tick - start));
 }
+
+/// Five agents around a moving target, failover on; agent 2, from 2 s on, commands a
+/// constant velocity instead of the law (`wrong-law`), with its own valid credentials.
+const SECURE_LIAR: &str = r#"name = "secure-liar"
+[swarm]
+law = "fixed"
+gain = 1.0
+pattern = [[1.0, 0.0], [0.31, 0.95], [-0.81, 0.59], [-0.81, -0.59], [0.31, -0.95]]
+initial = [[1.3, 0.2], [0.1, 1.2], [-1.1, 0.4], [-0.7, -0.9], [0.5, -1.3]]
+[swarm.failover]
+window = 10
+threshold = 0.05
+[target]
+motion = "linear"
+start = [0.0, 0.0]
+velocity = [0.1, 0.0]
+[sensing]
+frames = "random"
+seed = 3
+[clock]
+mode = "lockstep"
+steps = 600
+[[faults]]
+kind = "wrong-law"
+start = 2.0
+agents = [2]
+velocity = [0.2, 0.1]
+"#;
+
+/// The secure profile (user/password, the default-deny ACL, one client config per process,
+/// through a router): a teammate that lies about nothing but moves wrong is excluded the
+/// same way as in the open profile, by every agent on one tick, and the survivors pass.
+#[test]
+fn a_liar_with_valid_credentials_is_excluded_in_the_secure_profile() {
+    use common::secure::{secure_config, start_router};
+    let dir = tempfile::tempdir().unwrap();
+    let dir = dir.path();
+    let swarm = swarm("fo-secure");
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    secure_config(dir, &swarm, &endpoint, 5, &[]);
+    let mut router = start_router(dir);
+    let config = write_config(dir, "run.toml", SECURE_LIAR);
+    let out = dir.join("out");
+    let cfg = |name: &str| dir.join(format!("{name}.json5")).display().to_string();
+    let mut w = world();
+    w.arg(&config)
+        .args(["--swarm", &swarm, "--zenoh-config", &cfg("world"), "--out"])
+        .arg(&out);
+    let mut world = Proc::start("world", w, &dir.join("world.log"));
+    let _agents: Vec<Proc> = (0..5)
+        .map(|k| {
+            let mut c = agent();
+            c.args(["--id", &k.to_string(), "--swarm", &swarm])
+                .args(["--zenoh-config", &cfg(&format!("agent-{k}"))]);
+            Proc::start(
+                &format!("agent-{k}"),
+                c,
+                &dir.join(format!("agent-{k}.log")),
+            )
+        })
+        .collect();
+    let mut m = monitor();
+    m.args([
+        "--swarm",
+        &swarm,
+        "--zenoh-config",
+        &cfg("monitor"),
+        "--out",
+    ])
+    .arg(&out);
+    let mut monitor = Proc::start("monitor", m, &dir.join("monitor.log"));
+    let code = monitor.wait(std::time::Duration::from_secs(180)).code();
+    assert_eq!(
+        world.wait(std::time::Duration::from_secs(60)).code(),
+        Some(0)
+    );
+    router.kill();
+    let text = std::fs::read_to_string(out.join("report.json")).unwrap();
+    let report: Report = serde_json::from_str(&text).unwrap();
+    let f = report
+        .failover
+        .clone()
+        .expect("a failover run reports its failover");
+    assert_eq!(f.exclusions.len(), 1, "{:?}", f.exclusions);
+    let e = &f.exclusions[0];
+    assert_eq!(e.agent, 2);
+    assert!(
+        e.by.iter().copied().filter(|&i| i != 2).eq([0, 1, 3, 4]),
+        "{e:?}"
+    );
+    assert_eq!((e.spread_ticks, e.fault), (0, Some(0)), "{e:?}");
+    let start = 200;
+    assert!(
+        e.agreed_tick.is_some_and(|t| t > start && t <= start + 20),
+        "{e:?}"
+    );
+    assert_eq!(
+        code,
+        Some(0),
+        "verdict {:?}: {:?}",
+        report.verdict,
+        f.checks
+    );
+    assert_eq!(report.verdict, Verdict::Pass);
+}

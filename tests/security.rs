@@ -8,6 +8,7 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
+use common::secure::{secure_config, start_router};
 use common::*;
 
 const CONFIG: &str = r#"name = "secure"
@@ -28,45 +29,8 @@ steps = 350
 /// endpoint.
 fn deploy(dir: &Path, swarm: &str) -> (Proc, String) {
     let endpoint = format!("tcp/127.0.0.1:{}", free_port());
-    secure_config(dir, swarm, &endpoint, &[]);
+    secure_config(dir, swarm, &endpoint, 3, &[]);
     (start_router(dir), endpoint)
-}
-
-/// `enclose secure-config` for 3 agents of `swarm` at `endpoint`, into `dir`.
-fn secure_config(dir: &Path, swarm: &str, endpoint: &str, extra: &[&str]) {
-    let o = enclose()
-        .args([
-            "secure-config",
-            "--agents",
-            "3",
-            "--swarm",
-            swarm,
-            "--endpoint",
-            endpoint,
-        ])
-        .args(extra)
-        .arg("--out")
-        .arg(dir)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-}
-
-/// `enclose router --zenoh-config router.json5`, started in `dir`, once it listens.
-fn start_router(dir: &Path) -> Proc {
-    let mut c = enclose();
-    c.args(["router", "--zenoh-config", "router.json5"])
-        .current_dir(dir);
-    let mut router = Proc::start("router", c, &dir.join("router.log"));
-    let line = match router.lines().next() {
-        Some(Ok(line)) => line,
-        other => panic!(
-            "the router said nothing ({other:?}); its log:\n{}",
-            std::fs::read_to_string(dir.join("router.log")).unwrap_or_default()
-        ),
-    };
-    assert!(line.contains("listening"), "{line}");
-    router
 }
 
 fn credentials(dir: &Path, user: &str) -> String {
@@ -269,9 +233,9 @@ fn mutual_tls_refuses(py: &Path, transport: &str) -> String {
     let port = free_port();
     let endpoint = format!("{transport}/127.0.0.1:{port}");
     let swarm = format!("sec-{transport}");
-    secure_config(dir.path(), &swarm, &endpoint, &["--tls"]);
+    secure_config(dir.path(), &swarm, &endpoint, 3, &["--tls"]);
     // Another deployment of the same swarm and endpoint: another CA.
-    secure_config(other.path(), &swarm, &endpoint, &["--tls"]);
+    secure_config(other.path(), &swarm, &endpoint, 3, &["--tls"]);
     let mut router = start_router(dir.path());
     let ca = dir.path().join("tls/ca.pem");
     let ok = tls_attempt(py, &endpoint, &ca, Some((dir.path(), "agent-0")));
@@ -327,7 +291,7 @@ fn mutual_tls_over_quic_refuses_a_client_without_the_swarms_certificate_and_plai
 fn a_swarm_runs_through_mutual_tls() {
     let dir = tempfile::tempdir().unwrap();
     let endpoint = format!("quic/127.0.0.1:{}", free_port());
-    secure_config(dir.path(), "sec-tls-run", &endpoint, &["--tls"]);
+    secure_config(dir.path(), "sec-tls-run", &endpoint, 3, &["--tls"]);
     let router = start_router(dir.path());
     secure_run(dir.path(), "sec-tls-run", router, &[]);
 }
@@ -339,7 +303,7 @@ fn a_secure_swarm_runs_on_the_lowlatency_transport() {
     let dir = tempfile::tempdir().unwrap();
     let swarm = "sec-ll-run";
     let endpoint = format!("tcp/127.0.0.1:{}", free_port());
-    secure_config(dir.path(), swarm, &endpoint, &[]);
+    secure_config(dir.path(), swarm, &endpoint, 3, &[]);
     let mut c = enclose();
     c.args(["router", "--zenoh-config", "router.json5", "--lowlatency"])
         .env("RUST_LOG", "info,zenoh_transport::unicast::manager=debug")

@@ -4,6 +4,7 @@
 #![allow(dead_code)]
 
 mod bootstrap;
+pub mod secure;
 
 // Each test binary uses one, the other or neither.
 #[allow(unused_imports)]
