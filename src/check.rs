@@ -104,6 +104,15 @@ fn failover(c: &Config) {
         _ => "not metric: the unit of motion is learnt from the team's relative motion before anyone is judged",
     };
     say!("  failover: {unit}");
+    if f.clearance_m > 0.0 {
+        say!(
+            "  failover: survivors keep {} m from an excluded robot (from {} m in, the part of a command that closes on it goes; outside the theory, not checked there)",
+            f.clearance_m,
+            2.0 * f.clearance_m
+        );
+    } else {
+        say!("  failover: no clearance from excluded robots (off, or the agents cannot know a metre): nothing keeps survivors off a stopped robot");
+    }
 }
 
 /// The declared faults, each with who carries it out.
