@@ -106,7 +106,7 @@ fn failover(c: &Config) {
     say!("  failover: {unit}");
     if f.clearance_m > 0.0 {
         say!(
-            "  failover: survivors keep {} m from an excluded robot (from {} m in, the part of a command that closes on it goes; outside the theory, not checked there)",
+            "  failover: survivors keep {:.3} m from an excluded robot (from {:.3} m in, the part of a command that closes on it goes; outside the theory, not checked there)",
             f.clearance_m,
             2.0 * f.clearance_m
         );
