@@ -5,8 +5,9 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::claims::NotChecked;
+use super::invariant::{InvariantReport, Verdict};
 use super::json::nan_if_null;
-use super::report::{InvariantReport, NotChecked, Verdict};
 
 /// What the monitor made of the run's failover.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -13,6 +13,8 @@
 //!   its `transport`.
 //! - [`failover`]: `report.json`'s `failover`, what the agents excluded and the survivors'
 //!   checks.
+//! - [`invariant`]: the words of a verdict (`Verdict`, `InvariantReport`), shared by the
+//!   report, its `failover` and the status.
 //! - [`faults`]: `faults.json`, what the launcher did to the processes of a run (written by
 //!   `enclose run`, read by the campaign).
 //! - [`inject`]: `inject.json`, what the wire-level injector sent (written by `enclose
@@ -22,6 +24,7 @@ pub mod claims;
 pub mod failover;
 pub mod faults;
 pub mod inject;
+pub mod invariant;
 mod json;
 pub mod report;
 pub mod status;

@@ -10,8 +10,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::claims::ClaimReport;
+use super::invariant::{InvariantStatus, Reading};
 use super::json::nan_if_null;
-use super::report::{InvariantStatus, Reading};
 
 /// The largest status a reader takes, bytes: a status of 256 agents is about 40 KiB.
 pub const MAX_STATUS_BYTES: usize = 1 << 20;
