@@ -36,6 +36,7 @@ pub mod replay;
 pub mod report;
 pub mod saturation;
 pub mod series;
+pub mod table;
 pub mod tick;
 pub mod tolerance;
 pub mod torn;

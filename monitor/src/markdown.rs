@@ -6,6 +6,7 @@ use std::fmt::Write;
 use enclose_core::config::{ClockMode, Config};
 use enclose_core::Vec2;
 
+use crate::table::intervals;
 use crate::words::num;
 use enclose_core::contracts::report::{
     FaultReport, InvariantReport, InvariantStatus, Reading, Report, SaturationReport,
@@ -17,7 +18,7 @@ pub fn markdown(report: &Report, config: &Config) -> String {
     heading(&mut md, report, config);
     preconditions(&mut md, report);
     claims(&mut md, report);
-    table(&mut md, &report.invariants);
+    crate::table::table(&mut md, &report.invariants);
     let _ = writeln!(md);
     for i in &report.invariants {
         let _ = writeln!(md, "- `{}` {}", i.name, sentence(i, config.clock.dt_secs));
@@ -98,37 +99,6 @@ fn ring_shaped(cfg: &Config) -> bool {
     ring.radius_max - ring.radius_min <= 1e-3 * ring.radius_max && ring.gap_error_max <= 1e-3
 }
 
-/// The measured value and the bound, as the reading says: `max 1.01e-15`, `<= 1.00e-9`;
-/// `min 0.522`, `>= 0.100`; `0`, `at most 0`. `-` for a value never measured.
-fn measured_and_bound(i: &InvariantReport) -> (String, String) {
-    let seen = i.checked > 0 && i.measured.is_finite();
-    let value = |prefix: &str, v: f64| {
-        if seen {
-            format!("{prefix}{}", num(v))
-        } else {
-            "-".into()
-        }
-    };
-    match i.reading {
-        Some(Reading::Error) => (
-            value("max ", i.measured),
-            format!("<= {}", num(i.tolerance)),
-        ),
-        Some(Reading::Distance) => (
-            value("min ", i.measured),
-            format!(">= {}", num(i.tolerance)),
-        ),
-        Some(Reading::Count) => (
-            value("", i.measured),
-            format!("at most {}", num(i.tolerance)),
-        ),
-        None => (
-            format!("{:.3e}", i.measured),
-            format!("{:.3e}", i.tolerance),
-        ),
-    }
-}
-
 /// The law's preconditions; a run outside its law's theory says so first, with the reason.
 /// Then the agents whose commands departed from the law (not outside the theory: a failure).
 fn preconditions(md: &mut String, report: &Report) {
@@ -204,36 +174,6 @@ fn saturation(md: &mut String, s: &SaturationReport) {
     };
 }
 
-/// One row per invariant.
-pub(crate) fn table(md: &mut String, invariants: &[InvariantReport]) {
-    let _ = writeln!(
-        md,
-        "| invariant | status | measured | bound | smallest margin | violated at |"
-    );
-    let _ = writeln!(md, "|---|---|---|---|---|---|");
-    for i in invariants {
-        let (measured, bound) = measured_and_bound(i);
-        let margin = match i.reading {
-            // A count's margin is the count again.
-            Some(Reading::Count) => "-".to_string(),
-            _ if i.checked == 0 => "-".to_string(),
-            Some(_) => num(i.min_margin),
-            None => format!("{:.3e}", i.min_margin),
-        };
-        let _ = writeln!(
-            md,
-            "| {} | {} | {measured} | {bound} | {margin} | {} |",
-            i.name,
-            i.status.name(),
-            if i.violation_intervals.is_empty() {
-                "-".to_string()
-            } else {
-                intervals(i)
-            }
-        );
-    }
-}
-
 /// The worst value against the bound, in words: `largest 1.01e-15 <= 1.00e-9`.
 fn against_bound(i: &InvariantReport) -> String {
     match i.reading {
@@ -269,32 +209,6 @@ fn sentence(i: &InvariantReport, dt: f64) -> String {
         ),
         (InvariantStatus::Unknown, _) => format!("was not checked: {}.", i.prediction),
     }
-}
-
-/// The first five violation intervals, and how many more.
-fn intervals(i: &InvariantReport) -> String {
-    let shown: Vec<String> = i
-        .violation_intervals
-        .iter()
-        .take(5)
-        .map(|(a, b)| {
-            if a == b {
-                format!("{a}")
-            } else {
-                format!("{a}-{b}")
-            }
-        })
-        .collect();
-    let more = i.violation_intervals.len().saturating_sub(5);
-    format!(
-        "{}{}",
-        shown.join(", "),
-        if more > 0 {
-            format!(" and {more} more")
-        } else {
-            String::new()
-        }
-    )
 }
 
 /// One declared fault, in words.

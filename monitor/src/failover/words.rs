@@ -61,7 +61,7 @@ pub(crate) fn section(md: &mut String, f: &FailoverReport, dt: f64) {
         );
     }
     let _ = writeln!(md);
-    crate::markdown::table(md, &f.checks);
+    crate::table::table(md, &f.checks);
     for s in &f.segments {
         segment(md, s);
     }
@@ -93,5 +93,5 @@ fn segment(md: &mut String, s: &SegmentReport) {
             .as_ref()
             .map_or(String::new(), |n| format!(" Passed {}.", n.phrase()))
     );
-    crate::markdown::table(md, &s.invariants);
+    crate::table::table(md, &s.invariants);
 }
