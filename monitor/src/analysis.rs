@@ -35,6 +35,19 @@ use crate::tick::closest;
 pub use crate::tick::TickRecord;
 use crate::tolerance;
 
+impl Tracking {
+    /// The team as a ring around the target at `tick`, its angular speed over the step into
+    /// it when the previous tick is the one remembered last.
+    fn measure_ring(&mut self, agents: &[Vec2], target: Vec2, tick: u64, dt_secs: f64) {
+        let previous = self
+            .predictor
+            .newest()
+            .filter(|p| p.tick + 1 == tick)
+            .map(|p| (p.agents.as_slice(), p.target));
+        self.ring = Some(ring::measure(agents, target, previous, dt_secs));
+    }
+}
+
 /// The analysis's two phases.
 #[derive(Debug)]
 enum Phase {
@@ -352,17 +365,7 @@ impl Analyzer {
         let agents: Vec<Vec2> = state.agents.iter().map(|p| v(*p)).collect();
         let record = TickRecord::of(&self.config, state, &agents);
         let (agent_scales, ratio) = self.gain_ratio(state, &agents);
-        let (mut tracking, previous_centroid) =
-            match std::mem::replace(&mut self.phase, Phase::Waiting) {
-                Phase::Waiting => (
-                    Box::new(Tracking::start(&self.config, &record, ratio)),
-                    None,
-                ),
-                Phase::Tracking(tracking) => {
-                    let c = tracking.last.centroid_distance;
-                    (tracking, Some(c))
-                }
-            };
+        let (mut tracking, previous_centroid) = self.take_tracking(&record, ratio);
         let tick = record.tick;
         let target = record.target;
         self.health.state(state);
@@ -378,17 +381,7 @@ impl Analyzer {
         }
         let disturbed = self.follow_faults(&tracking, &record, state, previous_centroid) || off_law;
         self.count_gap(tick, tracking.predictor.newest().map(|p| p.tick));
-        let previous = tracking
-            .predictor
-            .newest()
-            .filter(|p| p.tick + 1 == tick)
-            .map(|p| (p.agents.as_slice(), p.target));
-        tracking.ring = Some(ring::measure(
-            &agents,
-            target,
-            previous,
-            self.config.clock.dt_secs,
-        ));
+        tracking.measure_ring(&agents, target, tick, self.config.clock.dt_secs);
         let z = z_of(&self.config.pattern, &agents);
         let (step, gamma_minus_predicted) = tracking.predictor.step(tick, z, record.gamma_minus);
         self.attribute(&tracking, tick, disturbed);
@@ -438,6 +431,18 @@ impl Analyzer {
             self.complete = true;
         }
         record
+    }
+
+    /// What the analysis knows before this tick, taken out of its phase to be updated (on the
+    /// first tick, started from it), and the centroid's distance at the previous tick.
+    fn take_tracking(&mut self, record: &TickRecord, ratio: f64) -> (Box<Tracking>, Option<f64>) {
+        match std::mem::replace(&mut self.phase, Phase::Waiting) {
+            Phase::Waiting => (Box::new(Tracking::start(&self.config, record, ratio)), None),
+            Phase::Tracking(tracking) => {
+                let c = tracking.last.centroid_distance;
+                (tracking, Some(c))
+            }
+        }
     }
 
     /// One tick's sample of the plotted series.
