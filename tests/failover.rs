@@ -74,14 +74,7 @@ fn run_shipped(name: &str) -> (Config, std::path::PathBuf, tempfile::TempDir) {
     let out = dir.path().join(name);
     let path = repo().join(format!("configs/{name}.toml"));
     let config = Config::from_toml_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
-    let o = run_config(&path, &out, name);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}\n{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
+    run_passing(&path, &out, name);
     (config, out, dir)
 }
 
@@ -277,7 +270,7 @@ velocity = [0.2, 0.1]
 /// same way as in the open profile, by every agent on one tick, and the survivors pass.
 #[test]
 fn a_liar_with_valid_credentials_is_excluded_in_the_secure_profile() {
-    use common::secure::{secure_config, start_router};
+    use common::secure::{secure_config, start_router, start_swarm, SecureSwarm};
     let dir = tempfile::tempdir().unwrap();
     let dir = dir.path();
     let swarm = swarm("fo-secure");
@@ -286,34 +279,11 @@ fn a_liar_with_valid_credentials_is_excluded_in_the_secure_profile() {
     let mut router = start_router(dir);
     let config = write_config(dir, "run.toml", SECURE_LIAR);
     let out = dir.join("out");
-    let cfg = |name: &str| dir.join(format!("{name}.json5")).display().to_string();
-    let mut w = world();
-    w.arg(&config)
-        .args(["--swarm", &swarm, "--zenoh-config", &cfg("world"), "--out"])
-        .arg(&out);
-    let mut world = Proc::start("world", w, &dir.join("world.log"));
-    let _agents: Vec<Proc> = (0..5)
-        .map(|k| {
-            let mut c = agent();
-            c.args(["--id", &k.to_string(), "--swarm", &swarm])
-                .args(["--zenoh-config", &cfg(&format!("agent-{k}"))]);
-            Proc::start(
-                &format!("agent-{k}"),
-                c,
-                &dir.join(format!("agent-{k}.log")),
-            )
-        })
-        .collect();
-    let mut m = monitor();
-    m.args([
-        "--swarm",
-        &swarm,
-        "--zenoh-config",
-        &cfg("monitor"),
-        "--out",
-    ])
-    .arg(&out);
-    let mut monitor = Proc::start("monitor", m, &dir.join("monitor.log"));
+    let SecureSwarm {
+        mut world,
+        agents: _agents,
+        mut monitor,
+    } = start_swarm(dir, &swarm, &config, 5, &out, &[]);
     let code = monitor.wait(std::time::Duration::from_secs(180)).code();
     assert_eq!(
         world.wait(std::time::Duration::from_secs(60)).code(),

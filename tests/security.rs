@@ -8,7 +8,7 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use common::secure::{secure_config, start_router};
+use common::secure::{secure_config, start_router, start_swarm, SecureSwarm};
 use common::*;
 
 const CONFIG: &str = r#"name = "secure"
@@ -335,31 +335,11 @@ fn secure_run(dir: &Path, swarm: &str, mut router: Proc, flags: &[&str]) {
     };
     let config = write_config(dir, "run.toml", &text);
     let out = dir.join("out");
-    let cfg = |name: &str| dir.join(format!("{name}.json5")).display().to_string();
-    let mut w = world();
-    w.arg(&config)
-        .args(["--swarm", swarm, "--zenoh-config", &cfg("world"), "--out"])
-        .arg(&out)
-        .args(flags);
-    let mut world = Proc::start("world", w, &dir.join("world.log"));
-    let _agents: Vec<Proc> = (0..3)
-        .map(|k| {
-            let mut c = agent();
-            c.args(["--id", &k.to_string(), "--swarm", swarm])
-                .args(["--zenoh-config", &cfg(&format!("agent-{k}"))])
-                .args(flags);
-            Proc::start(
-                &format!("agent-{k}"),
-                c,
-                &dir.join(format!("agent-{k}.log")),
-            )
-        })
-        .collect();
-    let mut m = monitor();
-    m.args(["--swarm", swarm, "--zenoh-config", &cfg("monitor"), "--out"])
-        .arg(&out)
-        .args(flags);
-    let mut monitor = Proc::start("monitor", m, &dir.join("monitor.log"));
+    let SecureSwarm {
+        mut world,
+        agents: _agents,
+        mut monitor,
+    } = start_swarm(dir, swarm, &config, 3, &out, flags);
     assert_eq!(
         monitor.wait(Duration::from_secs(120)).code(),
         Some(0),

@@ -4,6 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
+use enclose_core::contracts::failover::FailoverReport;
 use enclose_core::contracts::report::{
     FaultReport, InvariantReport, InvariantStatus, LawPrecondition, MonitorCost, NotChecked,
     Report, Transport, Verdict,
@@ -17,14 +18,22 @@ use crate::markdown::markdown;
 /// holds, or is `unknown` only because a declared fault lasted to the end; with failover,
 /// where every failover check holds and the survivors pass after each exclusion.
 pub fn verdict(analyzer: &Analyzer, invariants: &[InvariantReport]) -> Verdict {
+    let failover = analyzer.failover().map(|f| f.report(analyzer.complete));
+    verdict_with(analyzer, invariants, failover.as_ref())
+}
+
+/// The same, with the run's failover already reported.
+fn verdict_with(
+    analyzer: &Analyzer,
+    invariants: &[InvariantReport],
+    failover: Option<&FailoverReport>,
+) -> Verdict {
     Verdict::of(
         analyzer.complete
             && invariants
                 .iter()
                 .all(|i| i.holds || (i.status == InvariantStatus::Unknown && i.excused > 0))
-            && analyzer
-                .failover()
-                .is_none_or(|f| f.report(analyzer.complete).passes()),
+            && failover.is_none_or(FailoverReport::passes),
     )
 }
 
@@ -198,7 +207,8 @@ pub fn report(
     }
     let cfg = analyzer.config();
     let h = &analyzer.health;
-    let verdict = verdict(analyzer, &invariants);
+    let failover = analyzer.failover().map(|f| f.report(analyzer.complete));
+    let verdict = verdict_with(analyzer, &invariants, failover.as_ref());
     Report {
         verdict,
         not_checked: match verdict {
@@ -239,7 +249,7 @@ pub fn report(
         plots,
         monitor,
         saturation: analyzer.saturation.as_ref().map(|s| s.report().clone()),
-        failover: analyzer.failover().map(|f| f.report(analyzer.complete)),
+        failover,
     }
 }
 
