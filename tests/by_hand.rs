@@ -1,11 +1,9 @@
 //! World, agents and monitor started by hand, as a user spreads a run over machines: the same
 //! run completes and the same files appear; a killed agent does not hang the world.
 
-mod common;
-
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 
 #[test]
 fn world_agents_and_monitor_by_hand_match_the_launcher() {

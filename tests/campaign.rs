@@ -1,10 +1,8 @@
 //! `enclose campaign` end to end: a small matrix of real runs, tabulated.
 
-mod common;
-
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 
 const BASE: &str = r#"name = "base"
 [swarm]

@@ -3,9 +3,7 @@
 //! claims never call `s_o` or `alpha_o` constant when the same run's trajectory.csv has it
 //! move by more than the tolerance the report itself gives.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 
 /// The sensing of each precondition case, and whether the law's theory holds under it.
 struct Case {

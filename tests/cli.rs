@@ -2,12 +2,10 @@
 //! (exit 2) that names the flag and changes nothing, and `--help` says what each does. No
 //! process here gets as far as Zenoh.
 
-mod common;
-
 use std::process::Command;
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 
 /// Run `cmd` (it must end within 30 s): exit code and stderr.
 fn outcome(cmd: Command) -> (Option<i32>, String) {

@@ -2,9 +2,7 @@
 //! and the `encircle` baseline from one state (Fig. 3's setup), the baseline's own
 //! convergence, and the precondition report of a run outside a law's theory.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use std::time::Duration;
 
 /// The agent and target columns of a trajectory's rows.

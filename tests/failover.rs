@@ -3,12 +3,10 @@
 //! robots did from trajectory.csv; the monitor's account (report.json's `failover`) must agree
 //! with both, and its verdict must be a pass.
 
-mod common;
-
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use common::*;
+use crate::common::*;
 use enclose_core::config::Config;
 use enclose_core::contracts::failover::FailoverReport;
 use enclose_core::contracts::report::{Report, Verdict};
@@ -270,7 +268,7 @@ velocity = [0.2, 0.1]
 /// same way as in the open profile, by every agent on one tick, and the survivors pass.
 #[test]
 fn a_liar_with_valid_credentials_is_excluded_in_the_secure_profile() {
-    use common::secure::{secure_config, start_router, start_swarm, SecureSwarm};
+    use crate::common::secure::{secure_config, start_router, start_swarm, SecureSwarm};
     let dir = tempfile::tempdir().unwrap();
     let dir = dir.path();
     let swarm = swarm("fo-secure");

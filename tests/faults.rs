@@ -1,11 +1,9 @@
 //! Fault injection end to end: each fault kind on a real swarm of processes over Zenoh on
 //! loopback, checking what the fault must do and what the monitor must say about it.
 
-mod common;
-
 use std::path::Path;
 
-use common::*;
+use crate::common::*;
 use serde_json::Value;
 
 /// Four agents on a square around a static target, random frames, fixed law, lockstep,
@@ -516,6 +514,7 @@ fn realtime_faults_stop_a_silent_agent_and_delay_commands() {
     assert!(world_summary(&out).missed[0] >= 30, "{world}");
     let (header, rows) = trajectory(&out);
     let x = column(&header, "agent0_x");
+    assert!(rows.len() > 170, "{} rows, 301 expected", rows.len());
     // Stopped for a stretch of the pause: some run of 10 ticks with no motion at all.
     assert!(
         rows[80..170]

@@ -10,15 +10,13 @@
 //! `target/npm` on first use (`tests/common/bootstrap.rs`); without Node or npm the tests fail
 //! with the command to run.
 
-mod common;
-
 use std::collections::HashMap;
 use std::io::Write;
 use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 
 /// One recorded message of a `jsonschema` channel.
 struct Recorded {

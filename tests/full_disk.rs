@@ -7,13 +7,11 @@
 //! test prints `SKIPPED: ...` and passes, unless `ENCLOSE_REQUIRE_NETNS=1` (which `.ci/run`
 //! sets where it is root).
 
-mod common;
-
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use common::*;
+use crate::common::*;
 
 /// A tmpfs mounted on a folder, unmounted when dropped.
 struct Tmpfs(PathBuf);

@@ -3,12 +3,10 @@
 //! Nothing it sends may change the run: the same trajectory, byte for byte, as without it,
 //! no missed command, and every message it sent counted as rejected by its receiver.
 
-mod common;
-
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 
 /// Seven agents on a heptagon, random frames: the trial of issue 10.
 fn seven_agents(name: &str, steps: u64) -> String {

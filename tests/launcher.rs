@@ -1,10 +1,8 @@
 //! The launcher: determinism, bad configs, `enclose check`, Ctrl-C, realtime.
 
-mod common;
-
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 
 #[test]
 fn the_same_config_and_seed_give_byte_identical_trajectories() {

@@ -2,11 +2,9 @@
 //! changes nothing a lockstep run computes, it is really in use, and a process that
 //! disagrees with the run refuses to join, naming the flag.
 
-mod common;
-
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 
 /// Zenoh's own line for every transport it opens says which kind it is.
 const ZENOH_TRANSPORT_LOG: &str = "info,zenoh_transport::unicast::manager=debug";

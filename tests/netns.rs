@@ -6,14 +6,12 @@
 //! on the terminal (past the harness's capture) and pass, unless `ENCLOSE_REQUIRE_NETNS=1`
 //! (set by .ci/run where namespaces work), which turns that into a failure.
 
-mod common;
-
 use std::io::Write;
 use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use common::*;
+use crate::common::*;
 
 /// Four namespaces on one bridge (in a fifth), torn down on drop.
 struct Hosts {

@@ -2,9 +2,7 @@
 //! and passes; and the trajectory it writes shows, recomputed here from the CSV alone, what
 //! the theory (in discrete time, DESIGN.md) says it should.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 
 /// Run `configs/<name>.toml`; check the verdict and the files; return the run folder.
 fn run_paper_config(

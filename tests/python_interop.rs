@@ -1,13 +1,11 @@
 //! Real clients we did not write, reading what enclose publishes: the Python `eclipse-zenoh`
 //! package follows the monitor's JSON status.
 
-mod common;
-
 use std::io::BufRead;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 
 #[test]
 fn python_zenoh_follows_the_monitor_status() {

@@ -4,13 +4,11 @@
 //! all-Rust trajectory to 1e-12; a law that returns NaN or raises sends nothing, which the
 //! world counts as missed and the monitor reports, and the world never applies a NaN.
 
-mod common;
-
 use std::io::Write;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 use enclose_core::config::Config;
 use enclose_core::wire::{self, Exclusion, Limits, Message, Observation, RunKey, State};
 use rand::{Rng, SeedableRng};

@@ -2,12 +2,10 @@
 //! killed and restarted (`router-restart`) and the world must lose nothing to it; an agent
 //! is killed (`crash`) and the world must tell that loss from the router's.
 
-mod common;
-
 use std::path::Path;
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 use serde_json::Value;
 
 /// Eight agents on a ring around a static target, random frames, fixed law, lockstep,

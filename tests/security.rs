@@ -2,14 +2,12 @@
 //! authentication, a default-deny ACL on the router. A real client we did not write (Python
 //! `eclipse-zenoh`) attacks it; each test asserts what reached the world.
 
-mod common;
-
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use common::secure::{secure_config, start_router, start_swarm, SecureSwarm};
-use common::*;
+use crate::common::secure::{secure_config, start_router, start_swarm, SecureSwarm};
+use crate::common::*;
 
 const CONFIG: &str = r#"name = "secure"
 [swarm]

@@ -4,11 +4,9 @@
 //! limits bite, and the same robots run by hand in real time, where a command answers an
 //! observation a tick or so old and the heading has turned since.
 
-mod common;
-
 use std::time::Duration;
 
-use common::*;
+use crate::common::*;
 
 /// configs/unicycle.toml with `edit` applied to its text.
 fn unicycle_config(dir: &std::path::Path, edit: impl Fn(String) -> String) -> std::path::PathBuf {

@@ -1,10 +1,8 @@
 //! Failover in a pure in-process lockstep simulation ([`sim`]): every agent a real `Brain`,
 //! no processes and no Zenoh. The end-to-end runs are in the root package's tests.
 
-mod sim;
-
+use crate::sim::*;
 use enclose_core::config::Config;
-use sim::*;
 
 /// Eight agents in a square, random frames, a sinusoidal target (fig2-example1): one agent
 /// stops at tick 500 and every other excludes it on one tick, `window` ticks later; the

@@ -1,11 +1,9 @@
 //! Numbers for the report and for choosing failover's settings, from the in-process
-//! simulation: `cargo test -p enclose-agent --test failover_probe -- --ignored --nocapture`
+//! simulation: `cargo test -p enclose-agent --test simulated failover_probe -- --ignored --nocapture`
 //! with `PROBE`, `FAILOVER`, `SEEDS`, `KILL`, `FAULT` or `CONFIG` set (see each probe).
 
-mod sim;
-
+use crate::sim::*;
 use enclose_core::config::Config;
-use sim::*;
 
 /// Numbers for the report and for choosing the settings (run with `--ignored --nocapture`).
 #[test]

@@ -2,14 +2,12 @@
 //! commands it applied, what it counted, with agents that answer, never answer, vanish or
 //! flap, and a router that is lost and comes back (or not).
 
-mod fake;
-
 use std::time::Duration;
 
+use crate::fake::{config, relayed, velocity_for, Agent, Fake, Router};
 use enclose_core::config::Config;
 use enclose_core::contracts::world::WorldSummary;
 use enclose_world::{RouterGone, StartupError, World, WorldError, ASK_AGAIN_AFTER};
-use fake::{config, relayed, velocity_for, Agent, Fake, Router};
 
 /// Start-up, every tick, the monitor's leaving: the fake and the world's account.
 fn run(config: &Config, fake: Fake) -> (Fake, WorldSummary, Result<(), WorldError>) {

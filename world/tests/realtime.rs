@@ -3,14 +3,12 @@
 //! and the command faults of the realtime clock (a wall-clock delay, a freeze) asked of the
 //! same fault plan as in lockstep.
 
-mod fake;
-
 use std::time::Duration;
 
+use crate::fake::{config, config_with_target, relayed, velocity_for, Agent, Fake};
 use enclose_core::config::Config;
 use enclose_core::contracts::world::WorldSummary;
 use enclose_world::World;
-use fake::{config, config_with_target, relayed, velocity_for, Agent, Fake};
 
 const REALTIME: &str = "mode = \"realtime\"";
 
