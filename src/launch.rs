@@ -22,6 +22,7 @@ use enclose_core::session::{DefaultRole, ZenohArgs};
 use crate::check;
 use crate::children;
 use crate::process_faults::{Process, Schedule};
+use crate::revive::MonitorRevival;
 use crate::say::say;
 use crate::supervisor::{Binaries, Event, Lineup, Status, Supervisor};
 
@@ -236,6 +237,8 @@ struct Running {
     /// The terminal view, if shown: its stop flag and its thread.
     tui: Option<(Arc<AtomicBool>, std::thread::JoinHandle<()>)>,
     progress: Progress,
+    /// Whether a monitor that dies without a verdict is replaced (`[monitor] restart`).
+    revival: MonitorRevival,
 }
 
 /// Where the monitor's progress lines go.
@@ -296,6 +299,7 @@ fn start(args: &RunArgs, config: &Config, lineup: Lineup) -> Result<Running> {
         schedule,
         tui,
         progress,
+        revival: MonitorRevival::new(&config.monitor),
     })
 }
 
@@ -317,6 +321,8 @@ struct Waited {
     world: Option<Status>,
     /// Why the wait was cut short, if it was.
     cut: Option<Cut>,
+    /// Monitors started again after one died without a verdict.
+    monitor_restarts: u32,
 }
 
 /// Wait for the monitor's verdict (the world and the agents end on their own after it),
@@ -343,8 +349,15 @@ fn wait(run: &mut Running, deadline: Option<Instant>) -> Waited {
             Some(Event::Exited {
                 process: Process::Monitor,
                 status,
-                ..
-            }) => waited.monitor = Some(status),
+                name,
+            }) => {
+                let tick = (!run.schedule.is_empty()).then_some(newest_tick);
+                let replaced = run.revival.wants(status, waited.world.is_none())
+                    && run.revival.revive(&mut run.sup, &name, status, tick);
+                if !replaced {
+                    waited.monitor = Some(status);
+                }
+            }
             Some(Event::Exited {
                 process: Process::World,
                 status,
@@ -380,6 +393,7 @@ fn wait(run: &mut Running, deadline: Option<Instant>) -> Waited {
             run.sup.carry_out(action, newest_tick);
         }
     }
+    waited.monitor_restarts = run.revival.used();
     waited
 }
 
@@ -474,8 +488,13 @@ fn verdict(waited: &Waited, wall: Duration, lineup: &Lineup) -> Exit {
         Some(Exit::Failure) => Exit::Failure,
         _ => Exit::RunError,
     };
+    let restarts = match waited.monitor_restarts {
+        0 => String::new(),
+        1 => "; the monitor died once and was started again (faults.json)".to_string(),
+        n => format!("; the monitor died {n} times and was started again (faults.json)"),
+    };
     say(&format!(
-        "enclose: {} in {wall:.1} s; world {}; files: {}",
+        "enclose: {} in {wall:.1} s; world {}{restarts}; files: {}",
         match exit {
             Exit::Success => "verdict PASS",
             Exit::Failure => "verdict FAIL",

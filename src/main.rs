@@ -15,6 +15,7 @@ mod compare;
 mod inject;
 mod launch;
 mod process_faults;
+mod revive;
 mod router;
 mod secure;
 mod supervisor;

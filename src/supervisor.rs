@@ -10,7 +10,7 @@ use std::sync::mpsc::Sender;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
-use enclose_core::contracts::faults::{FaultsLog, NotDone};
+use enclose_core::contracts::faults::{FaultsLog, NotDone, Revived};
 use enclose_core::exit::Exit;
 use nix::sys::signal::Signal;
 
@@ -223,6 +223,8 @@ pub struct Supervisor {
     killed: HashSet<String>,
     /// The process faults carried out, for `faults.json`.
     done: Vec<Done>,
+    /// The processes started again after they died unplanned, for `faults.json`.
+    revived: Vec<Revived>,
 }
 
 impl Supervisor {
@@ -235,6 +237,7 @@ impl Supervisor {
             restarts: 0,
             killed: HashSet::new(),
             done: Vec::new(),
+            revived: Vec::new(),
             lineup,
         };
         for process in s.lineup.processes() {
@@ -269,6 +272,28 @@ impl Supervisor {
         self.restarts += 1;
         let name = format!("{}.r{}", process.base_name(), self.restarts);
         self.spawn(process, name)
+    }
+
+    /// Start `process` again after its child `died` ended unplanned with `status` (the
+    /// restart policy's call, not the fault plan's), and record it; the successor's name.
+    pub fn revive(
+        &mut self,
+        process: Process,
+        died: &str,
+        status: Status,
+        tick: Option<u64>,
+    ) -> Result<String> {
+        self.restart(process)?;
+        let successor = self.name(process).to_string();
+        self.revived.push(Revived {
+            process,
+            died: died.to_string(),
+            status: status.describe(),
+            successor: successor.clone(),
+            at_tick: tick,
+            unix_secs: unix_now(),
+        });
+        Ok(successor)
     }
 
     /// Carry out `action` with `tick` the newest tick seen, and record it.
@@ -362,14 +387,14 @@ impl Supervisor {
         self.children.stop_all(grace, on_line)
     }
 
-    /// Write `faults.json` (what was done, and what of the plan was not) if anything was
-    /// done.
+    /// Write `faults.json` (what was done, what of the plan was not, what was started again)
+    /// if anything was done.
     pub fn write_faults<'a>(
         &self,
         path: &Path,
         not_done: impl Iterator<Item = &'a Action>,
     ) -> Result<()> {
-        if self.done.is_empty() {
+        if self.done.is_empty() && self.revived.is_empty() {
             return Ok(());
         }
         let log = FaultsLog {
@@ -382,6 +407,7 @@ impl Supervisor {
                     planned_tick: a.tick,
                 })
                 .collect(),
+            revived: self.revived.clone(),
         };
         let text = serde_json::to_string_pretty(&log)?;
         std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))

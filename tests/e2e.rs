@@ -4,7 +4,7 @@
 //! tests, and `common/` their helpers.
 //!
 //! One test binary, not one per file: the helpers and the report types they read are compiled
-//! and linked once instead of 19 times, which is most of what the suite cost to build on
+//! and linked once instead of once a file, which is most of what the suite cost to build on
 //! top of the product. Run one area with `cargo test --release --test e2e faults::`.
 
 mod common;
@@ -21,6 +21,7 @@ mod full_disk;
 mod hostile;
 mod launcher;
 mod lowlatency;
+mod monitor_restart;
 mod netns;
 mod paper_configs;
 mod python_interop;

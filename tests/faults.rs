@@ -6,31 +6,6 @@ use std::path::Path;
 use crate::common::*;
 use serde_json::Value;
 
-/// Four agents on a square around a static target, random frames, fixed law, lockstep,
-/// `steps` ticks of 10 ms, then `extra` TOML (clock keys first, then `[[faults]]`).
-fn square(name: &str, steps: u64, clock_extra: &str, faults: &str) -> String {
-    format!(
-        r#"name = "{name}"
-[swarm]
-law = "fixed"
-gain = 1.0
-pattern = [[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]]
-initial = [[-1.3, -0.6], [0.9, -1.4], [1.6, 0.9], [-0.7, 1.2]]
-[target]
-motion = "static"
-start = [0.1, -0.05]
-[sensing]
-frames = "random"
-seed = 5
-[clock]
-dt = 0.01
-steps = {steps}
-{clock_extra}
-{faults}
-"#
-    )
-}
-
 fn json(path: &Path) -> Value {
     let text =
         std::fs::read_to_string(path).unwrap_or_else(|e| panic!("reading {}: {e}", path.display()));

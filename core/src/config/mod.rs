@@ -23,6 +23,7 @@ mod compare;
 mod failover;
 pub mod fixture;
 mod model;
+mod monitor;
 mod sensing;
 mod steer;
 mod switch;
@@ -33,6 +34,8 @@ use compare::{validate_compare, RawCompare};
 use failover::{validate_failover, RawFailover};
 pub use model::Model;
 use model::{validate_model, ModelName, RawUnicycle};
+use monitor::validate_radii_and_tolerances;
+pub use monitor::{MonitorSettings, Record, RestartPolicy};
 pub use sensing::Sensing;
 use sensing::{validate_sensing, RawSensing};
 use steer::{validate_steer, RawSteer};
@@ -225,75 +228,6 @@ impl Default for Safety {
         Self {
             agent_radius: default_radius(),
             target_radius: default_radius(),
-        }
-    }
-}
-
-/// Optional tolerance overrides for the monitor's checks, `[monitor]`. Unset values are
-/// derived from the mode and the noise (see the monitor's documentation).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct MonitorSettings {
-    /// Relative tolerance on `s_o` against its prediction.
-    pub scale_tolerance: Option<f64>,
-    /// Tolerance on `alpha_o` against its prediction, rad.
-    pub angle_tolerance: Option<f64>,
-    /// Tolerance on the centroid-tracking residual, length units.
-    pub centroid_tolerance: Option<f64>,
-    /// Required ratio `gamma_minus(end) / gamma_minus(0)` for the formation to count as
-    /// converged (the rotating laws; `fixed` is checked against its exact law).
-    pub formation_ratio: Option<f64>,
-    /// Relative formation error under which the formation counts as re-converged after a
-    /// declared fault (default 0.01, or 3 times the noise floor).
-    pub converged_error: Option<f64>,
-    /// `encircle`: how close to `law.radius` every agent's final distance to the target
-    /// must be, as a fraction of it (default 0.01).
-    pub radius_tolerance: Option<f64>,
-    /// `encircle`: how close to `2 pi / N` the final gaps between neighbours must be, rad
-    /// (default 0.01).
-    pub gap_tolerance: Option<f64>,
-    /// `encircle`: how close to `law.omega` the ring's final angular speed must be, as a
-    /// fraction of `max(|omega|, 0.1 rad/s)` (default 0.01).
-    pub angular_speed_tolerance: Option<f64>,
-    /// What goes into recording.mcap.
-    #[serde(default)]
-    pub record: Record,
-}
-
-/// What the monitor records into `recording.mcap`, `[monitor] record`.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Record {
-    /// Every topic: truth, telemetry, status, liveliness, and every observation and command.
-    #[default]
-    All,
-    /// Everything but observations and commands (about half the monitor's CPU with 8 agents).
-    Truth,
-    /// No recording.
-    None,
-}
-
-impl Record {
-    /// Its name in a config (`all`, `truth`, `none`).
-    pub fn name(self) -> &'static str {
-        match self {
-            Record::All => "all",
-            Record::Truth => "truth",
-            Record::None => "none",
-        }
-    }
-}
-
-impl std::str::FromStr for Record {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "all" => Ok(Record::All),
-            "truth" => Ok(Record::Truth),
-            "none" => Ok(Record::None),
-            other => Err(format!(
-                "unknown record level `{other}`, expected `all`, `truth` or `none`"
-            )),
         }
     }
 }
@@ -579,35 +513,6 @@ fn validate_clock(c: RawClock) -> Result<Clock, ConfigError> {
         startup_timeout: Duration::from_secs_f64(c.startup_timeout_s),
         wait_for_monitor: c.wait_for_monitor,
     })
-}
-
-/// `[safety]` radii and the `[monitor]` tolerances given.
-fn validate_radii_and_tolerances(safety: &Safety, m: &MonitorSettings) -> Result<(), ConfigError> {
-    for (key, r) in [
-        ("safety.agent_radius", safety.agent_radius),
-        ("safety.target_radius", safety.target_radius),
-    ] {
-        if !(r.is_finite() && r >= 0.0) {
-            return Err(invalid(key, format!("must be >= 0, got {r}")));
-        }
-    }
-    for (key, v) in [
-        ("monitor.scale_tolerance", m.scale_tolerance),
-        ("monitor.angle_tolerance", m.angle_tolerance),
-        ("monitor.centroid_tolerance", m.centroid_tolerance),
-        ("monitor.formation_ratio", m.formation_ratio),
-        ("monitor.converged_error", m.converged_error),
-        ("monitor.radius_tolerance", m.radius_tolerance),
-        ("monitor.gap_tolerance", m.gap_tolerance),
-        ("monitor.angular_speed_tolerance", m.angular_speed_tolerance),
-    ] {
-        if let Some(v) = v {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(invalid(key, format!("must be > 0, got {v}")));
-            }
-        }
-    }
-    Ok(())
 }
 
 #[cfg(test)]

@@ -1,6 +1,7 @@
 //! `faults.json`: what the launcher did to the processes of a run (kill, restart, stop,
-//! continue), at which tick and Unix time, and what of its plan it did not get to. Written
-//! by `enclose run` when it acted at least once (no file: nothing was done); read by the
+//! continue), at which tick and Unix time, what of its plan it did not get to, and the
+//! processes it replaced after they died unplanned (`[monitor] restart`). Written by
+//! `enclose run` when it acted at least once (no file: nothing was done); read by the
 //! campaign and the tests.
 
 use serde::{Deserialize, Serialize};
@@ -12,6 +13,10 @@ pub struct FaultsLog {
     pub done: Vec<Done>,
     /// The planned actions not carried out (the run ended first).
     pub not_done: Vec<NotDone>,
+    /// Processes that died without the plan killing them and were started again by the
+    /// launcher's restart policy, in order (absent when none was).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub revived: Vec<Revived>,
 }
 
 /// A process of a run; the faults act on agents, the monitor and the router.
@@ -75,6 +80,24 @@ pub struct Done {
     /// Whether the action could be carried out (the process was there).
     pub ok: bool,
     /// When, s since the Unix epoch (to compare with the world's liveliness changes).
+    pub unix_secs: f64,
+}
+
+/// A process that died unplanned and was started again.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Revived {
+    /// Which.
+    pub process: Process,
+    /// The name of the one that died (`monitor`, `monitor.r1`).
+    pub died: String,
+    /// How it ended: `signal 9`, `exit code 101`.
+    pub status: String,
+    /// The name of the one started in its place (`monitor.r1`).
+    pub successor: String,
+    /// The newest tick the launcher had seen, when it follows the ticks (a run with process
+    /// faults); else none (report.md says where the successor joined).
+    pub at_tick: Option<u64>,
+    /// When it was started again, s since the Unix epoch.
     pub unix_secs: f64,
 }
 

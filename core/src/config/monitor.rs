@@ -1,0 +1,197 @@
+//! `[monitor]`: the monitor's tolerance overrides, what it records, and what the launcher
+//! does when it dies.
+
+use serde::{Deserialize, Serialize};
+
+use super::{invalid, ConfigError, Safety};
+
+/// Optional tolerance overrides for the monitor's checks, `[monitor]`. Unset values are
+/// derived from the mode and the noise (see the monitor's documentation).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MonitorSettings {
+    /// Relative tolerance on `s_o` against its prediction.
+    pub scale_tolerance: Option<f64>,
+    /// Tolerance on `alpha_o` against its prediction, rad.
+    pub angle_tolerance: Option<f64>,
+    /// Tolerance on the centroid-tracking residual, length units.
+    pub centroid_tolerance: Option<f64>,
+    /// Required ratio `gamma_minus(end) / gamma_minus(0)` for the formation to count as
+    /// converged (the rotating laws; `fixed` is checked against its exact law).
+    pub formation_ratio: Option<f64>,
+    /// Relative formation error under which the formation counts as re-converged after a
+    /// declared fault (default 0.01, or 3 times the noise floor).
+    pub converged_error: Option<f64>,
+    /// `encircle`: how close to `law.radius` every agent's final distance to the target
+    /// must be, as a fraction of it (default 0.01).
+    pub radius_tolerance: Option<f64>,
+    /// `encircle`: how close to `2 pi / N` the final gaps between neighbours must be, rad
+    /// (default 0.01).
+    pub gap_tolerance: Option<f64>,
+    /// `encircle`: how close to `law.omega` the ring's final angular speed must be, as a
+    /// fraction of `max(|omega|, 0.1 rad/s)` (default 0.01).
+    pub angular_speed_tolerance: Option<f64>,
+    /// What goes into recording.mcap.
+    #[serde(default)]
+    pub record: Record,
+    /// What the launcher does when the monitor dies without a verdict (a signal, or an exit
+    /// code that is not one).
+    #[serde(default)]
+    pub restart: RestartPolicy,
+    /// How many times the launcher starts a new monitor in one run (default 3).
+    pub max_restarts: Option<u32>,
+}
+
+impl MonitorSettings {
+    /// `max_restarts`, its default filled in; none with `restart = "never"`.
+    pub fn restarts_allowed(&self) -> u32 {
+        match self.restart {
+            RestartPolicy::Never => 0,
+            RestartPolicy::OnFailure => self.max_restarts.unwrap_or(DEFAULT_MAX_RESTARTS),
+        }
+    }
+}
+
+/// `[monitor] max_restarts` when not given.
+pub const DEFAULT_MAX_RESTARTS: u32 = 3;
+
+/// The largest `[monitor] max_restarts`: a monitor that keeps dying is a bug to look at, not
+/// to restart forever.
+const MAX_RESTARTS_LIMIT: u32 = 100;
+
+/// `[monitor] restart`: whether the launcher replaces a monitor that died without a verdict.
+/// The new one joins the run where it is (report.md says at which tick); the world and the
+/// agents never wait for the monitor, so the run itself goes on either way.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RestartPolicy {
+    /// Start a new monitor, at most `max_restarts` times per run.
+    #[default]
+    OnFailure,
+    /// Never: the run ends with exit 3, "the monitor could not finish".
+    Never,
+}
+
+/// What the monitor records into `recording.mcap`, `[monitor] record`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Record {
+    /// Every topic: truth, telemetry, status, liveliness, and every observation and command.
+    #[default]
+    All,
+    /// Everything but observations and commands (about half the monitor's CPU with 8 agents).
+    Truth,
+    /// No recording.
+    None,
+}
+
+impl Record {
+    /// Its name in a config (`all`, `truth`, `none`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Record::All => "all",
+            Record::Truth => "truth",
+            Record::None => "none",
+        }
+    }
+}
+
+impl std::str::FromStr for Record {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "all" => Ok(Record::All),
+            "truth" => Ok(Record::Truth),
+            "none" => Ok(Record::None),
+            other => Err(format!(
+                "unknown record level `{other}`, expected `all`, `truth` or `none`"
+            )),
+        }
+    }
+}
+
+/// `[safety]` radii and the `[monitor]` tolerances given.
+pub(super) fn validate_radii_and_tolerances(
+    safety: &Safety,
+    m: &MonitorSettings,
+) -> Result<(), ConfigError> {
+    for (key, r) in [
+        ("safety.agent_radius", safety.agent_radius),
+        ("safety.target_radius", safety.target_radius),
+    ] {
+        if !(r.is_finite() && r >= 0.0) {
+            return Err(invalid(key, format!("must be >= 0, got {r}")));
+        }
+    }
+    for (key, v) in [
+        ("monitor.scale_tolerance", m.scale_tolerance),
+        ("monitor.angle_tolerance", m.angle_tolerance),
+        ("monitor.centroid_tolerance", m.centroid_tolerance),
+        ("monitor.formation_ratio", m.formation_ratio),
+        ("monitor.converged_error", m.converged_error),
+        ("monitor.radius_tolerance", m.radius_tolerance),
+        ("monitor.gap_tolerance", m.gap_tolerance),
+        ("monitor.angular_speed_tolerance", m.angular_speed_tolerance),
+    ] {
+        if let Some(v) = v {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(invalid(key, format!("must be > 0, got {v}")));
+            }
+        }
+    }
+    if let Some(n) = m.max_restarts {
+        if m.restart == RestartPolicy::Never {
+            return Err(invalid(
+                "monitor.max_restarts",
+                "is set but `monitor.restart` is \"never\": remove one of the two",
+            ));
+        }
+        if n > MAX_RESTARTS_LIMIT {
+            return Err(invalid(
+                "monitor.max_restarts",
+                format!("must be at most {MAX_RESTARTS_LIMIT}, got {n}"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{RestartPolicy, DEFAULT_MAX_RESTARTS};
+    use crate::config::fixture::three_agents;
+    use crate::config::tests::key_of;
+    use crate::config::Config;
+
+    fn with_monitor(table: &str) -> String {
+        format!("{}[monitor]\n{table}\n", three_agents("restart", 40))
+    }
+
+    #[test]
+    fn a_monitor_is_restarted_on_failure_three_times_unless_told_otherwise() {
+        let c = Config::from_toml_str(&three_agents("restart", 40)).unwrap();
+        assert_eq!(c.monitor.restart, RestartPolicy::OnFailure);
+        assert_eq!(c.monitor.restarts_allowed(), DEFAULT_MAX_RESTARTS);
+        let c = Config::from_toml_str(&with_monitor("max_restarts = 7")).unwrap();
+        assert_eq!(c.monitor.restarts_allowed(), 7);
+        let c = Config::from_toml_str(&with_monitor("restart = \"never\"")).unwrap();
+        assert_eq!(c.monitor.restarts_allowed(), 0);
+    }
+
+    #[test]
+    fn bad_restart_settings_name_their_key() {
+        for (table, key) in [
+            (
+                "restart = \"never\"\nmax_restarts = 2",
+                "monitor.max_restarts",
+            ),
+            ("max_restarts = 101", "monitor.max_restarts"),
+        ] {
+            assert_eq!(key_of(&with_monitor(table)), key, "{table}");
+        }
+        let e = Config::from_toml_str(&with_monitor("restart = \"always\"")).unwrap_err();
+        assert!(e.to_string().contains("on-failure"), "{e}");
+        let e = Config::from_toml_str(&with_monitor("max_restarts = -1")).unwrap_err();
+        assert!(e.to_string().contains("max_restarts"), "{e}");
+    }
+}
