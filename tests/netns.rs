@@ -11,6 +11,8 @@ use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
+use enclose_core::contracts::invariant::SAFETY_INVARIANTS;
+
 use crate::common::*;
 
 /// Four namespaces on one bridge (in a fifth), torn down on drop.
@@ -96,6 +98,68 @@ impl Hosts {
             if up { "up" } else { "down" },
         ])
         .unwrap();
+    }
+}
+
+/// A nemesis on one host's link: every packet in or out of it dropped with probability
+/// `percent` %, by nftables' random number in the host's namespace (the kernel here has no
+/// `sch_netem`, so no delay, jitter, duplication or reordering: loss, and `Hosts::link`'s
+/// partition, are what it can do). Removed on drop.
+struct Loss<'a> {
+    hosts: &'a Hosts,
+    host: usize,
+}
+
+impl<'a> Loss<'a> {
+    fn on(hosts: &'a Hosts, host: usize, percent: u32) -> Result<Self, String> {
+        let rules = format!(
+            "table inet nemesis {{\n\
+             chain egress {{ type filter hook output priority 0; numgen random mod 100 < {percent} counter drop; }}\n\
+             chain ingress {{ type filter hook input priority 0; numgen random mod 100 < {percent} counter drop; }}\n\
+             }}\n"
+        );
+        let mut nft = Command::new("ip")
+            .args(["netns", "exec", &hosts.names[host], "nft", "-f", "-"])
+            .stdin(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .map_err(|e| format!("nft could not be started (apt-get install nftables): {e}"))?;
+        nft.stdin
+            .take()
+            .unwrap()
+            .write_all(rules.as_bytes())
+            .unwrap();
+        let o = nft.wait_with_output().map_err(|e| e.to_string())?;
+        if !o.status.success() {
+            return Err(format!(
+                "nft: {}",
+                String::from_utf8_lossy(&o.stderr).trim()
+            ));
+        }
+        Ok(Self { hosts, host })
+    }
+
+    /// Packets dropped so far, both ways.
+    fn dropped(&self) -> u64 {
+        let o = Command::new("ip")
+            .args(["netns", "exec", &self.hosts.names[self.host]])
+            .args(["nft", "list", "table", "inet", "nemesis"])
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&o.stdout);
+        text.split("packets ")
+            .skip(1)
+            .filter_map(|rest| rest.split_whitespace().next()?.parse::<u64>().ok())
+            .sum()
+    }
+}
+
+impl Drop for Loss<'_> {
+    fn drop(&mut self) {
+        let _ = Command::new("ip")
+            .args(["netns", "exec", &self.hosts.names[self.host]])
+            .args(["nft", "delete", "table", "inet", "nemesis"])
+            .status();
     }
 }
 
@@ -292,4 +356,115 @@ fn a_cut_link_is_reported_by_the_monitor() {
     for p in procs.iter_mut() {
         p.kill();
     }
+}
+
+/// Lockstep across hosts through 10 % packet loss on both agent hosts' links, both ways, for
+/// the whole run: Zenoh's TCP retransmits and the world waits, and asks again, so not one
+/// command is missed and the trajectory is the lossless run's, byte for byte.
+#[test]
+fn lockstep_keeps_its_exact_trajectory_through_ten_percent_loss() {
+    // No command may time out, however long TCP takes to get a packet through.
+    let config_text = CONFIG
+        .replace("STEPS", "150")
+        .replace("command_timeout_ms = 1000", "command_timeout_ms = 60000");
+    let run = |tag: u8, percent: Option<u32>| {
+        let h = hosts(tag)?;
+        let dir = tempfile::tempdir().unwrap();
+        let config = write_config(dir.path(), "loss.toml", &config_text);
+        let nemesis: Vec<Loss> = match percent {
+            Some(p) => [1, 2]
+                .into_iter()
+                .map(|host| Loss::on(&h, host, p).unwrap_or_else(|e| panic!("{e}")))
+                .collect(),
+            None => Vec::new(),
+        };
+        let (mut procs, mut monitor) =
+            start(&h, dir.path(), &config, &swarm(&format!("loss{tag}")));
+        let code = monitor.wait(Duration::from_secs(240)).code();
+        let dropped: u64 = nemesis.iter().map(Loss::dropped).sum();
+        let out = dir.path().join("out");
+        assert_eq!(
+            code,
+            Some(0),
+            "loss {percent:?}: see {}",
+            dir.path().display()
+        );
+        assert!(procs[1].wait(Duration::from_secs(60)).success());
+        for p in procs.iter_mut() {
+            p.kill();
+        }
+        let trajectory = std::fs::read(out.join("trajectory.csv")).unwrap();
+        Some((trajectory, world_summary(&out), dropped))
+    };
+    let Some((clean, clean_world, _)) = run(3, None) else {
+        return;
+    };
+    let (lossy, lossy_world, dropped) = run(4, Some(10)).unwrap();
+    assert!(dropped > 20, "the nemesis dropped only {dropped} packets");
+    assert_eq!(
+        lossy_world.missed.iter().sum::<u64>(),
+        0,
+        "{:?}",
+        lossy_world.missed
+    );
+    assert!(clean == lossy, "the trajectory changed under loss");
+    eprintln!(
+        "10 % loss on both agent hosts: {dropped} packets dropped; asked again {} times \
+         (lossless {}); {:.0} ticks/s (lossless {:.0})",
+        lossy_world.asked_again,
+        clean_world.asked_again,
+        lossy_world.ticks_per_sec,
+        clean_world.ticks_per_sec
+    );
+}
+
+/// Realtime across hosts through 10 % loss on one agent host's link: TCP's retransmits hold
+/// that host's commands past the agent timeout, so its agents miss ticks and stop, and the
+/// monitor counts the missed commands against them alone. Safety and the agents'
+/// agreement hold; the motion checks break where the theory says they must (a stopped agent
+/// is not moving by the law).
+#[test]
+fn realtime_through_loss_misses_commands_on_the_lossy_host_only() {
+    let Some(h) = hosts(5) else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let text = CONFIG.replace("STEPS", "400").replace(
+        "command_timeout_ms = 1000",
+        "mode = \"realtime\"\nagent_timeout_ms = 100",
+    );
+    let config = write_config(dir.path(), "rtloss.toml", &text);
+    let nemesis = Loss::on(&h, 2, 10).unwrap_or_else(|e| panic!("{e}"));
+    let (mut procs, mut monitor) = start(&h, dir.path(), &config, &swarm("rtloss"));
+    let code = monitor.wait(Duration::from_secs(120)).code();
+    let dropped = nemesis.dropped();
+    for p in procs.iter_mut() {
+        p.kill();
+    }
+    let r = report(&dir.path().join("out"));
+    let missed = &r["transport"]["missed_per_agent"];
+    let on = |k: usize| missed[k].as_u64().unwrap();
+    assert!(dropped > 20, "the nemesis dropped only {dropped} packets");
+    assert!(on(1) + on(3) > 0, "{missed}");
+    assert_eq!((on(0), on(2)), (0, 0), "{missed}");
+    assert_eq!(code, Some(1), "{}", r["invariants"]);
+    let violated: Vec<&str> = r["invariants"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|i| i["status"] == "violated")
+        .map(|i| i["name"].as_str().unwrap())
+        .collect();
+    // A stopped agent does not move by the law, so the motion checks may break from its
+    // first missed tick (the theory needs every command); what must not break is safety,
+    // nor the agents' agreement on what they see.
+    assert!(violated.contains(&"commands"), "{violated:?}");
+    let kept = SAFETY_INVARIANTS
+        .into_iter()
+        .chain(["agreement-scale", "agreement-angle"]);
+    for name in kept {
+        assert!(!violated.contains(&name), "{name} broke: {violated:?}");
+    }
+    eprintln!(
+        "10 % loss on host 2 in realtime: {dropped} packets dropped, missed per agent \
+         {missed}, violated {violated:?}"
+    );
 }
