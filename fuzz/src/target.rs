@@ -152,7 +152,7 @@ impl<M: Message + PartialEq> Target for Sealed<M> {
                     None => wire::encode(&m, &self.key, &self.on).is_ok_and(|b| b == bytes),
                 };
                 Verdict::Accepted {
-                    faithful: faithful && m.check(&self.limits).is_ok(),
+                    faithful: faithful && m.within_limits(&self.limits).is_ok(),
                 }
             }
             Err(_) => Verdict::Rejected,
@@ -205,7 +205,8 @@ impl Target for ManifestTarget {
                 faithful: match &self.expected {
                     Some(e) => *e == m,
                     None => {
-                        wire::encode_manifest(&m).is_ok_and(|b| b == bytes) && m.check().is_ok()
+                        wire::encode_manifest(&m).is_ok_and(|b| b == bytes)
+                            && m.ensure_from_world().is_ok()
                     }
                 },
             },

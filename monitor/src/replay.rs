@@ -221,7 +221,7 @@ fn wire<M: WireMessage>(data: &[u8], limits: &Limits, channel: &str) -> Result<M
         why,
     };
     let m: M = serde_json::from_slice(data).map_err(|e| invalid(format!("not valid JSON: {e}")))?;
-    m.check(limits)
+    m.within_limits(limits)
         .map_err(|e: WireError| invalid(e.to_string()))?;
     Ok(m)
 }

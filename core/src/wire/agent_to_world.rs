@@ -91,7 +91,7 @@ fn check_exclusions(
 }
 
 impl Report {
-    fn check(&self, header: &Header, limits: &Limits) -> Result<(), WireError> {
+    fn within_limits(&self, header: &Header, limits: &Limits) -> Result<(), WireError> {
         check_finite("alpha_o", [self.alpha_o])?;
         check_finite("s_o", [self.s_o])?;
         check_exclusions(&self.exclusions, header, limits)
@@ -103,12 +103,12 @@ impl Message for Command {
     fn header(&self) -> &Header {
         &self.header
     }
-    fn check(&self, limits: &Limits) -> Result<(), WireError> {
+    fn within_limits(&self, limits: &Limits) -> Result<(), WireError> {
         check_agent_sender(&self.header, limits)?;
         check_finite("velocity", self.velocity)?;
         self.report
             .as_ref()
-            .map_or(Ok(()), |r| r.check(&self.header, limits))
+            .map_or(Ok(()), |r| r.within_limits(&self.header, limits))
     }
 }
 
@@ -154,7 +154,7 @@ impl Message for Telemetry {
     fn header(&self) -> &Header {
         &self.header
     }
-    fn check(&self, limits: &Limits) -> Result<(), WireError> {
+    fn within_limits(&self, limits: &Limits) -> Result<(), WireError> {
         check_agent_sender(&self.header, limits)?;
         check_finite("alpha_o", [self.alpha_o])?;
         check_finite("s_o", [self.s_o])?;
@@ -273,7 +273,7 @@ mod tests {
         };
         let open = |c: &Command| {
             let opened = decode::<Command>(&encode(c, &key, on).unwrap(), &key, on, &LIMITS);
-            let relayed = Telemetry::relayed(c).unwrap().check(&LIMITS);
+            let relayed = Telemetry::relayed(c).unwrap().within_limits(&LIMITS);
             assert_eq!(opened.as_ref().err(), relayed.as_ref().err());
             opened
         };
@@ -306,6 +306,6 @@ mod tests {
         let json = r#"{"header":{"schema":4,"sender":{"Agent":1},"tick":3,"seq":3},"alpha_o":0.1,"s_o":0.9,"rejected":0,"degenerate":0}"#;
         let t: Telemetry = serde_json::from_str(json).unwrap();
         assert!(t.exclusions.is_empty());
-        assert!(t.check(&LIMITS).is_ok());
+        assert!(t.within_limits(&LIMITS).is_ok());
     }
 }

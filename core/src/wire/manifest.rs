@@ -29,7 +29,7 @@ impl Manifest {
     pub const KIND: &'static str = "manifest";
 
     /// The manifest comes from the world.
-    pub fn check(&self) -> Result<(), WireError> {
+    pub fn ensure_from_world(&self) -> Result<(), WireError> {
         check_world_sender(&self.header)
     }
 }

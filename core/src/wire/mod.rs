@@ -219,8 +219,9 @@ pub trait Message: Serialize + DeserializeOwned {
     const KIND: &'static str;
     /// The header.
     fn header(&self) -> &Header;
-    /// Check the contents against the run's limits (lengths, finiteness, ids, ticks).
-    fn check(&self, limits: &Limits) -> Result<(), WireError>;
+    /// Whether the contents are within the run's limits (lengths, finiteness, ids, ticks):
+    /// the error says which is not.
+    fn within_limits(&self, limits: &Limits) -> Result<(), WireError>;
 }
 
 fn encode_body<T: Serialize>(msg: &T, buf: &mut Vec<u8>) -> Result<(), WireError> {
@@ -311,7 +312,7 @@ pub fn decode<M: Message>(
     }
     let msg: M = decode_body(M::KIND, body)?;
     check_tick(msg.header(), limits)?;
-    msg.check(limits)?;
+    msg.within_limits(limits)?;
     Ok(msg)
 }
 
@@ -326,7 +327,7 @@ pub fn encode_manifest(m: &Manifest) -> Result<Vec<u8>, WireError> {
 pub fn decode_manifest(bytes: &[u8]) -> Result<Manifest, WireError> {
     check_frame(Manifest::KIND, bytes)?;
     let m: Manifest = decode_body(Manifest::KIND, bytes)?;
-    m.check()?;
+    m.ensure_from_world()?;
     Ok(m)
 }
 
@@ -566,9 +567,9 @@ mod tests {
     proptest! {
         #[test]
         fn any_bytes_decode_to_an_error_or_a_valid_message(bytes in prop::collection::vec(any::<u8>(), 0..200)) {
-            if let Ok(o) = open(&bytes) { prop_assert!(o.check(&LIMITS).is_ok()) }
-            if let Ok(c) = decode::<Command>(&bytes, &KEY, CMD_2, &LIMITS) { prop_assert!(c.check(&LIMITS).is_ok()) }
-            if let Ok(s) = decode::<State>(&bytes, &KEY, "enclose/t/state", &LIMITS) { prop_assert!(s.check(&LIMITS).is_ok()) }
+            if let Ok(o) = open(&bytes) { prop_assert!(o.within_limits(&LIMITS).is_ok()) }
+            if let Ok(c) = decode::<Command>(&bytes, &KEY, CMD_2, &LIMITS) { prop_assert!(c.within_limits(&LIMITS).is_ok()) }
+            if let Ok(s) = decode::<State>(&bytes, &KEY, "enclose/t/state", &LIMITS) { prop_assert!(s.within_limits(&LIMITS).is_ok()) }
             let _ = decode_manifest(&bytes);
         }
 
@@ -577,7 +578,7 @@ mod tests {
             // Sealed garbage: the tag passes, the body must still be validated.
             let mut bytes = body.clone();
             bytes.extend_from_slice(&KEY.tag(OBS_1, &body));
-            if let Ok(o) = open(&bytes) { prop_assert!(o.check(&LIMITS).is_ok() && o.header.tick <= LIMITS.steps) }
+            if let Ok(o) = open(&bytes) { prop_assert!(o.within_limits(&LIMITS).is_ok() && o.header.tick <= LIMITS.steps) }
         }
 
         #[test]

@@ -27,7 +27,7 @@ impl Message for Observation {
     fn header(&self) -> &Header {
         &self.header
     }
-    fn check(&self, limits: &Limits) -> Result<(), WireError> {
+    fn within_limits(&self, limits: &Limits) -> Result<(), WireError> {
         check_world_sender(&self.header)?;
         check_last(&self.header, self.last, limits)?;
         check_len("agents", self.agents.len(), limits.n_agents)?;

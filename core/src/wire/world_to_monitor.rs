@@ -63,7 +63,7 @@ impl Message for State {
     fn header(&self) -> &Header {
         &self.header
     }
-    fn check(&self, limits: &Limits) -> Result<(), WireError> {
+    fn within_limits(&self, limits: &Limits) -> Result<(), WireError> {
         check_world_sender(&self.header)?;
         check_last(&self.header, self.last, limits)?;
         let n = limits.n_agents;
@@ -101,7 +101,7 @@ impl Message for State {
         }
         for t in &self.telemetry {
             check_tick(&t.header, limits)?;
-            t.check(limits)?;
+            t.within_limits(limits)?;
         }
         Ok(())
     }
