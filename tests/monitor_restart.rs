@@ -75,7 +75,13 @@ fn a_monitor_killed_from_outside_is_replaced_and_its_successor_reports() {
     );
     let out = dir.path().join("run");
     let (code, stdout, killed_at) = run_and_kill_the_monitor(&config, &out, "revive");
-    assert_eq!(code, Some(0), "{stdout}");
+    // A verdict, whichever it is: on a machine loaded enough a realtime run may miss
+    // commands and fail its checks, which is not what this test is about.
+    assert!(
+        matches!(code, Some(0 | 1)),
+        "exit {code:?}: {stdout}\n{}",
+        failing_checks(&out)
+    );
     assert!(
         stdout.contains("the monitor died once and was started again"),
         "{stdout}"

@@ -1,12 +1,13 @@
 //! `enclose run CONFIG`: one world, N agents and a monitor as separate processes.
 //!
 //! [`launch`] reads as the run goes: [`plan`] who takes part and how, [`start`] them under
-//! a [`Supervisor`], [`wait`] for the monitor's verdict while the supervisor carries out
-//! the process faults, [`shut_down`] what is left, and give the [`verdict`].
+//! a [`Supervisor`] ([`running`]), [`wait`] for the monitor's verdict while the supervisor
+//! carries out the process faults, [`shut_down`] what is left, and give the [`verdict`]
+//! ([`ending`]).
 
 use std::io::IsTerminal;
 use std::net::TcpListener;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::sync::mpsc::Sender;
 use std::sync::{Arc, Mutex};
@@ -19,12 +20,17 @@ use enclose_core::faults::FaultKind;
 use enclose_core::keys::Keys;
 use enclose_core::session::{DefaultRole, ZenohArgs};
 
+mod ending;
+mod running;
+
 use crate::check;
 use crate::children;
-use crate::process_faults::{Process, Schedule};
+use crate::process_faults::Schedule;
 use crate::revive::MonitorRevival;
 use crate::say::say;
-use crate::supervisor::{Binaries, Event, Lineup, Status, Supervisor};
+use crate::supervisor::{Binaries, Lineup, Supervisor};
+use ending::{shut_down, verdict, wait};
+use running::{Progress, Running};
 
 /// Arguments of `enclose run`.
 #[derive(Debug, clap::Args)]
@@ -230,41 +236,6 @@ fn watch_command(swarm: &str, endpoint: &str, lowlatency: bool) -> String {
     )
 }
 
-/// A run under way.
-struct Running {
-    sup: Supervisor,
-    schedule: Schedule,
-    /// The terminal view, if shown: its stop flag and its thread.
-    tui: Option<(Arc<AtomicBool>, std::thread::JoinHandle<()>)>,
-    progress: Progress,
-    /// Whether a monitor that dies without a verdict is replaced (`[monitor] restart`).
-    revival: MonitorRevival,
-}
-
-/// Where the monitor's progress lines go.
-#[derive(Debug, Clone)]
-struct Progress {
-    /// Nowhere (`--quiet`, or the terminal view shows the run), but for the line that says
-    /// where Foxglove can connect.
-    quiet: bool,
-    /// The terminal view's note, when it shows the run: the Foxglove line goes there.
-    note: Option<Arc<Mutex<Option<String>>>>,
-}
-
-impl Progress {
-    /// Forward one of the monitor's progress lines. The one that says where its Foxglove
-    /// server is (`foxglove: serving ws://...`) is what a user needs to connect, so it is
-    /// said even when the others are not: into the terminal view when it shows the run.
-    fn line(&self, line: String) {
-        let foxglove = line.starts_with("foxglove:");
-        match &self.note {
-            Some(note) if foxglove => *note.lock().unwrap_or_else(|p| p.into_inner()) = Some(line),
-            _ if foxglove || !self.quiet => say(&format!("  {line}")),
-            _ => {}
-        }
-    }
-}
-
 /// Start every process, follow the ticks if the fault plan acts on them, and show the
 /// terminal view if asked.
 fn start(args: &RunArgs, config: &Config, lineup: Lineup) -> Result<Running> {
@@ -303,253 +274,7 @@ fn start(args: &RunArgs, config: &Config, lineup: Lineup) -> Result<Running> {
     })
 }
 
-/// Why the wait for the verdict was cut short.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Cut {
-    /// Ctrl-C, SIGTERM or `q`.
-    Interrupted,
-    /// `--timeout` passed.
-    TimedOut,
-}
-
-/// What the wait for the verdict saw.
-#[derive(Debug, Default)]
-struct Waited {
-    /// How the monitor ended, once it did by itself.
-    monitor: Option<Status>,
-    /// How the world ended, once it did.
-    world: Option<Status>,
-    /// Why the wait was cut short, if it was.
-    cut: Option<Cut>,
-    /// Monitors started again after one died without a verdict.
-    monitor_restarts: u32,
-}
-
-/// Wait for the monitor's verdict (the world and the agents end on their own after it),
-/// carrying out the process faults as they come due.
-fn wait(run: &mut Running, deadline: Option<Instant>) -> Waited {
-    let mut waited = Waited::default();
-    let mut newest_tick = 0u64;
-    while waited.monitor.is_none() {
-        let wake = [deadline, run.schedule.next_wake()]
-            .into_iter()
-            .flatten()
-            .min();
-        let event = run.sup.next(wake);
-        let now = Instant::now();
-        match event {
-            // Woken for a follow-up of the fault plan.
-            None if deadline.is_none_or(|d| now < d) => {}
-            None => {
-                waited.cut = Some(Cut::TimedOut);
-                break;
-            }
-            Some(Event::Line(line)) => run.progress.line(line),
-            Some(Event::Tick(tick)) => newest_tick = newest_tick.max(tick),
-            Some(Event::Exited {
-                process: Process::Monitor,
-                status,
-                name,
-            }) => {
-                let tick = (!run.schedule.is_empty()).then_some(newest_tick);
-                let replaced = run.revival.wants(status, waited.world.is_none())
-                    && run.revival.revive(&mut run.sup, &name, status, tick);
-                if !replaced {
-                    waited.monitor = Some(status);
-                }
-            }
-            Some(Event::Exited {
-                process: Process::World,
-                status,
-                ..
-            }) => {
-                waited.world = Some(status);
-                if !status.ok() {
-                    tracing::error!(
-                        "the world exited early ({}): see {}",
-                        status.describe(),
-                        run.sup.lineup().logs.join("world.log").display()
-                    );
-                    // The monitor notices that the world is gone and writes what it has.
-                    waited.monitor = monitor_after_world(run);
-                    break;
-                }
-            }
-            Some(Event::Exited { name, status, .. }) => {
-                if !status.ok() {
-                    tracing::warn!(
-                        "{name} exited ({}): see {}",
-                        status.describe(),
-                        run.sup.lineup().logs.join(format!("{name}.log")).display()
-                    );
-                }
-            }
-            Some(Event::Interrupt) => {
-                waited.cut = Some(Cut::Interrupted);
-                break;
-            }
-        }
-        for action in run.schedule.due(newest_tick, now) {
-            run.sup.carry_out(action, newest_tick);
-        }
-    }
-    waited.monitor_restarts = run.revival.used();
-    waited
-}
-
-/// How the monitor ended within 10 s of the world's failure, if it did.
-fn monitor_after_world(run: &mut Running) -> Option<Status> {
-    let grace = Instant::now() + Duration::from_secs(10);
-    loop {
-        match run.sup.next(Some(grace))? {
-            Event::Line(l) => run.progress.line(l),
-            Event::Exited {
-                process: Process::Monitor,
-                status,
-                ..
-            } => return Some(status),
-            _ => {}
-        }
-    }
-}
-
-/// Let the world and the agents finish by themselves for a moment (unless the wait was
-/// cut short), close the terminal view, write `faults.json`, then stop every process left.
-fn shut_down(run: &mut Running, waited: &mut Waited) -> Result<()> {
-    if waited.cut.is_none() {
-        let grace = Instant::now() + Duration::from_secs(15);
-        // Our router never leaves by itself: it is stopped with the rest below.
-        while !run.sup.alive_but_router().is_empty() {
-            match run.sup.next(Some(grace)) {
-                Some(Event::Line(l)) => run.progress.line(l),
-                Some(Event::Exited {
-                    process: Process::World,
-                    status,
-                    ..
-                }) => waited.world = Some(status),
-                Some(Event::Interrupt) => {
-                    waited.cut = Some(Cut::Interrupted);
-                    break;
-                }
-                Some(_) => {}
-                None => break,
-            }
-        }
-    }
-    if let Some((stop, view)) = run.tui.take() {
-        stop.store(true, std::sync::atomic::Ordering::Relaxed);
-        let _ = view.join();
-    }
-    run.sup.resume_all();
-    let faults = run.sup.lineup().out.join("faults.json");
-    run.sup.write_faults(&faults, run.schedule.remaining())?;
-    let lingering = run.sup.alive_but_router();
-    let progress = run.progress.clone();
-    let killed = run
-        .sup
-        .stop_all(Duration::from_secs(3), &mut |line| progress.line(line));
-    if !lingering.is_empty() && waited.cut.is_none() {
-        tracing::warn!(
-            "stopped processes that did not exit by themselves: {}",
-            lingering.join(", ")
-        );
-    }
-    if !killed.is_empty() {
-        tracing::warn!("needed SIGKILL: {}", killed.join(", "));
-    }
-    Ok(())
-}
-
-/// The run's exit, said in one line: the monitor's verdict if the world and the monitor
-/// ended well, else why not.
-fn verdict(waited: &Waited, wall: Duration, lineup: &Lineup) -> Exit {
-    let wall = wall.as_secs_f64();
-    match waited.cut {
-        Some(Cut::Interrupted) => {
-            say(&format!(
-                "enclose: interrupted after {wall:.1} s; every process stopped; partial output in {}",
-                lineup.out.display()
-            ));
-            return Exit::Interrupted;
-        }
-        Some(Cut::TimedOut) => {
-            say(&format!(
-                "enclose: gave up after --timeout {wall:.1} s; every process stopped; see {}",
-                lineup.logs.display()
-            ));
-            return Exit::RunError;
-        }
-        None => {}
-    }
-    let world_failed = waited.world.is_some_and(|s| !s.ok());
-    let exit = match waited.monitor.and_then(Status::exit) {
-        _ if world_failed => Exit::RunError,
-        Some(Exit::Success) => Exit::Success,
-        Some(Exit::Failure) => Exit::Failure,
-        _ => Exit::RunError,
-    };
-    let restarts = match waited.monitor_restarts {
-        0 => String::new(),
-        1 => "; the monitor died once and was started again (faults.json)".to_string(),
-        n => format!("; the monitor died {n} times and was started again (faults.json)"),
-    };
-    say(&format!(
-        "enclose: {} in {wall:.1} s; world {}{restarts}; files: {}",
-        match exit {
-            Exit::Success => "verdict PASS",
-            Exit::Failure => "verdict FAIL",
-            _ if world_failed => "the world failed",
-            _ => "the monitor could not finish",
-        },
-        match waited.world {
-            Some(s) if s.ok() => "ok".to_string(),
-            Some(s) => s.describe(),
-            None => "stopped".to_string(),
-        },
-        written(&lineup.out)
-    ));
-    exit
-}
-
-/// What a run wrote into `dir`, as `dir/{a,b,...}`: the outputs a run may write, in the
-/// order README's table has them, then anything else there, folders with a `/`.
-fn written(dir: &Path) -> String {
-    const KNOWN: [&str; 10] = [
-        "trajectory.csv",
-        "report.json",
-        "report.md",
-        "recording.mcap",
-        "plots.png",
-        "world.json",
-        "config.toml",
-        "faults.json",
-        "inject.json",
-        "logs",
-    ];
-    let mut names: Vec<String> = std::fs::read_dir(dir)
-        .map(|entries| {
-            entries
-                .flatten()
-                .map(|e| {
-                    let name = e.file_name().to_string_lossy().into_owned();
-                    if e.path().is_dir() {
-                        format!("{name}/")
-                    } else {
-                        name
-                    }
-                })
-                .collect()
-        })
-        .unwrap_or_default();
-    let rank = |n: &String| {
-        let bare = n.trim_end_matches('/');
-        KNOWN.iter().position(|k| *k == bare).unwrap_or(KNOWN.len())
-    };
-    names.sort_by(|a, b| rank(a).cmp(&rank(b)).then_with(|| a.cmp(b)));
-    format!("{}/{{{}}}", dir.display(), names.join(","))
-}
-
-/// Follow the world's ticks from a thread of our own, as [`Event::Tick`]s: the process
+/// Follow the world's ticks from a thread of our own, as [`crate::supervisor::Event::Tick`]s: the process
 /// faults act on them. The session lives as long as the launcher.
 fn follow_ticks(
     tx: Sender<children::Event>,
@@ -619,24 +344,6 @@ fn start_tui(
 mod tests {
     use super::*;
 
-    /// With the terminal view, the Foxglove line goes into its note and nothing else does.
-    #[test]
-    fn the_foxglove_line_reaches_the_terminal_view() {
-        let note = Arc::new(Mutex::new(None));
-        let progress = Progress {
-            quiet: true,
-            note: Some(note.clone()),
-        };
-        progress.line("tick 100/800 t=1.00 s ...".into());
-        assert_eq!(*note.lock().unwrap(), None);
-        progress.line("foxglove: serving ws://127.0.0.1:8765 (in Foxglove: ...)".into());
-        assert!(note
-            .lock()
-            .unwrap()
-            .as_deref()
-            .is_some_and(|l| l.contains("ws://127.0.0.1:8765")));
-    }
-
     #[test]
     fn the_watch_command_names_the_runs_swarm_and_endpoint() {
         assert_eq!(
@@ -644,21 +351,5 @@ mod tests {
             "enclose watch --swarm ex1-42 --connect tcp/127.0.0.1:7447"
         );
         assert!(watch_command("s", "tcp/127.0.0.1:7447", true).ends_with(" --lowlatency"));
-    }
-
-    #[test]
-    fn the_files_line_lists_what_the_run_wrote() {
-        let dir = tempfile::tempdir().unwrap();
-        for f in ["world.json", "recording.mcap", "report.json", "run.toml"] {
-            std::fs::write(dir.path().join(f), "").unwrap();
-        }
-        std::fs::create_dir(dir.path().join("logs")).unwrap();
-        assert_eq!(
-            written(dir.path()),
-            format!(
-                "{}/{{report.json,recording.mcap,world.json,logs/,run.toml}}",
-                dir.path().display()
-            )
-        );
     }
 }
