@@ -3,124 +3,16 @@
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use anyhow::{Context, Result};
 
-use crate::scenario::{Clock, KindStats, Outcome, Topology};
-use crate::stats::Dist;
+mod machine;
+mod row;
 
-/// One measurement.
-#[derive(Debug, Clone)]
-pub struct Row {
-    /// `floor`, `lockstep`, `realtime`, `topology`.
-    pub section: &'static str,
-    pub topology: Topology,
-    /// `enclose-agent`, `python`, or `zenoh` for the floor.
-    pub agent: &'static str,
-    /// Agents (0 for the floor).
-    pub n: usize,
-    /// Target rate, Hz (realtime).
-    pub rate_hz: Option<f64>,
-    /// Ticks run.
-    pub ticks: u64,
-    /// Achieved ticks per second.
-    pub ticks_per_sec: f64,
-    /// Tick time (lockstep), latency (realtime) or round trip (floor), µs.
-    pub time_us: Option<Dist>,
-    /// The floor's p50 this row is compared with, µs.
-    pub floor_p50_us: Option<f64>,
-    /// Late or missing commands, and the slots counted.
-    pub late: (u64, u64),
-    /// World ticks started late by more than a period (realtime).
-    pub overruns: u64,
-    /// World, agent, monitor process stats.
-    pub procs: Option<[KindStats; 3]>,
-    /// CPU of all the run's processes per tick, µs.
-    pub cpu_per_tick_us: Option<f64>,
-    /// The monitor's verdict.
-    pub verdict: &'static str,
-    /// The machine's 1-minute load average when the row was measured (shared machines).
-    pub load: f64,
-}
+pub use row::Row;
 
-/// The 1-minute load average now.
-fn load_now() -> f64 {
-    std::fs::read_to_string("/proc/loadavg")
-        .ok()
-        .and_then(|s| s.split_whitespace().next()?.parse().ok())
-        .unwrap_or(f64::NAN)
-}
-
-impl Row {
-    /// A floor measurement.
-    pub fn floor(topology: Topology, d: &Dist) -> Self {
-        Self {
-            section: "floor",
-            topology,
-            agent: "zenoh",
-            n: 0,
-            rate_hz: None,
-            ticks: d.count as u64,
-            ticks_per_sec: 1e6 / d.mean,
-            time_us: Some(*d),
-            floor_p50_us: Some(d.p50),
-            late: (0, 0),
-            overruns: 0,
-            procs: None,
-            cpu_per_tick_us: None,
-            verdict: "-",
-            load: load_now(),
-        }
-    }
-
-    /// A run of the swarm.
-    pub fn run(section: &'static str, o: &Outcome, floor: Option<&Dist>) -> Self {
-        let rate_hz = match o.spec.clock {
-            Clock::Realtime { hz, .. } => Some(hz),
-            Clock::Lockstep { .. } => None,
-        };
-        Self {
-            section,
-            topology: o.spec.topology,
-            agent: o.spec.agent.name(),
-            n: o.spec.n,
-            rate_hz,
-            ticks: o.world.ticks,
-            ticks_per_sec: o.world.ticks_per_sec,
-            time_us: o.tick_us.or(o.latency_us),
-            floor_p50_us: floor.map(|f| f.p50),
-            late: (o.late, o.slots),
-            overruns: o.world.overruns,
-            procs: Some([o.world_proc, o.agent_proc, o.monitor_proc]),
-            cpu_per_tick_us: o.cpu_per_tick_us,
-            verdict: o.verdict,
-            load: load_now(),
-        }
-    }
-
-    /// One program's half of a mixed run (`AgentProgram::Mixed`): `agent` names it and
-    /// `latency` is its agents' latency; the rest is the run's.
-    pub fn part(o: &Outcome, agent: &'static str, latency: Option<Dist>) -> Self {
-        Self {
-            agent,
-            time_us: latency,
-            ..Self::run("realtime", o, None)
-        }
-    }
-
-    fn ratio(&self) -> Option<f64> {
-        Some(self.time_us?.p50 / self.floor_p50_us?)
-    }
-
-    fn late_pct(&self) -> f64 {
-        if self.late.1 == 0 {
-            0.0
-        } else {
-            100.0 * self.late.0 as f64 / self.late.1 as f64
-        }
-    }
-}
+use crate::scenario::KindStats;
+use machine::{humantime_stamp, machine};
 
 /// Every row of a suite, with what the run was.
 pub struct Report {
@@ -132,58 +24,6 @@ pub struct Report {
     machine: Vec<(String, String)>,
     nproc: f64,
     stamp: String,
-}
-
-fn command_line(cmd: &str, args: &[&str]) -> String {
-    Command::new(cmd)
-        .args(args)
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(|| "unknown".into())
-}
-
-fn machine() -> Vec<(String, String)> {
-    let cpu = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|c| {
-            c.lines()
-                .find_map(|l| l.strip_prefix("model name"))
-                .map(|r| r.trim_start_matches([' ', '\t', ':']).to_string())
-        })
-        .unwrap_or_else(|| "unknown".into());
-    let nproc = std::thread::available_parallelism()
-        .map(|n| n.get().to_string())
-        .unwrap_or_else(|_| "unknown".into());
-    let kernel = std::fs::read_to_string("/proc/sys/kernel/osrelease")
-        .map(|s| s.trim().to_string())
-        .unwrap_or_else(|_| "unknown".into());
-    let mem = std::fs::read_to_string("/proc/meminfo")
-        .ok()
-        .and_then(|m| {
-            m.lines()
-                .find_map(|l| l.strip_prefix("MemTotal:"))
-                .map(|r| r.trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown".into());
-    vec![
-        ("nproc".into(), nproc),
-        ("cpu".into(), cpu),
-        ("memory".into(), mem),
-        ("kernel".into(), kernel),
-        ("rustc".into(), command_line("rustc", &["--version"])),
-        ("zenoh".into(), "1.10.2".into()),
-        (
-            "commit".into(),
-            command_line("git", &["rev-parse", "--short", "HEAD"]),
-        ),
-        ("load average at start".into(), {
-            std::fs::read_to_string("/proc/loadavg")
-                .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
-                .unwrap_or_else(|_| "unknown".into())
-        }),
-    ]
 }
 
 fn us(v: f64) -> String {
@@ -526,9 +366,4 @@ fn table(out: &mut String, title: &str, headers: &[&str], rows: impl Iterator<It
     for r in rows {
         let _ = writeln!(out, "| {} |", r.join(" | "));
     }
-}
-
-/// UTC time now, `2026-12-13T06:00:00Z`.
-fn humantime_stamp() -> String {
-    humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string()
 }
