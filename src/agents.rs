@@ -8,7 +8,7 @@ use std::process::Command;
 use anyhow::{bail, Context, Result};
 use enclose_core::config::default_run_dir;
 use enclose_core::exit::{Exit, Usage};
-use enclose_core::session::ZenohArgs;
+use enclose_node::session::ZenohArgs;
 
 use crate::children::{Children, Event};
 

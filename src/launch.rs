@@ -17,7 +17,7 @@ use enclose_core::config::{default_run_dir, valid_name, Config};
 use enclose_core::exit::{Exit, Usage};
 use enclose_core::faults::FaultKind;
 use enclose_core::keys::Keys;
-use enclose_core::session::{DefaultRole, ZenohArgs};
+use enclose_node::session::{DefaultRole, ZenohArgs};
 
 use crate::check;
 use crate::children;
@@ -550,7 +550,7 @@ fn follow_ticks(
             Err(e) => return tracing::error!("the fault plan cannot follow the run: {e}"),
         };
         // The world's key is in its manifest: join the run like any process.
-        let joined = match enclose_core::session::join_run(
+        let joined = match enclose_node::join::join_run(
             &session,
             &keys,
             Instant::now() + connect_wait,
@@ -560,7 +560,7 @@ fn follow_ticks(
             Err(e) => return tracing::error!("the fault plan cannot follow the run: {e}"),
         };
         let _sub =
-            match enclose_core::session::follow_ticks(&session, &keys, &joined, move |t, _| {
+            match enclose_node::liveliness::follow_ticks(&session, &keys, &joined, move |t, _| {
                 let _ = tx.send(children::Event::Tick(t));
             }) {
                 Ok(s) => s,

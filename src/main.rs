@@ -78,7 +78,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    enclose_core::logging::init("info");
+    enclose_node::logging::init("info");
     let cli = Cli::parse();
     match run(cli.command) {
         Ok(exit) => exit,

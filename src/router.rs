@@ -4,7 +4,7 @@
 use std::time::Duration;
 
 use anyhow::{Context, Result};
-use enclose_core::session::{DefaultRole, ZenohArgs};
+use enclose_node::session::{DefaultRole, ZenohArgs};
 use zenoh::Wait;
 
 /// Arguments of `enclose router`.
@@ -27,7 +27,7 @@ pub struct RouterArgs {
 pub fn run(args: &RouterArgs) -> Result<()> {
     let mut listen = args.listen.clone();
     if listen.is_empty() && args.zenoh_config.is_none() {
-        listen.push(enclose_core::session::DEFAULT_ENDPOINT.to_string());
+        listen.push(enclose_node::session::DEFAULT_ENDPOINT.to_string());
     }
     let zenoh = ZenohArgs {
         mode: Some("router".into()),

@@ -12,7 +12,7 @@ use anyhow::{Context, Result};
 use enclose_core::contracts::report::InvariantStatus;
 use enclose_core::contracts::status::Status;
 use enclose_core::keys::Keys;
-use enclose_core::session::{DefaultRole, ZenohArgs};
+use enclose_node::session::{DefaultRole, ZenohArgs};
 use ratatui::crossterm::event::{self, Event as TermEvent, KeyCode, KeyModifiers};
 use ratatui::layout::{Constraint, Layout};
 use ratatui::style::{Color, Modifier, Style};

@@ -120,7 +120,9 @@ fn the_kit_rejects_exactly_what_the_rust_decoder_rejects() {
     let manifest_bytes = unhex(examples["manifest"].as_str().unwrap());
     let manifest = wire::decode_manifest(&manifest_bytes).unwrap();
     let key = manifest.run_key;
-    let limits = Limits::of(&Config::from_toml_str(&manifest.config_toml).unwrap());
+    let limits = Config::from_toml_str(&manifest.config_toml)
+        .unwrap()
+        .limits();
     let mut golden: Vec<(String, String, Vec<u8>)> = examples["messages"]
         .as_array()
         .unwrap()

@@ -11,15 +11,10 @@
 //! queue or with the router itself). A copy of a message it already had (the same `seq`: a
 //! duplicate on the way, a replay) is not asking again: it is rejected.
 
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
 
-use enclose_core::wire::{self, Header, Limits, Observation, RunKey};
-
-/// How often a stream of rejections is logged: the first few, then every hundredth.
-pub fn worth_logging(count: u64) -> bool {
-    count <= 5 || count % 100 == 0
-}
+use enclose_core::wire::{Header, Limits, Observation, RunKey};
+use enclose_node::intake::{Rejections, Seal};
 
 /// An observation the intake let in.
 #[derive(Debug, Clone, PartialEq)]
@@ -43,11 +38,10 @@ struct Answered {
 #[derive(Debug)]
 pub struct ObservationIntake {
     agent_id: usize,
-    key: RunKey,
+    seal: Seal,
     key_expr: String,
-    limits: Limits,
     answered: Mutex<Answered>,
-    rejected: AtomicU64,
+    rejected: Rejections,
 }
 
 impl ObservationIntake {
@@ -55,11 +49,10 @@ impl ObservationIntake {
     pub fn new(agent_id: usize, key: RunKey, key_expr: String, limits: Limits) -> Self {
         Self {
             agent_id,
-            key,
+            seal: Seal::new(key, limits),
             key_expr,
-            limits,
             answered: Mutex::new(Answered::default()),
-            rejected: AtomicU64::new(0),
+            rejected: Rejections::default(),
         }
     }
 
@@ -69,7 +62,7 @@ impl ObservationIntake {
 
     /// Let in `bytes` heard on our key, or count why not.
     pub fn admit(&self, bytes: &[u8]) -> Option<Admitted> {
-        let obs: Observation = match wire::decode(bytes, &self.key, &self.key_expr, &self.limits) {
+        let obs: Observation = match self.seal.open(&self.key_expr, bytes) {
             Ok(o) => o,
             Err(e) => return self.reject(None, &format!("dropped an observation: {e}")),
         };
@@ -106,8 +99,7 @@ impl ObservationIntake {
 
     /// Count one rejection.
     pub fn reject<T>(&self, tick: Option<u64>, what: &str) -> Option<T> {
-        let n = self.rejected.fetch_add(1, Ordering::Relaxed) + 1;
-        if worth_logging(n) {
+        if let Some(n) = self.rejected.count() {
             tracing::warn!(agent_id = self.agent_id, ?tick, rejected = n, "{what}");
         }
         None
@@ -115,14 +107,14 @@ impl ObservationIntake {
 
     /// Observations rejected so far.
     pub fn rejected(&self) -> u64 {
-        self.rejected.load(Ordering::Relaxed)
+        self.rejected.get()
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use enclose_core::wire::NodeId;
+    use enclose_core::wire::{self, NodeId};
 
     const KEY: RunKey = RunKey([9; 16]);
     const LIMITS: Limits = Limits {

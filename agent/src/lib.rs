@@ -9,7 +9,7 @@ pub mod respond;
 mod run;
 
 use clap::Parser;
-use enclose_core::session::ZenohArgs;
+use enclose_node::session::ZenohArgs;
 
 pub use run::{run_agent, run_agents, AgentSummary};
 

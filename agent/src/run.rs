@@ -6,8 +6,11 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, Context, Result};
 use enclose_core::config::ClockMode;
 use enclose_core::keys::{Keys, Role};
-use enclose_core::session::{join_run, watch_world, wire_encoding, DefaultRole, Joined};
 use enclose_core::wire::{self, Command, Header, NodeId, Observation, Report, RunKey};
+use enclose_node::join::{join_run, Joined};
+use enclose_node::liveliness::{watch_world, WorldAbsence};
+use enclose_node::session::{wire_encoding, DefaultRole};
+use enclose_node::ZenohError;
 use zenoh::pubsub::Publisher;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::Wait;
@@ -39,10 +42,6 @@ enum Event {
     AnsweredLast,
     /// Publishing a command failed: the agent stops (the error is in the responder).
     Failed,
-}
-
-fn z(e: zenoh::Error) -> anyhow::Error {
-    anyhow::anyhow!("{e}")
 }
 
 /// Everything one observation needs, with buffers reused from tick to tick.
@@ -169,7 +168,7 @@ impl Responder {
         self.cmd_pub
             .put(self.buf.as_slice())
             .wait()
-            .map_err(z)
+            .map_err(ZenohError::from)
             .context("publishing a command")?;
         self.sent = Some(obs.header.tick);
         self.seq += 1;
@@ -191,7 +190,7 @@ impl Responder {
         self.cmd_pub
             .put(self.buf.as_slice())
             .wait()
-            .map_err(z)
+            .map_err(ZenohError::from)
             .context("publishing a command again")?;
         self.summary.resent += 1;
         Ok(())
@@ -206,29 +205,27 @@ fn lock(shared: &Shared) -> MutexGuard<'_, Responder> {
     shared.lock().unwrap_or_else(|p| p.into_inner())
 }
 
-/// Wait until the run's last tick is answered and the world leaves, or the world's token
-/// is gone and nothing genuine came from it for `grace`. Across a declared router restart
-/// the token vanishes for a while: a genuine observation restarts the grace, whatever the
-/// liveliness says.
-fn serve(shared: &Shared, rx: &mpsc::Receiver<Event>, grace: Duration) -> Result<()> {
-    let mut world_gone: Option<Instant> = None;
+/// Wait until the run's last tick is answered and the world leaves, or the world has gone
+/// ([`WorldAbsence`]: its token is gone and nothing genuine came from it for the grace).
+/// Across a declared router restart the token vanishes for a while: a genuine observation
+/// restarts the grace, whatever the liveliness says.
+fn serve(shared: &Shared, rx: &mpsc::Receiver<Event>, mut world: WorldAbsence) -> Result<()> {
     loop {
-        let event = match world_gone {
+        if world.is_missing() {
+            world.heard(lock(shared).last_heard);
+        }
+        let event = match world.until() {
             None => match rx.recv() {
                 Ok(e) => e,
                 Err(_) => return Ok(()),
             },
-            Some(since) => {
-                let (agent_id, heard) = {
-                    let r = lock(shared);
-                    (r.agent_id, r.last_heard)
-                };
-                let until = since.max(heard) + grace;
+            Some(until) => {
                 let now = Instant::now();
-                if now >= until {
+                if world.expire(now) {
                     tracing::warn!(
-                        agent_id,
-                        "the world's token is gone and nothing came from it for {grace:?}: leaving"
+                        agent_id = lock(shared).agent_id,
+                        "the world's token is gone and nothing came from it for {:?}: leaving",
+                        world.grace()
                     );
                     return Ok(());
                 }
@@ -248,31 +245,15 @@ fn serve(shared: &Shared, rx: &mpsc::Receiver<Event>, grace: Duration) -> Result
                     .take()
                     .unwrap_or_else(|| anyhow::anyhow!("answering failed")))
             }
-            Event::AnsweredLast if world_gone.is_some() => return Ok(()),
+            Event::AnsweredLast if world.is_missing() => return Ok(()),
             Event::AnsweredLast => {}
             Event::World(false) if r.answered_last => return Ok(()),
-            Event::World(false) => {
-                tracing::warn!(
-                    agent_id = r.agent_id,
-                    "the world's token is gone: waiting up to {grace:?} for it"
-                );
-                // Our last command may have been lost with the router: a lockstep world
-                // asks again for that tick once it is back.
-                world_gone = Some(Instant::now());
-            }
-            Event::World(true) => {
-                if world_gone.take().is_some() {
-                    tracing::info!(agent_id = r.agent_id, "the world is back");
-                }
-            }
+            // Our last command may have been lost with the router: a lockstep world asks
+            // again for that tick once it is back.
+            Event::World(present) => world.token(present),
         }
     }
 }
-
-/// The shortest wait for a vanished world token before an agent that has not answered the
-/// run's last tick leaves: a genuine observation in the meantime proves the world is
-/// still there (a liveliness token is not authenticated, see ARCHITECTURE.md).
-const MIN_WORLD_GRACE: Duration = Duration::from_secs(1);
 
 /// Run every agent of `args.ids`, each on a thread of its own (one: on this thread), until
 /// the world leaves; each agent's outcome, in the order of the ids.
@@ -313,7 +294,7 @@ pub fn run_agent(args: &AgentArgs, k: usize) -> Result<AgentSummary> {
     let _world_watch = watch_world(&session, &keys, move |present| {
         let _ = world_tx.send(Event::World(present));
     })
-    .map_err(z)?;
+    .map_err(ZenohError::from)?;
     let joined = join_run(&session, &keys, deadline, args.zenoh.lowlatency)?;
     let (key, limits) = (joined.run_key(), joined.limits());
     let Joined { config, .. } = joined;
@@ -351,27 +332,20 @@ pub fn run_agent(args: &AgentArgs, k: usize) -> Result<AgentSummary> {
         // responder's lock, so that two copies are never both taken for new.
         .callback(move |s| lock(&responder).on_bytes(&s.payload().to_bytes()))
         .wait()
-        .map_err(z)?;
+        .map_err(ZenohError::from)?;
     let _token = session
         .liveliness()
         .declare_token(keys.alive(Role::Agent, k))
         .wait()
-        .map_err(z)?;
+        .map_err(ZenohError::from)?;
     tracing::info!(agent_id = k, swarm = %args.swarm, law = law_name, "agent joined");
 
     // Across a declared router restart the world's token vanishes for a while: wait for it
-    // that long before leaving (unless the run's last tick was answered), and never less
-    // than MIN_WORLD_GRACE.
-    let grace = Duration::from_secs_f64(enclose_core::faults::world_grace_secs(
-        &config.faults,
-        config.clock.dt_secs,
-    ))
-    .max(MIN_WORLD_GRACE);
-    let failure = serve(&shared, &rx, grace).err();
+    // that long before leaving (unless the run's last tick was answered).
+    let world = WorldAbsence::for_run(&config, Some(k));
+    let failure = serve(&shared, &rx, world).err();
     drop(_obs_sub);
-    if let Err(e) = session.close().wait() {
-        tracing::debug!("closing the session: {e}");
-    }
+    enclose_node::shutdown::close(&session);
     if let Some(e) = failure {
         return Err(e);
     }
@@ -431,6 +405,6 @@ fn publishers(
         .priority(priority)
         .express(realtime)
         .wait()
-        .map_err(z)?;
+        .map_err(ZenohError::from)?;
     Ok(cmd_pub)
 }

@@ -10,8 +10,9 @@
 
 use std::time::{Duration, Instant};
 
-use anyhow::{anyhow, bail, Context, Result};
-use enclose_core::session::{DefaultRole, ZenohArgs};
+use anyhow::{bail, Context, Result};
+use enclose_node::session::{DefaultRole, ZenohArgs};
+use enclose_node::ZenohError;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::Wait;
 
@@ -25,10 +26,6 @@ pub fn keys(tag: &str) -> (String, String) {
     (format!("bench/{tag}/ping"), format!("bench/{tag}/pong"))
 }
 
-fn z(e: zenoh::Error) -> anyhow::Error {
-    anyhow!("{e}")
-}
-
 /// A publisher with the lockstep QoS.
 fn publisher(session: &zenoh::Session, key: String) -> Result<zenoh::pubsub::Publisher<'static>> {
     session
@@ -37,7 +34,7 @@ fn publisher(session: &zenoh::Session, key: String) -> Result<zenoh::pubsub::Pub
         .priority(Priority::DataHigh)
         .express(true)
         .wait()
-        .map_err(z)
+        .map_err(|e| ZenohError::from(e).into())
 }
 
 /// The pong side: echo every ping until the ping side's session goes (no ping for
@@ -62,11 +59,11 @@ pub fn pong(zenoh: &ZenohArgs, tag: &str, idle: Duration) -> Result<()> {
             *seen.lock().expect("pong lock") = Instant::now();
         })
         .wait()
-        .map_err(z)?;
+        .map_err(ZenohError::from)?;
     while last.lock().expect("pong lock").elapsed() < idle {
         std::thread::sleep(Duration::from_millis(50));
     }
-    session.close().wait().map_err(z)?;
+    session.close().wait().map_err(ZenohError::from)?;
     Ok(())
 }
 
@@ -75,15 +72,21 @@ pub fn pong(zenoh: &ZenohArgs, tag: &str, idle: Duration) -> Result<()> {
 pub fn ping(session: &zenoh::Session, tag: &str, count: usize) -> Result<(Dist, Vec<f64>)> {
     let (ping_key, pong_key) = keys(tag);
     let publisher = publisher(session, ping_key)?;
-    let sub = session.declare_subscriber(pong_key).wait().map_err(z)?;
+    let sub = session
+        .declare_subscriber(pong_key)
+        .wait()
+        .map_err(ZenohError::from)?;
     let payload = vec![0xa5u8; PAYLOAD_BYTES];
     // Until the pong side is there and its subscriber is known: a ping every 20 ms.
     let deadline = Instant::now() + Duration::from_secs(30);
     loop {
-        publisher.put(payload.clone()).wait().map_err(z)?;
+        publisher
+            .put(payload.clone())
+            .wait()
+            .map_err(ZenohError::from)?;
         if sub
             .recv_timeout(Duration::from_millis(20))
-            .map_err(z)?
+            .map_err(ZenohError::from)?
             .is_some()
         {
             break;
@@ -94,11 +97,17 @@ pub fn ping(session: &zenoh::Session, tag: &str, count: usize) -> Result<(Dist, 
     }
     // Drain echoes of the start-up pings, then warm up.
     std::thread::sleep(Duration::from_millis(50));
-    while sub.try_recv().map_err(z)?.is_some() {}
+    while sub.try_recv().map_err(ZenohError::from)?.is_some() {}
     let once = || -> Result<f64> {
         let t0 = Instant::now();
-        publisher.put(payload.clone()).wait().map_err(z)?;
-        match sub.recv_timeout(Duration::from_secs(2)).map_err(z)? {
+        publisher
+            .put(payload.clone())
+            .wait()
+            .map_err(ZenohError::from)?;
+        match sub
+            .recv_timeout(Duration::from_secs(2))
+            .map_err(ZenohError::from)?
+        {
             Some(_) => Ok(t0.elapsed().as_secs_f64() * 1e6),
             None => bail!("a ping got no pong within 2 s"),
         }

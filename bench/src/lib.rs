@@ -20,7 +20,7 @@ use std::time::Duration;
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
-use enclose_core::session::{DefaultRole, ZenohArgs};
+use enclose_node::session::{DefaultRole, ZenohArgs};
 use zenoh::Wait;
 
 use crate::report::{Report, Row};

@@ -11,7 +11,7 @@ use enclose_core::exit::Exit;
 
 fn main() -> ExitCode {
     let args = enclose_bench::Args::parse();
-    enclose_core::logging::init("info");
+    enclose_node::logging::init("info");
     match enclose_bench::run(&args) {
         Ok(()) => Exit::Success,
         Err(e) => {

@@ -13,8 +13,9 @@ use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Result};
 use enclose_core::keys::Keys;
-use enclose_core::session::{DefaultRole, ZenohArgs};
 use enclose_core::wire::{self, Command, State};
+use enclose_node::session::{DefaultRole, ZenohArgs};
+use enclose_node::ZenohError;
 use zenoh::pubsub::Subscriber;
 use zenoh::Wait;
 
@@ -41,13 +42,9 @@ struct Raw {
 pub struct Probe {
     session: zenoh::Session,
     raw: Arc<Mutex<Vec<Raw>>>,
-    joined: std::thread::JoinHandle<Result<enclose_core::session::Joined>>,
+    joined: std::thread::JoinHandle<Result<enclose_node::join::Joined>>,
     realtime: bool,
     _subs: Vec<Subscriber<()>>,
-}
-
-fn z(e: zenoh::Error) -> anyhow::Error {
-    anyhow!("{e}")
 }
 
 /// Agents whose applied command at this tick missed its deadline: in realtime the command
@@ -93,7 +90,7 @@ impl Probe {
                     raw.lock().expect("probe lock").push(r);
                 })
                 .wait()
-                .map_err(z)
+                .map_err(ZenohError::from)
         };
         let mut subs = vec![note(keys.state(), true)?];
         // The world forwards every command the probe subscribes to, one express message
@@ -109,7 +106,7 @@ impl Probe {
         let lowlatency = zenoh.lowlatency;
         let joined = std::thread::spawn(move || {
             let deadline = Instant::now() + Duration::from_secs(60);
-            enclose_core::session::join_run(&joiner, &keys, deadline, lowlatency)
+            enclose_node::join::join_run(&joiner, &keys, deadline, lowlatency)
                 .map_err(|e| anyhow!("the probe could not join the run: {e}"))
         });
         Ok(Self {

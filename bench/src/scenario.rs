@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use enclose_core::contracts::world::WorldSummary;
-use enclose_core::session::ZenohArgs;
+use enclose_node::session::ZenohArgs;
 
 use crate::probe::{self, Heard, Probe};
 use crate::procs::{clock_ticks_per_sec, free_port, Kind, ProcStats, Procs};

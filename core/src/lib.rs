@@ -27,11 +27,9 @@
 //! - [`wire`]: message types and the one codec (postcard); [`keys`]: every key expression.
 //! - [`exit`]: the exit codes of every binary, and how a child's code is read back;
 //!   [`args`]: the value parsers of their flags of seconds and rates.
-//! - `session` and `logging` (feature `process`): Zenoh session setup and tracing, shared by
-//!   every binary.
 //!
-//! Nothing here starts a process, opens a socket or touches a file, except the `process`
-//! modules, which build a Zenoh configuration, open a session and set up logging when asked to.
+//! Nothing here starts a process, opens a socket or touches a file: Zenoh sessions, joining a
+//! run and logging are enclose-node's.
 
 // Every public item documented: this is the API the other crates and readers build on.
 #![warn(missing_docs)]
@@ -49,15 +47,11 @@ pub mod failover;
 pub mod faults;
 pub mod keys;
 pub mod law;
-#[cfg(feature = "process")]
-pub mod logging;
 pub mod pattern;
 pub mod pattern_fit;
 pub mod ring;
 pub mod schedule;
 pub mod sensing;
-#[cfg(feature = "process")]
-pub mod session;
 pub mod steer;
 pub mod target;
 pub mod unicycle;

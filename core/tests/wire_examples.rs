@@ -56,7 +56,7 @@ fn the_captured_examples_are_what_our_encoder_writes_and_what_the_spec_shows() {
         std::fs::read_to_string(docs().join("wire-example.toml")).unwrap()
     );
     let config = Config::from_toml_str(&manifest.config_toml).unwrap();
-    let limits = Limits::of(&config);
+    let limits = config.limits();
     let key = manifest.run_key;
     let mut seen = Vec::new();
     for m in examples["messages"].as_array().unwrap() {

@@ -19,9 +19,8 @@ use std::sync::Mutex;
 
 pub use enclose_core::contracts::report::Rejected;
 use enclose_core::keys::{Keys, Topic};
-use enclose_core::wire::{
-    self, Command, Fresh, Limits, Newest, NodeId, Observation, RunKey, State,
-};
+use enclose_core::wire::{Command, Fresh, Limits, Newest, NodeId, Observation, RunKey, State};
+use enclose_node::intake::{owns_key, worth_logging, Seal};
 
 use crate::feed::Message;
 
@@ -29,8 +28,7 @@ use crate::feed::Message;
 pub const EARLY_LIMIT: usize = 4096;
 
 struct Gate {
-    key: RunKey,
-    limits: Limits,
+    seal: Seal,
     state: Newest,
     telemetry: Vec<Newest>,
 }
@@ -112,8 +110,7 @@ impl<E> Intake<E> {
         let mut inner = self.lock();
         let inner = &mut *inner;
         let mut gate = Gate {
-            key,
-            limits,
+            seal: Seal::new(key, limits),
             state: Newest::default(),
             telemetry: vec![Newest::default(); limits.n_agents],
         };
@@ -145,7 +142,7 @@ impl<E> Intake<E> {
 fn note(reasons: &mut BTreeMap<&'static str, u64>, kind: &'static str, why: &str) {
     let n = reasons.entry(kind).or_default();
     *n += 1;
-    if *n <= 5 || *n % 100 == 0 {
+    if worth_logging(*n) {
         tracing::warn!(topic = kind, rejected = *n, "dropped a message: {why}");
     }
 }
@@ -197,14 +194,14 @@ fn admit_one(
     key_expr: &str,
     bytes: &[u8],
 ) -> Option<(Topic, Message)> {
-    let (key, limits) = (&gate.key, &gate.limits);
+    let seal = gate.seal;
     let topic = keys.topic(key_expr);
     let (count, kind, result): (&mut u64, &'static str, Result<Option<Message>, String>) =
         match topic {
             Some(Topic::State) => (
                 &mut rejected.state,
                 "state",
-                wire::decode::<State>(bytes, key, key_expr, limits)
+                seal.open::<State>(key_expr, bytes)
                     .map_err(|e| e.to_string())
                     .and_then(|s| match gate.state.admit(s.header.tick) {
                         Fresh::New => Ok(Some(Message::State(Box::new(s)))),
@@ -217,22 +214,17 @@ fn admit_one(
             Some(Topic::Obs(_)) => (
                 &mut rejected.obs,
                 "obs",
-                wire::decode::<Observation>(bytes, key, key_expr, limits)
+                seal.open::<Observation>(key_expr, bytes)
                     .map(|_| Some(Message::Wire(bytes.to_vec())))
                     .map_err(|e| e.to_string()),
             ),
             Some(Topic::Cmd(k)) => (
                 &mut rejected.cmd,
                 "cmd",
-                wire::decode::<Command>(bytes, key, key_expr, limits)
+                seal.open::<Command>(key_expr, bytes)
                     .map_err(|e| e.to_string())
-                    .and_then(|c| {
-                        if c.header.sender == NodeId::Agent(k as u32) {
-                            Ok(Some(Message::Wire(bytes.to_vec())))
-                        } else {
-                            Err(format!("sender {} does not own this key", c.header.sender))
-                        }
-                    }),
+                    .and_then(|c| owns_key(c.header.sender, Some(k)))
+                    .map(|_| Some(Message::Wire(bytes.to_vec()))),
             ),
             // Not a key the monitor reads for the run (an id out of range lands here too).
             _ => (&mut rejected.state, "other", Ok(None)),
@@ -250,7 +242,7 @@ fn admit_one(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use enclose_core::wire::{Header, Telemetry};
+    use enclose_core::wire::{self, Header, Telemetry};
     use std::sync::mpsc;
 
     const KEY: RunKey = RunKey([2; 16]);

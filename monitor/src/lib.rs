@@ -48,7 +48,7 @@ pub mod run;
 use std::path::PathBuf;
 
 use clap::Parser;
-use enclose_core::session::ZenohArgs;
+use enclose_node::session::ZenohArgs;
 
 pub use run::{run_monitor, Outcome};
 

@@ -94,7 +94,7 @@ pub fn replay(recording: &Path, out: &Path) -> Result<Replayed, ReplayError> {
     let (swarm, toml) = metadata(recording, &bytes)?;
     let config = Config::from_toml_str(&toml)?;
     let keys = Keys::new(&swarm)?;
-    let limits = Limits::of(&config);
+    let limits = config.limits();
     std::fs::create_dir_all(out).map_err(|source| ReplayError::Read {
         path: out.to_path_buf(),
         source,

@@ -11,7 +11,10 @@ use anyhow::{Context, Result};
 use enclose_core::config::{default_run_dir, Config, Record};
 use enclose_core::contracts::report::{InvariantStatus, MonitorCost, Report, Verdict};
 use enclose_core::keys::{Keys, Role, Topic};
-use enclose_core::session::{join_run, watch_world, DefaultRole, Joined};
+use enclose_node::join::{join_run, Joined};
+use enclose_node::liveliness::{watch_world, WorldAbsence};
+use enclose_node::session::DefaultRole;
+use enclose_node::ZenohError;
 use zenoh::bytes::Encoding;
 use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::CongestionControl;
@@ -50,10 +53,6 @@ enum Event {
     Heard(Topic, Box<Message>),
     World(bool),
     Agent(usize, bool),
-}
-
-fn z(e: zenoh::Error) -> anyhow::Error {
-    anyhow::anyhow!("{e}")
 }
 
 /// A progress line for people and for the launcher (stdout, not a log). Whoever reads it
@@ -120,7 +119,7 @@ impl Links {
             watch_world(session, keys, move |present| {
                 let _ = world_tx.send(Event::World(present));
             })
-            .map_err(z)?,
+            .map_err(ZenohError::from)?,
         );
         let agent_tx = tx.clone();
         subscribers.push(
@@ -134,14 +133,14 @@ impl Links {
                     }
                 })
                 .wait()
-                .map_err(z)?,
+                .map_err(ZenohError::from)?,
         );
         let status = session
             .declare_publisher(keys.monitor_status())
             .encoding(Encoding::APPLICATION_JSON)
             .congestion_control(CongestionControl::Drop)
             .wait()
-            .map_err(z)?;
+            .map_err(ZenohError::from)?;
         Ok(Links {
             subscribers,
             status,
@@ -156,7 +155,7 @@ fn hear(session: &Session, intake: &Arc<Intake<Event>>, key: String) -> Result<S
         .declare_subscriber(key)
         .callback(move |s| intake.offer(s.key_expr().as_str(), &s.payload().to_bytes()))
         .wait()
-        .map_err(z)
+        .map_err(|e| ZenohError::from(e).into())
 }
 
 /// Watch one run to its end and write the report.
@@ -208,7 +207,7 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
         .liveliness()
         .declare_token(keys.alive(Role::Monitor, 0))
         .wait()
-        .map_err(z)?;
+        .map_err(ZenohError::from)?;
     tracing::info!(swarm = %args.swarm, out = %out.display(), "monitor joined");
     let mut watch = Watch {
         feed,
@@ -222,9 +221,7 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
     watch.until_the_end(&rx, args, &config)?;
     let outcome = watch.finish(&session, &keys, &out, &manifest.config_toml)?;
     drop(token);
-    if let Err(e) = session.close().wait() {
-        tracing::debug!("closing the session: {e}");
-    }
+    enclose_node::shutdown::close(&session);
     Ok(outcome)
 }
 
@@ -351,15 +348,8 @@ impl Watch {
         let mut timers = Timers::new(args, self.started);
         let mut pending: VecDeque<Event> = VecDeque::new();
         let mut world_gone = false;
-        // Across a declared router restart the world's token vanishes for a while. And a
-        // liveliness token is not authenticated: the world is gone only when its token is
-        // and no genuine state came for the grace (a second at least).
-        let grace = Duration::from_secs_f64(enclose_core::faults::world_grace_secs(
-            &config.faults,
-            config.clock.dt_secs,
-        ))
-        .max(Duration::from_secs(1));
-        let mut world_missing_since: Option<Instant> = None;
+        // The world is gone only when its token is and no genuine state came for the grace.
+        let mut world = WorldAbsence::for_run(config, None);
         loop {
             let event = match pending.pop_front() {
                 Some(e) => Some(e),
@@ -371,28 +361,20 @@ impl Watch {
                     }
                 }
             };
-            if world_missing_since.is_some_and(|t| t.elapsed() > grace) {
-                world_missing_since = None;
+            if world.expire(Instant::now()) {
                 world_gone = true;
                 tracing::warn!(
-                    "the world left before the last tick: its token is gone and nothing came from it for {grace:?}"
+                    "the world left before the last tick: its token is gone and nothing came from it for {:?}",
+                    world.grace()
                 );
                 pending.extend(rx.try_iter());
             }
             match event {
-                Some(Event::World(false)) => {
-                    tracing::warn!("the world's token is gone: waiting up to {grace:?} for it");
-                    world_missing_since = Some(Instant::now());
-                }
-                Some(Event::World(true)) if world_missing_since.take().is_some() => {
-                    tracing::info!("the world is back");
-                }
+                Some(Event::World(present)) => world.token(present),
                 Some(e) => {
                     // A genuine state while the token is gone: the world is there.
-                    let genuine_state =
-                        matches!(&e, Event::Heard(_, m) if matches!(**m, Message::State(_)));
-                    if let (true, Some(since)) = (genuine_state, world_missing_since.as_mut()) {
-                        *since = Instant::now();
+                    if matches!(&e, Event::Heard(_, m) if matches!(**m, Message::State(_))) {
+                        world.heard(Instant::now());
                     }
                     if self.handle(e)? == Fed::LastTick {
                         // The last state relays the last tick's telemetry: nothing the

@@ -8,7 +8,7 @@ use enclose_core::exit::Exit;
 
 fn main() -> ExitCode {
     enclose_agent::default_zenoh_runtime();
-    enclose_core::logging::init("info");
+    enclose_node::logging::init("info");
     let args = AgentArgs::parse();
     let mut ids = args.ids.clone();
     ids.sort_unstable();

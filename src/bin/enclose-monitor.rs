@@ -7,7 +7,7 @@ use enclose_core::exit::Exit;
 use enclose_monitor::{run_monitor, MonitorArgs, Outcome};
 
 fn main() -> ExitCode {
-    enclose_core::logging::init("info");
+    enclose_node::logging::init("info");
     let args = MonitorArgs::parse();
     match run_monitor(&args) {
         Ok(Outcome::Pass) => Exit::Success,

@@ -7,7 +7,7 @@ use enclose_core::exit::Exit;
 use enclose_world::{load_config, run_world, with_transport, WorldArgs};
 
 fn main() -> ExitCode {
-    enclose_core::logging::init("info");
+    enclose_node::logging::init("info");
     let args = WorldArgs::parse();
     let loaded = load_config(&args.config)
         .and_then(|(config, text)| Ok((with_transport(args, &config)?, config, text)));

@@ -29,8 +29,10 @@ use anyhow::{bail, Context, Result};
 pub use enclose_core::contracts::inject::Sent;
 use enclose_core::faults::Garbage;
 use enclose_core::keys::Keys;
-use enclose_core::session::{wire_encoding, DefaultRole, Joined, ZenohArgs};
 use enclose_core::wire::{Limits, RunKey};
+use enclose_node::join::Joined;
+use enclose_node::session::{wire_encoding, DefaultRole, ZenohArgs};
+use enclose_node::ZenohError;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use zenoh::pubsub::Subscriber;
@@ -272,20 +274,20 @@ struct Following {
 
 impl Following {
     fn start(session: &zenoh::Session, keys: &Keys, joined: &Joined) -> Result<Self> {
-        let z = |e: zenoh::Error| anyhow::anyhow!("{e}");
         let (tx, ticks) = mpsc::channel();
-        let follow = enclose_core::session::follow_ticks(session, keys, joined, move |t, last| {
-            let _ = tx.send((t, last));
-        })
-        .map_err(z)?;
+        let follow =
+            enclose_node::liveliness::follow_ticks(session, keys, joined, move |t, last| {
+                let _ = tx.send((t, last));
+            })
+            .map_err(ZenohError::from)?;
         let world_gone = Arc::new(AtomicBool::new(false));
         let gone = world_gone.clone();
-        let watch = enclose_core::session::watch_world(session, keys, move |present| {
+        let watch = enclose_node::liveliness::watch_world(session, keys, move |present| {
             if !present {
                 gone.store(true, Ordering::Relaxed);
             }
         })
-        .map_err(z)?;
+        .map_err(ZenohError::from)?;
         Ok(Self {
             ticks,
             world_gone,
@@ -303,7 +305,7 @@ pub fn run(args: &InjectArgs) -> Result<Sent> {
         .zenoh
         .open(DefaultRole::Connector, wait)
         .context("opening the injector's Zenoh session")?;
-    let joined = enclose_core::session::join_run(
+    let joined = enclose_node::join::join_run(
         &session,
         &keys,
         Instant::now() + wait,

@@ -29,7 +29,7 @@ pub struct SecureArgs {
     #[arg(long, default_value = "secure")]
     pub swarm: String,
     /// The router's endpoint, as clients reach it.
-    #[arg(long, default_value = enclose_core::session::DEFAULT_ENDPOINT)]
+    #[arg(long, default_value = enclose_node::session::DEFAULT_ENDPOINT)]
     pub endpoint: String,
     /// Folder to write into.
     #[arg(long, value_name = "DIR")]
@@ -230,9 +230,9 @@ fn acl(keys: &Keys, n: usize) -> Value {
 }
 
 /// The router file's `transport.link.tx`: the deep transmit queues every enclose router has
-/// (`enclose_core::session::TX_QUEUE_BATCHES`, which says why).
+/// (`enclose_node::session::TX_QUEUE_BATCHES`, which says why).
 fn tx_queues() -> Value {
-    let size: serde_json::Map<String, Value> = enclose_core::session::TX_QUEUE_BATCHES
+    let size: serde_json::Map<String, Value> = enclose_node::session::TX_QUEUE_BATCHES
         .iter()
         .map(|(priority, batches)| (priority.to_string(), json!(batches)))
         .collect();
@@ -262,7 +262,7 @@ fn roles(agents: usize, rng: &mut rand_chacha::ChaCha8Rng) -> Vec<Role> {
 
 /// The endpoint clients reach the router at, checked against `--tls`.
 fn endpoint(args: &SecureArgs) -> Result<String> {
-    let default = enclose_core::session::DEFAULT_ENDPOINT;
+    let default = enclose_node::session::DEFAULT_ENDPOINT;
     let secured = args.endpoint.starts_with("tls/") || args.endpoint.starts_with("quic/");
     if args.tls && args.endpoint.starts_with("tls/") {
         tracing::warn!(

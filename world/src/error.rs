@@ -5,7 +5,7 @@ use std::time::Duration;
 
 use enclose_core::config::ConfigError;
 use enclose_core::keys::SwarmNameError;
-use enclose_core::session::SessionError;
+use enclose_node::session::SessionError;
 
 use crate::link::LinkError;
 

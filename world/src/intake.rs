@@ -8,12 +8,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
 
 use enclose_core::keys::Keys;
-use enclose_core::wire::{self, Command, Fresh, Limits, Newest, NodeId, RunKey};
-
-/// How often a stream of rejections is logged: the first few, then every hundredth.
-pub fn worth_logging(count: u64) -> bool {
-    count <= 5 || count % 100 == 0
-}
+use enclose_core::wire::{Command, Fresh, Limits, Newest, RunKey};
+use enclose_node::intake::{owns_key, Rejections, Seal};
 
 /// Counts of what the intake dropped, so far.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -30,10 +26,9 @@ pub struct Dropped {
 /// The command keys' gate.
 #[derive(Debug)]
 pub struct CommandIntake {
-    key: RunKey,
-    limits: Limits,
+    seal: Seal,
     newest: Mutex<Vec<Newest>>,
-    rejected: AtomicU64,
+    rejected: Rejections,
     stale: AtomicU64,
     duplicates: AtomicU64,
 }
@@ -42,10 +37,9 @@ impl CommandIntake {
     /// A gate for a run of `limits.n_agents` agents sealed with `key`.
     pub fn new(key: RunKey, limits: Limits) -> Self {
         Self {
-            key,
-            limits,
+            seal: Seal::new(key, limits),
             newest: Mutex::new(vec![Newest::default(); limits.n_agents]),
-            rejected: AtomicU64::new(0),
+            rejected: Rejections::default(),
             stale: AtomicU64::new(0),
             duplicates: AtomicU64::new(0),
         }
@@ -54,16 +48,13 @@ impl CommandIntake {
     /// Let in `bytes` heard on `key_expr`, or count why not. Returns the agent id and the
     /// command.
     pub fn admit(&self, key_expr: &str, bytes: &[u8]) -> Option<(usize, Command)> {
-        let command = match wire::decode::<Command>(bytes, &self.key, key_expr, &self.limits) {
+        let command = match self.seal.open::<Command>(key_expr, bytes) {
             Ok(c) => c,
             Err(e) => return self.reject(key_expr, &e.to_string()),
         };
-        let agent_id = match Keys::trailing_id(key_expr) {
-            Some(k) if command.header.sender == NodeId::Agent(k as u32) => k,
-            _ => {
-                let reason = format!("sender {} does not own this key", command.header.sender);
-                return self.reject(key_expr, &reason);
-            }
+        let agent_id = match owns_key(command.header.sender, Keys::trailing_id(key_expr)) {
+            Ok(k) => k,
+            Err(reason) => return self.reject(key_expr, &reason),
         };
         let fresh = match self.newest.lock() {
             Ok(mut n) => n[agent_id].admit(command.header.tick),
@@ -83,8 +74,7 @@ impl CommandIntake {
     }
 
     fn reject<T>(&self, key_expr: &str, reason: &str) -> Option<T> {
-        let n = self.rejected.fetch_add(1, Ordering::Relaxed) + 1;
-        if worth_logging(n) {
+        if let Some(n) = self.rejected.count() {
             tracing::warn!(key = key_expr, rejected = n, "rejected a command: {reason}");
         }
         None
@@ -93,7 +83,7 @@ impl CommandIntake {
     /// What was dropped so far.
     pub fn dropped(&self) -> Dropped {
         Dropped {
-            rejected: self.rejected.load(Ordering::Relaxed),
+            rejected: self.rejected.get(),
             stale: self.stale.load(Ordering::Relaxed),
             duplicates: self.duplicates.load(Ordering::Relaxed),
         }
@@ -103,7 +93,7 @@ impl CommandIntake {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use enclose_core::wire::Header;
+    use enclose_core::wire::{self, Header, NodeId};
 
     const KEY: RunKey = RunKey([3; 16]);
     const LIMITS: Limits = Limits {

@@ -12,10 +12,10 @@ use enclose_core::Vec2;
 
 use crate::error::WorldError;
 use crate::faults::{Answer, Outgoing, Received};
-use crate::intake::worth_logging;
 use crate::link::{Event, Link, LinkError};
 use crate::router::Verdict;
 use crate::world::World;
+use enclose_node::intake::worth_logging;
 
 /// One tick's exchange: what went out to each agent and what came back.
 #[derive(Debug, Clone)]

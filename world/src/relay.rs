@@ -8,7 +8,7 @@
 
 use enclose_core::wire::{Command, NodeId, Telemetry, RELAYED_PER_AGENT};
 
-use crate::intake::worth_logging;
+use enclose_node::intake::worth_logging;
 
 /// The telemetry waiting for the next state, in arrival order, at most
 /// [`RELAYED_PER_AGENT`] per agent (each agent's newest).

@@ -8,9 +8,9 @@ use clap::Parser;
 use enclose_core::config::Config;
 use enclose_core::contracts::world::WorldSummary;
 use enclose_core::keys::Keys;
-use enclose_core::session::{DefaultRole, ZenohArgs};
 use enclose_core::target::TargetMotion;
-use enclose_core::wire::{Header, Limits, Manifest, NodeId, RunKey};
+use enclose_core::wire::{Header, Manifest, NodeId, RunKey};
+use enclose_node::session::{DefaultRole, ZenohArgs};
 
 use crate::error::{ConfigFileError, WorldError};
 use crate::world::World;
@@ -90,7 +90,7 @@ pub fn run_world(
     };
     let external = matches!(config.target, TargetMotion::External { .. });
     let qos = Qos::of(config.clock.mode);
-    let link = WorldLink::open(&session, &keys, manifest, qos, external, Limits::of(config))?;
+    let link = WorldLink::open(&session, &keys, manifest, qos, external, config.limits())?;
     if external {
         tracing::info!(
             "the target is external: publish its position as JSON [x, y] on {}",
@@ -115,9 +115,7 @@ pub fn run_world(
     world.await_monitor_leaving(MONITOR_PATIENCE);
     let (link, summary) = world.into_parts();
     drop(link);
-    if let Err(e) = zenoh::Wait::wait(session.close()) {
-        tracing::warn!("closing the session: {e}");
-    }
+    enclose_node::shutdown::close(&session);
     Ok(summary)
 }
 

@@ -9,9 +9,10 @@ use std::time::{Duration, Instant};
 
 use enclose_core::config::ClockMode;
 use enclose_core::keys::{Keys, Role, Topic};
-use enclose_core::session::wire_encoding;
 use enclose_core::wire::{self, Header, Limits, Manifest, NodeId, RunKey};
 use enclose_core::Vec2;
+use enclose_node::intake::Rejections;
+use enclose_node::session::wire_encoding;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::{CongestionControl, Priority};
@@ -191,7 +192,7 @@ fn command_subscriber(
 #[derive(Debug, Default)]
 struct ExternalTarget {
     newest: Mutex<Option<Vec2>>,
-    rejected: AtomicU64,
+    rejected: Rejections,
 }
 
 impl ExternalTarget {
@@ -200,8 +201,7 @@ impl ExternalTarget {
         match enclose_core::target::parse_external(bytes) {
             Some(p) => *self.newest.lock().unwrap_or_else(|e| e.into_inner()) = Some(p),
             None => {
-                let n = self.rejected.fetch_add(1, Ordering::Relaxed) + 1;
-                if n <= 5 || n % 100 == 0 {
+                if let Some(n) = self.rejected.count() {
                     tracing::warn!(rejected = n, "rejected an external target position: expected JSON [x, y] or {{\"x\": .., \"y\": ..}} of finite numbers");
                 }
             }
@@ -374,7 +374,7 @@ impl Link for WorldLink {
             .newest
             .lock()
             .unwrap_or_else(|p| p.into_inner());
-        (newest, self.external.rejected.load(Ordering::Relaxed))
+        (newest, self.external.rejected.get())
     }
 
     fn dropped(&self) -> Dropped {

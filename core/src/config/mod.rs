@@ -398,6 +398,14 @@ impl Config {
         self.initial.len()
     }
 
+    /// What every message of this run is validated against: its agents and its last tick.
+    pub fn limits(&self) -> crate::wire::Limits {
+        crate::wire::Limits {
+            n_agents: self.n_agents(),
+            steps: self.clock.steps,
+        }
+    }
+
     /// What the law's theory assumes of the run, judged for this config.
     pub fn law_preconditions(&self) -> Vec<Precondition> {
         let mut p = self.law.preconditions(&Conditions {

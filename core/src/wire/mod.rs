@@ -203,16 +203,6 @@ pub struct Limits {
     pub steps: u64,
 }
 
-impl Limits {
-    /// The limits of the run `config` describes.
-    pub fn of(config: &crate::config::Config) -> Self {
-        Self {
-            n_agents: config.n_agents(),
-            steps: config.clock.steps,
-        }
-    }
-}
-
 /// A sealed message type of the wire.
 pub trait Message: Serialize + DeserializeOwned {
     /// Name for errors and logs.

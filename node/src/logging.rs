@@ -1,4 +1,4 @@
-//! Logging for every binary (feature `process`): `tracing` to stderr, filtered by
+//! Logging for every binary: `tracing` to stderr, filtered by
 //! `RUST_LOG`, with Zenoh's own chatter kept at `warn` unless asked for.
 
 /// Install the subscriber. `default` is the filter used when `RUST_LOG` is unset, e.g.
