@@ -11,7 +11,6 @@
 //! joins a run late starts from the first tick it sees.
 
 use crate::saturation::Saturation;
-use enclose_core::closed_loop::z_of;
 use enclose_core::collision::safety_condition;
 use enclose_core::config::Config;
 use enclose_core::contracts::report::{
@@ -19,34 +18,20 @@ use enclose_core::contracts::report::{
     Summary, Tolerances,
 };
 use enclose_core::faults::FaultKind;
-use enclose_core::ring::{self, Ring};
+use enclose_core::ring::Ring;
 use enclose_core::wire::{NodeId, State, Telemetry};
-use enclose_core::Vec2;
-use nalgebra::Complex;
 
 use crate::claims::Claims;
+use crate::facts::{gamma_minus_scale, Facts};
 use crate::failover::Failover;
 use crate::health::Health;
-use crate::invariant::{self, EstimateView, Invariants, RunView, Step, TickView};
+use crate::invariant::{self, EstimateView, Invariants, RunView, TickView};
 use crate::outcome::{FaultOutcome, FaultView};
 use crate::predict::{Past, Predictor};
 use crate::series::{Sample, Series};
-use crate::tick::closest;
-pub use crate::tick::TickRecord;
+use crate::step::Step;
+use crate::tick::TickRecord;
 use crate::tolerance;
-
-impl Tracking {
-    /// The team as a ring around the target at `tick`, its angular speed over the step into
-    /// it when the previous tick is the one remembered last.
-    fn measure_ring(&mut self, agents: &[Vec2], target: Vec2, tick: u64, dt_secs: f64) {
-        let previous = self
-            .predictor
-            .newest()
-            .filter(|p| p.tick + 1 == tick)
-            .map(|p| (p.agents.as_slice(), p.target));
-        self.ring = Some(ring::measure(agents, target, previous, dt_secs));
-    }
-}
 
 /// The analysis's two phases.
 #[derive(Debug)]
@@ -167,18 +152,11 @@ pub struct Analyzer {
     off_law_from: Option<u64>,
 }
 
-fn v(p: [f64; 2]) -> Vec2 {
-    Vec2::new(p[0], p[1])
-}
-
 impl Analyzer {
     /// A fresh analysis for a validated config.
     pub fn new(config: Config) -> Self {
         let n = config.n_agents();
-        let offsets: Vec<Vec2> = (0..n).map(|i| config.pattern.offset(i)).collect();
-        let sum: Vec2 = offsets.iter().sum();
-        let gm_scale = 2.0 * n as f64 * offsets.iter().map(|c| c.norm_squared()).sum::<f64>()
-            - 2.0 * sum.norm_squared();
+        let gm_scale = gamma_minus_scale(&config.pattern, n);
         let dt = config.clock.dt_secs;
         let fault_windows = config
             .faults
@@ -362,12 +340,12 @@ impl Analyzer {
     /// The same, where something the config says (a survivor steering clear of an excluded
     /// robot) takes the step from this tick outside the law when `off_law`.
     pub fn push_with(&mut self, state: &State, off_law: bool) -> TickRecord {
-        let agents: Vec<Vec2> = state.agents.iter().map(|p| v(*p)).collect();
-        let record = TickRecord::of(&self.config, state, &agents);
-        let (agent_scales, ratio) = self.gain_ratio(state, &agents);
-        let (mut tracking, previous_centroid) = self.take_tracking(&record, ratio);
+        let previous = self.tracking().map(|t| &t.last);
+        let facts = Facts::of(&self.config, self.gm_scale, state, previous);
+        let previous_centroid = previous.map(|r| r.centroid_distance);
+        let mut tracking = self.take_tracking(&facts);
+        let record = &facts.record;
         let tick = record.tick;
-        let target = record.target;
         self.health.state(state);
         if let Some(s) = &mut self.saturation {
             s.push(state);
@@ -379,48 +357,42 @@ impl Analyzer {
         if off_law {
             self.off_law_from.get_or_insert(record.tick);
         }
-        let disturbed = self.follow_faults(&tracking, &record, state, previous_centroid) || off_law;
+        let disturbed = self.follow_faults(&tracking, &facts, previous_centroid) || off_law;
         self.count_gap(tick, tracking.predictor.newest().map(|p| p.tick));
-        tracking.measure_ring(&agents, target, tick, self.config.clock.dt_secs);
-        let z = z_of(&self.config.pattern, &agents);
-        let (step, gamma_minus_predicted) = tracking.predictor.step(tick, z, record.gamma_minus);
+        tracking.ring = Some(facts.ring);
+        let (step, gamma_minus_predicted) =
+            tracking.predictor.step(tick, facts.z, record.gamma_minus);
         self.attribute(&tracking, tick, disturbed);
         match &step {
             Step::Unpredicted => self.ticks_unchecked += 1,
-            // The previous tick is the last record on a predicted (or free) step.
+            // A predicted (or free) step follows the tick seen before.
             Step::Predicted(_) | Step::Free => {
-                tracking.extremes.max_target_speed = tracking
-                    .extremes
-                    .max_target_speed
-                    .max((target - tracking.last.target).norm() / self.config.clock.dt_secs);
+                if let Some(speed) = facts.target_speed {
+                    tracking.extremes.max_target_speed =
+                        tracking.extremes.max_target_speed.max(speed);
+                }
             }
             Step::Anchored | Step::Disturbed => {}
         }
-        let (closest_agents, closest_target) = closest(&agents, target, tick);
-        let centroid = agents.iter().sum::<Vec2>() / agents.len() as f64;
         let view = TickView {
             tick,
-            record: &record,
-            z,
-            centroid,
-            closest_agents,
-            closest_target,
+            record,
+            z: facts.z,
+            centroid: facts.centroid,
+            closest_agents: facts.closest_agents,
+            closest_target: facts.closest_target,
             step: &step,
         };
         tracking.invariants.tick(&view);
         tracking.claims.tick(&view);
-        tracking.extremes.closer(closest_agents, closest_target);
-        self.sample(state, &record, &agents, ratio);
-        tracking.predictor.remember(past(
-            state,
-            &record,
-            agents,
-            centroid,
-            z,
-            (ratio, agent_scales),
-            (gamma_minus_predicted, disturbed),
-        ));
-        tracking.last = record.clone();
+        tracking
+            .extremes
+            .closer(facts.closest_agents, facts.closest_target);
+        self.sample(&facts);
+        tracking
+            .predictor
+            .remember(Past::of(&facts, gamma_minus_predicted, disturbed));
+        tracking.last = facts.record.clone();
         self.phase = Phase::Tracking(tracking);
         self.match_telemetry();
         if let Some(f) = &mut self.failover {
@@ -430,29 +402,31 @@ impl Analyzer {
         if state.last {
             self.complete = true;
         }
-        record
+        facts.record
     }
 
     /// What the analysis knows before this tick, taken out of its phase to be updated (on the
-    /// first tick, started from it), and the centroid's distance at the previous tick.
-    fn take_tracking(&mut self, record: &TickRecord, ratio: f64) -> (Box<Tracking>, Option<f64>) {
+    /// first tick, started from it).
+    fn take_tracking(&mut self, facts: &Facts) -> Box<Tracking> {
         match std::mem::replace(&mut self.phase, Phase::Waiting) {
-            Phase::Waiting => (Box::new(Tracking::start(&self.config, record, ratio)), None),
-            Phase::Tracking(tracking) => {
-                let c = tracking.last.centroid_distance;
-                (tracking, Some(c))
-            }
+            Phase::Waiting => Box::new(Tracking::start(
+                &self.config,
+                &facts.record,
+                facts.gain_ratio,
+            )),
+            Phase::Tracking(tracking) => tracking,
         }
     }
 
     /// One tick's sample of the plotted series.
-    fn sample(&mut self, state: &State, record: &TickRecord, agents: &[Vec2], ratio: f64) {
+    fn sample(&mut self, facts: &Facts) {
+        let record = &facts.record;
         self.series.push(Sample {
             tick: record.tick,
-            t: state.t,
-            agents,
+            t: record.t,
+            agents: &record.agents,
             target: record.target,
-            velocities: &state.velocities,
+            velocities: &facts.velocities,
             gamma: record.gamma,
             gamma_minus: record.gamma_minus,
             alpha_o: record.alpha_o,
@@ -462,8 +436,8 @@ impl Analyzer {
                 .config
                 .law
                 .controller()
-                .map_or(f64::NAN, |c| c.gain_per_sec() * ratio),
-            headings: &state.headings,
+                .map_or(f64::NAN, |c| c.gain_per_sec() * facts.gain_ratio),
+            headings: &record.headings,
         });
     }
 
@@ -472,25 +446,19 @@ impl Analyzer {
     fn follow_faults(
         &mut self,
         t: &Tracking,
-        record: &TickRecord,
-        state: &State,
+        facts: &Facts,
         previous_centroid: Option<f64>,
     ) -> bool {
-        let formation_error =
-            (record.gamma_minus / (record.s_o * record.s_o * self.gm_scale)).sqrt();
+        let record = &facts.record;
         let view = FaultView {
-            formation_error: if formation_error.is_finite() {
-                formation_error
-            } else {
-                f64::INFINITY
-            },
+            formation_error: facts.formation_error,
             converged_error: t.tol.converged_error,
             centroid: record.centroid_distance,
             previous_centroid,
             dt_secs: self.config.clock.dt_secs,
             first_tick: t.first.tick,
         };
-        let lost = state.missed.len() as u64;
+        let lost = facts.commands_lost;
         let mut disturbed = false;
         for f in &mut self.faults {
             disturbed |= f.follow(record.tick, lost, view);
@@ -550,19 +518,6 @@ impl Analyzer {
         for f in &mut self.faults {
             f.unseen(newest + 1, tick - 1);
         }
-    }
-
-    /// Each agent's effective measurement scale, and the common gain ratio the theory
-    /// assumes (their mean). With normalising every agent's is `1/|q_i - q_j|` (section
-    /// 6.1); otherwise its `r_k(t)`.
-    fn gain_ratio(&self, state: &State, agents: &[Vec2]) -> (Vec<f64>, f64) {
-        let n = agents.len();
-        let scales: Vec<f64> = match self.config.normalise {
-            Some([i, j]) => vec![1.0 / (agents[i] - agents[j]).norm(); n],
-            None => state.scales.clone(),
-        };
-        let mean = scales.iter().sum::<f64>() / n as f64;
-        (scales, mean)
     }
 
     /// The outcome of every invariant so far; with `series`, each check's margin series.
@@ -655,42 +610,6 @@ impl Extremes {
                 self.closest_target = Some(c);
             }
         }
-    }
-}
-
-/// What the predictor keeps of one tick to predict the next from: the commands applied (a
-/// missed one is none), their ages, the similarity and the gains.
-fn past(
-    state: &State,
-    record: &TickRecord,
-    agents: Vec<Vec2>,
-    centroid: Vec2,
-    z: Complex<f64>,
-    (gain_ratio, agent_scales): (f64, Vec<f64>),
-    (gamma_minus_predicted, disturbed): (f64, bool),
-) -> Past {
-    let mut ages = state.command_age.clone();
-    let mut applied: Vec<Option<Vec2>> = state.velocities.iter().map(|u| Some(v(*u))).collect();
-    for &k in &state.missed {
-        ages[k as usize] = 0;
-        applied[k as usize] = None;
-    }
-    Past {
-        applied,
-        tick: record.tick,
-        t: state.t,
-        agents,
-        target: record.target,
-        centroid,
-        z,
-        s_o: record.s_o,
-        alpha_o: record.alpha_o,
-        gain_ratio,
-        agent_scales,
-        frames: state.frames.clone(),
-        ages,
-        gamma_minus_predicted,
-        disturbed,
     }
 }
 

@@ -1,38 +1,8 @@
 use super::*;
 use enclose_core::wire::Header;
+use enclose_core::Vec2;
 
-const CONFIG: &str = r#"
-name = "t"
-[swarm]
-law = "fixed"
-gain = 1.0
-pattern = [[0.0, 0.0], [2.0, 0.0], [1.0, 2.0]]
-initial = [[0.1, 0.2], [2.3, -0.1], [0.9, 2.2]]
-[target]
-motion = "static"
-start = [1.0, 0.7]
-[clock]
-steps = 3
-"#;
-
-fn state(tick: u64, agents: &[Vec2], velocities: &[Vec2], last: bool) -> State {
-    State {
-        header: Header::new(NodeId::World, tick, tick),
-        t: tick as f64 * 0.01,
-        target: [1.0, 0.7],
-        agents: agents.iter().map(|a| [a.x, a.y]).collect(),
-        velocities: velocities.iter().map(|a| [a.x, a.y]).collect(),
-        scales: vec![1.0; agents.len()],
-        frames: vec![0.0; agents.len()],
-        missed: vec![],
-        command_age: vec![0; agents.len()],
-        rejected: 0,
-        headings: Vec::new(),
-        saturated: Vec::new(),
-        telemetry: Vec::new(),
-        last,
-    }
-}
+use crate::fixture::{state, CONFIG};
 
 /// Drive the analyzer with the exact law (agents' telemetry included); then with one
 /// agent that moves wrongly and reports a wrong estimate.

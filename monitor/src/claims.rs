@@ -22,7 +22,8 @@ use enclose_core::ring::Ring;
 use enclose_core::wrap_angle;
 
 use crate::invariant::encircle::radius_error;
-use crate::invariant::{inside_theory, RunView, Step, TickView};
+use crate::invariant::{inside_theory, RunView, TickView};
+use crate::step::Step;
 use crate::words::{num, percent};
 
 /// The claims of one run and what has been measured of them.

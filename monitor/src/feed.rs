@@ -13,9 +13,10 @@ use enclose_core::contracts::status::Status;
 use enclose_core::keys::{Keys, Role, Topic};
 use enclose_core::wire::{State, Telemetry};
 
-use crate::analysis::{Analyzer, TickRecord};
+use crate::analysis::Analyzer;
 use crate::foxglove::{self, live::Live, scene, Views};
 use crate::recording::{LivelinessRecord, Recorder, RecordingError};
+use crate::tick::TickRecord;
 use crate::trajectory;
 
 /// One message for the monitor, whichever way it came.

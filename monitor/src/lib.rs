@@ -21,8 +21,11 @@
 pub mod analysis;
 pub mod check;
 pub mod claims;
+pub mod facts;
 pub mod failover;
 pub mod feed;
+#[cfg(test)]
+mod fixture;
 pub mod foxglove;
 pub mod health;
 pub mod intake;
@@ -36,6 +39,7 @@ pub mod replay;
 pub mod report;
 pub mod saturation;
 pub mod series;
+pub mod step;
 pub mod table;
 pub mod tick;
 pub mod tolerance;

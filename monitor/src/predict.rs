@@ -26,7 +26,8 @@ use enclose_core::steer::Steer;
 use enclose_core::Vec2;
 use nalgebra::Complex;
 
-use crate::invariant::{Prediction, RuledStep, Step};
+use crate::facts::Facts;
+use crate::step::{Prediction, RuledStep, Step};
 
 /// How many past ticks are kept for commands that answer old observations and for
 /// telemetry that arrives late.
@@ -66,6 +67,32 @@ pub struct Past {
     pub applied: Vec<Option<Vec2>>,
     /// A declared fault took the motion outside the theory at this tick.
     pub disturbed: bool,
+}
+
+impl Past {
+    /// What the predictor keeps of a tick's facts: the commands applied (a missed one is
+    /// none), the ages of the ticks acted on, the similarity and the gains; with the
+    /// gamma_minus predicted for it and whether a declared fault disturbed it.
+    pub fn of(facts: &Facts, gamma_minus_predicted: f64, disturbed: bool) -> Self {
+        let r = &facts.record;
+        Self {
+            tick: r.tick,
+            t: r.t,
+            agents: r.agents.clone(),
+            target: r.target,
+            centroid: facts.centroid,
+            z: facts.z,
+            s_o: r.s_o,
+            alpha_o: r.alpha_o,
+            gain_ratio: facts.gain_ratio,
+            agent_scales: facts.agent_scales.clone(),
+            frames: facts.frames.clone(),
+            ages: facts.acted_on_age.clone(),
+            gamma_minus_predicted,
+            applied: facts.applied.clone(),
+            disturbed,
+        }
+    }
 }
 
 /// The recent ticks and the drift of `z` from its prediction since the anchor.

@@ -3,7 +3,7 @@
 
 use std::io::Write;
 
-use crate::analysis::TickRecord;
+use crate::tick::TickRecord;
 
 /// The header line for `n` agents (with their headings, for unicycles).
 pub fn header(n: usize, unicycles: bool) -> String {

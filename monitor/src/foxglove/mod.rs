@@ -23,7 +23,7 @@ use enclose_core::{rotate, Vec2};
 use schemars::JsonSchema;
 use serde::Serialize;
 
-use crate::analysis::TickRecord;
+use crate::tick::TickRecord;
 use scene::{
     Color, KeyValuePair, LinePrimitive, LineType, Pose, SceneEntity, SceneUpdate, SpherePrimitive,
     TextPrimitive, Time, Vector3,

@@ -10,8 +10,9 @@ use enclose_core::control::{Controller, Variant};
 use enclose_core::steer::Steer;
 use nalgebra::Complex;
 
-use super::{Bound, Invariant, Invariants, Measured, Prediction, RunView, Step, TickView};
-use crate::analysis::TickRecord;
+use super::{Bound, Invariant, Invariants, Measured, RunView, TickView};
+use crate::step::{Prediction, Step};
+use crate::tick::TickRecord;
 
 /// What Remark 5 adds to a run, for [`aranda`]: the steering agent, whether its closed
 /// form for `s_o` is claimed (lockstep: every command answers its own tick), and whether the

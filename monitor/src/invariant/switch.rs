@@ -16,8 +16,9 @@
 use enclose_core::schedule::Schedule;
 use enclose_core::wrap_angle;
 
-use super::{Bound, Invariant, Invariants, Measured, Prediction, RuledStep, TickView};
+use super::{Bound, Invariant, Invariants, Measured, TickView};
 use crate::invariant::motion::predicted;
+use crate::step::{Prediction, RuledStep};
 
 /// The two checks of a schedule's switches.
 pub fn seamless(schedule: &Schedule, scale_rel: f64, angle_rad: f64) -> Invariants {
@@ -176,8 +177,8 @@ impl Invariant<TickView<'_>> for RuleScale {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::analysis::TickRecord;
-    use crate::invariant::Step;
+    use crate::step::Step;
+    use crate::tick::TickRecord;
     use enclose_core::control::{Controller, Variant};
     use enclose_core::schedule::Switch;
     use enclose_core::Vec2;
