@@ -1,5 +1,6 @@
 use super::*;
-use enclose_core::wire::Header;
+use enclose_core::contracts::report::InvariantReport;
+use enclose_core::wire::{Header, NodeId};
 use enclose_core::Vec2;
 
 use crate::fixture::{state, CONFIG};
@@ -113,7 +114,7 @@ fn a_gap_in_the_ticks_counts_by_mode() {
         for tick in [0, 1, 3] {
             an.push(&state(tick, &q, &zero, tick == 3));
         }
-        assert_eq!(an.ticks_missing, 1);
+        assert_eq!(an.ticks_missing(), 1);
         an.mark_ended();
         let ticks = an
             .invariants(false)

@@ -21,8 +21,10 @@ use enclose_core::law::Promise;
 use enclose_core::ring::Ring;
 use enclose_core::wrap_angle;
 
+use crate::facts::Facts;
 use crate::invariant::encircle::radius_error;
 use crate::invariant::{inside_theory, RunView, TickView};
+use crate::observer::{Decided, Observer};
 use crate::step::Step;
 use crate::words::{num, percent};
 
@@ -155,6 +157,16 @@ impl Claims {
             out.extend(r.reports(run.last_ring.as_ref()));
         }
         out
+    }
+}
+
+impl Observer for Claims {
+    fn name(&self) -> &'static str {
+        "claims"
+    }
+
+    fn on_tick(&mut self, facts: &Facts, decided: &Decided<'_>) {
+        self.tick(&TickView::of(facts, decided.step));
     }
 }
 
@@ -393,5 +405,54 @@ impl RingClaims {
                 ),
             ),
         ]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fixture::{config, facts_at};
+
+    fn observe(c: &mut Claims, f: &Facts, step: &Step) {
+        let decided = Decided {
+            step,
+            disturbed: false,
+            departures: &[],
+        };
+        c.on_tick(f, &decided);
+    }
+
+    fn predicted(previous: &Facts) -> Step {
+        let law = config().law.controller().unwrap();
+        Step::Predicted(crate::step::Prediction {
+            z_drift: nalgebra::Complex::new(0.0, 0.0),
+            previous_centroid: previous.centroid,
+            previous_target: previous.record.target,
+            dcentroid: enclose_core::Vec2::zeros(),
+            gamma_minus: 0.0,
+            steered_s_o: None,
+            own_step: law.step_prediction(1.0),
+            lemma_turn_rad: law.lemma_turn_rad(1.0),
+            previous_similarity: (previous.record.s_o, previous.record.alpha_o),
+            ruled: None,
+        })
+    }
+
+    #[test]
+    fn lemma_5_1_measures_how_far_s_o_moved_from_the_anchor() {
+        let config = config();
+        let tol = crate::tolerance::for_run(&config, 1.0, 1.0);
+        let mut c = Claims::for_run(&config, &tol);
+        let still = facts_at(0);
+        observe(&mut c, &still, &Step::Anchored);
+        observe(&mut c, &facts_at(1), &predicted(&still));
+        let mut grown = facts_at(2);
+        grown.record.s_o *= 1.1;
+        observe(&mut c, &grown, &predicted(&still));
+        let run = crate::fixture::run_view(2, true);
+        let reports = c.reports(&run);
+        let scale = reports.iter().find(|r| r.name == "lemma-5.1").unwrap();
+        assert!((scale.measured - 0.1).abs() < 1e-9, "{scale:?}");
+        assert!(!scale.borne_out);
     }
 }

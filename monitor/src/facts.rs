@@ -53,6 +53,16 @@ pub struct Facts {
     pub acted_on_age: Vec<u64>,
     /// Commands not applied at this tick.
     pub commands_lost: u64,
+    /// The agents whose command was not applied at this tick.
+    pub missed: Vec<usize>,
+    /// The age of each agent's command applied over this tick, ticks, as the world says.
+    pub command_age: Vec<u64>,
+    /// Unicycles: the robots whose inputs hit their limits over this tick.
+    pub saturated: Vec<usize>,
+    /// Commands the world rejected so far (its running count).
+    pub world_rejected_commands: u64,
+    /// The ticks between the one seen before and this one that never came, first and last.
+    pub unseen: Option<(u64, u64)>,
     /// The two agents closest to each other (none with fewer than two agents).
     pub closest_agents: Option<Closest>,
     /// The agent closest to the target (`j = n`).
@@ -127,6 +137,13 @@ impl Facts {
             applied,
             acted_on_age,
             commands_lost: state.missed.len() as u64,
+            missed: state.missed.iter().map(|&k| k as usize).collect(),
+            command_age: state.command_age.clone(),
+            saturated: state.saturated.iter().map(|&k| k as usize).collect(),
+            world_rejected_commands: state.rejected,
+            unseen: previous
+                .filter(|p| tick > p.tick + 1)
+                .map(|p| (p.tick + 1, tick - 1)),
             closest_agents,
             closest_target,
             ring,

@@ -42,9 +42,11 @@ fn the_target_speed_and_ring_speed_need_the_tick_just_before() {
         (next.target_speed.unwrap() - 1.0).abs() < 1e-9,
         "0.01 m in 0.01 s"
     );
+    assert_eq!(next.unseen, None);
     // After a gap there is no step to measure a speed over.
     let later = facts_of(&c, &state(3, &c.initial, &zero, false), Some(&first));
     assert_eq!(later.target_speed, None);
+    assert_eq!(later.unseen, Some((1, 2)));
 }
 
 #[test]

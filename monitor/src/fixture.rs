@@ -60,3 +60,18 @@ pub fn facts_at(tick: u64) -> Facts {
     let zero = vec![Vec2::zeros(); q.len()];
     facts_of(&config, &state(tick, &q, &zero, false), None)
 }
+
+/// The run up to `last_tick`, with no fault and nothing lost; `finished` or not.
+pub fn run_view(last_tick: u64, finished: bool) -> crate::invariant::RunView {
+    crate::invariant::RunView {
+        last_tick,
+        last_gamma_minus: 0.0,
+        finished,
+        complete: finished,
+        unresolved_fault: false,
+        unresolved_from_tick: None,
+        commands_missed: 0,
+        ticks_missing: 0,
+        last_ring: None,
+    }
+}

@@ -2,7 +2,10 @@
 //! and when its liveliness token came and went (report.json `transport`).
 
 use enclose_core::contracts::report::{AgentHealth, LivelinessEvent, Rejected};
-use enclose_core::wire::{NodeId, State, Telemetry};
+use enclose_core::wire::{NodeId, Telemetry};
+
+use crate::facts::Facts;
+use crate::observer::{Decided, Observer};
 
 /// What counting one agent's health needs beyond what it reports.
 #[derive(Debug, Clone, Copy, Default)]
@@ -48,28 +51,6 @@ impl Health {
             ticks_with_missed: 0,
             telemetry_unmatched: 0,
         }
-    }
-
-    /// Count what one tick's state says.
-    pub fn state(&mut self, s: &State) {
-        for &k in &s.missed {
-            self.agents[k as usize].missed_commands += 1;
-        }
-        if !s.missed.is_empty() {
-            self.ticks_with_missed += 1;
-        }
-        for ((a, c), &age) in self
-            .agents
-            .iter_mut()
-            .zip(&mut self.counters)
-            .zip(&s.command_age)
-        {
-            a.max_command_age = a.max_command_age.max(age);
-            c.age_sum += age;
-            c.age_count += 1;
-            a.mean_command_age = c.age_sum as f64 / c.age_count as f64;
-        }
-        self.world_rejected_commands = s.rejected;
     }
 
     /// Count one (already validated) telemetry message.
@@ -119,10 +100,63 @@ impl Health {
         self.agents.iter().map(|a| a.missed_commands).sum()
     }
 }
+impl Observer for Health {
+    fn name(&self) -> &'static str {
+        "health"
+    }
+
+    /// Count the commands missed and the ages of those applied at one tick.
+    fn on_tick(&mut self, f: &Facts, _: &Decided<'_>) {
+        for &k in &f.missed {
+            self.agents[k].missed_commands += 1;
+        }
+        if !f.missed.is_empty() {
+            self.ticks_with_missed += 1;
+        }
+        for ((a, c), &age) in self
+            .agents
+            .iter_mut()
+            .zip(&mut self.counters)
+            .zip(&f.command_age)
+        {
+            a.max_command_age = a.max_command_age.max(age);
+            c.age_sum += age;
+            c.age_count += 1;
+            a.mean_command_age = c.age_sum as f64 / c.age_count as f64;
+        }
+        self.world_rejected_commands = f.world_rejected_commands;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fixture::facts_at;
+    use crate::step::Step;
     use enclose_core::wire::Header;
+
+    #[test]
+    fn missed_commands_and_ages_are_counted_per_agent() {
+        let mut h = Health::new(3);
+        let decided = Decided {
+            step: &Step::Anchored,
+            disturbed: false,
+            departures: &[],
+        };
+        let mut f = facts_at(0);
+        f.command_age = vec![1, 3, 0];
+        f.missed = vec![2];
+        f.world_rejected_commands = 4;
+        h.on_tick(&f, &decided);
+        f.command_age = vec![1, 1, 0];
+        f.missed.clear();
+        h.on_tick(&f, &decided);
+        assert_eq!(h.ticks_with_missed, 1);
+        assert_eq!(h.missed_total(), 1);
+        assert_eq!(h.agents[1].max_command_age, 3);
+        assert_eq!(h.agents[1].mean_command_age, 2.0);
+        assert_eq!(h.world_rejected_commands, 4);
+    }
 
     fn tele(k: u32, seq: u64) -> Telemetry {
         Telemetry {

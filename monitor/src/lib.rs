@@ -12,17 +12,18 @@
 //! [`feed::Feed::feed`], which records it ([`recording`]) and gives it to
 //! [`analysis::Analyzer::push`]: the record of the tick, the law's prediction of the step
 //! ([`predict`]), the declared faults (`outcome`), then every invariant of the run
-//! ([`invariant`]) measures the tick and its [`check::Check`] keeps the record; the row goes
+//! ([`invariant`]) measures the tick and its [`track_record::TrackRecord`] keeps the record; the row goes
 //! to `trajectory.csv`. `enclose replay` ([`replay`]) feeds a recording through the same
 //! [`feed::Feed::feed`]; with a recording the feed also writes each tick's Foxglove views
 //! ([`foxglove`]: a `foxglove.SceneUpdate` and the invariants as JSON). [`report`] and [`markdown`] are views of the checks: the live
 //! status, `report.json` and `report.md`, as the types of `enclose_core::contracts`.
 
 pub mod analysis;
-pub mod check;
 pub mod claims;
+pub mod estimates;
 pub mod facts;
 pub mod failover;
+pub mod faults;
 pub mod feed;
 #[cfg(test)]
 mod fixture;
@@ -31,7 +32,10 @@ pub mod health;
 pub mod intake;
 pub mod invariant;
 pub mod markdown;
+pub mod observer;
+pub mod off_law;
 mod outcome;
+pub mod pipeline;
 pub mod plots;
 pub mod predict;
 pub mod recording;
@@ -40,11 +44,14 @@ pub mod report;
 pub mod saturation;
 pub mod series;
 pub mod step;
+pub mod summary;
 pub mod table;
 pub mod tick;
 pub mod tolerance;
 pub mod torn;
+pub mod track_record;
 pub mod trajectory;
+pub mod verdict;
 pub mod words;
 
 pub mod run;

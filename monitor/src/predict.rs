@@ -302,3 +302,87 @@ fn ruled_laws(
         truth_below: truth == rule.below,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fixture::{config, facts_of, state};
+
+    /// Feed the predictor ticks `0..ticks` of the exact law (agent 1's command scaled by
+    /// `wrong`); the steps it returned.
+    fn run(ticks: u64, wrong: f64, disturbed_at: Option<u64>) -> (Predictor, Vec<Step>) {
+        let config = config();
+        let ctrl = config.law.controller().unwrap();
+        let mut p = Predictor::new(&config);
+        let mut q = config.initial.clone();
+        let target = Vec2::new(1.0, 0.7);
+        let mut previous = None;
+        let mut steps = Vec::new();
+        for tick in 0..ticks {
+            let u: Vec<Vec2> = (0..3)
+                .map(|k| {
+                    let rel: Vec<Vec2> = q.iter().map(|x| x - q[k]).collect();
+                    let f = enclose_core::pattern_fit::fit(&config.pattern, &rel).unwrap();
+                    let u = ctrl.command(&config.pattern, k, &f, target - q[k]);
+                    if k == 1 {
+                        u * wrong
+                    } else {
+                        u
+                    }
+                })
+                .collect();
+            let facts = facts_of(&config, &state(tick, &q, &u, false), previous.as_ref());
+            let (step, gm) = p.step(tick, facts.z, facts.record.gamma_minus);
+            steps.push(step);
+            p.remember(Past::of(&facts, gm, disturbed_at == Some(tick)));
+            for (x, u) in q.iter_mut().zip(&u) {
+                *x += u * 0.01;
+            }
+            previous = Some(facts);
+        }
+        (p, steps)
+    }
+
+    fn drift(step: &Step) -> f64 {
+        match step {
+            Step::Predicted(p) => p.z_drift.norm(),
+            other => panic!("not predicted: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn the_first_tick_anchors_and_the_exact_law_is_predicted_exactly() {
+        let (p, steps) = run(4, 1.0, None);
+        assert_eq!(steps[0], Step::Anchored);
+        for s in &steps[1..] {
+            assert!(drift(s) < 1e-12, "{s:?}");
+        }
+        assert!(p.departures().iter().all(|d| d.unwrap() < 1e-12));
+    }
+
+    #[test]
+    fn a_command_off_the_law_shows_as_drift_and_as_its_agents_departure() {
+        let (p, steps) = run(3, 1.5, None);
+        assert!(drift(&steps[2]) > 1e-6);
+        let d = p.departures();
+        assert!(d[1].unwrap() > 1e-3);
+        assert!(d[0].unwrap() < 1e-12 && d[2].unwrap() < 1e-12);
+    }
+
+    #[test]
+    fn no_prediction_follows_a_disturbed_tick() {
+        let (_, steps) = run(4, 1.0, Some(1));
+        assert_eq!(steps[2], Step::Disturbed);
+        assert!(matches!(steps[3], Step::Predicted(_)));
+    }
+
+    #[test]
+    fn a_gap_anchors_the_predictions_again_and_forgets_the_history() {
+        let (mut p, _) = run(3, 1.0, None);
+        let facts = crate::fixture::facts_at(7);
+        let (step, gm) = p.step(7, facts.z, facts.record.gamma_minus);
+        assert_eq!(step, Step::Anchored);
+        assert_eq!(gm, facts.record.gamma_minus);
+        assert!(p.find(2).is_none());
+    }
+}

@@ -4,15 +4,15 @@
 
 use std::path::{Path, PathBuf};
 
-use enclose_core::contracts::failover::FailoverReport;
 use enclose_core::contracts::report::{
-    FaultReport, InvariantReport, InvariantStatus, LawPrecondition, MonitorCost, NotChecked,
-    Report, Transport, Verdict,
+    InvariantReport, InvariantStatus, LawPrecondition, MonitorCost, Report, Transport, Verdict,
 };
 use enclose_core::contracts::status::{AgentNow, FaultNow, InvariantNow, Status};
 
 use crate::analysis::Analyzer;
 use crate::markdown::markdown;
+use crate::verdict::verdict_with;
+pub use crate::verdict::{fault_phrase, not_checked};
 
 /// The verdict over everything so far: pass only for a complete run where every invariant
 /// holds, or is `unknown` only because a declared fault lasted to the end; with failover,
@@ -20,81 +20,6 @@ use crate::markdown::markdown;
 pub fn verdict(analyzer: &Analyzer, invariants: &[InvariantReport]) -> Verdict {
     let failover = analyzer.failover().map(|f| f.report(analyzer.complete));
     verdict_with(analyzer, invariants, failover.as_ref())
-}
-
-/// The same, with the run's failover already reported.
-fn verdict_with(
-    analyzer: &Analyzer,
-    invariants: &[InvariantReport],
-    failover: Option<&FailoverReport>,
-) -> Verdict {
-    Verdict::of(
-        analyzer.complete
-            && invariants
-                .iter()
-                .all(|i| i.holds || (i.status == InvariantStatus::Unknown && i.excused > 0))
-            && failover.is_none_or(FailoverReport::passes),
-    )
-}
-
-/// A passing run's invariants that a declared fault left unchecked to the end, and why
-/// (none if every invariant was checked to the end).
-pub fn not_checked(analyzer: &Analyzer, invariants: &[InvariantReport]) -> Option<NotChecked> {
-    let unchecked: Vec<&InvariantReport> = invariants
-        .iter()
-        .filter(|i| i.status == InvariantStatus::Unknown && i.excused > 0)
-        .collect();
-    if unchecked.is_empty() {
-        return None;
-    }
-    let unresolved: Vec<&FaultReport> = analyzer.unresolved_faults().collect();
-    let first_seen = analyzer.first().map_or(0, |r| r.tick);
-    let superseded = analyzer.superseded_at();
-    let after_tick = unresolved
-        .iter()
-        .map(|f| f.start_tick.max(first_seen))
-        .chain(superseded)
-        .chain(analyzer.off_law_from())
-        .min()
-        .or_else(|| unchecked.iter().filter_map(|i| i.unchecked_from_tick).min())?;
-    let mut reasons: Vec<String> = unresolved.iter().map(|f| fault_phrase(f)).collect();
-    if let Some(tick) = superseded {
-        reasons.push(format!(
-            "from tick {tick} the survivors are checked on their own (failover)"
-        ));
-    }
-    if let Some(tick) = analyzer.off_law_from() {
-        reasons.push(format!(
-            "from tick {tick} survivors steered clear of an excluded robot (outside the theory)"
-        ));
-    }
-    let because = if reasons.is_empty() {
-        "a declared fault lasted to the end".to_string()
-    } else {
-        reasons.join("; ")
-    };
-    Some(NotChecked {
-        invariants: unchecked.iter().map(|i| i.name.clone()).collect(),
-        after_tick,
-        after_secs: after_tick as f64 * analyzer.config().clock.dt_secs,
-        because,
-    })
-}
-
-/// A declared fault in a few words: `crash of agent 2`, `freeze of agents 0, 1`,
-/// `router-restart`.
-pub fn fault_phrase(f: &FaultReport) -> String {
-    let ids = |a: &[usize]| {
-        a.iter()
-            .map(|k| k.to_string())
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-    match f.agents.as_slice() {
-        [] => f.kind.clone(),
-        [k] => format!("{} of agent {k}", f.kind),
-        many => format!("{} of agents {}", f.kind, ids(many)),
-    }
 }
 
 /// The tick rate of `ticks` ticks seen over `since_first_secs` of wall time since the first
@@ -240,7 +165,7 @@ pub fn report(
                 .map(|a| a.rejected_observations)
                 .collect(),
             telemetry_unmatched: h.telemetry_unmatched,
-            ticks_missing: analyzer.ticks_missing,
+            ticks_missing: analyzer.ticks_missing(),
             agents: h.agents.clone(),
         },
         wall_secs,

@@ -3,7 +3,9 @@
 
 use enclose_core::config::Config;
 use enclose_core::contracts::report::SaturationReport;
-use enclose_core::wire::State;
+
+use crate::facts::Facts;
+use crate::observer::{Decided, Observer};
 
 /// What the states said of the limits so far.
 #[derive(Debug, Clone)]
@@ -30,33 +32,40 @@ impl Saturation {
         })
     }
 
-    /// Count one state's clamped robots.
-    pub fn push(&mut self, state: &State) {
-        if state.saturated.is_empty() {
-            return;
-        }
-        let r = &mut self.report;
-        r.ticks += 1;
-        r.secs = r.ticks as f64 * self.dt_secs;
-        r.first_tick.get_or_insert(state.header.tick);
-        r.last_tick = Some(state.header.tick);
-        for &k in &state.saturated {
-            if let Some(n) = r.per_agent.get_mut(k as usize) {
-                *n += 1;
-            }
-        }
-    }
-
     /// The report so far.
     pub fn report(&self) -> &SaturationReport {
         &self.report
     }
 }
 
+impl Observer for Saturation {
+    fn name(&self) -> &'static str {
+        "saturation"
+    }
+
+    /// Count one tick's clamped robots.
+    fn on_tick(&mut self, f: &Facts, _: &Decided<'_>) {
+        if f.saturated.is_empty() {
+            return;
+        }
+        let r = &mut self.report;
+        r.ticks += 1;
+        r.secs = r.ticks as f64 * self.dt_secs;
+        r.first_tick.get_or_insert(f.tick());
+        r.last_tick = Some(f.tick());
+        for &k in &f.saturated {
+            if let Some(n) = r.per_agent.get_mut(k) {
+                *n += 1;
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use enclose_core::wire::{Header, NodeId};
+    use crate::fixture::facts_at;
+    use crate::step::Step;
 
     #[test]
     fn clamped_ticks_are_counted_per_robot() {
@@ -68,23 +77,15 @@ mod tests {
         )
         .unwrap();
         let mut s = Saturation::of(&config).unwrap();
+        let decided = Decided {
+            step: &Step::Anchored,
+            disturbed: false,
+            departures: &[],
+        };
         for (tick, saturated) in [(0, vec![1]), (1, vec![]), (2, vec![0, 1])] {
-            s.push(&State {
-                header: Header::new(NodeId::World, tick, tick),
-                t: 0.0,
-                target: [0.0, 0.0],
-                agents: vec![[0.0, 0.0]; 3],
-                velocities: vec![[0.0, 0.0]; 3],
-                scales: vec![1.0; 3],
-                frames: vec![0.0; 3],
-                missed: vec![],
-                command_age: vec![0; 3],
-                rejected: 0,
-                headings: vec![0.0; 3],
-                saturated,
-                telemetry: Vec::new(),
-                last: false,
-            });
+            let mut f = facts_at(tick);
+            f.saturated = saturated;
+            s.on_tick(&f, &decided);
         }
         let r = s.report();
         assert_eq!((r.ticks, r.first_tick, r.last_tick), (2, Some(0), Some(2)));

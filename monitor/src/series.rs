@@ -3,6 +3,9 @@
 
 use enclose_core::Vec2;
 
+use crate::facts::Facts;
+use crate::observer::{Decided, Observer};
+
 /// Points kept per series at most (roughly): the stride is chosen from the run's length.
 const TARGET_POINTS: u64 = 4000;
 
@@ -44,6 +47,9 @@ pub struct Series {
     pub agent_ids: Vec<usize>,
     /// No more ticks are kept (the survivors' panels end where the next exclusion begins).
     pub frozen: bool,
+    /// The law's gain `K_c`, 1/s, for the effective gain series when the series observes a
+    /// run ([`Observer`]); none for a law without one (its gain is NaN).
+    pub gain_per_sec: Option<f64>,
 }
 
 /// One tick's values, as [`Series::push`] takes them.
@@ -157,5 +163,69 @@ impl Series {
                 )
             })
             .collect()
+    }
+}
+
+impl Observer for Series {
+    fn name(&self) -> &'static str {
+        "series"
+    }
+
+    /// Keep one tick's sample of the plotted series (if it is one that is kept).
+    fn on_tick(&mut self, f: &Facts, _: &Decided<'_>) {
+        let r = &f.record;
+        self.push(Sample {
+            tick: r.tick,
+            t: r.t,
+            agents: &r.agents,
+            target: r.target,
+            velocities: &f.velocities,
+            gamma: r.gamma,
+            gamma_minus: r.gamma_minus,
+            alpha_o: r.alpha_o,
+            s_o: r.s_o,
+            centroid_distance: r.centroid_distance,
+            gain: self.gain_per_sec.map_or(f64::NAN, |k| k * f.gain_ratio),
+            headings: &r.headings,
+        });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fixture::facts_at;
+    use crate::step::Step;
+
+    fn observe(series: &mut Series, ticks: std::ops::Range<u64>) {
+        let decided = Decided {
+            step: &Step::Anchored,
+            disturbed: false,
+            departures: &[],
+        };
+        for tick in ticks {
+            series.on_tick(&facts_at(tick), &decided);
+        }
+    }
+
+    #[test]
+    fn a_long_run_keeps_every_stride_th_tick_with_the_effective_gain() {
+        let mut s = Series::new(2 * TARGET_POINTS, 3);
+        s.gain_per_sec = Some(2.0);
+        observe(&mut s, 0..9);
+        assert_eq!(s.stride, 3);
+        assert_eq!(s.t, vec![0.0, 0.03, 0.06]);
+        assert_eq!(s.gain, vec![2.0; 3], "unit scales: K_c r = K_c");
+        assert_eq!(s.speeds[0], vec![0.0; 3]);
+    }
+
+    #[test]
+    fn a_law_without_a_gain_plots_nan_and_a_frozen_series_keeps_nothing() {
+        let mut s = Series::new(10, 3);
+        observe(&mut s, 0..2);
+        assert!(s.gain.iter().all(|g| g.is_nan()));
+        s.frozen = true;
+        observe(&mut s, 2..4);
+        assert_eq!(s.t.len(), 2);
     }
 }

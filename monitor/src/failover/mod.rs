@@ -25,7 +25,7 @@ use enclose_core::failover::Settings;
 use enclose_core::faults::{Channel, Fault, FaultKind};
 use enclose_core::wire::{Exclusion, NodeId, State, Telemetry};
 
-use crate::check::{Bound, Check, Measured};
+use crate::track_record::{Bound, Measured, TrackRecord};
 use segment::Segment;
 
 /// Ticks of truth and telemetry kept to start a segment from an agreed tick already seen.
@@ -343,7 +343,8 @@ impl Failover {
     ) -> Vec<InvariantReport> {
         let seen = self.last_tick.is_some();
         let count = |name: &'static str, prediction: String, value: usize| {
-            let mut c = Check::new(name, prediction, Bound::AtMost(0.0)).read_as(Reading::Count);
+            let mut c =
+                TrackRecord::new(name, prediction, Bound::AtMost(0.0)).read_as(Reading::Count);
             if seen {
                 c.track(last, Measured::Value(value as f64));
             }

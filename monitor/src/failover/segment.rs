@@ -1,7 +1,7 @@
 //! The survivors from one agreed exclusion on, checked as a run of their own: the run's
 //! config reduced to them (their places by the failover's rule, their frames, scales and
 //! faults), and every tick of truth and every telemetry projected onto them, fed to an
-//! [`Analyzer`] of that reduced run. Its invariants are then exactly the theory's for a team
+//! [`Pipeline`] of that reduced run. Its invariants are then exactly the theory's for a team
 //! of the survivors that started at the exclusion tick.
 
 use enclose_core::config::Config;
@@ -12,7 +12,7 @@ use enclose_core::failover::{team::reduced_pattern, Rule, TeamError};
 use enclose_core::sensing::{FrameSpec, ScaleSpec};
 use enclose_core::wire::{NodeId, State, Telemetry};
 
-use crate::analysis::Analyzer;
+use crate::pipeline::Pipeline;
 
 /// The survivors' checks from `from_tick` on.
 #[derive(Debug)]
@@ -34,7 +34,7 @@ pub struct Segment {
     clearance_ticks: u64,
     /// gamma_minus at the newest tick no fault or hand-over disturbed, and its tick.
     end: Option<(u64, f64)>,
-    analyzer: Analyzer,
+    analyzer: Pipeline,
 }
 
 /// `run` reduced to `survivors` (increasing ids), their places by `rule`.
@@ -92,7 +92,7 @@ impl Segment {
         if lost_pair.is_some() {
             config.normalise = None;
         }
-        let mut analyzer = Analyzer::new(config);
+        let mut analyzer = Pipeline::new(config);
         analyzer.series.agent_ids = survivors.clone();
         Ok(Self {
             from_tick,
@@ -205,7 +205,7 @@ impl Segment {
     }
 
     /// The survivors' analysis.
-    pub fn analyzer(&self) -> &Analyzer {
+    pub fn analyzer(&self) -> &Pipeline {
         &self.analyzer
     }
 
@@ -214,7 +214,7 @@ impl Segment {
         let a = &self.analyzer;
         let invariants = a.invariants(false);
         let verdict = if complete {
-            crate::report::verdict(a, &invariants)
+            crate::verdict::verdict_with(a, &invariants, None)
         } else {
             Verdict::Fail
         };
@@ -229,7 +229,7 @@ impl Segment {
             gamma_minus_end: self.end.map_or(f64::NAN, |e| e.1),
             end_tick: self.end.map_or(self.from_tick, |e| e.0),
             not_checked: match verdict {
-                Verdict::Pass => crate::report::not_checked(a, &invariants),
+                Verdict::Pass => crate::verdict::not_checked(a, &invariants),
                 Verdict::Fail => None,
             },
             clearance_ticks: self.clearance_ticks,

@@ -1,6 +1,6 @@
 //! The invariants of a run, one type each: a name, the sentence of what the theory predicts
 //! (report.md prints it), a bound, and `measure`, which reads one view and says what it
-//! found. [`crate::check::Check`] keeps each one's record over time (worst value, margins,
+//! found. [`crate::track_record::TrackRecord`] keeps each one's record over time (worst value, margins,
 //! violation intervals, status). The shape is tokio-console's `Warn<T>` (a small trait, one
 //! rule a dozen lines, a wrapper that tracks it).
 //!
@@ -32,10 +32,12 @@ use enclose_core::law::Promise;
 use enclose_core::Vec2;
 use nalgebra::Complex;
 
-use crate::check::Check;
-pub use crate::check::{Bound, Measured};
+use crate::facts::Facts;
+use crate::observer::{Decided, Observer};
 pub use crate::step::{Prediction, RuledStep, Step};
 use crate::tick::TickRecord;
+use crate::track_record::TrackRecord;
+pub use crate::track_record::{Bound, Measured};
 
 /// One invariant of the theory, measured on views of type `V`.
 pub trait Invariant<V>: std::fmt::Debug + Send {
@@ -71,6 +73,21 @@ pub struct TickView<'a> {
     pub closest_target: Option<Closest>,
     /// The step into this tick, against the law.
     pub step: &'a Step,
+}
+
+impl<'a> TickView<'a> {
+    /// The view of one tick's facts, with the step into it.
+    pub fn of(facts: &'a Facts, step: &'a Step) -> Self {
+        Self {
+            tick: facts.tick(),
+            record: &facts.record,
+            z: facts.z,
+            centroid: facts.centroid,
+            closest_agents: facts.closest_agents,
+            closest_target: facts.closest_target,
+            step,
+        }
+    }
 }
 
 /// One agent's own estimate of the optimal similarity (its telemetry), with the truth of
@@ -120,8 +137,8 @@ pub struct RunView {
 }
 
 /// A fresh record for `rule`.
-fn check_of<V>(rule: &(impl Invariant<V> + ?Sized)) -> Check {
-    Check::new(rule.name(), rule.prediction(), rule.bound()).read_as(rule.reading())
+fn record_of<V>(rule: &(impl Invariant<V> + ?Sized)) -> TrackRecord {
+    TrackRecord::new(rule.name(), rule.prediction(), rule.bound()).read_as(rule.reading())
 }
 
 /// A rule measured every tick.
@@ -131,9 +148,9 @@ type TickRule = Box<dyn for<'v> Invariant<TickView<'v>>>;
 #[derive(Debug)]
 enum Entry {
     /// Measured every tick.
-    Tick(TickRule, Check),
+    Tick(TickRule, TrackRecord),
     /// Measured on every agent estimate.
-    Estimate(Box<dyn Invariant<EstimateView>>, Check),
+    Estimate(Box<dyn Invariant<EstimateView>>, TrackRecord),
     /// Judged over the run whenever a report is made.
     Run(Box<dyn Invariant<RunView>>),
 }
@@ -147,14 +164,14 @@ pub struct Invariants {
 impl Invariants {
     /// Add a rule measured every tick.
     pub fn every_tick(mut self, rule: impl for<'v> Invariant<TickView<'v>> + 'static) -> Self {
-        let check = check_of(&rule);
+        let check = record_of(&rule);
         self.entries.push(Entry::Tick(Box::new(rule), check));
         self
     }
 
     /// Add a rule measured on every agent estimate.
     pub fn every_estimate(mut self, rule: impl Invariant<EstimateView> + 'static) -> Self {
-        let check = check_of(&rule);
+        let check = record_of(&rule);
         self.entries.push(Entry::Estimate(Box::new(rule), check));
         self
     }
@@ -197,7 +214,7 @@ impl Invariants {
             .map(|e| match e {
                 Entry::Tick(_, check) | Entry::Estimate(_, check) => check.report(series),
                 Entry::Run(rule) => {
-                    let mut check = check_of(rule.as_ref());
+                    let mut check = record_of(rule.as_ref());
                     let measured = rule.measure(run);
                     // Excused by a fault that never recovered: not checked since it began.
                     let tick = match measured {
@@ -209,6 +226,17 @@ impl Invariants {
                 }
             })
             .collect()
+    }
+}
+
+impl Observer for Invariants {
+    fn name(&self) -> &'static str {
+        "invariants"
+    }
+
+    /// Measure one tick with every rule measured tick by tick.
+    fn on_tick(&mut self, facts: &Facts, decided: &Decided<'_>) {
+        self.tick(&TickView::of(facts, decided.step));
     }
 }
 
@@ -308,4 +336,30 @@ pub fn for_run(config: &Config, tol: &Tolerances, first: &TickRecord) -> Invaria
         .then(safety::every_run(config))
         .then(estimates)
         .then(liveness::every_run(config))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fixture::{config, facts_at, run_view};
+    use enclose_core::contracts::report::{InvariantStatus, AGENT_COLLISIONS};
+
+    #[test]
+    fn the_observer_measures_every_tick_rule_on_the_facts_and_keeps_its_record() {
+        let mut inv = safety::every_run(&config());
+        let decided = Decided {
+            step: &Step::Anchored,
+            disturbed: false,
+            departures: &[],
+        };
+        inv.on_tick(&facts_at(0), &decided);
+        let mut close = facts_at(1);
+        close.closest_agents.as_mut().unwrap().distance = 0.0;
+        inv.on_tick(&close, &decided);
+        let reports = inv.reports(&run_view(1, true), false);
+        let apart = reports.iter().find(|r| r.name == AGENT_COLLISIONS).unwrap();
+        assert_eq!(apart.status, InvariantStatus::Violated);
+        assert_eq!(apart.first_violation_tick, Some(1));
+        assert_eq!(apart.checked, 2);
+    }
 }

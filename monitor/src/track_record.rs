@@ -1,9 +1,10 @@
-//! One invariant over time: its value against a bound at every tick, the margin (how far
-//! inside the bound) as a time series, its minimum and when, the first violation and every
-//! violation interval, and a three-way status.
+//! An invariant's track record: its value against a bound at every tick, the margin (how
+//! far inside the bound) as a time series, its minimum and when, the first violation and
+//! every violation interval, and a three-way status. (`enclose check`, the launcher's
+//! command that validates a config, is another thing.)
 //!
-//! Shaped after tokio-console's warnings: an invariant ([`crate::invariant`]) measures, a
-//! check keeps its history and renders it for the report.
+//! Shaped after tokio-console's warnings: an invariant ([`crate::invariant`]) measures, its
+//! track record keeps the history and renders it for the report.
 
 use enclose_core::contracts::report::{InvariantReport, InvariantStatus, MarginSeries, Reading};
 
@@ -102,7 +103,7 @@ impl Decimated {
 
 /// One invariant's running record.
 #[derive(Debug, Clone)]
-pub struct Check {
+pub struct TrackRecord {
     name: &'static str,
     prediction: String,
     bound: Bound,
@@ -122,7 +123,7 @@ pub struct Check {
     series: Decimated,
 }
 
-impl Check {
+impl TrackRecord {
     /// A fresh record of the invariant `name`, read as its bound says ([`Bound::reading`]).
     pub fn new(name: &'static str, prediction: String, bound: Bound) -> Self {
         Self {
@@ -173,7 +174,7 @@ impl Check {
     }
 
     /// A declared fault is active: the check is not made at `tick`, and its live status is
-    /// `unknown` (unless it was already violated) until [`Check::resume`].
+    /// `unknown` (unless it was already violated) until [`TrackRecord::resume`].
     pub fn excuse(&mut self, tick: u64) {
         self.excused += 1;
         self.suspended_since.get_or_insert(tick);
@@ -267,7 +268,7 @@ mod tests {
 
     #[test]
     fn intervals_margins_and_status() {
-        let mut c = Check::new("x", "small".into(), Bound::AtMost(1.0));
+        let mut c = TrackRecord::new("x", "small".into(), Bound::AtMost(1.0));
         assert_eq!(c.status(), InvariantStatus::Unknown);
         for (tick, e) in [
             (0, 0.5),
@@ -285,7 +286,7 @@ mod tests {
         assert_eq!(r.first_violation_tick, Some(1));
         assert_eq!(r.min_margin, f64::NEG_INFINITY);
         assert_eq!(r.violations, 4);
-        let mut d = Check::new("dist", "apart".into(), Bound::AtLeast(0.1));
+        let mut d = TrackRecord::new("dist", "apart".into(), Bound::AtLeast(0.1));
         d.observe(0, 1.0);
         d.observe(1, 0.4);
         let r = d.report(false);
@@ -299,7 +300,7 @@ mod tests {
 
     #[test]
     fn an_excuse_suspends_until_a_value_comes() {
-        let mut c = Check::new("x", String::new(), Bound::AtMost(1.0));
+        let mut c = TrackRecord::new("x", String::new(), Bound::AtMost(1.0));
         c.track(0, Measured::Value(0.5));
         c.track(1, Measured::Excused);
         c.track(2, Measured::Excused);
@@ -320,7 +321,7 @@ mod tests {
 
     #[test]
     fn long_series_are_decimated_keeping_minima() {
-        let mut c = Check::new("x", String::new(), Bound::AtMost(10.0));
+        let mut c = TrackRecord::new("x", String::new(), Bound::AtMost(10.0));
         for tick in 0..10_000u64 {
             c.observe(tick, if tick == 7_777 { 9.5 } else { 1.0 });
         }
