@@ -414,11 +414,7 @@ mod tests {
     use crate::fixture::{config, facts_at};
 
     fn observe(c: &mut Claims, f: &Facts, step: &Step) {
-        let decided = Decided {
-            step,
-            disturbed: false,
-            departures: &[],
-        };
+        let decided = crate::fixture::quiet(step);
         c.on_tick(f, &decided);
     }
 

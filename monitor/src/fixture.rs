@@ -6,6 +6,8 @@ use enclose_core::wire::{Header, NodeId, State};
 use enclose_core::Vec2;
 
 use crate::facts::{gamma_minus_scale, Facts};
+use crate::observer::Decided;
+use crate::step::Step;
 
 /// The base config: `fixed`, three agents near their places, a static target, 3 steps.
 pub const CONFIG: &str = r#"
@@ -73,5 +75,14 @@ pub fn run_view(last_tick: u64, finished: bool) -> crate::invariant::RunView {
         commands_missed: 0,
         ticks_missing: 0,
         last_ring: None,
+    }
+}
+
+/// What the deciders made of a tick no fault disturbed, with `step` and no departures.
+pub fn quiet(step: &Step) -> Decided<'_> {
+    Decided {
+        step,
+        disturbed: false,
+        departures: &[],
     }
 }

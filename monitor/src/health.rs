@@ -138,11 +138,7 @@ mod tests {
     #[test]
     fn missed_commands_and_ages_are_counted_per_agent() {
         let mut h = Health::new(3);
-        let decided = Decided {
-            step: &Step::Anchored,
-            disturbed: false,
-            departures: &[],
-        };
+        let decided = crate::fixture::quiet(&Step::Anchored);
         let mut f = facts_at(0);
         f.command_age = vec![1, 3, 0];
         f.missed = vec![2];

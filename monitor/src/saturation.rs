@@ -77,11 +77,7 @@ mod tests {
         )
         .unwrap();
         let mut s = Saturation::of(&config).unwrap();
-        let decided = Decided {
-            step: &Step::Anchored,
-            disturbed: false,
-            departures: &[],
-        };
+        let decided = crate::fixture::quiet(&Step::Anchored);
         for (tick, saturated) in [(0, vec![1]), (1, vec![]), (2, vec![0, 1])] {
             let mut f = facts_at(tick);
             f.saturated = saturated;

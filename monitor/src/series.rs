@@ -22,13 +22,13 @@ pub struct Series {
     pub target: Vec<Vec2>,
     /// Each agent's applied speed at each kept point.
     pub speeds: Vec<Vec<f64>>,
-    /// gamma.
+    /// gamma, eq. (14), at each kept point.
     pub gamma: Vec<f64>,
-    /// gamma_minus.
+    /// gamma_minus, eq. (15), at each kept point.
     pub gamma_minus: Vec<f64>,
     /// alpha_o, unwrapped.
     pub alpha_o: Vec<f64>,
-    /// s_o.
+    /// s_o, eq. (11), at each kept point.
     pub s_o: Vec<f64>,
     /// Centroid-target distance.
     pub centroid_distance: Vec<f64>,
@@ -60,17 +60,17 @@ pub struct Sample<'a> {
     pub t: f64,
     /// Agent positions.
     pub agents: &'a [Vec2],
-    /// Target.
+    /// The target's position.
     pub target: Vec2,
     /// Applied velocities.
     pub velocities: &'a [[f64; 2]],
-    /// gamma.
+    /// gamma, eq. (14).
     pub gamma: f64,
-    /// gamma_minus.
+    /// gamma_minus, eq. (15).
     pub gamma_minus: f64,
     /// alpha_o (wrapped).
     pub alpha_o: f64,
-    /// s_o.
+    /// s_o, eq. (11).
     pub s_o: f64,
     /// Centroid-target distance.
     pub centroid_distance: f64,
@@ -198,11 +198,7 @@ mod tests {
     use crate::step::Step;
 
     fn observe(series: &mut Series, ticks: std::ops::Range<u64>) {
-        let decided = Decided {
-            step: &Step::Anchored,
-            disturbed: false,
-            departures: &[],
-        };
+        let decided = crate::fixture::quiet(&Step::Anchored);
         for tick in ticks {
             series.on_tick(&facts_at(tick), &decided);
         }

@@ -159,11 +159,7 @@ mod tests {
     use crate::fixture::{config, facts_at};
 
     fn observe(e: &mut Extremes, f: &Facts, step: &Step) {
-        let decided = Decided {
-            step,
-            disturbed: false,
-            departures: &[],
-        };
+        let decided = crate::fixture::quiet(step);
         e.on_tick(f, &decided);
     }
 

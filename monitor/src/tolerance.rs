@@ -131,6 +131,11 @@ pub fn for_run(config: &Config, s_o: f64, gain_ratio: f64) -> Tolerances {
             .converged_error
             .max(3.0 * (t.formation_floor / gm_scale).sqrt());
     }
+    overridden(t, config)
+}
+
+/// `t` with the config's `[monitor]` overrides applied.
+fn overridden(mut t: Tolerances, config: &Config) -> Tolerances {
     let m = &config.monitor;
     if let Some(v) = m.scale_tolerance {
         t.scale_rel = v;

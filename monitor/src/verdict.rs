@@ -10,7 +10,10 @@ use enclose_core::contracts::report::{
 
 use crate::pipeline::Pipeline;
 
-/// The same, with the run's failover already reported.
+/// The verdict over one team's checks so far: pass only for a complete run where every
+/// invariant holds, or is `unknown` only because a declared fault lasted to the end; with
+/// the run's failover (reported), where every failover check holds and the survivors pass
+/// after each exclusion.
 pub fn verdict_with(
     analyzer: &Pipeline,
     invariants: &[InvariantReport],

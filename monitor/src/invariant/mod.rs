@@ -347,11 +347,7 @@ mod tests {
     #[test]
     fn the_observer_measures_every_tick_rule_on_the_facts_and_keeps_its_record() {
         let mut inv = safety::every_run(&config());
-        let decided = Decided {
-            step: &Step::Anchored,
-            disturbed: false,
-            departures: &[],
-        };
+        let decided = crate::fixture::quiet(&Step::Anchored);
         inv.on_tick(&facts_at(0), &decided);
         let mut close = facts_at(1);
         close.closest_agents.as_mut().unwrap().distance = 0.0;
