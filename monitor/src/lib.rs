@@ -10,10 +10,11 @@
 //! A tick's path: Zenoh's callback offers the bytes to the [`intake`] (sealed and fresh, or
 //! counted as rejected), which queues `(Topic, Message)`; the loop ([`run`]) hands it to
 //! [`feed::Feed::feed`], which records it ([`recording`]) and gives it to
-//! [`analysis::Analyzer::push`]: the record of the tick, the law's prediction of the step
-//! ([`predict`]), the declared faults (`outcome`), then every invariant of the run
-//! ([`invariant`]) measures the tick and its [`track_record::TrackRecord`] keeps the record; the row goes
-//! to `trajectory.csv`. `enclose replay` ([`replay`]) feeds a recording through the same
+//! [`analysis::Analyzer::push`], a one-way [`pipeline`]: the tick's [`facts`] once, then
+//! the declared faults ([`faults`]) and the law's prediction of the step ([`predict`])
+//! decide what the tick is, then every [`observer`] reads both (each invariant of the run,
+//! [`invariant`], with its [`track_record::TrackRecord`]; health, series, the summary); the
+//! row goes to `trajectory.csv`. `enclose replay` ([`replay`]) feeds a recording through the same
 //! [`feed::Feed::feed`]; with a recording the feed also writes each tick's Foxglove views
 //! ([`foxglove`]: a `foxglove.SceneUpdate` and the invariants as JSON). [`report`] and [`markdown`] are views of the checks: the live
 //! status, `report.json` and `report.md`, as the types of `enclose_core::contracts`.
