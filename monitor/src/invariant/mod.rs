@@ -1,6 +1,6 @@
 //! The invariants of a run, one type each: a name, the sentence of what the theory predicts
 //! (report.md prints it), a bound, and `measure`, which reads one view and says what it
-//! found. [`crate::check::Check`] keeps each one's record over time (worst value, margins,
+//! found. [`crate::track_record::TrackRecord`] keeps each one's record over time (worst value, margins,
 //! violation intervals, status). The shape is tokio-console's `Warn<T>` (a small trait, one
 //! rule a dozen lines, a wrapper that tracks it).
 //!
@@ -32,9 +32,12 @@ use enclose_core::law::Promise;
 use enclose_core::Vec2;
 use nalgebra::Complex;
 
-use crate::analysis::TickRecord;
-use crate::check::Check;
-pub use crate::check::{Bound, Measured};
+use crate::facts::Facts;
+use crate::observer::{Decided, Observer};
+pub use crate::step::{Prediction, RuledStep, Step};
+use crate::tick::TickRecord;
+use crate::track_record::TrackRecord;
+pub use crate::track_record::{Bound, Measured};
 
 /// One invariant of the theory, measured on views of type `V`.
 pub trait Invariant<V>: std::fmt::Debug + Send {
@@ -72,62 +75,19 @@ pub struct TickView<'a> {
     pub step: &'a Step,
 }
 
-/// The step from the previous tick into this one.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Step {
-    /// The first tick seen, or the first after a gap: the predictions start again here.
-    Anchored,
-    /// A declared fault took the previous tick outside the theory: no prediction.
-    Disturbed,
-    /// A command answered a tick older than the history kept: not predicted.
-    Unpredicted,
-    /// The law's prediction, from the truth of the ticks each agent acted on.
-    Predicted(Prediction),
-    /// The law predicts no single step (it is not one of the paper's).
-    Free,
-}
-
-/// What the law predicts of one step (`enclose_core::closed_loop::law_step`).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Prediction {
-    /// `z` minus its prediction, summed over the steps since the predictions were anchored:
-    /// its part along `z` is the relative error of `s_o`, its part across `z` the error of
-    /// `alpha_o` (Lemma 5.1, 5.2).
-    pub z_drift: Complex<f64>,
-    /// The centroid at the previous tick.
-    pub previous_centroid: Vec2,
-    /// The target at the previous tick.
-    pub previous_target: Vec2,
-    /// The law's change of the centroid over the step (Theorem 5.4).
-    pub dcentroid: Vec2,
-    /// gamma_minus as the law predicts it, `(1 - K_c dt r)^2` per tick from the anchor.
-    pub gamma_minus: f64,
-    /// With a steering agent (Remark 5), `s_o` as its closed form predicts it from the
-    /// anchor.
-    pub steered_s_o: Option<f64>,
-    /// The law's own change of `s_o` and `alpha_o` over the step, from the law in force at
-    /// the previous tick (`Controller::step_prediction`; the schedule's, if any).
-    pub own_step: enclose_core::control::StepPrediction,
-    /// The turn of `alpha_o` over the step as Lemma 5.2 states it for the law in force, at
-    /// the previous tick's common gain ratio (`Controller::lemma_turn_rad`).
-    pub lemma_turn_rad: f64,
-    /// `(s_o, alpha_o)` at the previous tick.
-    pub previous_similarity: (f64, f64),
-    /// Under a rule (`[swarm.rule]`), which law the agents ran over the step.
-    pub ruled: Option<RuledStep>,
-}
-
-/// How the agents chose under a rule over one step (Remark 5), as their applied commands
-/// show.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RuledStep {
-    /// Agents that ran the rule's law.
-    pub below: usize,
-    pub agents: usize,
-    /// The law most of them ran.
-    pub majority: enclose_core::control::Controller,
-    /// The rule's decision on the truth (the target's true speed).
-    pub truth_below: bool,
+impl<'a> TickView<'a> {
+    /// The view of one tick's facts, with the step into it.
+    pub fn of(facts: &'a Facts, step: &'a Step) -> Self {
+        Self {
+            tick: facts.tick(),
+            record: &facts.record,
+            z: facts.z,
+            centroid: facts.centroid,
+            closest_agents: facts.closest_agents,
+            closest_target: facts.closest_target,
+            step,
+        }
+    }
 }
 
 /// One agent's own estimate of the optimal similarity (its telemetry), with the truth of
@@ -177,8 +137,8 @@ pub struct RunView {
 }
 
 /// A fresh record for `rule`.
-fn check_of<V>(rule: &(impl Invariant<V> + ?Sized)) -> Check {
-    Check::new(rule.name(), rule.prediction(), rule.bound()).read_as(rule.reading())
+fn record_of<V>(rule: &(impl Invariant<V> + ?Sized)) -> TrackRecord {
+    TrackRecord::new(rule.name(), rule.prediction(), rule.bound()).read_as(rule.reading())
 }
 
 /// A rule measured every tick.
@@ -188,9 +148,9 @@ type TickRule = Box<dyn for<'v> Invariant<TickView<'v>>>;
 #[derive(Debug)]
 enum Entry {
     /// Measured every tick.
-    Tick(TickRule, Check),
+    Tick(TickRule, TrackRecord),
     /// Measured on every agent estimate.
-    Estimate(Box<dyn Invariant<EstimateView>>, Check),
+    Estimate(Box<dyn Invariant<EstimateView>>, TrackRecord),
     /// Judged over the run whenever a report is made.
     Run(Box<dyn Invariant<RunView>>),
 }
@@ -204,14 +164,14 @@ pub struct Invariants {
 impl Invariants {
     /// Add a rule measured every tick.
     pub fn every_tick(mut self, rule: impl for<'v> Invariant<TickView<'v>> + 'static) -> Self {
-        let check = check_of(&rule);
+        let check = record_of(&rule);
         self.entries.push(Entry::Tick(Box::new(rule), check));
         self
     }
 
     /// Add a rule measured on every agent estimate.
     pub fn every_estimate(mut self, rule: impl Invariant<EstimateView> + 'static) -> Self {
-        let check = check_of(&rule);
+        let check = record_of(&rule);
         self.entries.push(Entry::Estimate(Box::new(rule), check));
         self
     }
@@ -254,7 +214,7 @@ impl Invariants {
             .map(|e| match e {
                 Entry::Tick(_, check) | Entry::Estimate(_, check) => check.report(series),
                 Entry::Run(rule) => {
-                    let mut check = check_of(rule.as_ref());
+                    let mut check = record_of(rule.as_ref());
                     let measured = rule.measure(run);
                     // Excused by a fault that never recovered: not checked since it began.
                     let tick = match measured {
@@ -266,6 +226,17 @@ impl Invariants {
                 }
             })
             .collect()
+    }
+}
+
+impl Observer for Invariants {
+    fn name(&self) -> &'static str {
+        "invariants"
+    }
+
+    /// Measure one tick with every rule measured tick by tick.
+    fn on_tick(&mut self, facts: &Facts, decided: &Decided<'_>) {
+        self.tick(&TickView::of(facts, decided.step));
     }
 }
 
@@ -365,4 +336,26 @@ pub fn for_run(config: &Config, tol: &Tolerances, first: &TickRecord) -> Invaria
         .then(safety::every_run(config))
         .then(estimates)
         .then(liveness::every_run(config))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fixture::{config, facts_at, run_view};
+    use enclose_core::contracts::report::{InvariantStatus, AGENT_COLLISIONS};
+
+    #[test]
+    fn the_observer_measures_every_tick_rule_on_the_facts_and_keeps_its_record() {
+        let mut inv = safety::every_run(&config());
+        let decided = crate::fixture::quiet(&Step::Anchored);
+        inv.on_tick(&facts_at(0), &decided);
+        let mut close = facts_at(1);
+        close.closest_agents.as_mut().unwrap().distance = 0.0;
+        inv.on_tick(&close, &decided);
+        let reports = inv.reports(&run_view(1, true), false);
+        let apart = reports.iter().find(|r| r.name == AGENT_COLLISIONS).unwrap();
+        assert_eq!(apart.status, InvariantStatus::Violated);
+        assert_eq!(apart.first_violation_tick, Some(1));
+        assert_eq!(apart.checked, 2);
+    }
 }
