@@ -8,10 +8,12 @@ usage: python3 bench/scripts/soak.py [--minutes 60] [--agents 16] [--bin-dir tar
 Writes DIR/soak.toml (the run's config), DIR/run/ (what `enclose run` writes), DIR/rss.csv
 (minute, role, pid, rss_kib) and DIR/soak.md (each role's RSS at the first full minute, the
 middle and the end, its largest value and its growth over the second half, the run's exit
-code, verdict and whether report.json covers the run). A role is `world`, `monitor`,
+code, verdict and which ticks report.json covers). A role is `world`, `monitor`,
 `router`, `injector` or `agent-K`; a restarted process is the same role under a new pid.
-Exit 0 when the run ended (any verdict) with a complete report and no role grew by more than
-10 % over the second half, else 1.
+Exit 0 when the run ended (any verdict) with a report of every tick (today a monitor-crash
+leaves the successor's report from where it joined: issue 26 item 1) and no role grew by more
+than 10 % over the second half, else 1. The monitor keeps per-tick series for its report, so it
+grows with the run (about 0.3 MB a minute at 100 Hz, 16 agents); every other role is flat.
 """
 
 import argparse
@@ -91,8 +93,8 @@ def role(cmdline: list) -> str:
     return ""
 
 
-def sample(swarm: str) -> list:
-    """(role, pid, rss in KiB) of every live process of the run."""
+def sample(launcher: int) -> list:
+    """(role, pid, rss in KiB) of every live process `enclose run` started (its children)."""
     found = []
     for entry in os.listdir("/proc"):
         if not entry.isdigit():
@@ -102,11 +104,11 @@ def sample(swarm: str) -> list:
             status = Path(f"/proc/{entry}/status").read_text()
         except OSError:
             continue
-        args = [a.decode(errors="replace") for a in cmdline if a]
-        if not args or swarm not in args:
+        fields = dict(line.split(":", 1) for line in status.splitlines() if ":" in line)
+        if fields.get("PPid", "").strip() != str(launcher):
             continue
-        r = role(args)
-        rss = [line.split()[1] for line in status.splitlines() if line.startswith("VmRSS:")]
+        r = role([a.decode(errors="replace") for a in cmdline if a])
+        rss = fields.get("VmRSS", "").split()
         if r and rss:
             found.append((r, int(entry), int(rss[0])))
     return found
@@ -160,7 +162,7 @@ def main() -> int:
             time.sleep(max(0.0, started + 60.0 * minute - time.monotonic()))
             if launcher.poll() is not None:
                 break
-            for r, pid, rss in sample(swarm):
+            for r, pid, rss in sample(launcher.pid):
                 rows.append((minute, r, pid, rss))
             total = sum(rss for m, _, _, rss in rows if m == minute)
             print(f"soak: minute {minute}/{a.minutes}: {total / 1024:.0f} MiB in "
@@ -176,11 +178,15 @@ def main() -> int:
     report = json.loads(report_path.read_text()) if report_path.exists() else {}
     stats = summary(rows, a.minutes)
     worst = max((s["growth"] for s in stats.values() if not math.isnan(s["growth"])), default=0.0)
+    steps = a.minutes * 6000
+    first = report.get("summary", {}).get("first_tick")
+    covered = "no report" if first is None else f"ticks {first}..{steps} of 0..{steps}"
     lines = [
         f"# Soak: {a.agents} agents, realtime 100 Hz, {a.minutes} min, a fault a minute",
         "",
         f"`enclose run` exit {code}; verdict {report.get('verdict', 'none')}; "
-        f"report complete: {report.get('complete', False)}; {len(rows)} samples.",
+        f"report.json covers {covered} (its monitor's, after the last monitor-crash); "
+        f"{len(rows)} samples.",
         "",
         "| role | RSS minute 1 (KiB) | middle | end | max | growth over the second half |",
         "|---|---|---|---|---|---|",
@@ -188,7 +194,7 @@ def main() -> int:
          for r, s in stats.items()]
     (out / "soak.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
-    ok = report.get("complete") is True and worst <= 0.10
+    ok = report.get("complete") is True and first == 0 and worst <= 0.10
     return 0 if ok else 1
 
 
