@@ -181,11 +181,13 @@ def main() -> int:
     steps = a.minutes * 6000
     first = report.get("summary", {}).get("first_tick")
     covered = "no report" if first is None else f"ticks {first}..{steps} of 0..{steps}"
+    if first:
+        covered += " (the monitor started after the last monitor-crash reports from where it joined)"
     lines = [
         f"# Soak: {a.agents} agents, realtime 100 Hz, {a.minutes} min, a fault a minute",
         "",
         f"`enclose run` exit {code}; verdict {report.get('verdict', 'none')}; "
-        f"report.json covers {covered} (its monitor's, after the last monitor-crash); "
+        f"report.json covers {covered}; "
         f"{len(rows)} samples.",
         "",
         "| role | RSS minute 1 (KiB) | middle | end | max | growth over the second half |",
