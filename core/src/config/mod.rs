@@ -15,10 +15,9 @@
 //! ```
 //! Every other key has a default; docs/configuration.md is the configuration reference.
 
-use std::time::Duration;
-
 use serde::{Deserialize, Serialize};
 
+mod clock;
 mod compare;
 mod failover;
 pub mod fixture;
@@ -29,6 +28,8 @@ mod steer;
 mod switch;
 mod transport;
 
+pub use clock::Clock;
+use clock::{validate_clock, RawClock};
 pub use compare::CompareSettings;
 use compare::{validate_compare, RawCompare};
 use failover::{validate_failover, RawFailover};
@@ -155,58 +156,6 @@ struct RawSwarm {
     failover: Option<RawFailover>,
 }
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawClock {
-    #[serde(default = "lockstep")]
-    mode: ClockMode,
-    #[serde(default = "default_dt")]
-    dt: f64,
-    #[serde(default = "default_steps")]
-    steps: u64,
-    #[serde(default = "default_command_timeout_ms")]
-    command_timeout_ms: u64,
-    #[serde(default)]
-    agent_timeout_ms: Option<u64>,
-    #[serde(default = "default_startup_timeout_s")]
-    startup_timeout_s: f64,
-    #[serde(default = "yes")]
-    wait_for_monitor: bool,
-}
-
-fn lockstep() -> ClockMode {
-    ClockMode::Lockstep
-}
-fn default_dt() -> f64 {
-    0.01
-}
-fn default_steps() -> u64 {
-    1000
-}
-fn default_command_timeout_ms() -> u64 {
-    2000
-}
-fn default_startup_timeout_s() -> f64 {
-    30.0
-}
-fn yes() -> bool {
-    true
-}
-
-impl Default for RawClock {
-    fn default() -> Self {
-        Self {
-            mode: lockstep(),
-            dt: default_dt(),
-            steps: default_steps(),
-            command_timeout_ms: default_command_timeout_ms(),
-            agent_timeout_ms: None,
-            startup_timeout_s: default_startup_timeout_s(),
-            wait_for_monitor: true,
-        }
-    }
-}
-
 /// Physical sizes for the collision checks (Theorem 5.5), `[safety]`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -230,25 +179,6 @@ impl Default for Safety {
             target_radius: default_radius(),
         }
     }
-}
-
-/// Clock settings, validated.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Clock {
-    /// Lockstep or realtime.
-    pub mode: ClockMode,
-    /// Tick, s.
-    pub dt_secs: f64,
-    /// Integration steps; the run has `steps + 1` ticks.
-    pub steps: u64,
-    /// Lockstep: how long the world waits for a live agent's command before counting it missed.
-    pub command_timeout: Duration,
-    /// Realtime: an agent silent for longer than this is stopped (velocity 0).
-    pub agent_timeout: Duration,
-    /// How long the world waits at start for every agent (and the monitor).
-    pub startup_timeout: Duration,
-    /// Whether the world waits for a monitor before tick 0.
-    pub wait_for_monitor: bool,
 }
 
 /// A validated run configuration.
@@ -497,30 +427,6 @@ fn validate_initial(
         }
     }
     Ok(initial)
-}
-
-/// `[clock]`: steps, timeouts, and the agents' timeout defaulting to 20 ticks (100 ms at
-/// least).
-fn validate_clock(c: RawClock) -> Result<Clock, ConfigError> {
-    if c.steps == 0 {
-        return Err(invalid("clock.steps", "must be at least 1"));
-    }
-    if !(c.startup_timeout_s.is_finite() && c.startup_timeout_s > 0.0) {
-        return Err(invalid("clock.startup_timeout_s", "must be > 0"));
-    }
-    if c.command_timeout_ms == 0 {
-        return Err(invalid("clock.command_timeout_ms", "must be at least 1"));
-    }
-    let dt_ms = (c.dt * 1000.0).ceil() as u64;
-    Ok(Clock {
-        mode: c.mode,
-        dt_secs: c.dt,
-        steps: c.steps,
-        command_timeout: Duration::from_millis(c.command_timeout_ms),
-        agent_timeout: Duration::from_millis(c.agent_timeout_ms.unwrap_or((20 * dt_ms).max(100))),
-        startup_timeout: Duration::from_secs_f64(c.startup_timeout_s),
-        wait_for_monitor: c.wait_for_monitor,
-    })
 }
 
 #[cfg(test)]
