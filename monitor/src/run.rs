@@ -464,15 +464,22 @@ impl Watch {
         self.count_rejected();
         let since_first_tick = self.since_first_tick();
         let Watch {
-            feed,
+            mut feed,
             swarm,
             started,
             statuses,
             ..
         } = self;
+        // One last status, so a follower sees the end: never dropped. It is worked out on
+        // the ended analysis and recorded before the recording closes, so even a run shorter
+        // than a status period leaves one in recording.mcap.
+        feed.analyzer_mut().mark_ended();
+        let last_status = status(feed.analyzer(), &swarm, since_first_tick);
+        feed.feed(
+            Topic::MonitorStatus,
+            Message::Status(Box::new(last_status.clone())),
+        )?;
         let analyzer = feed.finish();
-        // One last status, so a follower sees the end: never dropped.
-        let last_status = status(&analyzer, &swarm, since_first_tick);
         if let Err(e) = session
             .put(keys.monitor_status(), serde_json::to_string(&last_status)?)
             .encoding(Encoding::APPLICATION_JSON)
