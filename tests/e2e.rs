@@ -24,6 +24,7 @@ mod lowlatency;
 mod monitor_restart;
 mod netns;
 mod paper_configs;
+mod partial_view;
 mod python_interop;
 mod python_kit;
 mod router;

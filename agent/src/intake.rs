@@ -125,6 +125,7 @@ mod tests {
 
     fn obs_seq(tick: u64, seq: u64) -> Observation {
         Observation {
+            seen: None,
             header: Header::new(NodeId::World, tick, seq),
             agents: vec![[1.0, 0.0], [0.0, 0.0]],
             target: [0.5, 0.5],

@@ -18,6 +18,7 @@ use enclose_core::schedule::{Ruled, Scheduled};
 use enclose_core::sensing::{normalise_pair, NormaliseError};
 use enclose_core::steer::Steer;
 use enclose_core::unicycle::Unicycle;
+use enclose_core::view_fit::ViewFit;
 use enclose_core::wire::{Exclusion, Observation};
 use enclose_core::Vec2;
 
@@ -46,6 +47,9 @@ pub enum RespondError {
     /// The normalising pair was degenerate.
     #[error(transparent)]
     Normalise(#[from] NormaliseError),
+    /// The observation's partial view leaves this agent out (the world always puts it in).
+    #[error("the observation's view does not hold agent {0} itself")]
+    NotInView(usize),
     /// The command came out non-finite (it is never published).
     #[error("the command is not finite")]
     NotFinite,
@@ -74,6 +78,17 @@ pub struct Brain {
     pub failover: Option<Failover>,
     /// If this agent moves wrong on purpose, and when.
     pub liar: Option<Liar>,
+    /// The ids of this tick's partial view, and the fits of such views.
+    pub view: View,
+}
+
+/// What an agent keeps for its partial views (`[sensing] range`, `k_nearest`, `fov_deg`).
+#[derive(Debug, Clone, Default)]
+pub struct View {
+    /// The ids the current observation shows, increasing.
+    ids: Vec<usize>,
+    /// The fits of its views, with the last one it could make.
+    fit: ViewFit,
 }
 
 impl Brain {
@@ -113,6 +128,7 @@ impl Brain {
                 .zip(law.controller()),
             liar: Liar::of(config, agent_id, command_line)?,
             failover,
+            view: View::default(),
         })
     }
 
@@ -125,9 +141,16 @@ impl Brain {
         scratch.clear();
         scratch.extend(obs.agents.iter().map(|p| Vec2::new(p[0], p[1])));
         let mut target = Vec2::new(obs.target[0], obs.target[1]);
+        let own_index = obs
+            .index_of(self.agent_id)
+            .ok_or(RespondError::NotInView(self.agent_id))?;
+        self.view.ids.clear();
+        let partial = obs.seen.as_ref().map(|ids| {
+            self.view.ids.extend(ids.iter().map(|&j| j as usize));
+        });
         // Relative to this agent's own point (a unicycle's own entry is its offset point;
         // a single integrator's is zero, and this changes nothing).
-        let own = scratch[self.agent_id];
+        let own = scratch[own_index];
         scratch.iter_mut().for_each(|m| *m -= own);
         target -= own;
         // The steering term from the metric measurements (the config checks this agent's
@@ -154,19 +177,26 @@ impl Brain {
                 (answer.command, answer.fit)
             }
             None => {
-                let full = f.insert(fit(&self.pattern, scratch));
-                let u = self.law.command(&self.sight(tick, scratch, target, full))?;
+                let full = f.insert(match partial {
+                    None => fit(&self.pattern, scratch),
+                    Some(()) => self.view.fit.fit(&self.pattern, &self.view.ids, scratch),
+                });
+                let seen = partial.map(|()| self.view.ids.as_slice());
+                let sight = self.at(tick, scratch, seen, target, full);
+                let u = self.law.command(&sight)?;
                 (extra + u, full.as_ref().ok().copied())
             }
         };
         let velocity = match &mut self.liar {
             Some(liar) if liar.lies_at(tick) => {
                 let full = f.get_or_insert_with(|| fit(&self.pattern, scratch));
+                // Fields, not `self.at`: `self.liar` is borrowed mutably here.
                 let sight = Sight {
                     agent_id: self.agent_id,
                     tick,
                     dt_secs: self.dt_secs,
                     agents: scratch,
+                    seen: partial.map(|()| self.view.ids.as_slice()),
                     target,
                     fit: full,
                 };
@@ -192,10 +222,11 @@ impl Brain {
     }
 
     /// What this tick shows the agent, for its law.
-    fn sight<'a>(
+    fn at<'a>(
         &self,
         tick: u64,
         agents: &'a [Vec2],
+        seen: Option<&'a [usize]>,
         target: Vec2,
         fit: &'a Result<PatternFit, FitError>,
     ) -> Sight<'a> {
@@ -204,6 +235,7 @@ impl Brain {
             tick,
             dt_secs: self.dt_secs,
             agents,
+            seen,
             target,
             fit,
         }
@@ -245,11 +277,13 @@ mod tests {
             steer: None,
             failover: None,
             liar: None,
+            view: View::default(),
         }
     }
 
     fn obs(scale: f64) -> Observation {
         Observation {
+            seen: None,
             header: Header::new(NodeId::World, 0, 0),
             agents: vec![
                 [-scale, 0.2 * scale],

@@ -55,6 +55,8 @@ pub mod sensing;
 pub mod steer;
 pub mod target;
 pub mod unicycle;
+pub mod view_fit;
+pub mod visibility;
 pub mod wire;
 
 /// A 2-D vector (a relative position, a velocity) in some frame.

@@ -214,6 +214,7 @@ mod tests {
         for (tick, c) in [(4, fixed), (5, rot)] {
             let u = law
                 .command(&Sight {
+                    seen: None,
                     agent_id: 0,
                     tick,
                     dt_secs: 0.01,

@@ -50,9 +50,22 @@ fn agent(rng: &mut ChaCha8Rng, limits: &Limits) -> NodeId {
 /// A valid observation.
 pub fn observation(rng: &mut ChaCha8Rng, limits: &Limits) -> Observation {
     let t = tick(rng, limits);
+    // Half the time a partial view (`[sensing] range` and the like): some agents, by id.
+    let seen: Option<Vec<u32>> = rng.random_bool(0.5).then(|| {
+        let ids: Vec<u32> = (0..limits.n_agents as u32)
+            .filter(|_| rng.random_bool(0.5))
+            .collect();
+        if ids.is_empty() {
+            vec![rng.random_range(0..limits.n_agents as u32)]
+        } else {
+            ids
+        }
+    });
+    let entries = seen.as_ref().map_or(limits.n_agents, Vec::len);
     Observation {
         header: header(rng, NodeId::World, t),
-        agents: (0..limits.n_agents).map(|_| point(rng)).collect(),
+        agents: (0..entries).map(|_| point(rng)).collect(),
+        seen,
         target: point(rng),
         last: t == limits.steps,
     }
@@ -245,13 +258,21 @@ pub fn bad_observation(rng: &mut ChaCha8Rng, limits: &Limits, how: Invalid) -> O
                 NodeId::Monitor
             }
         }
-        Invalid::Length => {
-            if rng.random() && !m.agents.is_empty() {
-                m.agents.pop();
-            } else {
-                m.agents.push(point(rng));
+        Invalid::Length => match m.seen.as_mut() {
+            // A partial view whose ids are out of order, out of the run, or one too many.
+            Some(ids) => match rng.random_range(0..3) {
+                0 if ids.len() > 1 => ids.swap(0, 1),
+                1 => *ids.last_mut().expect("a view has an id") = limits.n_agents as u32,
+                _ => ids.push(0),
+            },
+            None => {
+                if rng.random() && !m.agents.is_empty() {
+                    m.agents.pop();
+                } else {
+                    m.agents.push(point(rng));
+                }
             }
-        }
+        },
     }
     m
 }

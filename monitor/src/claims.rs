@@ -109,6 +109,7 @@ fn outside(config: &Config) -> Option<String> {
             "equal-gains" => "unequal effective gains".to_string(),
             "metric-sensing" => "non-metric sensing, and `law.radius` is metric".to_string(),
             "rule-one-unit" => "the agents' rule thresholds are in unequal units".to_string(),
+            "full-visibility" => "a partial view: each agent sees only some teammates".to_string(),
             other => format!("precondition `{other}` does not hold"),
         })
         .collect();

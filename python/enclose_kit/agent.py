@@ -56,6 +56,14 @@ class Agent:
                 "this run has [swarm.failover], which enclose_kit's Agent does not implement: "
                 "run enclose-agent for this agent"
             )
+        partial = [k for k in ("range", "k_nearest", "fov_deg") if k in run.config.get("sensing", {})]
+        if partial:
+            # A partial view fits the pattern over the agents in sight (core::view_fit); the
+            # kit's agents fit over every agent and would read a partial view wrongly.
+            raise SystemExit(
+                f"this run has sensing.{partial[0]} (a partial view), which enclose_kit's Agent "
+                "does not implement: run enclose-agent for this agent"
+            )
         self.run = run
         self.id = agent_id
         self.gain = run.gain

@@ -1,4 +1,4 @@
-"""The wire of enclose, schema version 5, written from docs/wire.md (not generated from the
+"""The wire of enclose, schema version 6, written from docs/wire.md (not generated from the
 Rust code): postcard's byte layout, the seal, and the checks a receiver makes, in the order
 the spec gives them.
 
@@ -14,8 +14,8 @@ import math
 import struct
 from dataclasses import dataclass, field
 
-SCHEMA_VERSION = 5
-SCHEMA_NAME = "enclose.postcard.v5"
+SCHEMA_VERSION = 6
+SCHEMA_NAME = "enclose.postcard.v6"
 ENCODING = "application/octet-stream;" + SCHEMA_NAME
 MAX_MESSAGE_BYTES = 1 << 20
 TAG_BYTES = 16
@@ -52,8 +52,12 @@ class Header:
 
 @dataclass
 class Observation:
+    """What agent k senses. `agents` holds every agent in id order when `seen` is None; with a
+    partial view (`[sensing] range`, `k_nearest`, `fov_deg`) entry i is agent `seen[i]`."""
+
     header: Header
     agents: list[tuple[float, float]]
+    seen: list[int] | None
     target: tuple[float, float]
     last: bool
 
@@ -166,6 +170,10 @@ class _Reader:
         if b > 1:
             raise WireError(f"bool byte {b}")
         return b == 1
+
+    def option(self, read):
+        """postcard's Option: a 0 byte for None, a 1 byte then the value."""
+        return read() if self.boolean() else None
 
     def length(self, element_bytes: int) -> int:
         n = self.varint(_U64)
@@ -287,11 +295,19 @@ def decode_observation(buf: bytes, run_key: bytes, key_expr: str, limits: Limits
     r = _Reader(_unseal(buf, run_key, key_expr))
     h = r.header()
     agents = [r.point() for _ in range(r.length(16))]
-    m = Observation(h, agents, r.point(), r.boolean())
+    seen = r.option(lambda: [r.varint(_U32) for _ in range(r.length(1))])
+    m = Observation(h, agents, seen, r.point(), r.boolean())
     r.end()
     _tick(h, m.last, limits)
     _from_world(h)
-    _length("agents", len(agents), limits.n_agents)
+    if seen is None:
+        _length("agents", len(agents), limits.n_agents)
+    else:
+        _length("seen", len(seen), len(agents))
+        if any(a >= b for a, b in zip(seen, seen[1:])):
+            raise WireError("seen: the ids must be strictly increasing")
+        if any(j >= limits.n_agents for j in seen):
+            raise WireError("seen: an id names an agent outside the run")
     _finite("agents", _flat(agents))
     _finite("target", m.target)
     return m

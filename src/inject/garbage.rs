@@ -35,6 +35,7 @@ fn genuine(run: &Run, aim: Aim, on: &str, tick: u64, nan: f64) -> Result<Vec<u8>
     match aim {
         Aim::Obs(_) => run.seal(
             &Observation {
+                seen: None,
                 header: Header::new(NodeId::World, tick, tick),
                 agents: vec![[nan, 0.5]; n],
                 target: [0.25, nan],
@@ -59,6 +60,7 @@ fn huge_length(run: &Run, aim: Aim, on: &str, tick: u64, rng: &mut ChaCha8Rng) -
     let k = aim.agent();
     let empty = run.seal(
         &Observation {
+            seen: None,
             header: Header::new(
                 match aim {
                     Aim::Obs(_) => NodeId::World,
@@ -115,6 +117,7 @@ pub fn garbage(
         Garbage::OutOfRangeId => match aim {
             Aim::Obs(_) => run.seal(
                 &Observation {
+                    seen: None,
                     header: Header::new(NodeId::Agent(n as u32 + 7), tick, tick),
                     agents: vec![[0.0, 0.0]; n],
                     target: [0.0, 0.0],
@@ -137,6 +140,7 @@ pub fn garbage(
                 // Only the world may send observations.
                 Aim::Obs(_) => run.seal(
                     &Observation {
+                        seen: None,
                         header: Header::new(NodeId::Agent(k as u32), tick, tick),
                         agents: vec![[0.0, 0.0]; n],
                         target: [0.0, 0.0],

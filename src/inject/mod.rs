@@ -429,6 +429,7 @@ mod tests {
         let keys = Keys::new("t").unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(11);
         let obs = Observation {
+            seen: None,
             header: Header::new(NodeId::World, 40, 40),
             agents: vec![[0.5, -1.0]; 4],
             target: [0.1, 0.2],

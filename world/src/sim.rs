@@ -6,6 +6,7 @@
 use enclose_core::config::Config;
 use enclose_core::sensing::SensingModel;
 use enclose_core::target::TargetPath;
+use enclose_core::visibility::Visibility;
 use enclose_core::wire::{Header, NodeId, Observation, Point, State};
 use enclose_core::Vec2;
 
@@ -30,6 +31,8 @@ pub struct Simulation {
     target: TargetPath,
     sensing: SensingModel,
     scratch: Vec<Vec2>,
+    visibility: Visibility,
+    seen: Vec<usize>,
     target_offset: Vec2,
     non_finite: u64,
     robots: Option<Robots>,
@@ -60,6 +63,8 @@ impl Simulation {
                 s.seed,
             ),
             scratch: Vec::with_capacity(config.n_agents()),
+            visibility: s.visibility,
+            seen: Vec::with_capacity(config.n_agents()),
             target_offset: Vec2::zeros(),
             non_finite: 0,
         }
@@ -112,14 +117,36 @@ impl Simulation {
                     self.scratch.iter_mut().for_each(|m| *m += own);
                     target_rel += own;
                 }
+                let (agents, seen) = self.visible_to(k);
                 Observation {
                     header: Header::new(NodeId::World, tick, seq),
-                    agents: self.scratch.iter().map(|v| point(*v)).collect(),
+                    agents,
+                    seen,
                     target: point(target_rel),
                     last,
                 }
             })
             .collect()
+    }
+
+    /// Of what agent k senses (in `scratch`, every agent), the entries it sees and their ids:
+    /// all of them and no ids under full visibility.
+    fn visible_to(&mut self, k: usize) -> (Vec<Point>, Option<Vec<u32>>) {
+        if self.visibility.is_full() {
+            return (self.scratch.iter().map(|v| point(*v)).collect(), None);
+        }
+        // The field of view's axis, in the world frame: a unicycle's heading, else the
+        // agent's own x axis (its frame is the world's rotated by theta_k).
+        let axis = match &self.robots {
+            Some(robots) => robots.headings()[k],
+            None => -self.sensing.frame_rad(k),
+        };
+        self.visibility
+            .seen_by(k, &self.agents, axis, &mut self.seen);
+        let agents = self.seen.iter().map(|&j| point(self.scratch[j])).collect();
+        // Agent ids are u32 on the wire (the header's `Agent(k)`).
+        let ids = self.seen.iter().map(|&j| j as u32).collect();
+        (agents, Some(ids))
     }
 
     /// Turn each agent's command (in its own frame; `None` if missed) into the world-frame

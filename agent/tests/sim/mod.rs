@@ -89,6 +89,7 @@ impl Sim {
             }
             let t_rel = self.sensing.observe(k, t, &self.q, target, &mut seen);
             let obs = Observation {
+                seen: None,
                 header: Header::new(NodeId::World, self.tick, self.tick),
                 agents: seen.iter().map(|p| [p.x, p.y]).collect(),
                 target: [t_rel.x, t_rel.y],

@@ -38,7 +38,7 @@ use model::{validate_model, ModelName, RawUnicycle};
 use monitor::validate_radii_and_tolerances;
 pub use monitor::{MonitorSettings, Record, RestartPolicy};
 pub use sensing::Sensing;
-use sensing::{validate_sensing, RawSensing};
+use sensing::{refuse_with_a_partial_view, validate_sensing, RawSensing};
 use steer::{validate_steer, RawSteer};
 use switch::{validate_rule, validate_switches, RawRule, RawSwitch};
 pub use transport::Transport;
@@ -279,6 +279,9 @@ impl Config {
             noise_std: self.sensing.noise_std,
             mode: self.clock.mode,
         });
+        if let Some(partial) = sensing::partial_view_precondition(&self.sensing.visibility) {
+            p.push(partial);
+        }
         if self.rule.is_some() {
             p.push(switch::rule_precondition(
                 &self.sensing.scales,
@@ -376,6 +379,7 @@ impl Config {
             .failover
             .map(|f| validate_failover(f, &config))
             .transpose()?;
+        refuse_with_a_partial_view(&config)?;
         Ok(config)
     }
 }

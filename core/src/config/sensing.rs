@@ -2,8 +2,10 @@
 
 use serde::Deserialize;
 
-use super::{invalid, ConfigError};
+use super::{invalid, Config, ConfigError};
+use crate::law::Precondition;
 use crate::sensing::{FrameSpec, ScaleSpec};
+use crate::visibility::Visibility;
 
 #[derive(Debug, Deserialize)]
 #[serde(untagged)]
@@ -29,6 +31,12 @@ pub(super) struct RawSensing {
     scale_wobble: f64,
     #[serde(default = "default_scale_omega")]
     scale_omega: f64,
+    #[serde(default)]
+    range: Option<f64>,
+    #[serde(default)]
+    k_nearest: Option<usize>,
+    #[serde(default)]
+    fov_deg: Option<f64>,
 }
 
 fn aligned() -> ListOrName {
@@ -57,6 +65,9 @@ impl Default for RawSensing {
             scale_range: default_scale_range(),
             scale_wobble: default_scale_wobble(),
             scale_omega: default_scale_omega(),
+            range: None,
+            k_nearest: None,
+            fov_deg: None,
         }
     }
 }
@@ -72,6 +83,8 @@ pub struct Sensing {
     pub noise_std: f64,
     /// Seed of every random choice of the run (frames, scales, noise, random-walk target).
     pub seed: u64,
+    /// Who sees whom (full by default).
+    pub visibility: Visibility,
 }
 
 /// Validate `[sensing]` for `n` agents.
@@ -131,5 +144,80 @@ pub(super) fn validate_sensing(s: RawSensing, n: usize) -> Result<Sensing, Confi
         scales,
         noise_std: s.noise_std,
         seed: s.seed,
+        visibility: validate_visibility(s.range, s.k_nearest, s.fov_deg)?,
+    })
+}
+
+/// `sensing.range`, `sensing.k_nearest` and `sensing.fov_deg`.
+fn validate_visibility(
+    range: Option<f64>,
+    k_nearest: Option<usize>,
+    fov_deg: Option<f64>,
+) -> Result<Visibility, ConfigError> {
+    if let Some(r) = range.filter(|r| !(r.is_finite() && *r > 0.0)) {
+        return Err(invalid(
+            "sensing.range",
+            format!("must be a distance > 0 in metres, got {r}; leave it out to see everyone"),
+        ));
+    }
+    if let Some(f) = fov_deg.filter(|f| !(f.is_finite() && *f > 0.0 && *f <= 360.0)) {
+        return Err(invalid(
+            "sensing.fov_deg",
+            format!("must be in (0, 360] degrees, got {f}; leave it out to see all around"),
+        ));
+    }
+    Ok(Visibility {
+        range,
+        k_nearest,
+        fov_rad: fov_deg.map(f64::to_radians),
+    })
+}
+
+/// What a partial view cannot go with: failover predicts every teammate's step, the agreed
+/// pair of `swarm.normalise` and the steering term of `swarm.steer` need agents that may be
+/// out of view.
+pub(super) fn refuse_with_a_partial_view(config: &Config) -> Result<(), ConfigError> {
+    if config.sensing.visibility.is_full() {
+        return Ok(());
+    }
+    let why = "needs every agent in view, and `sensing.range`, `k_nearest` or `fov_deg` hide some: remove one or the other";
+    let conflict = if config.failover.is_some() {
+        Some("swarm.failover")
+    } else if config.normalise.is_some() {
+        Some("swarm.normalise")
+    } else if config.steer.is_some() {
+        Some("swarm.steer")
+    } else {
+        None
+    };
+    match conflict {
+        Some(key) => Err(invalid(key, why)),
+        None => Ok(()),
+    }
+}
+
+/// The paper's results assume every agent sees every other one (section 3): a partial view
+/// is outside them, whatever the law.
+pub(super) fn partial_view_precondition(v: &Visibility) -> Option<Precondition> {
+    if v.is_full() {
+        return None;
+    }
+    let mut limits = Vec::new();
+    if let Some(r) = v.range {
+        limits.push(format!("range {r} m"));
+    }
+    if let Some(f) = v.fov_rad {
+        limits.push(format!("field of view {:.0} deg", f.to_degrees()));
+    }
+    if let Some(k) = v.k_nearest {
+        limits.push(format!("the {k} nearest"));
+    }
+    Some(Precondition {
+        name: "full-visibility",
+        holds: false,
+        reason: format!(
+            "each agent sees only some teammates ({}): Lemma 5.1, 5.2 and Theorem 5.4 assume every agent sees every other one (section 3), so they are measured, not claimed",
+            limits.join(", ")
+        ),
     })
 }

@@ -31,6 +31,7 @@ pub fn team_commands(
         scratch.clear();
         scratch.extend(positions.iter().map(|p| p - at));
         out.push(law.command(&Sight {
+            seen: None,
             agent_id: member,
             tick,
             dt_secs,

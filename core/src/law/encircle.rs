@@ -152,7 +152,7 @@ impl Law for EncircleLaw {
         let e_r = p / rho;
         let e_t = perp(e_r);
         let bearings = crate::ring::bearings(sight.agents, sight.target);
-        let (ccw, cw) = crate::ring::gaps(&bearings, sight.agent_id);
+        let (ccw, cw) = crate::ring::gaps(&bearings, sight.own_index());
         let phase_rate = if sight.agents.len() > 1 {
             omega + k_phase * (ccw - cw)
         } else {
@@ -244,6 +244,7 @@ mod tests {
                     let seen: Vec<Vec2> = q.iter().map(|p| rotate(p - q[k], frames[k])).collect();
                     let f = fit(&circle(), &seen);
                     let sight = Sight {
+                        seen: None,
                         agent_id: k,
                         tick,
                         dt_secs: 0.01,

@@ -38,12 +38,26 @@ pub struct Sight<'a> {
     pub tick: u64,
     /// The tick period, s.
     pub dt_secs: f64,
-    /// Every agent's position relative to this one (its own entry is zero).
+    /// The position relative to this one of every agent it sees (its own entry is zero).
     pub agents: &'a [Vec2],
+    /// The ids of `agents` entry by entry, increasing, with a partial view (`[sensing]
+    /// range`, `k_nearest`, `fov_deg`); none when it sees every agent, in id order.
+    pub seen: Option<&'a [usize]>,
     /// The target's position relative to this agent.
     pub target: Vec2,
     /// The pattern fitted to `agents` (eq. 9, 11), or why it is degenerate.
     pub fit: &'a Result<PatternFit, FitError>,
+}
+
+impl Sight<'_> {
+    /// This agent's entry in `agents`.
+    pub fn own_index(&self) -> usize {
+        self.seen.map_or(self.agent_id, |ids| {
+            ids.iter()
+                .position(|&j| j == self.agent_id)
+                .expect("a view holds its own agent")
+        })
+    }
 }
 
 /// The target's velocity in an agent's own frame, from two successive observations and the
@@ -422,6 +436,7 @@ mod tests {
                 let target = Vec2::new(1.0, 0.5) - q[k];
                 let u = law
                     .command(&Sight {
+                        seen: None,
                         agent_id: k,
                         tick: 0,
                         dt_secs: 0.01,

@@ -40,10 +40,10 @@ use serde::{Deserialize, Serialize};
 /// 4: the command carries the agent's report; the state relays them as telemetry (no
 /// telemetry key any more).
 /// 5: the report (and so the relayed telemetry) carries the agent's exclusions (failover).
-pub const SCHEMA_VERSION: u16 = 5;
+pub const SCHEMA_VERSION: u16 = 6;
 
 /// Name of the format, for the Zenoh encoding's schema field.
-pub const SCHEMA_NAME: &str = "enclose.postcard.v5";
+pub const SCHEMA_NAME: &str = "enclose.postcard.v6";
 
 /// Largest message [`decode`] accepts, bytes.
 pub const MAX_MESSAGE_BYTES: usize = 1 << 20;
@@ -189,6 +189,9 @@ pub enum WireError {
     /// An agent's exclusions out of order, repeated, out of range or from a later tick.
     #[error("exclusions: {0}")]
     Exclusions(String),
+    /// A partial view's ids (an observation's `seen`) out of order, repeated or out of range.
+    #[error("seen: {0}")]
+    Seen(&'static str),
     /// Could not encode (should not happen for well-formed values).
     #[error("could not encode: {0}")]
     Encode(String),
@@ -408,6 +411,7 @@ mod tests {
 
     fn obs(tick: u64) -> Observation {
         Observation {
+            seen: None,
             header: Header::new(NodeId::World, tick, tick),
             agents: vec![[0.0, 0.0], [1.0, -2.0], [0.5, 0.25]],
             target: [0.1, 0.2],
@@ -467,6 +471,7 @@ mod tests {
         nan.agents[1][0] = f64::NAN;
         assert_eq!(open(&sealed(&nan)), Err(WireError::NotFinite("agents")));
         let short = Observation {
+            seen: None,
             agents: vec![[0.0, 0.0]],
             ..obs(1)
         };
@@ -475,6 +480,7 @@ mod tests {
             Err(WireError::WrongLength { .. })
         ));
         let from_agent = Observation {
+            seen: None,
             header: Header::new(NodeId::Agent(1), 1, 1),
             ..obs(1)
         };
@@ -505,6 +511,7 @@ mod tests {
             })
         );
         let early_last = Observation {
+            seen: None,
             last: true,
             ..obs(7)
         };

@@ -207,6 +207,7 @@ mod test_support {
     pub(super) fn obs(tick: u64) -> Vec<Observation> {
         (0..3)
             .map(|k| Observation {
+                seen: None,
                 header: Header::new(NodeId::World, tick, tick),
                 agents: vec![[tick as f64, k as f64]; 3],
                 target: [0.0, 0.0],

@@ -21,8 +21,9 @@ impl FaultPlan {
                     let extra = (noise_std * noise_std - self.base_noise * self.base_noise)
                         .max(0.0)
                         .sqrt();
-                    for (j, p) in obs.agents.iter_mut().enumerate() {
-                        if j != k {
+                    let own = obs.index_of(k);
+                    for (i, p) in obs.agents.iter_mut().enumerate() {
+                        if Some(i) != own {
                             p[0] += extra * self.normal();
                             p[1] += extra * self.normal();
                         }
@@ -36,14 +37,15 @@ impl FaultPlan {
                     magnitude,
                 } if self.bernoulli(probability) => {
                     {
-                        // One measurement of the n others plus the target.
-                        let mut j = self.rng.random_range(0..self.n);
+                        // One measurement of the others it sees plus the target.
+                        let seen = obs.agents.len();
+                        let mut j = self.rng.random_range(0..seen);
                         let phi = self.rng.random_range(0.0..std::f64::consts::TAU);
                         let e = [magnitude * phi.cos(), magnitude * phi.sin()];
-                        if j == k {
-                            j = self.n; // the target stands in for our own entry
+                        if Some(j) == obs.index_of(k) {
+                            j = seen; // the target stands in for our own entry
                         }
-                        let p = if j == self.n {
+                        let p = if j == seen {
                             &mut obs.target
                         } else {
                             &mut obs.agents[j]
