@@ -7,6 +7,7 @@
 //! | `enclose/<swarm>/cmd/<k>` | agent k | world | [`Command`](crate::wire::Command) |
 //! | `enclose/<swarm>/state` | world | monitor | [`State`](crate::wire::State) |
 //! | `enclose/<swarm>/manifest` | world (queryable) | anyone | [`Manifest`](crate::wire::Manifest) |
+//! | `enclose/<swarm>/recent/state` | world (queryable) | a successor monitor | its last `[monitor] recovery_ticks` [`State`](crate::wire::State)s, one reply each, the bytes it published on `state` |
 //! | `enclose/<swarm>/alive/<role>/<k>` | each process | liveliness | token, no payload |
 //! | `enclose/<swarm>/monitor/status` | monitor | anyone | JSON |
 //!
@@ -96,6 +97,13 @@ impl Keys {
     /// Ground truth, world to monitor, every tick.
     pub fn state(&self) -> String {
         format!("{}/state", self.prefix)
+    }
+
+    /// The world's recent states (a queryable served by the world): a monitor that takes
+    /// over from one that died asks it for the ticks it missed. Each reply is a state exactly
+    /// as published, sealed for [`Keys::state`], not for this key.
+    pub fn recent_states(&self) -> String {
+        format!("{}/recent/state", self.prefix)
     }
 
     /// The run's manifest (a queryable served by the world).
@@ -196,6 +204,8 @@ mod tests {
         let k = Keys::new("run-1").unwrap();
         assert_eq!(k.obs(3), "enclose/run-1/obs/3");
         assert_eq!(k.cmd_all(), "enclose/run-1/cmd/*");
+        assert_eq!(k.recent_states(), "enclose/run-1/recent/state");
+        assert_eq!(k.topic(&k.recent_states()), None, "never heard as a topic");
         assert_eq!(k.alive(Role::Agent, 2), "enclose/run-1/alive/agent/2");
         assert_eq!(Keys::trailing_id(&k.cmd(17)), Some(17));
         assert_eq!(Keys::trailing_id(&k.state()), None);

@@ -110,13 +110,23 @@ fn world_rules(keys: &Keys) -> Vec<Value> {
             "world-publish",
             &["put", "declare_queryable", "reply"],
             &["ingress"],
-            &[keys.obs_all(), keys.state(), keys.manifest()],
+            &[
+                keys.obs_all(),
+                keys.state(),
+                keys.manifest(),
+                keys.recent_states(),
+            ],
         ),
         rule(
             "world-hear",
             &["put", "query"],
             &["egress"],
-            &[keys.cmd_all(), keys.target(), keys.manifest()],
+            &[
+                keys.cmd_all(),
+                keys.target(),
+                keys.manifest(),
+                keys.recent_states(),
+            ],
         ),
         rule(
             "world-subscribe",
@@ -156,6 +166,19 @@ fn monitor_rules(keys: &Keys) -> Vec<Value> {
             &[keys.monitor_status()],
         ),
         rule("monitor-receive", &["put"], &["egress"], &[keys.all()]),
+        // A successor asks the world for the states it missed.
+        rule(
+            "monitor-recover",
+            &["query"],
+            &["ingress"],
+            &[keys.recent_states()],
+        ),
+        rule(
+            "monitor-recovered",
+            &["reply"],
+            &["egress"],
+            &[keys.recent_states()],
+        ),
         presence_rule(keys, "monitor", KeyRole::Monitor, 0),
     ]
 }

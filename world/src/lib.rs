@@ -24,6 +24,7 @@ pub mod intake;
 pub mod link;
 pub mod mailbox;
 pub mod presence;
+pub mod recent;
 pub mod robots;
 pub mod sim;
 pub mod zenoh_link;

@@ -90,7 +90,16 @@ pub fn run_world(
     };
     let external = matches!(config.target, TargetMotion::External { .. });
     let qos = Qos::of(config.clock.mode);
-    let link = WorldLink::open(&session, &keys, manifest, qos, external, config.limits())?;
+    let recent = config.monitor.recovery_ticks(config.clock.dt_secs);
+    let link = WorldLink::open(
+        &session,
+        &keys,
+        manifest,
+        qos,
+        external,
+        config.limits(),
+        recent,
+    )?;
     if external {
         tracing::info!(
             "the target is external: publish its position as JSON [x, y] on {}",

@@ -23,6 +23,7 @@ use zenoh::{Session, Wait};
 use crate::intake::{CommandIntake, Dropped};
 use crate::link::{Event, Link, LinkError, Probe, RouterId};
 use crate::mailbox::Mailbox;
+use crate::recent::RecentStates;
 
 /// How the world publishes: nothing may be dropped in lockstep; in realtime the newest
 /// observation is the only one that matters.
@@ -84,6 +85,8 @@ pub struct WorldLink {
     events: Arc<Mailbox>,
     tick: Arc<AtomicU64>,
     _manifest: Queryable<()>,
+    recent: Arc<Mutex<RecentStates>>,
+    _recent: Queryable<()>,
     _commands: Subscriber<()>,
     _watchers: [Subscriber<()>; 3],
     _target: Option<Subscriber<()>>,
@@ -164,6 +167,37 @@ fn manifest_queryable(
         .map_err(zenoh_error("declaring the manifest queryable"))
 }
 
+/// The ring of recent states, served one reply per state, oldest first.
+fn recent_queryable(
+    session: &Session,
+    keys: &Keys,
+    recent: Arc<Mutex<RecentStates>>,
+) -> Result<Queryable<()>, LinkError> {
+    let key = keys.recent_states();
+    session
+        .declare_queryable(keys.recent_states())
+        .callback(move |query| {
+            // Copied out, so that the world's next state never waits for the replies.
+            let states = recent.lock().unwrap_or_else(|e| e.into_inner()).copies();
+            tracing::info!(
+                states = states.len(),
+                "a monitor asked for the recent states"
+            );
+            for bytes in states {
+                if let Err(e) = query
+                    .reply(key.clone(), bytes)
+                    .encoding(wire_encoding())
+                    .wait()
+                {
+                    tracing::warn!("could not answer a query for the recent states: {e}");
+                    return;
+                }
+            }
+        })
+        .wait()
+        .map_err(zenoh_error("declaring the recent states' queryable"))
+}
+
 /// Every command key, through `intake` (in Zenoh's callback), as events on `tx`.
 fn command_subscriber(
     session: &Session,
@@ -226,7 +260,8 @@ impl ExternalTarget {
 impl WorldLink {
     /// Declare everything. The liveliness token comes last, so that whoever sees it can
     /// already query the manifest and reach our subscribers. Every message is sealed with
-    /// the manifest's run key; `limits` bounds what the command keys let in.
+    /// the manifest's run key; `limits` bounds what the command keys let in; the last
+    /// `recent` states are kept for a monitor that takes over ([`RecentStates`]).
     pub fn open(
         session: &Session,
         keys: &Keys,
@@ -234,6 +269,7 @@ impl WorldLink {
         qos: Qos,
         external_target: bool,
         limits: Limits,
+        recent: usize,
     ) -> Result<Self, LinkError> {
         let n = manifest.n_agents as usize;
         let key = manifest.run_key;
@@ -261,6 +297,8 @@ impl WorldLink {
         )?;
         let tick = Arc::new(AtomicU64::new(0));
         let manifest = manifest_queryable(session, keys, manifest, tick.clone())?;
+        let recent = Arc::new(Mutex::new(RecentStates::new(recent)));
+        let recent_answers = recent_queryable(session, keys, recent.clone())?;
         let intake = Arc::new(CommandIntake::new(key, limits));
         let commands = command_subscriber(session, keys, intake.clone(), tx.clone())?;
         let external = Arc::new(ExternalTarget::default());
@@ -291,6 +329,8 @@ impl WorldLink {
             events,
             tick,
             _manifest: manifest,
+            recent,
+            _recent: recent_answers,
             _commands: commands,
             _watchers: watchers,
             _target: target,
@@ -322,6 +362,10 @@ impl Link for WorldLink {
 
     fn publish_state(&mut self, state: &wire::State) -> Result<(), LinkError> {
         wire::encode_into(state, &self.key, &self.state_key, &mut self.buf)?;
+        self.recent
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .keep(&self.buf);
         if state.last {
             // The last state ends the monitor's watch: it is never dropped, in any mode.
             return self

@@ -40,6 +40,9 @@ pub struct MonitorSettings {
     pub restart: RestartPolicy,
     /// How many times the launcher starts a new monitor in one run (default 3).
     pub max_restarts: Option<u32>,
+    /// How many of its last states the world keeps for a monitor that takes over from one
+    /// that died (default: [`DEFAULT_RECOVERY_SECS`] of the run's ticks; 0 keeps none).
+    pub recovery_ticks: Option<u64>,
 }
 
 impl MonitorSettings {
@@ -50,7 +53,25 @@ impl MonitorSettings {
             RestartPolicy::OnFailure => self.max_restarts.unwrap_or(DEFAULT_MAX_RESTARTS),
         }
     }
+
+    /// `recovery_ticks`, its default filled in for ticks of `dt_secs`: the length of the
+    /// world's ring of recent states.
+    pub fn recovery_ticks(&self, dt_secs: f64) -> usize {
+        let ticks = self
+            .recovery_ticks
+            .unwrap_or_else(|| (DEFAULT_RECOVERY_SECS / dt_secs).ceil() as u64);
+        ticks.min(MAX_RECOVERY_TICKS) as usize
+    }
 }
+
+/// The run time the world's ring of recent states covers when `[monitor] recovery_ticks` is
+/// not given, s: longer than a monitor's restart takes (its successor must join before the
+/// oldest missed tick leaves the ring).
+pub const DEFAULT_RECOVERY_SECS: f64 = 10.0;
+
+/// The largest `[monitor] recovery_ticks`: the world holds every state of the ring in memory
+/// (a few hundred bytes to a few kB each, by the team's size).
+pub const MAX_RECOVERY_TICKS: u64 = 100_000;
 
 /// `[monitor] max_restarts` when not given.
 pub const DEFAULT_MAX_RESTARTS: u32 = 3;
@@ -153,6 +174,16 @@ pub(super) fn validate_radii_and_tolerances(
             ));
         }
     }
+    if let Some(n) = m.recovery_ticks {
+        if n > MAX_RECOVERY_TICKS {
+            return Err(invalid(
+                "monitor.recovery_ticks",
+                format!(
+                    "must be at most {MAX_RECOVERY_TICKS} (the world keeps them in memory), got {n}"
+                ),
+            ));
+        }
+    }
     Ok(())
 }
 
@@ -186,6 +217,7 @@ mod tests {
                 "monitor.max_restarts",
             ),
             ("max_restarts = 101", "monitor.max_restarts"),
+            ("recovery_ticks = 100001", "monitor.recovery_ticks"),
         ] {
             assert_eq!(key_of(&with_monitor(table)), key, "{table}");
         }
@@ -193,5 +225,18 @@ mod tests {
         assert!(e.to_string().contains("on-failure"), "{e}");
         let e = Config::from_toml_str(&with_monitor("max_restarts = -1")).unwrap_err();
         assert!(e.to_string().contains("max_restarts"), "{e}");
+        let e = Config::from_toml_str(&with_monitor("recovery_ticks = -1")).unwrap_err();
+        assert!(e.to_string().contains("recovery_ticks"), "{e}");
+    }
+
+    #[test]
+    fn the_ring_of_recent_states_covers_ten_seconds_unless_told_otherwise() {
+        let c = Config::from_toml_str(&three_agents("ring", 40)).unwrap();
+        let ticks = (10.0 / c.clock.dt_secs).ceil() as usize;
+        assert_eq!(c.monitor.recovery_ticks(c.clock.dt_secs), ticks);
+        let c = Config::from_toml_str(&with_monitor("recovery_ticks = 0")).unwrap();
+        assert_eq!(c.monitor.recovery_ticks(c.clock.dt_secs), 0);
+        let c = Config::from_toml_str(&with_monitor("recovery_ticks = 250")).unwrap();
+        assert_eq!(c.monitor.recovery_ticks(0.001), 250);
     }
 }
