@@ -260,6 +260,17 @@ impl Supervisor {
     /// the process's.
     fn spawn(&mut self, process: Process, name: String) -> Result<()> {
         let (cmd, forward) = self.lineup.command(process);
+        self.spawn_command(process, name, cmd, forward)
+    }
+
+    /// Start `process` as `name` by `cmd`.
+    fn spawn_command(
+        &mut self,
+        process: Process,
+        name: String,
+        cmd: Command,
+        forward: bool,
+    ) -> Result<()> {
         let log = self.lineup.logs.join(format!("{name}.log"));
         self.names.insert(process, name.clone());
         self.whose.insert(name.clone(), process);
@@ -267,11 +278,16 @@ impl Supervisor {
     }
 
     /// The one restart path, for every process: a fresh one in its place, named
-    /// `<base>.rN` with N counting every restart of the run.
+    /// `<base>.rN` with N counting every restart of the run. A monitor started in a dead one's place asks the world for the ticks it missed
+    /// (`--successor`), planned or not.
     fn restart(&mut self, process: Process) -> Result<()> {
         self.restarts += 1;
         let name = format!("{}.r{}", process.base_name(), self.restarts);
-        self.spawn(process, name)
+        let (mut cmd, forward) = self.lineup.command(process);
+        if process == Process::Monitor {
+            cmd.arg("--successor");
+        }
+        self.spawn_command(process, name, cmd, forward)
     }
 
     /// Start `process` again after its child `died` ended unplanned with `status` (the

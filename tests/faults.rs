@@ -397,7 +397,7 @@ fn paused_agent(name: &str, extra: &str) {
 }
 
 #[test]
-fn the_monitor_is_killed_and_its_successor_reports_from_where_it_joined() {
+fn the_monitor_is_killed_and_its_successor_recovers_the_ticks_it_missed() {
     let dir = tempfile::tempdir().unwrap();
     let text = square(
         "moncrash",
@@ -408,11 +408,21 @@ fn the_monitor_is_killed_and_its_successor_reports_from_where_it_joined() {
     let config = write_config(dir.path(), "moncrash.toml", &text);
     let out = dir.path().join("run");
     let r = run_passing(&config, &out, "moncrash");
-    let first = r["summary"]["first_tick"].as_u64().unwrap();
-    assert!(first >= 150, "{}", r["summary"]);
+    // Lockstep: no state is dropped on the way, and the world's ring (1000 ticks by
+    // default) holds the whole run: every tick is checked, those it missed recovered.
+    assert_eq!(r["summary"]["first_tick"], 0, "{}", r["summary"]);
+    assert_eq!(r["ticks"], 601);
     assert!(r["complete"] == true);
+    let recovered = &r["takeover"]["recovered"];
+    assert_eq!(recovered["first"], 0, "{}", r["takeover"]);
+    assert!(
+        recovered["last"].as_u64().unwrap() >= 150,
+        "{}",
+        r["takeover"]
+    );
+    assert!(r["takeover"]["lost"].is_null(), "{}", r["takeover"]);
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
-    assert!(md.contains(&format!("it joined at tick {first}")), "{md}");
+    assert!(md.contains("Every tick from 0 was checked"), "{md}");
     assert!(out.join("logs/monitor.r1.log").exists());
     // The killed monitor's recording, torn, was kept apart by its successor and repaired:
     // a stock reader reads it to its end, and the successor's own recording is whole.

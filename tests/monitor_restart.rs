@@ -1,13 +1,16 @@
 //! A monitor that dies unplanned (SIGKILL from outside the launcher, as an OOM killer or a
 //! user would) is replaced by the launcher's restart policy (`[monitor] restart`, on by
-//! default): the run goes on, the successor writes the report from where it joined, and
-//! faults.json names what died and what took its place. With `restart = "never"` the run
-//! ends as before: exit 3, "the monitor could not finish".
+//! default): the run goes on, the successor recovers the ticks it missed from the world's
+//! ring of recent states and writes a report of every tick with the outage named, and
+//! faults.json names what died and what took its place. An outage longer than the ring is
+//! declared, and fails the verdict. With `restart = "never"` the run ends as before: exit 3,
+//! "the monitor could not finish".
 
 use std::path::Path;
 use std::time::Duration;
 
 use enclose_core::contracts::faults::FaultsLog;
+use enclose_core::contracts::report::Report;
 
 use crate::common::*;
 
@@ -97,16 +100,84 @@ fn a_monitor_killed_from_outside_is_replaced_and_its_successor_reports() {
     );
     assert_eq!(revived.successor, "monitor.r1");
     assert!(out.join("logs/monitor.r1.log").exists());
-    // The successor's report: complete to the last tick, from a tick after the kill.
-    let r = report(&out);
-    let first = r["summary"]["first_tick"].as_u64().unwrap();
+    // The successor's report: every tick from 0, those before it joined recovered.
+    let r = typed_report(&out);
+    let takeover = r.takeover.as_ref().expect("a successor's report says so");
+    let recovered = takeover.recovered.expect("states recovered from the world");
+    assert_eq!(takeover.lost, None, "{takeover:?}");
+    assert_eq!(recovered.first, 0, "{takeover:?}");
     assert!(
-        first > killed_at,
-        "joined at {first}, killed at {killed_at}"
+        recovered.last >= killed_at,
+        "recovered {recovered:?}, killed at {killed_at}"
     );
-    assert!(r["complete"] == true, "{}", r["summary"]);
+    assert_eq!(takeover.ring_ticks, 1000, "10 s of ticks of 0.01 s");
+    assert!(r.complete, "{:?}", r.summary);
+    assert_eq!(r.summary.first_tick, Some(0));
+    // Realtime states are droppable on the way (counted as missing); none of the ring's.
+    assert_eq!(
+        r.ticks + r.transport.ticks_missing,
+        401,
+        "{:?}",
+        r.transport
+    );
+    let seen = trajectory_ticks(&out);
+    let recovered_rows: Vec<u64> = seen
+        .iter()
+        .copied()
+        .take_while(|&t| t <= recovered.last)
+        .collect();
+    assert_eq!(recovered_rows, (0..=recovered.last).collect::<Vec<_>>());
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
-    assert!(md.contains(&format!("it joined at tick {first}")), "{md}");
+    assert!(
+        md.contains(&format!("Ticks {} (", recovered.words()))
+            && md.contains("Every tick from 0 was checked"),
+        "{md}"
+    );
+}
+
+#[test]
+fn an_outage_longer_than_the_worlds_ring_is_declared_and_fails_the_verdict() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = square("shortring", 400, REALTIME, "[monitor]\nrecovery_ticks = 20");
+    let config = write_config(dir.path(), "shortring.toml", &text);
+    let out = dir.path().join("run");
+    let (code, stdout, killed_at) = run_and_kill_the_monitor(&config, &out, "shortring");
+    assert_eq!(code, Some(1), "{stdout}");
+    let r = typed_report(&out);
+    let takeover = r.takeover.as_ref().expect("a successor's report says so");
+    assert_eq!(takeover.ring_ticks, 20);
+    let recovered = takeover.recovered.expect("the ring's last 20 states");
+    assert_eq!(recovered.ticks(), 20, "{takeover:?}");
+    assert!(
+        recovered.first > killed_at,
+        "{takeover:?}, killed at {killed_at}"
+    );
+    let lost = takeover
+        .lost
+        .expect("the ticks before the ring are declared");
+    assert_eq!((lost.first, lost.last + 1), (0, recovered.first));
+    assert_eq!(r.summary.first_tick, Some(recovered.first));
+    assert!(r.complete, "to the last tick, but not whole");
+    let phrase = format!("ticks {} not checked", lost.words());
+    assert!(r.headline().contains(&phrase), "{}", r.headline());
+    assert!(stdout.contains(&phrase), "{stdout}");
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("were checked by no monitor"), "{md}");
+}
+
+/// The ticks of trajectory.csv's rows, in order.
+fn trajectory_ticks(out: &Path) -> Vec<u64> {
+    let text = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    text.lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect()
+}
+
+/// `report.json` of a run folder as the monitor's own type reads it.
+fn typed_report(out: &Path) -> Report {
+    let text = std::fs::read_to_string(out.join("report.json")).unwrap();
+    serde_json::from_str(&text).unwrap()
 }
 
 #[test]

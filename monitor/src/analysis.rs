@@ -12,10 +12,12 @@
 use std::ops::{Deref, DerefMut};
 
 use enclose_core::config::Config;
+use enclose_core::contracts::report::Takeover;
 use enclose_core::wire::{State, Telemetry};
 
 use crate::failover::Failover;
 use crate::pipeline::Pipeline;
+use crate::recovery::Recovery;
 use crate::tick::TickRecord;
 
 /// The monitor's running analysis of one run.
@@ -24,6 +26,8 @@ pub struct Analyzer {
     team: Pipeline,
     /// Runs with `[swarm.failover]`: the exclusions and the survivors' own checks.
     failover: Option<Box<Failover>>,
+    /// A monitor that took over from one that died: what it recovered.
+    recovery: Option<Recovery>,
 }
 
 impl Analyzer {
@@ -32,7 +36,19 @@ impl Analyzer {
         Self {
             failover: Failover::of(&config).map(Box::new),
             team: Pipeline::new(config),
+            recovery: None,
         }
+    }
+
+    /// This analysis takes over from a monitor that died, with what it `recovered`.
+    pub fn took_over(&mut self, recovered: Recovery) {
+        self.recovery = Some(recovered);
+    }
+
+    /// A successor's account of the ticks before it joined (none for a first monitor).
+    pub fn takeover(&self) -> Option<Takeover> {
+        let first_seen = self.team.first().map(|r| r.tick);
+        self.recovery.map(|r| r.takeover(first_seen))
     }
 
     /// One agent's telemetry (already validated): counted now, checked against the truth of

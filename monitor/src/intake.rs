@@ -18,6 +18,7 @@ use std::sync::mpsc::Sender;
 use std::sync::Mutex;
 
 pub use enclose_core::contracts::report::Rejected;
+use enclose_core::contracts::report::TickSpan;
 use enclose_core::keys::{Keys, Topic};
 use enclose_core::wire::{Command, Fresh, Limits, Newest, NodeId, Observation, RunKey, State};
 use enclose_node::intake::{owns_key, worth_logging, Seal};
@@ -33,9 +34,12 @@ struct Gate {
     telemetry: Vec<Newest>,
 }
 
+/// What waits for the run's key: `(key expression, bytes)` in arrival order.
+type Early = Vec<(String, Vec<u8>)>;
+
 enum Phase {
-    /// The key is not known yet: `(key expression, bytes)` in arrival order.
-    Early(Vec<(String, Vec<u8>)>),
+    /// The key is not known yet: what waits, in arrival order.
+    Early(Early),
     Open(Gate),
 }
 
@@ -90,52 +94,142 @@ impl<E> Intake<E> {
                 );
             }
             Phase::Open(gate) => {
-                let admitted = admit(
-                    &self.keys,
+                self.let_in(
                     gate,
                     &mut inner.rejected,
                     &mut inner.reasons,
                     key_expr,
                     bytes,
                 );
-                for (topic, m) in admitted {
-                    let _ = self.sink.send((self.wrap)(topic, m));
-                }
             }
         }
+    }
+
+    /// Check one message and send on what it lets in; whether it let anything in.
+    fn let_in(
+        &self,
+        gate: &mut Gate,
+        rejected: &mut Rejected,
+        reasons: &mut BTreeMap<&'static str, u64>,
+        key_expr: &str,
+        bytes: &[u8],
+    ) -> bool {
+        let admitted = admit(&self.keys, gate, rejected, reasons, key_expr, bytes);
+        let any = !admitted.is_empty();
+        for (topic, m) in admitted {
+            let _ = self.sink.send((self.wrap)(topic, m));
+        }
+        any
+    }
+
+    /// The gate of a run sealed with `key`, and what waited for it (the gate not open yet).
+    fn gate_and_early(inner: &mut Inner, key: RunKey, limits: Limits) -> (Gate, Early) {
+        let gate = Gate {
+            seal: Seal::new(key, limits),
+            state: Newest::default(),
+            telemetry: vec![Newest::default(); limits.n_agents],
+        };
+        let early = match std::mem::replace(&mut inner.phase, Phase::Early(Vec::new())) {
+            Phase::Early(buf) => buf,
+            Phase::Open(_) => Vec::new(),
+        };
+        (gate, early)
     }
 
     /// The run's key is known: check what waited, in order, and open the gate.
     pub fn open(&self, key: RunKey, limits: Limits) {
         let mut inner = self.lock();
         let inner = &mut *inner;
-        let mut gate = Gate {
-            seal: Seal::new(key, limits),
-            state: Newest::default(),
-            telemetry: vec![Newest::default(); limits.n_agents],
-        };
-        if let Phase::Early(buf) = std::mem::replace(&mut inner.phase, Phase::Early(Vec::new())) {
-            for (key_expr, bytes) in buf {
-                let admitted = admit(
-                    &self.keys,
-                    &mut gate,
-                    &mut inner.rejected,
-                    &mut inner.reasons,
-                    &key_expr,
-                    &bytes,
-                );
-                for (topic, m) in admitted {
-                    let _ = self.sink.send((self.wrap)(topic, m));
+        let (mut gate, early) = Self::gate_and_early(inner, key, limits);
+        for (key_expr, bytes) in early {
+            self.let_in(
+                &mut gate,
+                &mut inner.rejected,
+                &mut inner.reasons,
+                &key_expr,
+                &bytes,
+            );
+        }
+        inner.phase = Phase::Open(gate);
+    }
+
+    /// The same for a monitor that takes over from one that died: `recovered`, the states
+    /// the world still kept (bytes as published on the state key), and what waited are let
+    /// in together in tick order, so the missed ticks come before the live ones. A tick both
+    /// recovered and heard live (the same bytes) counts once. The span of the recovered
+    /// states let in, if any.
+    pub fn open_recovering(
+        &self,
+        key: RunKey,
+        limits: Limits,
+        recovered: Vec<Vec<u8>>,
+    ) -> Option<TickSpan> {
+        let mut inner = self.lock();
+        let inner = &mut *inner;
+        let (mut gate, early) = Self::gate_and_early(inner, key, limits);
+        let state_key = self.keys.state();
+        let mut span: Option<TickSpan> = None;
+        let mut previous: Option<(u64, Vec<u8>)> = None;
+        for (tick, was_recovered, key_expr, bytes) in
+            in_tick_order(&gate.seal, &state_key, recovered, early)
+        {
+            if let Some(t) = tick {
+                if previous
+                    .as_ref()
+                    .is_some_and(|(p, b)| *p == t && *b == bytes)
+                {
+                    continue;
                 }
+            }
+            let let_in = self.let_in(
+                &mut gate,
+                &mut inner.rejected,
+                &mut inner.reasons,
+                &key_expr,
+                &bytes,
+            );
+            if let (Some(t), true, true) = (tick, let_in, was_recovered) {
+                let first = span.map_or(t, |s| s.first);
+                span = Some(TickSpan { first, last: t });
+            }
+            if let Some(t) = tick {
+                previous = Some((t, bytes));
             }
         }
         inner.phase = Phase::Open(gate);
+        span
     }
 
     /// What was rejected so far.
     pub fn rejected(&self) -> Rejected {
         self.lock().rejected.clone()
     }
+}
+
+/// `recovered` (heard as on `state_key`) and `early` in tick order, as `(tick, recovered,
+/// key expression, bytes)`: each state's tick as its sealed header says, a recovered state
+/// before a live copy of its tick; what is not a genuine state (no tick) last, in arrival
+/// order, for the gate to reject.
+fn in_tick_order(
+    seal: &Seal,
+    state_key: &str,
+    recovered: Vec<Vec<u8>>,
+    early: Early,
+) -> Vec<(Option<u64>, bool, String, Vec<u8>)> {
+    let tick = |key_expr: &str, bytes: &[u8]| {
+        (key_expr == state_key)
+            .then(|| seal.open::<State>(key_expr, bytes).ok())
+            .flatten()
+            .map(|s| s.header.tick)
+    };
+    let mut all: Vec<(Option<u64>, bool, String, Vec<u8>)> = recovered
+        .into_iter()
+        .map(|b| (tick(state_key, &b), true, state_key.to_string(), b))
+        .chain(early.into_iter().map(|(k, b)| (tick(&k, &b), false, k, b)))
+        .collect();
+    // Stable: a recovered copy of a tick before its live copy, the rest in arrival order.
+    all.sort_by_key(|(tick, recovered, _, _)| (tick.is_none(), *tick, !*recovered));
+    all
 }
 
 /// Log the first few rejections of each kind, then every hundredth.
@@ -362,5 +456,33 @@ mod tests {
                 ..Default::default()
             }
         );
+    }
+
+    #[test]
+    fn a_successor_lets_the_recovered_ticks_in_before_the_live_ones_each_once() {
+        let keys = Keys::new("m").unwrap();
+        let (tx, rx) = mpsc::channel();
+        let intake = Intake::new(keys.clone(), tx, |topic, m| (topic, m));
+        let seal = |tick: u64| wire::encode(&state(tick), &KEY, &keys.state()).unwrap();
+        // Heard live while it joined: ticks 5 and 6, and junk.
+        intake.offer(&keys.state(), &seal(6));
+        intake.offer(&keys.state(), b"junk");
+        intake.offer(&keys.state(), &seal(5));
+        // The world's ring: 2..=5, one forged state among them.
+        let forged = wire::encode(&state(4), &RunKey([5; 16]), &keys.state()).unwrap();
+        let recovered = vec![seal(2), seal(3), forged, seal(4), seal(5)];
+        let span = intake.open_recovering(KEY, LIMITS, recovered);
+        assert_eq!(span, Some(TickSpan { first: 2, last: 5 }));
+        assert_eq!(ticks(&rx), ["s2", "s3", "s4", "s5", "s6"]);
+        // The forged state and the junk are rejected; tick 5, recovered and live, is not.
+        assert_eq!(intake.rejected().state, 2);
+        intake.offer(&keys.state(), &seal(7));
+        assert_eq!(ticks(&rx), ["s7"]);
+        // Nothing recovered: no span, the live ones in tick order.
+        let (tx, rx) = mpsc::channel();
+        let intake = Intake::new(keys.clone(), tx, |topic, m| (topic, m));
+        intake.offer(&keys.state(), &seal(9));
+        assert_eq!(intake.open_recovering(KEY, LIMITS, Vec::new()), None);
+        assert_eq!(ticks(&rx), ["s9"]);
     }
 }

@@ -40,6 +40,7 @@ pub mod pipeline;
 pub mod plots;
 pub mod predict;
 pub mod recording;
+pub mod recovery;
 pub mod replay;
 pub mod report;
 pub mod saturation;
@@ -97,6 +98,11 @@ pub struct MonitorArgs {
     /// "Open connection" default].
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = foxglove::live::DEFAULT_ADDR)]
     pub foxglove: Option<std::net::SocketAddr>,
+    /// This monitor takes over from one that died (the launcher says so when it starts one
+    /// in a dead one's place): ask the world for the states it still keeps, check them
+    /// before the live ones, and say in the report what was recovered and what was lost.
+    #[arg(long)]
+    pub successor: bool,
     /// Zenoh session settings.
     #[command(flatten)]
     pub zenoh: ZenohArgs,

@@ -9,7 +9,7 @@ use enclose_core::Vec2;
 use crate::table::intervals;
 use crate::words::num;
 use enclose_core::contracts::report::{
-    FaultReport, InvariantReport, InvariantStatus, Reading, Report, SaturationReport,
+    FaultReport, InvariantReport, InvariantStatus, Reading, Report, SaturationReport, Takeover,
 };
 
 /// `report.md` of `report`, for the run of `config`.
@@ -40,6 +40,38 @@ pub fn markdown(report: &Report, config: &Config) -> String {
     md
 }
 
+/// A successor monitor's outage in words: what it recovered, what no monitor saw.
+fn takeover_words(t: &Takeover) -> String {
+    let mut line =
+        String::from("**The monitor died during the run and this one took its place.** ");
+    line += &match t.recovered {
+        Some(r) => format!(
+            "Ticks {} ({} states) were recovered from the world's ring of its last {} states, \
+             the bytes it published; the rest was heard live.",
+            r.words(),
+            r.ticks(),
+            t.ring_ticks
+        ),
+        None => format!(
+            "Nothing was recovered from the world's ring of its last {} states (it was empty \
+             or did not answer).",
+            t.ring_ticks
+        ),
+    };
+    if let Some(lost) = t.lost {
+        line += &format!(
+            " **Ticks {} ({} ticks) were checked by no monitor**: the outage outlasted the \
+             ring (`[monitor] recovery_ticks`), so the run was not checked whole and does not \
+             pass.",
+            lost.words(),
+            lost.ticks()
+        );
+    } else {
+        line += " Every tick from 0 was checked.";
+    }
+    line
+}
+
 /// The title, the run in one sentence, and how the optimal similarity and the costs went.
 fn heading(md: &mut String, report: &Report, cfg: &Config) {
     let s = &report.summary;
@@ -63,6 +95,9 @@ fn heading(md: &mut String, report: &Report, cfg: &Config) {
             _ => "; the run ended before its last tick".to_string(),
         }
     );
+    if let Some(t) = &report.takeover {
+        let _ = writeln!(md, "{}\n", takeover_words(t));
+    }
     if s.first_tick.is_some() {
         let x = |v: Option<f64>| v.unwrap_or(f64::NAN);
         let _ = writeln!(

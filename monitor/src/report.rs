@@ -13,13 +13,27 @@ use crate::analysis::Analyzer;
 use crate::markdown::markdown;
 use crate::verdict::verdict_with;
 pub use crate::verdict::{fault_phrase, not_checked};
+use enclose_core::contracts::failover::FailoverReport;
 
 /// The verdict over everything so far: pass only for a complete run where every invariant
 /// holds, or is `unknown` only because a declared fault lasted to the end; with failover,
 /// where every failover check holds and the survivors pass after each exclusion.
 pub fn verdict(analyzer: &Analyzer, invariants: &[InvariantReport]) -> Verdict {
     let failover = analyzer.failover().map(|f| f.report(analyzer.complete));
-    verdict_with(analyzer, invariants, failover.as_ref())
+    whole_run_verdict(analyzer, invariants, failover.as_ref())
+}
+
+/// The whole run's verdict: the team's, and a fail if ticks were lost while the monitor was
+/// down (a run not checked whole does not pass).
+fn whole_run_verdict(
+    analyzer: &Analyzer,
+    invariants: &[InvariantReport],
+    failover: Option<&FailoverReport>,
+) -> Verdict {
+    if analyzer.takeover().is_some_and(|t| t.lost.is_some()) {
+        return Verdict::Fail;
+    }
+    verdict_with(analyzer, invariants, failover)
 }
 
 /// The tick rate of `ticks` ticks seen over `since_first_secs` of wall time since the first
@@ -133,7 +147,7 @@ pub fn report(
     let cfg = analyzer.config();
     let h = &analyzer.health;
     let failover = analyzer.failover().map(|f| f.report(analyzer.complete));
-    let verdict = verdict_with(analyzer, &invariants, failover.as_ref());
+    let verdict = whole_run_verdict(analyzer, &invariants, failover.as_ref());
     Report {
         verdict,
         not_checked: match verdict {
@@ -175,6 +189,7 @@ pub fn report(
         monitor,
         saturation: analyzer.saturation.as_ref().map(|s| s.report().clone()),
         failover,
+        takeover: analyzer.takeover(),
     }
 }
 

@@ -79,6 +79,54 @@ pub struct Report {
     /// Runs with `[swarm.failover]`: the exclusions and the survivors' checks.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub failover: Option<super::failover::FailoverReport>,
+    /// A report written by a monitor that took over from one that died: the ticks it
+    /// recovered from the world and those no monitor checked (absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub takeover: Option<Takeover>,
+}
+
+/// What a monitor that took over from one that died recovered of the ticks before it joined
+/// (`report.json` `takeover`). Its predecessor's analysis died with it, so this report is
+/// the run's only one: it covers every tick from `recovered.first` (the states the world
+/// still kept) and every tick heard live after `recovered.last`. Ticks before the oldest
+/// the world kept are `lost`, declared here and in report.md, and fail the verdict: a run
+/// not checked whole does not pass.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Takeover {
+    /// `[monitor] recovery_ticks`, its default filled in: how many states the world keeps.
+    pub ring_ticks: u64,
+    /// The states recovered from the world's ring (`enclose/<swarm>/recent/state`), none
+    /// if the ring was empty or did not answer.
+    pub recovered: Option<TickSpan>,
+    /// The ticks before the first the monitor checked: no monitor of this report saw them
+    /// (the outage outlasted the ring, or the world did not answer); none when the report
+    /// covers the run from its tick 0.
+    pub lost: Option<TickSpan>,
+}
+
+/// Consecutive ticks, both ends included.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct TickSpan {
+    /// The first.
+    pub first: u64,
+    /// The last.
+    pub last: u64,
+}
+
+impl TickSpan {
+    /// How many ticks it spans.
+    pub fn ticks(&self) -> u64 {
+        self.last - self.first + 1
+    }
+
+    /// `a..b` as people read it (`7` for one tick).
+    pub fn words(&self) -> String {
+        if self.first == self.last {
+            self.first.to_string()
+        } else {
+            format!("{}..{}", self.first, self.last)
+        }
+    }
 }
 
 impl Report {
@@ -104,6 +152,12 @@ impl Report {
         }
         if let (Verdict::Pass, Some(n)) = (self.verdict, &self.not_checked) {
             line += &format!(", {}", n.phrase());
+        }
+        if let Some(lost) = self.takeover.as_ref().and_then(|t| t.lost) {
+            line += &format!(
+                ", ticks {} not checked: the monitor was down longer than the world kept states",
+                lost.words()
+            );
         }
         line
     }

@@ -1,0 +1,92 @@
+//! A monitor that takes over from one that died (`enclose-monitor --successor`, which the
+//! launcher passes to the monitor it starts in a dead one's place): it asks the world for
+//! the states it still keeps (`enclose/<swarm>/recent/state`, the world's ring of its last
+//! `[monitor] recovery_ticks` states), and its intake lets them in before the live ones
+//! ([`crate::intake::Intake::open_recovering`]). The predecessor's analysis died with it,
+//! so the successor's report is the run's only one: it covers the run from the oldest
+//! state recovered, and names the ticks before it as lost ([`Takeover`]).
+
+use std::time::Duration;
+
+use anyhow::Result;
+use enclose_core::contracts::report::{Takeover, TickSpan};
+use enclose_core::keys::Keys;
+use enclose_node::ZenohError;
+use zenoh::query::ConsolidationMode;
+use zenoh::{Session, Wait};
+
+/// How long a successor waits for the world's recent states.
+pub const RECOVERY_TIMEOUT: Duration = Duration::from_secs(5);
+
+/// The world's recent states, oldest first, as their bytes (checked by the intake, not
+/// here): every reply to one query, or none if the world did not answer in `timeout`.
+pub fn ask_for_recent_states(
+    session: &Session,
+    keys: &Keys,
+    timeout: Duration,
+) -> Result<Vec<Vec<u8>>> {
+    let (tx, rx) = std::sync::mpsc::channel();
+    // Every reply is on the same key: the default consolidation would keep only the last.
+    session
+        .get(keys.recent_states())
+        .consolidation(ConsolidationMode::None)
+        .timeout(timeout)
+        .callback(move |reply| {
+            if let Ok(sample) = reply.result() {
+                let _ = tx.send(sample.payload().to_bytes().into_owned());
+            }
+        })
+        .wait()
+        .map_err(ZenohError::from)?;
+    // The callback, and with it `tx`, is dropped once the query is done or timed out.
+    Ok(rx.iter().collect())
+}
+
+/// What a successor recovered: the world's ring and the span of the states let in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Recovery {
+    /// `[monitor] recovery_ticks`, its default filled in.
+    pub ring_ticks: u64,
+    /// The recovered states let in, if any.
+    pub recovered: Option<TickSpan>,
+}
+
+impl Recovery {
+    /// The report's account, `first_seen` the first tick the analysis saw: the ticks
+    /// before it, if any, were seen by no monitor of this report.
+    pub fn takeover(&self, first_seen: Option<u64>) -> Takeover {
+        Takeover {
+            ring_ticks: self.ring_ticks,
+            recovered: self.recovered,
+            lost: first_seen.filter(|&f| f > 0).map(|f| TickSpan {
+                first: 0,
+                last: f - 1,
+            }),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_ticks_before_the_first_seen_are_lost() {
+        let r = Recovery {
+            ring_ticks: 100,
+            recovered: Some(TickSpan {
+                first: 40,
+                last: 139,
+            }),
+        };
+        let t = r.takeover(Some(40));
+        assert_eq!(t.lost, Some(TickSpan { first: 0, last: 39 }));
+        assert_eq!(t.lost.unwrap().ticks(), 40);
+        assert_eq!(r.takeover(Some(0)).lost, None, "covered from tick 0");
+        assert_eq!(
+            r.takeover(None).lost,
+            None,
+            "nothing seen: the run is incomplete"
+        );
+    }
+}
