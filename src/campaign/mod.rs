@@ -47,6 +47,7 @@
 //! byte for byte, no command was missed and every injected message was counted as
 //! rejected by its receiver ([`unchanged`]).
 
+mod covered;
 mod disk;
 mod files;
 mod laws;
@@ -348,6 +349,13 @@ fn run_cell(me: &Path, dir: &Path, cell: &Cell, timeout: f64) -> Result<(Row, bo
             row.violated.push("unchanged".into());
         }
         row.unchanged = Some(u);
+    }
+    if let Some(why) = covered::uncovered(&files) {
+        say(&format!("  the report does not cover the whole run: {why}"));
+        if row.passed() {
+            row.verdict = Some(Verdict::Fail);
+        }
+        row.violated.push("coverage".into());
     }
     Ok((row, carried_out))
 }
