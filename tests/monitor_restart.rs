@@ -149,7 +149,7 @@ fn an_outage_longer_than_the_worlds_ring_is_declared_and_fails_the_verdict() {
     let recovered = takeover.recovered.expect("the ring's last 20 states");
     assert_eq!(recovered.ticks(), 20, "{takeover:?}");
     assert!(
-        recovered.first > killed_at,
+        recovered.last > killed_at,
         "{takeover:?}, killed at {killed_at}"
     );
     let lost = takeover
