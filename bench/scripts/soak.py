@@ -10,8 +10,9 @@ Writes DIR/soak.toml (the run's config), DIR/run/ (what `enclose run` writes), D
 middle and the end, its largest value and its growth over the second half, the run's exit
 code, verdict and which ticks report.json covers). A role is `world`, `monitor`,
 `router`, `injector` or `agent-K`; a restarted process is the same role under a new pid.
-Exit 0 when the run ended (any verdict) with a report of every tick (today a monitor-crash
-leaves the successor's report from where it joined: issue 26 item 1) and no role grew by more
+Exit 0 when the run ended (any verdict) with a report of every tick (a monitor-crash's
+successor recovers only the world's last `[monitor] recovery_ticks` states, 10 s by default,
+and declares the ticks before them lost in report.json `takeover`) and no role grew by more
 than 10 % over the second half, else 1. The monitor keeps per-tick series for its report, so it
 grows with the run (about 0.3 MB a minute at 100 Hz, 16 agents); every other role is flat.
 """
@@ -181,8 +182,9 @@ def main() -> int:
     steps = a.minutes * 6000
     first = report.get("summary", {}).get("first_tick")
     covered = "no report" if first is None else f"ticks {first}..{steps} of 0..{steps}"
-    if first:
-        covered += " (the monitor started after the last monitor-crash reports from where it joined)"
+    lost = (report.get("takeover") or {}).get("lost")
+    if lost:
+        covered += f" (ticks {lost['first']}..{lost['last']} lost: the last monitor-crash's outage outlasted the world's recent states)"
     lines = [
         f"# Soak: {a.agents} agents, realtime 100 Hz, {a.minutes} min, a fault a minute",
         "",
