@@ -11,9 +11,12 @@ use std::time::Duration;
 use anyhow::Result;
 use enclose_core::contracts::report::{Takeover, TickSpan};
 use enclose_core::keys::Keys;
+use enclose_node::join::Joined;
 use enclose_node::ZenohError;
 use zenoh::query::ConsolidationMode;
 use zenoh::{Session, Wait};
+
+use crate::intake::Intake;
 
 /// How long a successor waits for the world's recent states.
 pub const RECOVERY_TIMEOUT: Duration = Duration::from_secs(5);
@@ -40,6 +43,28 @@ pub fn ask_for_recent_states(
         .map_err(ZenohError::from)?;
     // The callback, and with it `tx`, is dropped once the query is done or timed out.
     Ok(rx.iter().collect())
+}
+
+/// A successor's start: the world's recent states, then what waited, into the intake.
+pub fn recover<E>(session: &Session, keys: &Keys, intake: &Intake<E>, joined: &Joined) -> Recovery {
+    let states = ask_for_recent_states(session, keys, RECOVERY_TIMEOUT).unwrap_or_else(|e| {
+        tracing::warn!("asking the world for its recent states: {e:#}");
+        Vec::new()
+    });
+    let heard = states.len();
+    let recovered = intake.open_recovering(joined.run_key(), joined.limits(), states);
+    let config = &joined.config;
+    let ring_ticks = config.monitor.recovery_ticks(config.clock.dt_secs) as u64;
+    tracing::info!(
+        heard,
+        ?recovered,
+        ring_ticks,
+        "took over from a monitor that died"
+    );
+    Recovery {
+        ring_ticks,
+        recovered,
+    }
 }
 
 /// What a successor recovered: the world's ring and the span of the states let in.

@@ -26,7 +26,7 @@ use crate::feed::{Fed, Feed, Message};
 use crate::foxglove::live::Live;
 use crate::intake::Intake;
 use crate::recording::{LivelinessRecord, Recorder};
-use crate::recovery::{ask_for_recent_states, Recovery, RECOVERY_TIMEOUT};
+use crate::recovery::recover;
 use crate::report::{status, ticks_per_sec, write_outputs};
 use crate::MonitorArgs;
 
@@ -232,28 +232,6 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
     drop(token);
     enclose_node::shutdown::close(&session);
     Ok(outcome)
-}
-
-/// A successor's start: the world's recent states, then what waited, into the intake.
-fn recover(session: &Session, keys: &Keys, intake: &Intake<Event>, joined: &Joined) -> Recovery {
-    let states = ask_for_recent_states(session, keys, RECOVERY_TIMEOUT).unwrap_or_else(|e| {
-        tracing::warn!("asking the world for its recent states: {e:#}");
-        Vec::new()
-    });
-    let heard = states.len();
-    let recovered = intake.open_recovering(joined.run_key(), joined.limits(), states);
-    let config = &joined.config;
-    let ring_ticks = config.monitor.recovery_ticks(config.clock.dt_secs) as u64;
-    tracing::info!(
-        heard,
-        ?recovered,
-        ring_ticks,
-        "took over from a monitor that died"
-    );
-    Recovery {
-        ring_ticks,
-        recovered,
-    }
 }
 
 /// Start the live Foxglove server and say where it is.
