@@ -26,6 +26,7 @@ use crate::feed::{Fed, Feed, Message};
 use crate::foxglove::live::Live;
 use crate::intake::Intake;
 use crate::recording::{LivelinessRecord, Recorder};
+use crate::recovery::recover;
 use crate::report::{status, ticks_per_sec, write_outputs};
 use crate::MonitorArgs;
 
@@ -176,7 +177,12 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
     let mut links = Links::declare(&session, &keys, &intake, &tx)?;
     drop(tx);
     let joined = join_run(&session, &keys, deadline, args.zenoh.lowlatency)?;
-    intake.open(joined.run_key(), joined.limits());
+    let recovery = if args.successor {
+        Some(recover(&session, &keys, &intake, &joined))
+    } else {
+        intake.open(joined.run_key(), joined.limits());
+        None
+    };
     let Joined { manifest, config } = joined;
     let record = args.record.unwrap_or(config.monitor.record);
     // Observations and commands only go into the recording.
@@ -202,6 +208,9 @@ pub fn run_monitor(args: &MonitorArgs) -> Result<Outcome> {
     )?;
     if let Some(live) = live {
         feed = feed.serve_live(live);
+    }
+    if let Some(recovery) = recovery {
+        feed.analyzer_mut().took_over(recovery);
     }
     let token = session
         .liveliness()
