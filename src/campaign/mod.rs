@@ -47,8 +47,8 @@
 //! byte for byte, no command was missed and every injected message was counted as
 //! rejected by its receiver ([`unchanged`]).
 
-mod disk;
-mod files;
+pub(crate) mod disk;
+pub(crate) mod files;
 mod laws;
 mod plan;
 mod table;
@@ -65,8 +65,9 @@ use enclose_core::exit::{Exit, Usage};
 use enclose_core::faults::Kind;
 
 use files::RunFiles;
+pub(crate) use plan::Cell;
 pub use plan::UNCHANGED_DRAIN_TICKS;
-use plan::{plan, Cell, Plan};
+use plan::{plan, Plan};
 
 /// Arguments of `enclose campaign`.
 #[derive(Debug, clap::Args)]
@@ -92,11 +93,11 @@ pub struct CampaignArgs {
 
 /// One run of the matrix and what came of it.
 #[derive(Debug, Clone)]
-struct Row {
+pub(crate) struct Row {
     scenario: String,
     law: String,
     seed: u64,
-    exit: Option<i32>,
+    pub(crate) exit: Option<i32>,
     /// The run's verdict; none when it wrote no report.
     verdict: Option<Verdict>,
     violated: Vec<String>,
@@ -125,13 +126,13 @@ struct Row {
     problems: Vec<String>,
     /// For an `unchanged` scenario, the comparison with its twin.
     unchanged: Option<unchanged::Unchanged>,
-    wall_secs: f64,
+    pub(crate) wall_secs: f64,
     dir: PathBuf,
 }
 
 impl Row {
     /// `pass`, `fail`, or `none` (no report), as campaign.csv writes it.
-    fn verdict_word(&self) -> &'static str {
+    pub(crate) fn verdict_word(&self) -> &'static str {
         self.verdict.map_or("none", Verdict::word)
     }
 
@@ -321,7 +322,7 @@ fn carry_out(args: &CampaignArgs, plan: &Plan) -> Result<Exit> {
 
 /// One cell run into `dir` (after its twin, if it has one): its row, and whether it (and
 /// its twin) was carried out, with a verdict.
-fn run_cell(me: &Path, dir: &Path, cell: &Cell, timeout: f64) -> Result<(Row, bool)> {
+pub(crate) fn run_cell(me: &Path, dir: &Path, cell: &Cell, timeout: f64) -> Result<(Row, bool)> {
     let twin_code = match &cell.twin {
         Some(t) => Some(run_one(me, &dir.join("twin"), t, timeout)?.0),
         None => None,

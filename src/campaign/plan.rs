@@ -131,7 +131,7 @@ pub(super) fn cell_config(
 }
 
 /// One cell of the matrix: a run's config, and its twin's for an `unchanged` scenario.
-pub(super) struct Cell {
+pub(crate) struct Cell {
     pub(super) scenario: String,
     pub(super) law: String,
     pub(super) seed: u64,
@@ -142,6 +142,26 @@ pub(super) struct Cell {
     pub(super) injector: bool,
     /// What its run (and its twin's) will write, estimated.
     pub(super) bytes: u64,
+}
+
+impl Cell {
+    /// A cell of one run of `config` (already parsed and valid), without a twin: the
+    /// scenario is `scenario`, the law the config's own.
+    pub(crate) fn plain(scenario: &str, seed: u64, config: String, parsed: &Config) -> Self {
+        Self {
+            scenario: scenario.to_string(),
+            law: parsed.law.name().to_string(),
+            seed,
+            config,
+            twin: None,
+            min_injected: 0,
+            injector: parsed
+                .faults
+                .iter()
+                .any(|f| matches!(f.kind, FaultKind::Garbage { .. })),
+            bytes: disk::run_bytes(parsed),
+        }
+    }
 }
 
 /// The campaign read and every cell's config validated, before anything runs.
