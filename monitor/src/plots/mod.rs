@@ -14,11 +14,13 @@ use crate::series::Series;
 mod axes;
 mod compare;
 mod paths;
+mod sweep;
 
 pub use axes::PlotError;
 use axes::{color, deviation_range, draw_err, log_lines, range, register_font, time_chart, Area};
 pub use compare::draw_compare;
 use paths::paths;
+pub use sweep::{draw_sweep, SweepFigure, SweepLine, SweepPanel, SweepPoint};
 
 /// The agents' estimates less the truth at the same time (`truth` sampled at `t`):
 /// what is left when both agree to rounding.
