@@ -19,6 +19,7 @@ mod revive;
 mod router;
 mod secure;
 mod supervisor;
+mod sweep;
 mod watch;
 
 use std::path::PathBuf;
@@ -56,6 +57,10 @@ enum Command {
     /// Run two laws side by side from identical initial conditions and target motion (the
     /// paper's Fig. 3): one paper-law config (its `encircle` counterpart derived) or two.
     Compare(compare::CompareArgs),
+    /// Run a grid of real runs of one config over the values of any config keys (`--set
+    /// KEY=V1,V2,..`) and seeds, and tabulate and plot what each measured (sweep.csv,
+    /// sweep.md, sweep.png).
+    Sweep(sweep::SweepArgs),
     /// Publish bad bytes on a run's keys during its `garbage` fault windows (`enclose run`
     /// starts it when the config declares one; it can also be started by hand).
     Inject(inject::InjectArgs),
@@ -105,6 +110,7 @@ fn run(command: Command) -> Result<Exit> {
         Command::Replay { recording, out } => replay(&recording, out),
         Command::Campaign(args) => campaign::run(&args),
         Command::Compare(args) => compare::run(&args),
+        Command::Sweep(args) => sweep::run(&args),
         Command::Agents(args) => Ok(match agents::run(&args)? {
             true => Exit::Success,
             false => Exit::Failure,

@@ -28,4 +28,5 @@ mod python_interop;
 mod python_kit;
 mod router;
 mod security;
+mod sweep;
 mod unicycle;
