@@ -11,6 +11,7 @@
 use enclose_core::config::Config;
 use enclose_core::control::Controller;
 use enclose_core::failover::{Excluded, Failover};
+use enclose_core::input::Input;
 use enclose_core::law::{Law, LawConfigError, LawError, LawSpec, Sight};
 use enclose_core::pattern::Pattern;
 use enclose_core::pattern_fit::{fit, FitError, PatternFit};
@@ -28,7 +29,7 @@ use crate::liar::Liar;
 pub struct Response {
     /// The command: the velocity in the agent's frame, or for a unicycle its inputs
     /// `[v, omega]` (m/s, rad/s).
-    pub velocity: Vec2,
+    pub input: Input,
     /// The agent's own fit, `(alpha_o, s_o)` in its frame and scale (after any rescaling),
     /// for its telemetry; none when the configuration is degenerate. With failover, of the
     /// team it still counts on (once it excluded itself, of the team it counted on then).
@@ -174,18 +175,17 @@ impl Brain {
             }
             _ => velocity,
         };
-        let velocity = match &self.robot {
-            None => velocity,
+        let input = match &self.robot {
+            None => Input::Velocity(velocity),
             Some(robot) => {
-                let i = robot.inputs(own.y.atan2(own.x), velocity, self.dt_secs);
-                Vec2::new(i.v, i.omega)
+                Input::Unicycle(robot.inputs(own.y.atan2(own.x), velocity, self.dt_secs))
             }
         };
-        if !(velocity.x.is_finite() && velocity.y.is_finite()) {
+        if !input.is_finite() {
             return Err(RespondError::NotFinite);
         }
         Ok(Response {
-            velocity,
+            input,
             fit: own_fit.map(|f| (f.alpha_o, f.s_o)),
             excluded,
         })
@@ -248,6 +248,11 @@ mod tests {
         }
     }
 
+    /// A single integrator's command.
+    fn u(r: &Response) -> Vec2 {
+        r.input.velocity().expect("a velocity")
+    }
+
     fn obs(scale: f64) -> Observation {
         Observation {
             header: Header::new(NodeId::World, 0, 0),
@@ -267,14 +272,14 @@ mod tests {
         let mut s = Vec::new();
         let a = b.respond(&obs(1.0), &mut s).unwrap();
         let c = b.respond(&obs(7.5), &mut s).unwrap();
-        assert!((a.velocity - c.velocity).norm() < 1e-12);
+        assert!((u(&a) - u(&c)).norm() < 1e-12);
         let (sa, sc) = (a.fit.unwrap().1, c.fit.unwrap().1);
         assert!((sa - sc).abs() < 1e-12);
         // Without it the command scales with r_k (eq. 41).
         let mut b = brain(None);
         let a = b.respond(&obs(1.0), &mut s).unwrap();
         let c = b.respond(&obs(7.5), &mut s).unwrap();
-        assert!((a.velocity * 7.5 - c.velocity).norm() < 1e-12);
+        assert!((u(&a) * 7.5 - u(&c)).norm() < 1e-12);
     }
 
     /// Remark 5: the steering agent adds its term, from its metric measurements, to the
@@ -294,7 +299,7 @@ mod tests {
         let f = fit(&steering.pattern, &metric).unwrap();
         let term = steer.command(&controller, &steering.pattern, &f, 1.0);
         assert!(term.norm() > 0.1, "{term}");
-        assert!((steered.velocity - law.velocity - term).norm() < 1e-12);
+        assert!((u(&steered) - u(&law) - term).norm() < 1e-12);
         assert_eq!(steered.fit, law.fit, "the telemetry's fit is the law's");
     }
 

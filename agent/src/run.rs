@@ -161,7 +161,7 @@ impl Responder {
         });
         let command = Command {
             header: Header::new(NodeId::Agent(k as u32), obs.header.tick, self.seq),
-            velocity: [response.velocity.x, response.velocity.y],
+            velocity: response.input.to_wire(),
             report,
         };
         wire::encode_into(&command, &self.key, &self.cmd_key, &mut self.buf)?;

@@ -19,6 +19,7 @@
 //! - [`target`]: target motions evaluated at each tick.
 //! - [`sensing`]: what an agent senses: frame rotation, unknown scale, noise.
 //! - [`unicycle`]: unicycle robots through an offset point, with sampled-exact inputs.
+//! - [`input`]: what a command asks of its robot, a velocity or a unicycle's inputs, typed.
 //! - [`config`]: the run's TOML configuration, parsed and validated.
 //! - [`contracts`]: the JSON files and streams one process writes and another reads.
 //! - [`failover`]: each agent finds a failed teammate from its own observations, leaves it
@@ -45,6 +46,7 @@ pub mod cost;
 pub mod exit;
 pub mod failover;
 pub mod faults;
+pub mod input;
 pub mod keys;
 pub mod law;
 pub mod pattern;

@@ -28,6 +28,7 @@ pub mod robots;
 pub mod sim;
 pub mod zenoh_link;
 
+mod answers;
 mod ask_again;
 mod lockstep;
 mod outage;

@@ -7,9 +7,8 @@ use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
 use enclose_core::keys::Role;
-use enclose_core::wire::Command;
-use enclose_core::Vec2;
 
+use crate::answers::{offer, Wanted};
 use crate::error::WorldError;
 use crate::faults::{Answer, Outgoing, Received};
 use crate::link::{Event, Link, LinkError};
@@ -40,7 +39,7 @@ impl<L: Link> World<L> {
             let incoming = round.answers.iter().flatten().copied();
             for c in self.plan.deliver(tick, now, incoming) {
                 answers[c.agent_id] = Some(Answer {
-                    velocity: c.velocity,
+                    input: c.input,
                     age: round.outgoing[c.agent_id].age,
                 });
             }
@@ -117,8 +116,13 @@ impl<L: Link> World<L> {
                     command,
                     received,
                 }) => {
-                    self.relay.admit(&command);
-                    self.take(&mut answers, tick, agent_id, &command, received);
+                    let c = self.take_in(agent_id, &command, received);
+                    offer(
+                        &mut answers[agent_id],
+                        c,
+                        Wanted::Tick(tick),
+                        &mut self.summary,
+                    );
                     false
                 }
                 Some(Event::Liveliness { role, id, present }) => {
@@ -144,30 +148,6 @@ impl<L: Link> World<L> {
             }
         }
         Ok(Round { outgoing, answers })
-    }
-
-    /// Take agent `agent_id`'s command as its answer to `tick`, unless it answers another
-    /// tick (stale) or the agent has answered already (a duplicate).
-    fn take(
-        &mut self,
-        answers: &mut [Option<Received>],
-        tick: u64,
-        agent_id: usize,
-        command: &Command,
-        received: Instant,
-    ) {
-        if command.header.tick != tick {
-            self.summary.stale += 1;
-        } else if answers[agent_id].is_some() {
-            self.summary.duplicates += 1;
-        } else {
-            answers[agent_id] = Some(Received {
-                agent_id,
-                tick,
-                velocity: Vec2::new(command.velocity[0], command.velocity[1]),
-                at: received,
-            });
-        }
     }
 
     /// A token came or went during the tick's exchange. Through a router, a live agent's

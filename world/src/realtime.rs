@@ -5,9 +5,7 @@
 
 use std::time::{Duration, Instant};
 
-use enclose_core::contracts::world::WorldSummary;
-use enclose_core::Vec2;
-
+use crate::answers::{offer, Wanted};
 use crate::error::WorldError;
 use crate::faults::{Answer, Received};
 use crate::link::{Event, Link};
@@ -40,7 +38,12 @@ impl<L: Link> World<L> {
             }
             let now = self.link.now();
             for c in self.plan.deliver(tick, now, incoming) {
-                offer(&mut newest[c.agent_id], &mut self.summary, c);
+                offer(
+                    &mut newest[c.agent_id],
+                    c,
+                    Wanted::Newest,
+                    &mut self.summary,
+                );
             }
             let answers = self.usable(tick, &newest, now);
             let applied = self.plan.apply(tick, answers);
@@ -74,15 +77,7 @@ impl<L: Link> World<L> {
                     agent_id,
                     command,
                     received,
-                } => {
-                    self.relay.admit(&command);
-                    incoming.push(Received {
-                        agent_id,
-                        tick: command.header.tick,
-                        velocity: Vec2::new(command.velocity[0], command.velocity[1]),
-                        at: received,
-                    })
-                }
+                } => incoming.push(self.take_in(agent_id, &command, received)),
                 Event::Liveliness { role, id, present } => {
                     self.presence
                         .note(&mut self.summary, tick, role, id, present)
@@ -105,7 +100,7 @@ impl<L: Link> World<L> {
         for (k, c) in newest.iter().enumerate() {
             answers.push(match c {
                 Some(c) if now.duration_since(c.at) <= timeout => Some(Answer {
-                    velocity: c.velocity,
+                    input: c.input,
                     age: tick.saturating_sub(c.tick),
                 }),
                 _ => {
@@ -115,14 +110,5 @@ impl<L: Link> World<L> {
             });
         }
         answers
-    }
-}
-
-/// Keep `c` as its agent's newest command unless a newer one is held.
-fn offer(newest: &mut Option<Received>, summary: &mut WorldSummary, c: Received) {
-    match newest {
-        Some(held) if held.tick > c.tick => summary.stale += 1,
-        Some(held) if held.tick == c.tick => summary.duplicates += 1,
-        _ => *newest = Some(c),
     }
 }

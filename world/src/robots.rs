@@ -54,17 +54,17 @@ impl Robots {
     /// The world-frame velocity of each offset point over the tick from each robot's inputs
     /// `[v, omega]` (`None`: it stands still), after the actuators' limits; the turns and
     /// the saturated robots are kept for [`Robots::step`] and the state.
-    pub fn velocities(&mut self, inputs: &[Option<Vec2>], dt: f64) -> Vec<Vec2> {
+    pub fn velocities(&mut self, inputs: &[Option<Inputs>], dt: f64) -> Vec<Vec2> {
         self.saturated.clear();
         inputs
             .iter()
             .enumerate()
             .map(|(k, input)| {
-                let Some(i) = input else {
+                let Some(i) = *input else {
                     self.turns[k] = 0.0;
                     return Vec2::zeros();
                 };
-                let (applied, hit) = self.robot.limit(Inputs { v: i.x, omega: i.y });
+                let (applied, hit) = self.robot.limit(i);
                 if hit {
                     self.saturated.push(k as u32);
                 }

@@ -4,6 +4,7 @@
 //! as a single integrator would (while no limit is hit).
 
 use enclose_core::config::Config;
+use enclose_core::input::Input;
 use enclose_core::sensing::SensingModel;
 use enclose_core::target::TargetPath;
 use enclose_core::wire::{Header, NodeId, Observation, Point, State};
@@ -122,18 +123,25 @@ impl Simulation {
             .collect()
     }
 
-    /// Turn each agent's command (in its own frame; `None` if missed) into the world-frame
-    /// velocity it gets: `R(theta_k)^T u`, or zero. For unicycles a command is the inputs
-    /// `[v, omega]` and the velocity is its offset point's over the tick, after the limits.
-    pub fn world_velocities(&mut self, commands: &[Option<Vec2>]) -> Vec<Vec2> {
+    /// Turn each agent's input (`None` if missed) into the world-frame velocity it gets:
+    /// for a velocity `u` in the agent's frame `R(theta_k)^T u`, or zero; for unicycles'
+    /// inputs `[v, omega]` the offset point's velocity over the tick, after the limits. An
+    /// input of the other model than the run's (the world types every command by the run's
+    /// model, so none is) moves nothing.
+    pub fn world_velocities(&mut self, commands: &[Option<Input>]) -> Vec<Vec2> {
         if let Some(robots) = &mut self.robots {
-            return robots.velocities(commands, self.dt_secs);
+            let inputs: Vec<_> = commands
+                .iter()
+                .map(|c| c.and_then(Input::unicycle))
+                .collect();
+            return robots.velocities(&inputs, self.dt_secs);
         }
         commands
             .iter()
             .enumerate()
-            .map(|(k, u)| {
-                u.map(|u| self.sensing.to_world(k, u))
+            .map(|(k, c)| {
+                c.and_then(Input::velocity)
+                    .map(|u| self.sensing.to_world(k, u))
                     .unwrap_or_else(Vec2::zeros)
             })
             .collect()
@@ -220,18 +228,18 @@ seed = 9
         let f0 = fit(&config.pattern, sim.agents()).unwrap();
         for tick in 0..500 {
             let obs = sim.observe_all(tick, tick, false);
-            let commands: Vec<Option<Vec2>> = obs
+            let commands: Vec<Option<Input>> = obs
                 .iter()
                 .enumerate()
                 .map(|(k, o)| {
                     let m: Vec<Vec2> = o.agents.iter().map(|p| Vec2::new(p[0], p[1])).collect();
                     let f = fit(&config.pattern, &m).unwrap();
-                    Some(controller.command(
+                    Some(Input::Velocity(controller.command(
                         &config.pattern,
                         k,
                         &f,
                         Vec2::new(o.target[0], o.target[1]),
-                    ))
+                    )))
                 })
                 .collect();
             let v = sim.world_velocities(&commands);

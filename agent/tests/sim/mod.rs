@@ -105,7 +105,11 @@ impl Sim {
                 self.exclusions.push((k, self.tick, e.agent_id, e.residual));
             }
             if fate.is_none() {
-                *v = self.sensing.to_world(k, r.velocity);
+                let u = r
+                    .input
+                    .velocity()
+                    .expect("failover runs single integrators");
+                *v = self.sensing.to_world(k, u);
             }
         }
         for (q, v) in self.q.iter_mut().zip(&velocity) {

@@ -6,13 +6,15 @@ use serde::{Deserialize, Serialize};
 
 use super::{check_agent_sender, check_finite, grown, Header, Limits, Message, Point, WireError};
 
-/// Agent k's velocity command for tick `header.tick`, in its own frame.
+/// Agent k's command for tick `header.tick`, in its own frame.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct Command {
     /// Sender is the agent; `tick` is the tick of the observation it answers.
     pub header: Header,
-    /// `u_k` in agent k's frame (eq. 17).
+    /// The agent's input for the tick, two floats whose meaning is the run's model's
+    /// ([`crate::input::Input`]): for single integrators `u_k` in agent k's frame (eq. 17),
+    /// for unicycles the robot's inputs `[v, omega]` (m/s, rad/s).
     pub velocity: Point,
     /// What the agent made of the observation, for the monitor (relayed by the world in
     /// its state); none when its law commanded without a fit.

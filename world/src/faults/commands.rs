@@ -82,7 +82,7 @@ impl FaultPlan {
             };
             applied.suppressed[k] = answer.is_some() && c.is_none();
             if let Some(c) = c {
-                applied.commands[k] = Some(c.velocity);
+                applied.commands[k] = Some(c.input);
                 applied.ages[k] = c.age;
             }
         }
@@ -189,7 +189,12 @@ impl FaultPlan {
 mod tests {
     use super::super::test_support::config;
     use super::*;
+    use enclose_core::input::Input;
     use enclose_core::Vec2;
+
+    fn velocity(x: f64, y: f64) -> Input {
+        Input::Velocity(Vec2::new(x, y))
+    }
 
     #[test]
     fn commands_are_frozen_or_delayed() {
@@ -199,9 +204,8 @@ mod tests {
         ));
         let mut last = None;
         for tick in 0..4u64 {
-            let u = Vec2::new(tick as f64, 0.0);
             let answer = Answer {
-                velocity: u,
+                input: velocity(tick as f64, 0.0),
                 age: 0,
             };
             last = Some(plan.apply(tick, vec![Some(answer); 3]));
@@ -209,9 +213,9 @@ mod tests {
         let a = last.unwrap();
         assert_eq!(a.commands[0], None);
         assert!(a.suppressed[0]);
-        assert_eq!(a.commands[1], Some(Vec2::new(1.0, 0.0)));
+        assert_eq!(a.commands[1], Some(velocity(1.0, 0.0)));
         assert_eq!(a.ages[1], 2);
-        assert_eq!(a.commands[2], Some(Vec2::new(3.0, 0.0)));
+        assert_eq!(a.commands[2], Some(velocity(3.0, 0.0)));
     }
 
     /// Realtime: `deliver` loses, doubles and holds back commands in wall time, `apply`
@@ -225,7 +229,7 @@ mod tests {
         let command = |agent_id: usize| Received {
             agent_id,
             tick: 4,
-            velocity: Vec2::new(1.0, agent_id as f64),
+            input: velocity(1.0, agent_id as f64),
             at: t0,
         };
         let incoming = || (0..3).map(command);
@@ -241,11 +245,11 @@ mod tests {
         };
         assert_eq!(plan.deliver(7, t0 + ms(3), []), [held]);
         let answer = Some(Answer {
-            velocity: Vec2::new(1.0, 0.0),
+            input: velocity(1.0, 0.0),
             age: 1,
         });
         let applied = plan.apply(7, vec![answer; 3]);
-        assert_eq!(applied.commands, [Some(Vec2::new(1.0, 0.0)); 3]);
+        assert_eq!(applied.commands, [Some(velocity(1.0, 0.0)); 3]);
         assert_eq!(applied.duplicates, 0);
 
         let mut plan = FaultPlan::new(&config(faults));

@@ -30,6 +30,7 @@ use std::time::Instant;
 
 use enclose_core::config::{ClockMode, Config};
 use enclose_core::faults::{Actor, Fault, FaultKind, MAX_DELAY_TICKS};
+use enclose_core::input::Input;
 use enclose_core::wire::Observation;
 use enclose_core::Vec2;
 use rand::{Rng, SeedableRng};
@@ -61,8 +62,8 @@ pub struct Received {
     pub agent_id: usize,
     /// The tick it answers.
     pub tick: u64,
-    /// Velocity, agent frame.
-    pub velocity: Vec2,
+    /// What it asks of the robot, typed by the run's model.
+    pub input: Input,
     /// When it reached the world (one a delay held back: when the delay let it through).
     pub at: Instant,
 }
@@ -71,8 +72,8 @@ pub struct Received {
 /// [`FaultPlan::apply`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Answer {
-    /// Velocity, agent frame.
-    pub velocity: Vec2,
+    /// What it asks of the robot.
+    pub input: Input,
     /// Age of the observation it answers, ticks.
     pub age: u64,
 }
@@ -80,8 +81,8 @@ pub struct Answer {
 /// The commands applied at one tick, after faults.
 #[derive(Debug, Clone)]
 pub struct Applied {
-    /// Velocity in each agent's frame, `None` where none is applied.
-    pub commands: Vec<Option<Vec2>>,
+    /// Each agent's input, `None` where none is applied.
+    pub commands: Vec<Option<Input>>,
     /// Age of the observation each applied command answers, ticks.
     pub ages: Vec<u64>,
     /// Commands that arrived but a fault suppressed (dropped, frozen, delayed out).
