@@ -299,18 +299,7 @@ impl Config {
             ));
         }
         let s = raw.swarm;
-        let to_vecs = |v: &[[f64; 2]]| v.iter().map(|p| Vec2::new(p[0], p[1])).collect::<Vec<_>>();
-        let pattern_points = to_vecs(&s.pattern);
-        let pattern =
-            Pattern::new(&pattern_points).map_err(|e| invalid("swarm.pattern", e.to_string()))?;
-        if !(raw.clock.dt.is_finite() && raw.clock.dt > 0.0) {
-            return Err(invalid(
-                "clock.dt",
-                format!("must be a finite number > 0 (s), got {}", raw.clock.dt),
-            ));
-        }
-        let law = LawSpec::new(&s.law, &pattern, raw.clock.dt, s.gain, s.dalpha, raw.law)
-            .map_err(|e| invalid(&e.key, e.message))?;
+        let (pattern_points, pattern, law) = validate_law(&s, raw.clock.dt, raw.law)?;
         let n = pattern.n_agents();
         let initial = validate_initial(&s.initial, n, s.normalise)?;
         raw.target
@@ -381,6 +370,28 @@ impl Config {
 }
 
 /// `[[faults]]`, each on its own, then together, then the laws of `wrong-law` faults.
+/// `swarm.pattern`, then `clock.dt` (a law is built for a tick), then the law
+/// (`swarm.law`, `swarm.gain`, `swarm.dalpha`, `[law]`): the pattern as given, centred, and
+/// the law.
+fn validate_law(
+    s: &RawSwarm,
+    dt: f64,
+    table: toml::Table,
+) -> Result<(Vec<Vec2>, Pattern, LawSpec), ConfigError> {
+    let pattern_points: Vec<Vec2> = s.pattern.iter().map(|p| Vec2::new(p[0], p[1])).collect();
+    let pattern =
+        Pattern::new(&pattern_points).map_err(|e| invalid("swarm.pattern", e.to_string()))?;
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(invalid(
+            "clock.dt",
+            format!("must be a finite number > 0 (s), got {dt}"),
+        ));
+    }
+    let law = LawSpec::new(&s.law, &pattern, dt, s.gain, s.dalpha, table)
+        .map_err(|e| invalid(&e.key, e.message))?;
+    Ok((pattern_points, pattern, law))
+}
+
 fn validate_faults(
     raw: Vec<RawFault>,
     shape: &RunShape,
