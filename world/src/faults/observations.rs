@@ -116,28 +116,9 @@ impl FaultPlan {
                 // (Nothing to delay once an earlier fault has dropped it.)
                 FaultKind::Delay { on, delay, jitter } if on.obs() && msg.is_some() => {
                     let d = self.delay_ticks(delay, jitter);
-                    if d == 0 {
-                        continue;
-                    }
-                    self.tallies[i].acted += 1;
-                    match self.mode {
-                        ClockMode::Lockstep => {
-                            // Content of tick - d, stamped now: it answers this tick.
-                            let h = &self.sent[k];
-                            let back = (d as usize).min(h.len() - 1);
-                            let mut old = h[h.len() - 1 - back].clone();
-                            if let Some(now) = &msg {
-                                o.age = tick - old.header.tick;
-                                old.header = now.header;
-                                old.last = now.last;
-                            }
-                            msg = Some(old);
-                        }
-                        ClockMode::Realtime => {
-                            if let Some(m) = msg.take() {
-                                self.queued.push((tick + d, k, m));
-                            }
-                        }
+                    if d > 0 {
+                        self.tallies[i].acted += 1;
+                        msg = self.delayed(tick, k, d, msg.take(), &mut o.age);
                     }
                 }
                 // Hold this one back (unless one is being released now, or it is the
@@ -172,6 +153,38 @@ impl FaultPlan {
         o.messages.extend(msg);
         o.messages.extend(release);
         o
+    }
+
+    /// Agent k's observation `msg` of `tick` under a delay of `d > 0` ticks. Lockstep: the
+    /// content of tick - d, stamped now so that it answers this tick (its age into `age`).
+    /// Realtime: `msg` queued for tick + d, and nothing goes out now.
+    fn delayed(
+        &mut self,
+        tick: u64,
+        k: usize,
+        d: u64,
+        msg: Option<Observation>,
+        age: &mut u64,
+    ) -> Option<Observation> {
+        match self.mode {
+            ClockMode::Lockstep => {
+                let h = &self.sent[k];
+                let back = (d as usize).min(h.len() - 1);
+                let mut old = h[h.len() - 1 - back].clone();
+                if let Some(now) = &msg {
+                    *age = tick - old.header.tick;
+                    old.header = now.header;
+                    old.last = now.last;
+                }
+                Some(old)
+            }
+            ClockMode::Realtime => {
+                if let Some(m) = msg {
+                    self.queued.push((tick + d, k, m));
+                }
+                None
+            }
+        }
     }
 }
 
