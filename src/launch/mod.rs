@@ -5,6 +5,7 @@
 //! carries out the process faults, [`shut_down`] what is left, and give the [`verdict`]
 //! ([`ending`]).
 
+use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::net::TcpListener;
 use std::path::PathBuf;
@@ -155,33 +156,9 @@ fn plan(args: &RunArgs, config: &Config) -> Result<Lineup> {
     let logs = out.join("logs");
     std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
     let declares = |kind: fn(&FaultKind) -> bool| config.faults.iter().any(|f| kind(&f.kind));
-    let restarts_router = declares(|k| matches!(k, FaultKind::RouterRestart));
-    if restarts_router && args.router.is_some() {
-        bail!("the config declares a `router-restart` fault, which needs a router of the launcher's own: drop --router (--local-router is implied)");
-    }
-    let local_router = args.local_router || restarts_router;
-    let endpoint = match &args.router {
-        Some(e) => e.clone(),
-        None => format!(
-            "tcp/127.0.0.1:{}",
-            match args.port {
-                Some(p) => p,
-                None => free_port()?,
-            }
-        ),
-    };
-    let mut programs = std::collections::BTreeMap::new();
-    for (k, program) in &args.agent {
-        if *k >= n {
-            bail!(
-                "--agent {k}=...: the run has agents 0 to {} ({n} in [swarm] initial)",
-                n - 1
-            );
-        }
-        if programs.insert(*k, program.clone()).is_some() {
-            bail!("--agent {k}=... is given twice");
-        }
-    }
+    let (endpoint, local_router) =
+        meeting_point(args, declares(|k| matches!(k, FaultKind::RouterRestart)))?;
+    let programs = agent_programs(args, n)?;
     let per_process = usize::from(args.agents_per_process);
     if per_process > 1 && !programs.is_empty() {
         return Err(Usage(format!("--agents-per-process {per_process} hosts enclose-agents only: drop it or --agent K=PROGRAM")).into());
@@ -226,6 +203,45 @@ fn plan(args: &RunArgs, config: &Config) -> Result<Lineup> {
         foxglove: args.foxglove,
         per_process,
     })
+}
+
+/// Where the run's processes meet, and whether the launcher starts a router of its own
+/// there (`--local-router`, or implied by a `router-restart` fault, `restarts_router`): the
+/// given `--router`, else loopback on `--port` or a free port.
+fn meeting_point(args: &RunArgs, restarts_router: bool) -> Result<(String, bool)> {
+    if restarts_router && args.router.is_some() {
+        bail!("the config declares a `router-restart` fault, which needs a router of the launcher's own: drop --router (--local-router is implied)");
+    }
+    let local_router = args.local_router || restarts_router;
+    let endpoint = match &args.router {
+        Some(e) => e.clone(),
+        None => format!(
+            "tcp/127.0.0.1:{}",
+            match args.port {
+                Some(p) => p,
+                None => free_port()?,
+            }
+        ),
+    };
+    Ok((endpoint, local_router))
+}
+
+/// The programs `--agent K=PROGRAM` runs in place of enclose-agent, by agent id (each of
+/// the run's `n` agents at most once).
+fn agent_programs(args: &RunArgs, n: usize) -> Result<BTreeMap<usize, Vec<String>>> {
+    let mut programs = BTreeMap::new();
+    for (k, program) in &args.agent {
+        if *k >= n {
+            bail!(
+                "--agent {k}=...: the run has agents 0 to {} ({n} in [swarm] initial)",
+                n - 1
+            );
+        }
+        if programs.insert(*k, program.clone()).is_some() {
+            bail!("--agent {k}=... is given twice");
+        }
+    }
+    Ok(programs)
 }
 
 /// The `enclose watch` command line that shows this run live, from this machine.
