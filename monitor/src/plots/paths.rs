@@ -1,6 +1,7 @@
 //! The paths panel: agents and target with initial, final and intermediate positions, the
 //! final formation joined by a dashed outline, and a legend from colour to agent.
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use super::axes::{color, draw_err, range, Area, PlotError};
@@ -9,9 +10,11 @@ use crate::series::Series;
 /// Agents named in a paths panel's legend (colour to id); the rest are said to be left out.
 const LEGEND_AGENTS: usize = 12;
 
+/// A map's chart: x and y in world units, on equal scales.
+type Map<'a, 'b> = ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
 /// The paths panel, under `caption`.
 pub(super) fn paths(s: &Series, area: &Area, caption: &str) -> Result<(), PlotError> {
-    let n = s.agents[0].len();
     let xs = s
         .agents
         .iter()
@@ -44,6 +47,13 @@ pub(super) fn paths(s: &Series, area: &Area, caption: &str) -> Result<(), PlotEr
         .y_desc("y")
         .draw()
         .map_err(draw_err)?;
+    draw_paths(&mut chart, s)?;
+    draw_marks(&mut chart, s, span)
+}
+
+/// Each agent's path and the target's (dashed), with the legend.
+fn draw_paths<'a, 'b: 'a>(chart: &mut Map<'a, 'b>, s: &Series) -> Result<(), PlotError> {
+    let n = s.agents[0].len();
     for k in 0..n {
         let c = color(k);
         let drawn = chart
@@ -84,7 +94,13 @@ pub(super) fn paths(s: &Series, area: &Area, caption: &str) -> Result<(), PlotEr
         .label_font(("sans-serif", 13))
         .draw()
         .map_err(draw_err)?;
-    // Initial (hollow), intermediate (small) and final (filled) positions.
+    Ok(())
+}
+
+/// Initial (hollow), intermediate (small) and final (filled) positions of the agents and the
+/// target, and the final formation's dashed outline; `span` is the map's width.
+fn draw_marks<'a, 'b: 'a>(chart: &mut Map<'a, 'b>, s: &Series, span: f64) -> Result<(), PlotError> {
+    let n = s.agents[0].len();
     let last = s.t.len() - 1;
     let marks = [0, last / 4, last / 2, 3 * last / 4, last];
     for (m, &i) in marks.iter().enumerate() {
