@@ -13,6 +13,7 @@ pub mod procs;
 pub mod report;
 pub mod scenario;
 pub mod stats;
+pub mod topology;
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -24,8 +25,9 @@ use enclose_node::session::{DefaultRole, ZenohArgs};
 use zenoh::Wait;
 
 use crate::report::{Report, Row};
-use crate::scenario::{AgentProgram, Bins, Clock, Endpoints, Spec, Topology};
+use crate::scenario::{AgentProgram, Bins, Clock, Spec};
 use crate::stats::Dist;
+use crate::topology::{Endpoints, Topology};
 
 /// Command line of `enclose-bench`.
 #[derive(Debug, Parser)]
@@ -442,7 +444,7 @@ fn measure_floor(
     let mut procs = procs::Procs::new(&fdir)?;
     let mut pong = Command::new(me);
     pong.args(["pong", "--tag", &tag])
-        .args(scenario::zenoh_flags(&ep.client));
+        .args(topology::zenoh_flags(&ep.client));
     procs.spawn("pong", procs::Kind::Agent, pong)?;
     tracing::info!(topology = topology.name(), pings, "floor");
     let (d, _) = floor::ping(&session, &tag, pings)?;

@@ -8,118 +8,11 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use enclose_core::contracts::world::WorldSummary;
-use enclose_node::session::ZenohArgs;
 
 use crate::probe::{self, Heard, Probe};
-use crate::procs::{clock_ticks_per_sec, free_port, Kind, ProcStats, Procs};
+use crate::procs::{clock_ticks_per_sec, Kind, ProcStats, Procs};
 use crate::stats::{dist, Dist};
-
-/// How the processes reach each other.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Topology {
-    /// The default: the world is a peer listening on TCP loopback, the rest are its clients.
-    PeerToPeer,
-    /// The same over a unix socket.
-    UnixSocket,
-    /// Every process a client of a Zenoh router (opened in the bench process).
-    Router,
-    /// Peer-to-peer TCP on Zenoh's low-latency transport (`[transport] lowlatency`,
-    /// `--lowlatency` on every process).
-    LowLatency,
-}
-
-impl Topology {
-    /// Name in the tables.
-    pub fn name(self) -> &'static str {
-        match self {
-            Topology::PeerToPeer => "peer-to-peer tcp",
-            Topology::UnixSocket => "unix socket",
-            Topology::Router => "router tcp",
-            Topology::LowLatency => "peer-to-peer tcp (lowlatency)",
-        }
-    }
-
-    /// Whether every process runs Zenoh's low-latency transport.
-    pub fn lowlatency(self) -> bool {
-        self == Topology::LowLatency
-    }
-}
-
-/// Where a run listens and connects: the world's flags, everyone else's flags.
-#[derive(Debug, Clone)]
-pub struct Endpoints {
-    /// The world's (or the ping side's) Zenoh flags.
-    pub world: ZenohArgs,
-    /// Agents', the monitor's, the probe's (and the pong side's) flags.
-    pub client: ZenohArgs,
-}
-
-impl Endpoints {
-    /// Fresh endpoints for `topology`. `router`: the endpoint a router already listens on.
-    pub fn new(topology: Topology, dir: &Path, router: Option<&str>) -> Result<Self> {
-        let listen = |ep: String| ZenohArgs {
-            listen: vec![ep],
-            ..ZenohArgs::default()
-        };
-        let connect = |ep: String| ZenohArgs {
-            connect: vec![ep],
-            ..ZenohArgs::default()
-        };
-        Ok(match topology {
-            Topology::PeerToPeer | Topology::LowLatency => {
-                let ep = format!("tcp/127.0.0.1:{}", free_port()?);
-                let lowlatency = topology.lowlatency();
-                Self {
-                    world: ZenohArgs {
-                        lowlatency,
-                        ..listen(ep.clone())
-                    },
-                    client: ZenohArgs {
-                        lowlatency,
-                        ..connect(ep)
-                    },
-                }
-            }
-            Topology::UnixSocket => {
-                let ep = format!("unixsock-stream/{}", dir.join("zenoh.sock").display());
-                Self {
-                    world: listen(ep.clone()),
-                    client: connect(ep),
-                }
-            }
-            Topology::Router => {
-                let ep = router
-                    .context("the router topology needs a router")?
-                    .to_string();
-                Self {
-                    world: ZenohArgs {
-                        mode: Some("client".into()),
-                        ..connect(ep.clone())
-                    },
-                    client: connect(ep),
-                }
-            }
-        })
-    }
-}
-
-/// The flags of `ZenohArgs`, for a child's command line.
-pub fn zenoh_flags(args: &ZenohArgs) -> Vec<String> {
-    let mut v = Vec::new();
-    if let Some(m) = &args.mode {
-        v.extend(["--mode".to_string(), m.clone()]);
-    }
-    for c in &args.connect {
-        v.extend(["--connect".to_string(), c.clone()]);
-    }
-    for l in &args.listen {
-        v.extend(["--listen".to_string(), l.clone()]);
-    }
-    if args.lowlatency {
-        v.push("--lowlatency".to_string());
-    }
-    v
-}
+use crate::topology::{zenoh_flags, Endpoints, Topology};
 
 /// The clock of a run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -330,8 +223,63 @@ fn kind_stats(procs: &Procs, kind: Kind, ticks_per_sec: f64) -> KindStats {
     k
 }
 
+/// A run under way: its processes and the probe that hears it.
+struct Started {
+    swarm: String,
+    run_dir: PathBuf,
+    /// The run's output folder (world.json, the monitor's report).
+    out: PathBuf,
+    procs: Procs,
+    probe: Probe,
+    realtime: bool,
+    /// How long the run lasts, s.
+    run_secs: f64,
+}
+
 /// Run `spec` once in `dir` and measure it.
 pub fn run(spec: &Spec, bins: &Bins, dir: &Path, router: Option<&str>) -> Result<Outcome> {
+    let Started {
+        swarm,
+        run_dir,
+        out,
+        mut procs,
+        probe,
+        realtime,
+        run_secs,
+    } = start(spec, bins, dir, router)?;
+    let started = Instant::now();
+    // Generous: start-up of 64 processes on 2 cores, the run, the monitor's report.
+    let timeout = Duration::from_secs_f64(120.0 + 3.0 * run_secs);
+    let world_done = procs
+        .get_mut("world")
+        .context("world")?
+        .wait(timeout)
+        .and_then(|s| {
+            anyhow::ensure!(s.success(), "the world exited with {s}");
+            Ok(())
+        });
+    let heard = probe.finish()?;
+    // The Python agent may miss the last observation (realtime drops) and wait forever:
+    // it is stopped once the world is gone.
+    if spec.agent.has_python() {
+        std::thread::sleep(Duration::from_millis(500));
+        for p in procs.list.iter_mut().filter(|p| p.kind == Kind::Agent) {
+            p.kill();
+        }
+    }
+    let rest = procs.wait_all(Duration::from_secs(60));
+    procs.stop_sampling();
+    world_done.with_context(|| format!("run {swarm}: logs in {}", run_dir.display()))?;
+    if !spec.agent.has_python() {
+        rest?;
+    }
+    tracing::debug!(secs = started.elapsed().as_secs_f64(), "run done");
+    collect(spec, &heard, &procs, &out, realtime)
+}
+
+/// The start phase: the run's folder and config, then the world, the probe, the monitor and
+/// the agents.
+fn start(spec: &Spec, bins: &Bins, dir: &Path, router: Option<&str>) -> Result<Started> {
     static RUN: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
     let run_id = RUN.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let swarm = format!("bench-{}-{run_id}", std::process::id());
@@ -369,62 +317,55 @@ pub fn run(spec: &Spec, bins: &Bins, dir: &Path, router: Option<&str>) -> Result
         expect_ticks,
     )?;
     spawn_monitor_and_agents(spec, bins, &swarm, &endpoints, &out, &mut procs)?;
-    let started = Instant::now();
-    // Generous: start-up of 64 processes on 2 cores, the run, the monitor's report.
-    let timeout = Duration::from_secs_f64(120.0 + 3.0 * run_secs);
-    let world_done = procs
-        .get_mut("world")
-        .context("world")?
-        .wait(timeout)
-        .and_then(|s| {
-            anyhow::ensure!(s.success(), "the world exited with {s}");
-            Ok(())
-        });
-    let heard = probe.finish()?;
-    // The Python agent may miss the last observation (realtime drops) and wait forever:
-    // it is stopped once the world is gone.
-    if spec.agent.has_python() {
-        std::thread::sleep(Duration::from_millis(500));
-        for p in procs.list.iter_mut().filter(|p| p.kind == Kind::Agent) {
-            p.kill();
-        }
-    }
-    let rest = procs.wait_all(Duration::from_secs(60));
-    procs.stop_sampling();
-    world_done.with_context(|| format!("run {swarm}: logs in {}", run_dir.display()))?;
-    if !spec.agent.has_python() {
-        rest?;
-    }
-    tracing::debug!(secs = started.elapsed().as_secs_f64(), "run done");
+    Ok(Started {
+        swarm,
+        run_dir,
+        out,
+        procs,
+        probe,
+        realtime,
+        run_secs,
+    })
+}
+
+/// The collect phase, the run over: what the probe heard, what `/proc` saw of the processes,
+/// the world's account in `out`.
+fn collect(
+    spec: &Spec,
+    heard: &Heard,
+    procs: &Procs,
+    out: &Path,
+    realtime: bool,
+) -> Result<Outcome> {
     let world_json = read_world(&out.join("world.json"))?;
-    let (late, slots) = probe::deadlines(&heard, spec.n);
+    let (late, slots) = probe::deadlines(heard, spec.n);
     let hz = clock_ticks_per_sec();
-    let cpu_per_tick_us = cpu_per_tick_us(&heard, &procs, hz);
+    let cpu_per_tick_us = cpu_per_tick_us(heard, procs, hz);
     Ok(Outcome {
         spec: spec.clone(),
         tick_us: if realtime {
             None
         } else {
-            dist(probe::tick_times(&heard, 5))
+            dist(probe::tick_times(heard, 5))
         },
         latency_us: if realtime {
-            dist(probe::latencies(&heard, |_| true))
+            dist(probe::latencies(heard, |_| true))
         } else {
             None
         },
         latency_by_program: match (&spec.agent, realtime) {
             (AgentProgram::Mixed { .. }, true) => Some((
-                dist(probe::latencies(&heard, |k| spec.agent.is_python(k))),
-                dist(probe::latencies(&heard, |k| !spec.agent.is_python(k))),
+                dist(probe::latencies(heard, |k| spec.agent.is_python(k))),
+                dist(probe::latencies(heard, |k| !spec.agent.is_python(k))),
             )),
             _ => None,
         },
         late,
         slots,
         world: world_json,
-        world_proc: kind_stats(&procs, Kind::World, hz),
-        agent_proc: kind_stats(&procs, Kind::Agent, hz),
-        monitor_proc: kind_stats(&procs, Kind::Monitor, hz),
+        world_proc: kind_stats(procs, Kind::World, hz),
+        agent_proc: kind_stats(procs, Kind::Agent, hz),
+        monitor_proc: kind_stats(procs, Kind::Monitor, hz),
         cpu_per_tick_us,
         verdict: procs.verdict(),
     })

@@ -1,7 +1,8 @@
 //! One measurement of the suite, as the tables show it.
 
-use crate::scenario::{Clock, KindStats, Outcome, Topology};
+use crate::scenario::{Clock, KindStats, Outcome};
 use crate::stats::Dist;
+use crate::topology::Topology;
 
 /// One measurement.
 #[derive(Debug, Clone)]
