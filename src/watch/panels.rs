@@ -1,36 +1,15 @@
-//! The terminal view of a run (`enclose watch`, `enclose run --tui`): it follows the
-//! monitor's JSON status on `enclose/<swarm>/monitor/status` like any other Zenoh client
-//! would, and draws per invariant its current error, margin and verdict, the swarm's tick
-//! rate, the declared faults and per-agent health. Press `q` (or Ctrl-C) to leave.
+//! The panels of the terminal view: the head, the sparklines, the invariants, the faults and
+//! the agents, drawn from a [`View`].
 
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
-use std::sync::Mutex;
-use std::time::Duration;
-
-use anyhow::{Context, Result};
 use enclose_core::contracts::report::InvariantStatus;
 use enclose_core::contracts::status::Status;
-use enclose_core::keys::Keys;
-use enclose_node::session::{DefaultRole, ZenohArgs};
-use ratatui::crossterm::event::{self, Event as TermEvent, KeyCode, KeyModifiers};
 use ratatui::layout::{Constraint, Layout};
 use ratatui::style::{Color, Modifier, Style};
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Row, Sparkline, Table};
 use ratatui::Frame;
-use zenoh::Wait;
 
-/// Arguments of `enclose watch`.
-#[derive(Debug, clap::Args)]
-pub struct WatchArgs {
-    /// Swarm name of the run to watch.
-    #[arg(long, env = "ENCLOSE_SWARM", default_value = "default")]
-    pub swarm: String,
-    /// Zenoh session settings.
-    #[command(flatten)]
-    pub zenoh: ZenohArgs,
-}
+use super::view::View;
 
 /// A number for the table: `-` for none (or NaN, a `null` in the status).
 fn num(v: impl Into<Option<f64>>) -> String {
@@ -48,66 +27,6 @@ fn verdict_style(status: InvariantStatus) -> Style {
         InvariantStatus::Holds => Style::default().fg(Color::Green),
         InvariantStatus::Violated => Style::default().fg(Color::Red).add_modifier(Modifier::BOLD),
         InvariantStatus::Unknown => Style::default().fg(Color::Yellow),
-    }
-}
-
-/// Points each sparkline keeps (one per status heard, about 10 a second).
-const HISTORY: usize = 240;
-
-/// What the view shows: the newest status understood, the recent course of `s_o`,
-/// `alpha_o`, `gamma_minus` and the smallest margin, and why the newest message was not
-/// understood, if it was not.
-#[derive(Debug, Clone, Default)]
-pub struct View {
-    status: Option<Status>,
-    /// `[s_o, alpha_o, log10 gamma_minus, smallest margin]`, oldest first.
-    history: [std::collections::VecDeque<f64>; 4],
-    unreadable: Option<String>,
-    /// A line from the launcher to keep in sight (the monitor's `foxglove: serving ...`).
-    note: Option<String>,
-}
-
-impl View {
-    /// Take what was heard on the status key: a status, or why it was not one.
-    pub fn push(&mut self, heard: Result<Status, String>) {
-        match heard {
-            Ok(status) => {
-                // Of the checks with a margin: a count's (commands, ticks) is 0 on a
-                // passing run and would hide every other.
-                let smallest_margin = status
-                    .invariants
-                    .iter()
-                    .filter(|i| i.has_margin())
-                    .map(|i| i.min_margin)
-                    .filter(|m| m.is_finite())
-                    .fold(f64::NAN, f64::min);
-                let now = [
-                    status.s_o,
-                    status.alpha_o,
-                    status.gamma_minus.map(|g| g.max(1e-300).log10()),
-                    Some(smallest_margin),
-                ];
-                for (series, x) in self.history.iter_mut().zip(now) {
-                    if series.len() == HISTORY {
-                        series.pop_front();
-                    }
-                    series.push_back(x.unwrap_or(f64::NAN));
-                }
-                self.status = Some(status);
-                self.unreadable = None;
-            }
-            Err(why) => self.unreadable = Some(why),
-        }
-    }
-
-    /// Keep `note` in sight at the top of the view (none: nothing there).
-    pub fn set_note(&mut self, note: Option<String>) {
-        self.note = note;
-    }
-
-    /// Whether the newest status says the run is complete.
-    pub fn complete(&self) -> bool {
-        self.status.as_ref().is_some_and(|s| s.complete)
     }
 }
 
@@ -420,84 +339,6 @@ fn render_agents(frame: &mut Frame, area: ratatui::layout::Rect, status: &Status
         .block(Block::bordered().title(" agents (q to leave) ")),
         area,
     );
-}
-
-/// What is heard on the status key: a status, or why the message was not one.
-pub type Heard = Result<Status, String>;
-
-/// Statuses of swarm `swarm`, newest last, from a session of our own.
-pub fn follow(zenoh: &ZenohArgs, swarm: &str) -> Result<(zenoh::Session, Receiver<Heard>)> {
-    let keys = Keys::new(swarm)?;
-    let session = zenoh
-        .open(DefaultRole::Connector, Duration::from_secs(30))
-        .context("opening a Zenoh session to watch the run")?;
-    let (tx, rx) = mpsc::channel();
-    // A background subscriber: it lives as long as the session.
-    session
-        .declare_subscriber(keys.monitor_status())
-        .callback(move |s| {
-            let heard = serde_json::from_slice::<Status>(&s.payload().to_bytes())
-                .map_err(|e| e.to_string());
-            let _ = tx.send(heard);
-        })
-        .background()
-        .wait()
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    Ok((session, rx))
-}
-
-/// Draw statuses from `statuses` until the run is complete, `stop` is set, or the user
-/// presses `q` or Ctrl-C, with `note`'s newest line at the top. Returns whether the user
-/// asked to leave early.
-pub fn show(
-    statuses: &Receiver<Heard>,
-    stop: &AtomicBool,
-    note: &Mutex<Option<String>>,
-) -> Result<bool> {
-    let mut terminal = ratatui::init();
-    let result = (|| -> Result<bool> {
-        let mut view = View::default();
-        while !stop.load(Ordering::Relaxed) {
-            view.set_note(note.lock().unwrap_or_else(|p| p.into_inner()).clone());
-            terminal.draw(|f| render(f, &view))?;
-            if event::poll(Duration::from_millis(50))? {
-                if let TermEvent::Key(k) = event::read()? {
-                    let ctrl_c =
-                        k.code == KeyCode::Char('c') && k.modifiers.contains(KeyModifiers::CONTROL);
-                    if k.code == KeyCode::Char('q') || ctrl_c {
-                        return Ok(!view.complete());
-                    }
-                }
-            }
-            match statuses.recv_timeout(Duration::from_millis(50)) {
-                Ok(heard) => {
-                    view.push(heard);
-                    // Every one goes into the sparklines; the newest is drawn.
-                    while let Ok(newer) = statuses.try_recv() {
-                        view.push(newer);
-                    }
-                    if view.complete() {
-                        terminal.draw(|f| render(f, &view))?;
-                        std::thread::sleep(Duration::from_millis(1500));
-                        return Ok(false);
-                    }
-                }
-                Err(RecvTimeoutError::Timeout) => {}
-                Err(RecvTimeoutError::Disconnected) => return Ok(false),
-            }
-        }
-        Ok(false)
-    })();
-    ratatui::restore();
-    result
-}
-
-/// `enclose watch`.
-pub fn watch(args: &WatchArgs) -> Result<()> {
-    let (session, statuses) = follow(&args.zenoh, &args.swarm)?;
-    show(&statuses, &AtomicBool::new(false), &Mutex::new(None))?;
-    let _ = session.close().wait();
-    Ok(())
 }
 
 #[cfg(test)]
