@@ -39,6 +39,7 @@ mod outcome;
 pub mod pipeline;
 pub mod plots;
 pub mod predict;
+mod progress;
 pub mod recording;
 pub mod replay;
 pub mod report;
