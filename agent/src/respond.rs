@@ -139,21 +139,7 @@ impl Brain {
         obs: &Observation,
         scratch: &mut Vec<Vec2>,
     ) -> Result<Response, RespondError> {
-        scratch.clear();
-        scratch.extend(obs.agents.iter().map(|p| Vec2::new(p[0], p[1])));
-        let mut target = Vec2::new(obs.target[0], obs.target[1]);
-        let own_index = obs
-            .index_of(self.agent_id)
-            .ok_or(RespondError::NotInView(self.agent_id))?;
-        self.view.ids.clear();
-        let partial = obs.seen.as_ref().map(|ids| {
-            self.view.ids.extend(ids.iter().map(|&j| j as usize));
-        });
-        // Relative to this agent's own point (a unicycle's own entry is its offset point;
-        // a single integrator's is zero, and this changes nothing).
-        let own = scratch[own_index];
-        scratch.iter_mut().for_each(|m| *m -= own);
-        target -= own;
+        let (own, mut target, partial) = self.relative_view(obs, scratch)?;
         // The steering term from the metric measurements (the config checks this agent's
         // scale is 1), before any normalising.
         let metric_fit = self.steer.map(|_| fit(&self.pattern, scratch));
@@ -219,6 +205,29 @@ impl Brain {
             fit: own_fit.map(|f| (f.alpha_o, f.s_o)),
             excluded,
         })
+    }
+
+    /// The observation's entries into `scratch`, relative to this agent's own point (a
+    /// unicycle's own entry is its offset point; a single integrator's is zero, and this
+    /// changes nothing), and the ids of a partial view into `self.view`: returns the own
+    /// point, the target relative to it, and whether the view is partial.
+    fn relative_view(
+        &mut self,
+        obs: &Observation,
+        scratch: &mut Vec<Vec2>,
+    ) -> Result<(Vec2, Vec2, Option<()>), RespondError> {
+        scratch.clear();
+        scratch.extend(obs.agents.iter().map(|p| Vec2::new(p[0], p[1])));
+        let own_index = obs
+            .index_of(self.agent_id)
+            .ok_or(RespondError::NotInView(self.agent_id))?;
+        self.view.ids.clear();
+        let partial = obs.seen.as_ref().map(|ids| {
+            self.view.ids.extend(ids.iter().map(|&j| j as usize));
+        });
+        let own = scratch[own_index];
+        scratch.iter_mut().for_each(|m| *m -= own);
+        Ok((own, Vec2::new(obs.target[0], obs.target[1]) - own, partial))
     }
 
     /// What this tick shows the agent, for its law.

@@ -116,13 +116,7 @@ pub fn garbage(
         Garbage::Infinite => genuine(run, aim, on, tick, f64::INFINITY)?,
         Garbage::OutOfRangeId => match aim {
             Aim::Obs(_) => run.seal(
-                &Observation {
-                    seen: None,
-                    header: Header::new(NodeId::Agent(n as u32 + 7), tick, tick),
-                    agents: vec![[0.0, 0.0]; n],
-                    target: [0.0, 0.0],
-                    last: false,
-                },
+                &zero_observation(Header::new(NodeId::Agent(n as u32 + 7), tick, tick), n),
                 on,
             )?,
             _ => run.seal(
@@ -139,13 +133,7 @@ pub fn garbage(
             match aim {
                 // Only the world may send observations.
                 Aim::Obs(_) => run.seal(
-                    &Observation {
-                        seen: None,
-                        header: Header::new(NodeId::Agent(k as u32), tick, tick),
-                        agents: vec![[0.0, 0.0]; n],
-                        target: [0.0, 0.0],
-                        last: false,
-                    },
+                    &zero_observation(Header::new(NodeId::Agent(k as u32), tick, tick), n),
                     on,
                 )?,
                 _ => run.seal(
@@ -165,4 +153,15 @@ pub fn garbage(
             )
         }
     })
+}
+
+/// An observation of `n` zero entries under `header` (its sender is what is wrong with it).
+fn zero_observation(header: Header, n: usize) -> Observation {
+    Observation {
+        header,
+        agents: vec![[0.0, 0.0]; n],
+        seen: None,
+        target: [0.0, 0.0],
+        last: false,
+    }
 }
