@@ -17,7 +17,7 @@ use enclose_core::wire::{State, Telemetry};
 
 use crate::failover::Failover;
 use crate::pipeline::Pipeline;
-use crate::recovery::Recovery;
+use crate::takeover::Recovery;
 use crate::tick::TickRecord;
 
 /// The monitor's running analysis of one run.

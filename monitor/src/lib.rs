@@ -49,6 +49,7 @@ pub mod series;
 pub mod step;
 pub mod summary;
 pub mod table;
+pub mod takeover;
 pub mod tick;
 pub mod tolerance;
 pub mod torn;

@@ -4,12 +4,11 @@
 //! `[monitor] recovery_ticks` states), and its intake lets them in before the live ones
 //! ([`crate::intake::Intake::open_recovering`]). The predecessor's analysis died with it,
 //! so the successor's report is the run's only one: it covers the run from the oldest
-//! state recovered, and names the ticks before it as lost ([`Takeover`]).
+//! state recovered, and names the ticks before it as lost ([`Takeover`](enclose_core::contracts::report::Takeover)).
 
 use std::time::Duration;
 
 use anyhow::Result;
-use enclose_core::contracts::report::{Takeover, TickSpan};
 use enclose_core::keys::Keys;
 use enclose_node::join::Joined;
 use enclose_node::ZenohError;
@@ -17,6 +16,7 @@ use zenoh::query::ConsolidationMode;
 use zenoh::{Session, Wait};
 
 use crate::intake::Intake;
+use crate::takeover::Recovery;
 
 /// How long a successor waits for the world's recent states.
 pub const RECOVERY_TIMEOUT: Duration = Duration::from_secs(5);
@@ -64,54 +64,5 @@ pub fn recover<E>(session: &Session, keys: &Keys, intake: &Intake<E>, joined: &J
     Recovery {
         ring_ticks,
         recovered,
-    }
-}
-
-/// What a successor recovered: the world's ring and the span of the states let in.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Recovery {
-    /// `[monitor] recovery_ticks`, its default filled in.
-    pub ring_ticks: u64,
-    /// The recovered states let in, if any.
-    pub recovered: Option<TickSpan>,
-}
-
-impl Recovery {
-    /// The report's account, `first_seen` the first tick the analysis saw: the ticks
-    /// before it, if any, were seen by no monitor of this report.
-    pub fn takeover(&self, first_seen: Option<u64>) -> Takeover {
-        Takeover {
-            ring_ticks: self.ring_ticks,
-            recovered: self.recovered,
-            lost: first_seen.filter(|&f| f > 0).map(|f| TickSpan {
-                first: 0,
-                last: f - 1,
-            }),
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_ticks_before_the_first_seen_are_lost() {
-        let r = Recovery {
-            ring_ticks: 100,
-            recovered: Some(TickSpan {
-                first: 40,
-                last: 139,
-            }),
-        };
-        let t = r.takeover(Some(40));
-        assert_eq!(t.lost, Some(TickSpan { first: 0, last: 39 }));
-        assert_eq!(t.lost.unwrap().ticks(), 40);
-        assert_eq!(r.takeover(Some(0)).lost, None, "covered from tick 0");
-        assert_eq!(
-            r.takeover(None).lost,
-            None,
-            "nothing seen: the run is incomplete"
-        );
     }
 }
