@@ -447,6 +447,54 @@ fn unicycle_offset_points_hold_s_o_and_alpha_o_exactly() {
     assert!(turned > 0.5, "robot 3 turned by at most {turned} rad");
 }
 
+/// Outside the theory by a partial view (each agent sees the teammates within 2 m): every step
+/// is still the law on what each agent saw, and what the Lemmas would claim is measured, as
+/// the trajectory recomputed here says.
+#[test]
+fn partial_view_is_checked_step_by_step_and_measured_outside_the_theory() {
+    let (_d, report, header, rows) = run_paper_config("partial-view");
+    for name in ["scale-step", "angle-step", "centroid-step"] {
+        let i = invariant(&report, name);
+        assert!(i["measured"].as_f64().unwrap() < 1e-12, "{name}: {i}");
+    }
+    let typed: enclose_core::contracts::report::Report =
+        serde_json::from_value(report.clone()).unwrap();
+    let p = typed.partial_view.expect("report.json has `partial_view`");
+    assert!(p.reason.contains("range 2 m"), "{}", p.reason);
+    assert_eq!(p.ticks, rows.len() as u64);
+    // The drift the theory would rule out, measured; as the trajectory has it.
+    let s = series(&header, &rows, "s_o");
+    let rel = s.last().unwrap() / s[0] - 1.0;
+    assert!(rel.abs() > 1e-3, "s_o drifted only by {rel:e}");
+    assert!(
+        (p.s_o_drift_rel - rel).abs() < 1e-12,
+        "{} vs {rel}",
+        p.s_o_drift_rel
+    );
+    let a = unwrap(&series(&header, &rows, "alpha_o"));
+    let turned = a.last().unwrap() - a[0];
+    assert!(
+        (p.alpha_o_drift_rad - turned).abs() < 1e-9,
+        "{} vs {turned}",
+        p.alpha_o_drift_rad
+    );
+    // gamma_minus settles below 1 % of its start from the tick after the last one above.
+    let gm = series(&header, &rows, "gamma_minus");
+    let last_above = gm.iter().rposition(|&g| g >= 0.01 * gm[0]).unwrap();
+    assert!(last_above + 1 < gm.len(), "gamma_minus never settled");
+    assert_eq!(p.gamma_minus_settled_tick, Some(last_above as u64 + 1));
+    // Within 2 m everyone reaches everyone at every tick here, and nobody is ever alone.
+    assert_eq!(p.graph.connected_ticks, p.ticks);
+    assert_eq!(p.graph.first_disconnected_tick, None);
+    assert!(
+        p.graph.min_degree >= 1 && p.graph.mean_degree < 7.0,
+        "{:?}",
+        p.graph
+    );
+    // The agents' estimates spread while the formation forms and agree once it has.
+    assert!(p.s_o_spread_max > 10.0 * p.s_o_spread_final, "{p:?}");
+}
+
 /// A config added to configs/ must get a test here, or in tests/failover.rs for the failover
 /// configs (and so must run and pass).
 #[test]
@@ -472,6 +520,7 @@ fn every_config_in_configs_is_covered() {
             "fig2-example3",
             "fig3-circle",
             "fig3-compare",
+            "partial-view",
             "remark5-rule",
             "remark5-scale",
             "remark5-switch",

@@ -120,6 +120,18 @@ fn one_nearest_neighbour_runs_to_the_end_outside_the_theory() {
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(md.contains("outside the theory"), "{md}");
     assert!(md.contains("full-visibility"), "{md}");
+    assert!(md.contains("**Partial view, measured**"), "{md}");
+    // One nearest teammate each, at every tick: four agents that see one each.
+    let typed: enclose_core::contracts::report::Report = serde_json::from_value(r).unwrap();
+    let g = typed
+        .partial_view
+        .expect("`partial_view` in report.json")
+        .graph;
+    assert_eq!(
+        (g.min_degree, g.mean_degree, g.alone_agent_ticks),
+        (1, 1.0, 0),
+        "{g:?}"
+    );
 }
 
 #[test]

@@ -59,14 +59,15 @@ impl Estimates {
                 continue;
             };
             let k = k as usize;
+            let (true_alpha_o, true_s_o) = past.similarity_of(k);
             out.push(Matched {
                 agent: k,
                 view: EstimateView {
                     tick,
                     s_o: t.s_o,
                     alpha_o: t.alpha_o,
-                    true_s_o: past.s_o,
-                    true_alpha_o: past.alpha_o,
+                    true_s_o,
+                    true_alpha_o,
                     agent_scale: past.agent_scales[k],
                     frame_rad: past.frames[k],
                     disturbed: past.disturbed,
@@ -101,7 +102,7 @@ mod tests {
     fn remembered(ticks: std::ops::Range<u64>) -> Predictor {
         let mut p = Predictor::new(&config());
         for tick in ticks {
-            p.remember(Past::of(&facts_at(tick), 0.0, tick == 11));
+            p.remember(Past::of(&facts_at(tick), 0.0, tick == 11, None));
         }
         p
     }

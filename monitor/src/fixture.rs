@@ -84,5 +84,6 @@ pub fn quiet(step: &Step) -> Decided<'_> {
         step,
         disturbed: false,
         departures: &[],
+        views: None,
     }
 }

@@ -11,8 +11,8 @@
 //! counted as rejected), which queues `(Topic, Message)`; the loop ([`run`]) hands it to
 //! [`feed::Feed::feed`], which records it ([`recording`]) and gives it to
 //! [`analysis::Analyzer::push`], a one-way [`pipeline`]: the tick's [`facts`] once, then
-//! the declared faults ([`faults`]) and the law's prediction of the step ([`predict`])
-//! decide what the tick is, then every [`observer`] reads both (each invariant of the run,
+//! the declared faults ([`faults`]), with a partial view what each agent saw ([`views`]),
+//! and the law's prediction of the step ([`predict`]) decide what the tick is, then every [`observer`] reads both (each invariant of the run,
 //! [`invariant`], with its [`track_record::TrackRecord`]; health, series, the summary); the
 //! row goes to `trajectory.csv`. `enclose replay` ([`replay`]) feeds a recording through the same
 //! [`feed::Feed::feed`]; with a recording the feed also writes each tick's Foxglove views
@@ -36,6 +36,7 @@ pub mod markdown;
 pub mod observer;
 pub mod off_law;
 mod outcome;
+pub mod partial_view;
 pub mod pipeline;
 pub mod plots;
 pub mod predict;
@@ -56,6 +57,7 @@ pub mod torn;
 pub mod track_record;
 pub mod trajectory;
 pub mod verdict;
+pub mod views;
 pub mod words;
 
 pub mod run;

@@ -18,6 +18,9 @@ pub fn markdown(report: &Report, config: &Config) -> String {
     heading(&mut md, report, config);
     preconditions(&mut md, report);
     claims(&mut md, report);
+    if let Some(p) = &report.partial_view {
+        let _ = writeln!(md, "{}", crate::partial_view::words(p));
+    }
     crate::table::table(&mut md, &report.invariants);
     let _ = writeln!(md);
     for i in &report.invariants {

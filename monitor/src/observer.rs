@@ -3,15 +3,17 @@
 //! observer. One team's analysis ([`crate::pipeline::Pipeline`]) calls them in order (the
 //! shape of rerun's store subscribers and of tokio-console's lints).
 //!
-//! Two observers do not take this shape, because later ones read what they decide: the
-//! declared faults ([`crate::outcome::Faults`]) say whether a tick is disturbed, and the
-//! predictor ([`crate::predict::Predictor`]) needs that to predict the step. Each has a
+//! Three observers do not take this shape, because later ones read what they decide: the
+//! declared faults ([`crate::outcome::Faults`]) say whether a tick is disturbed, with a
+//! partial view [`crate::views::Views`] works out what each agent saw, and the predictor
+//! ([`crate::predict::Predictor`]) needs both to predict the step. Each has a
 //! method of its own that returns its decision, which the pipeline hands on as [`Decided`].
 //! The agents' estimates come with their own event, an agent's telemetry, and are matched
 //! with the truth of their tick by [`crate::estimates::Estimates`].
 
 use crate::facts::Facts;
 use crate::step::Step;
+use crate::views::TickViews;
 
 /// What the deciding observers made of one tick, for the others.
 #[derive(Debug, Clone, Copy)]
@@ -24,6 +26,8 @@ pub struct Decided<'a> {
     /// How far each agent's applied command was from the law's over this step (none for a
     /// command not applied; all none off a predicted step).
     pub departures: &'a [Option<f64>],
+    /// With a partial view, what each agent saw at this tick ([`crate::views::Views`]).
+    pub views: Option<&'a TickViews>,
 }
 
 /// One independent view of a run, fed tick by tick.

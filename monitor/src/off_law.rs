@@ -76,6 +76,7 @@ mod tests {
             step: &Step::Free,
             disturbed,
             departures,
+            views: None,
         };
         o.on_tick(&facts_at(tick), &decided);
     }

@@ -18,6 +18,7 @@
 //! exclusion ([`crate::failover`]).
 
 use enclose_core::config::Config;
+use enclose_core::contracts::partial_view::PartialViewReport;
 use enclose_core::contracts::report::{
     ClaimReport, FaultReport, InvariantReport, Preconditions, Summary, Tolerances,
 };
@@ -31,12 +32,14 @@ use crate::health::Health;
 use crate::invariant::{self, Invariants, RunView};
 use crate::observer::{Decided, Observer};
 use crate::off_law::OffLawAgents;
+use crate::partial_view::PartialView;
 use crate::predict::{Past, Predictor};
 use crate::saturation::Saturation;
 use crate::series::Series;
 use crate::summary::{self, Extremes};
 use crate::tick::TickRecord;
 use crate::tolerance;
+use crate::views::Views;
 
 /// What the analysis knows from the first tick on.
 #[derive(Debug)]
@@ -50,6 +53,10 @@ struct Tracking {
     claims: Claims,
     off_law: OffLawAgents,
     extremes: Extremes,
+    /// With a partial view: what each agent saw.
+    views: Option<Views>,
+    /// With a partial view: what the run did where the theory makes no claim.
+    partial: Option<PartialView>,
 }
 
 impl Tracking {
@@ -65,6 +72,8 @@ impl Tracking {
             preconditions: summary::preconditions(config, record),
             predictor: Predictor::new(config),
             extremes: Extremes::start(record),
+            views: Views::of(config),
+            partial: PartialView::of(config),
             tol,
         }
     }
@@ -260,6 +269,7 @@ impl Pipeline {
             .faults
             .on_tick(&facts, tracking.fault_start(), superseded)
             || off_law;
+        let views = tracking.views.as_mut().map(|v| v.see(&facts));
         let (step, gamma_minus_predicted) =
             tracking
                 .predictor
@@ -268,6 +278,7 @@ impl Pipeline {
             step: &step,
             disturbed,
             departures: tracking.predictor.departures(),
+            views: views.as_ref(),
         };
         let mut observers: Vec<&mut dyn Observer> = vec![
             &mut self.health,
@@ -280,12 +291,18 @@ impl Pipeline {
         if let Some(s) = &mut self.saturation {
             observers.push(s);
         }
+        if let Some(p) = &mut tracking.partial {
+            observers.push(p);
+        }
         for o in observers {
             o.on_tick(&facts, &decided);
         }
-        tracking
-            .predictor
-            .remember(Past::of(&facts, gamma_minus_predicted, disturbed));
+        tracking.predictor.remember(Past::of(
+            &facts,
+            gamma_minus_predicted,
+            disturbed,
+            views.as_ref(),
+        ));
         self.match_estimates();
         self.ticks += 1;
         if state.last {
@@ -333,6 +350,12 @@ impl Pipeline {
             ticks_missing: self.faults.ticks_missing(),
             last_ring: t.extremes.ring,
         })
+    }
+
+    /// What a partial-view run did where the theory makes no claim (none under full
+    /// visibility, or before the first tick).
+    pub fn partial_view(&self) -> Option<PartialViewReport> {
+        self.tracking.as_ref()?.partial.as_ref()?.report()
     }
 
     /// The summary numbers of the report.

@@ -28,6 +28,7 @@ use nalgebra::Complex;
 
 use crate::facts::Facts;
 use crate::step::{Prediction, RuledStep, Step};
+use crate::views::TickViews;
 
 /// How many past ticks are kept for commands that answer old observations and for
 /// telemetry that arrives late.
@@ -67,13 +68,23 @@ pub struct Past {
     pub applied: Vec<Option<Vec2>>,
     /// A declared fault took the motion outside the theory at this tick.
     pub disturbed: bool,
+    /// With a partial view, each agent's own fit `(alpha_o, s_o)` in world terms
+    /// ([`crate::views`]): what it commanded from and what its estimate is checked
+    /// against. None under full visibility, where every agent's is the truth's.
+    pub views: Option<Vec<(f64, f64)>>,
 }
 
 impl Past {
     /// What the predictor keeps of a tick's facts: the commands applied (a missed one is
     /// none), the ages of the ticks acted on, the similarity and the gains; with the
-    /// gamma_minus predicted for it and whether a declared fault disturbed it.
-    pub fn of(facts: &Facts, gamma_minus_predicted: f64, disturbed: bool) -> Self {
+    /// gamma_minus predicted for it, whether a declared fault disturbed it, and with a
+    /// partial view what each agent saw.
+    pub fn of(
+        facts: &Facts,
+        gamma_minus_predicted: f64,
+        disturbed: bool,
+        views: Option<&TickViews>,
+    ) -> Self {
         let r = &facts.record;
         Self {
             tick: r.tick,
@@ -91,6 +102,25 @@ impl Past {
             gamma_minus_predicted,
             applied: facts.applied.clone(),
             disturbed,
+            views: views.map(|v| v.world.clone()),
+        }
+    }
+
+    /// Agent k's `(alpha_o, s_o)` at this tick in world terms: its own view's fit with a
+    /// partial view, the truth's otherwise.
+    pub fn similarity_of(&self, k: usize) -> (f64, f64) {
+        self.views
+            .as_ref()
+            .and_then(|v| v.get(k).copied())
+            .unwrap_or((self.alpha_o, self.s_o))
+    }
+
+    /// What agent k commanded from, as `z` (eq. 8): the team's, or with a partial view
+    /// its own view's, `s_k c_s e^{i alpha_k}`.
+    fn z_of(&self, k: usize, c_s: f64) -> Complex<f64> {
+        match self.views.as_ref().and_then(|v| v.get(k)) {
+            Some(&(alpha, s)) => Complex::from_polar(s * c_s, alpha),
+            None => self.z,
         }
     }
 }
@@ -195,7 +225,7 @@ impl Predictor {
                 Some(Source {
                     agents: &src.agents,
                     target: src.target,
-                    z: src.z,
+                    z: src.z_of(i, self.pattern.c_s()),
                     // Each agent's own effective gain `K_c r_k`: exact whether or not the
                     // agents' gains are equal (the theory assumes they are).
                     gain_ratio: src.agent_scales[i],
@@ -334,7 +364,7 @@ mod tests {
             let facts = facts_of(&config, &state(tick, &q, &u, false), previous.as_ref());
             let (step, gm) = p.step(tick, facts.z, facts.record.gamma_minus);
             steps.push(step);
-            p.remember(Past::of(&facts, gm, disturbed_at == Some(tick)));
+            p.remember(Past::of(&facts, gm, disturbed_at == Some(tick), None));
             for (x, u) in q.iter_mut().zip(&u) {
                 *x += u * 0.01;
             }

@@ -190,6 +190,7 @@ pub fn report(
         saturation: analyzer.saturation.as_ref().map(|s| s.report().clone()),
         failover,
         takeover: analyzer.takeover(),
+        partial_view: analyzer.partial_view(),
     }
 }
 

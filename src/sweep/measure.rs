@@ -27,7 +27,7 @@ fn turned(a: f64, b: f64) -> f64 {
 }
 
 /// Every quantity the sweep tabulates, in column order.
-pub const QUANTITIES: [Quantity; 10] = [
+pub const QUANTITIES: [Quantity; 14] = [
     Quantity {
         name: "gamma_minus_final",
         what: "gamma_minus (eq. 15) at the last tick",
@@ -96,6 +96,35 @@ pub const QUANTITIES: [Quantity; 10] = [
         what: "commands the monitor saw missed, all agents",
         log: false,
         of: |r| Some(r.transport.missed_per_agent.iter().sum::<u64>() as f64),
+    },
+    // What only a partial view measures (report.json `partial_view`): empty otherwise.
+    Quantity {
+        name: "gamma_minus_settled_secs",
+        what:
+            "partial views: when gamma_minus fell below 1 % of its start for good, s (empty: never)",
+        log: false,
+        of: |r| r.partial_view.as_ref()?.gamma_minus_settled_secs,
+    },
+    Quantity {
+        name: "connected_fraction",
+        what: "partial views: the share of ticks the sensing graph was strongly connected",
+        log: false,
+        of: |r| {
+            let p = r.partial_view.as_ref()?;
+            Some(p.graph.connected_ticks as f64 / p.ticks.max(1) as f64)
+        },
+    },
+    Quantity {
+        name: "s_o_spread_max",
+        what: "partial views: the agents' estimates of s_o, largest (max - min) / median",
+        log: false,
+        of: |r| Some(r.partial_view.as_ref()?.s_o_spread_max),
+    },
+    Quantity {
+        name: "alpha_o_spread_max_rad",
+        what: "partial views: the agents' estimates of alpha_o, largest difference, rad",
+        log: false,
+        of: |r| Some(r.partial_view.as_ref()?.alpha_o_spread_max_rad),
     },
 ];
 

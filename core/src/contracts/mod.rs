@@ -11,6 +11,8 @@
 //!   the campaign and the benchmark).
 //! - [`claims`]: `report.json`'s and the status's `claims` and `not_checked`; [`transport`]:
 //!   its `transport`.
+//! - [`partial_view`]: `report.json`'s `partial_view`, what a run outside the theory by a
+//!   partial view measured instead of the Lemmas' claims.
 //! - [`failover`]: `report.json`'s `failover`, what the agents excluded and the survivors'
 //!   checks.
 //! - [`invariant`]: the words of a verdict (`Verdict`, `InvariantReport`), shared by the
@@ -26,6 +28,7 @@ pub mod faults;
 pub mod inject;
 pub mod invariant;
 mod json;
+pub mod partial_view;
 pub mod report;
 pub mod status;
 pub mod transport;

@@ -83,6 +83,10 @@ pub struct Report {
     /// recovered from the world and those no monitor checked (absent otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub takeover: Option<Takeover>,
+    /// A run with a partial view (`[sensing] range`, `k_nearest`, `fov_deg`): what it did
+    /// where the theory makes no claim (absent under full visibility).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub partial_view: Option<super::partial_view::PartialViewReport>,
 }
 
 /// What a monitor that took over from one that died recovered of the ticks before it joined

@@ -9,15 +9,29 @@ use enclose_core::wrap_angle;
 
 use super::{Bound, EstimateView, Invariant, Invariants, Measured};
 
-/// The agreement invariants of the `fixed`, `rotating` and `rotating-sampled` laws.
-pub fn aranda(tol: &Tolerances) -> Invariants {
+/// The agreement invariants of the `fixed`, `rotating` and `rotating-sampled` laws; with a
+/// `partial` view each agent's estimate is held to its own view's fit (`crate::views`), the
+/// truth of what it saw, and how far the agents' estimates spread is measured instead
+/// (`crate::partial_view`).
+pub fn aranda(tol: &Tolerances, partial: bool) -> Invariants {
     Invariants::default()
         .every_estimate(ScaleAgrees {
             tolerance: tol.agreement_rel,
+            partial,
         })
         .every_estimate(AngleAgrees {
             tolerance: tol.agreement_rad,
+            partial,
         })
+}
+
+/// What the truth is, in the sentences.
+fn truth(partial: bool) -> &'static str {
+    if partial {
+        "its own view's fit (the teammates it sees)"
+    } else {
+        "the truth's"
+    }
 }
 
 /// An agent's `s_o` is the truth's times its effective scale (eq. 37, 40). Measured: the
@@ -25,6 +39,7 @@ pub fn aranda(tol: &Tolerances) -> Invariants {
 #[derive(Debug)]
 pub struct ScaleAgrees {
     tolerance: f64,
+    partial: bool,
 }
 
 impl Invariant<EstimateView> for ScaleAgrees {
@@ -32,7 +47,10 @@ impl Invariant<EstimateView> for ScaleAgrees {
         "agreement-scale"
     }
     fn prediction(&self) -> String {
-        "each agent's s_o is the truth's times its own scale (eq. 37, 40)".into()
+        format!(
+            "each agent's s_o is {} times its own scale (eq. 37, 40)",
+            truth(self.partial)
+        )
     }
     fn bound(&self) -> Bound {
         Bound::AtMost(self.tolerance)
@@ -50,6 +68,7 @@ impl Invariant<EstimateView> for ScaleAgrees {
 #[derive(Debug)]
 pub struct AngleAgrees {
     tolerance: f64,
+    partial: bool,
 }
 
 impl Invariant<EstimateView> for AngleAgrees {
@@ -57,7 +76,10 @@ impl Invariant<EstimateView> for AngleAgrees {
         "agreement-angle"
     }
     fn prediction(&self) -> String {
-        "each agent's alpha_o is the truth's plus its frame rotation (eq. 36)".into()
+        format!(
+            "each agent's alpha_o is {} plus its frame rotation (eq. 36)",
+            truth(self.partial)
+        )
     }
     fn bound(&self) -> Bound {
         Bound::AtMost(self.tolerance)

@@ -100,9 +100,11 @@ pub struct EstimateView {
     pub s_o: f64,
     /// The agent's `alpha_o`, in its own frame, rad.
     pub alpha_o: f64,
-    /// The truth's `s_o` at that tick.
+    /// The truth's `s_o` at that tick; with a partial view, that of the agent's own view
+    /// (the sums of eq. 11 over the teammates it saw, [`crate::views`]).
     pub true_s_o: f64,
-    /// The truth's `alpha_o` at that tick, rad.
+    /// The truth's `alpha_o` at that tick, rad; with a partial view, that of the agent's
+    /// own view (eq. 9 over the teammates it saw).
     pub true_alpha_o: f64,
     /// The agent's effective measurement scale at that tick (after any normalising).
     pub agent_scale: f64,
@@ -252,6 +254,7 @@ pub struct Promises {
 
 /// What the run's law promises, given its tolerances and its first tick.
 pub fn promises(config: &Config, tol: &Tolerances, first: &TickRecord) -> Promises {
+    let partial = !config.sensing.visibility.is_full();
     match config.law.promise() {
         // Aranda et al.: Lemma 5.1, 5.2, Theorem 5.4, the cost's decay; eq. (36), (37), (40).
         Promise::Similarity(controller) => Promises {
@@ -280,7 +283,7 @@ pub fn promises(config: &Config, tol: &Tolerances, first: &TickRecord) -> Promis
                 Some(_) => switch::ruled(tol.scale_rel),
                 None => Invariants::default(),
             }),
-            estimates: agreement::aranda(tol),
+            estimates: agreement::aranda(tol, partial),
         },
         // Franchi et al.: radius, gaps, angular speed; the harness's fits as for every law.
         // Outside its theory (non-metric sensing) the ring's convergence is measured, not
@@ -291,13 +294,13 @@ pub fn promises(config: &Config, tol: &Tolerances, first: &TickRecord) -> Promis
             } else {
                 Invariants::default()
             },
-            estimates: agreement::aranda(tol),
+            estimates: agreement::aranda(tol, partial),
         },
         // The fallback: collisions and liveness (every run), and the agents' own fits
         // against the truth's (eq. 36, 37, 40: the harness computes them for any law).
         Promise::Nothing => Promises {
             motion: Invariants::default(),
-            estimates: agreement::aranda(tol),
+            estimates: agreement::aranda(tol, partial),
         },
     }
 }
@@ -315,7 +318,9 @@ pub fn inside_theory(config: &Config) -> bool {
 pub fn regime(config: &Config) -> motion::Regime {
     use enclose_core::sensing::ScaleSpec;
     if !inside_theory(config) {
-        motion::Regime::OwnGains
+        motion::Regime::OwnGains {
+            views: !config.sensing.visibility.is_full(),
+        }
     } else if !lockstep(config) {
         motion::Regime::Realtime
     } else {

@@ -43,9 +43,13 @@ pub enum Regime {
     /// Inside the theory, realtime: each command answers a tick one or more ticks old, and
     /// the ages may differ between agents, which the theory does not have.
     Realtime,
-    /// Outside the theory: the agents act with unequal effective gains `K_c r_k`, and each
-    /// step is predicted with each agent's own.
-    OwnGains,
+    /// Outside the theory: the agents act with unequal effective gains `K_c r_k`, or on a
+    /// partial view, and each step is predicted with each agent's own gain and (`views`)
+    /// from the fit of what each agent saw ([`crate::views`]).
+    OwnGains {
+        /// The view is partial: each agent commands from its own view's fit.
+        views: bool,
+    },
 }
 
 impl Regime {
@@ -53,7 +57,7 @@ impl Regime {
     /// it, where what is checked is only that the agents ran the law.
     fn name(self, quantity: &'static str, step: &'static str) -> &'static str {
         match self {
-            Regime::OwnGains => step,
+            Regime::OwnGains { .. } => step,
             _ => quantity,
         }
     }
@@ -67,8 +71,11 @@ impl Regime {
             Regime::Realtime => Some(format!(
                 "{what} moves as one step of the law from the tick each command answered predicts, step by step ({claim} has every agent act on the same instant)"
             )),
-            Regime::OwnGains => Some(format!(
+            Regime::OwnGains { views: false } => Some(format!(
                 "{what} moves as one step of the law with each agent's own gain K_c r_k predicts, step by step ({claim} does not apply: unequal effective gains)"
+            )),
+            Regime::OwnGains { views: true } => Some(format!(
+                "{what} moves as one step of the law from each agent's fit of the teammates it sees predicts, step by step ({claim} does not apply: a partial view)"
             )),
         }
     }
@@ -77,7 +84,7 @@ impl Regime {
 /// The motion invariants of the `fixed`, `rotating` and `rotating-sampled` laws.
 ///
 /// Outside the theory ([`Regime::OwnGains`]), the one-step predictions from the truth with
-/// each agent's own gain still hold and are checked, under names that say so
+/// each agent's own gain (and, with a partial view, its own view's fit) still hold and are checked, under names that say so
 /// (`scale-step`, `angle-step`, `centroid-step`); the formation's decay, which needs one
 /// gain for all, is not claimed. What the Lemmas claim is measured instead
 /// (`crate::claims`).
@@ -115,7 +122,7 @@ pub fn aranda(
             tol.scale_rel,
         ));
     }
-    if regime == Regime::OwnGains {
+    if matches!(regime, Regime::OwnGains { .. }) {
         set
     } else if tol.formation_exact {
         set.every_tick(FormationShrinks {
@@ -171,7 +178,7 @@ impl Scale {
                 s.agent_id(),
                 match regime {
                     Regime::Realtime => ", from the tick each command answered",
-                    Regime::OwnGains => ", with each agent's own gain K_c r_k (Lemma 5.1 does not apply: unequal effective gains)",
+                    Regime::OwnGains { .. } => ", with each agent's own gain K_c r_k (Lemma 5.1 does not apply: unequal effective gains)",
                     Regime::Lockstep { .. } => "",
                 }
             ),
