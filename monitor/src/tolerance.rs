@@ -11,7 +11,9 @@
 //! residual); the report prints measured against tolerance, so the margin is visible. An
 //! agent's own estimate of `s_o` is off by about `sigma_w sqrt(2N / c_s)` (one tick's noise,
 //! not a walk); the agreement checks allow 12 times that, plus 8 times the relative noise of
-//! the agreed pair's length when agents normalise (section 6.1).
+//! the agreed pair's length when agents normalise (section 6.1). With a partial view an agent
+//! fits as few as two agents' places: the agreement checks then allow 12 times the noise of the
+//! fit of the two places closest in the pattern, if that is larger.
 //! The formation error of each agent follows `e' = (1 - a) e + a sigma_w n` under noise, of
 //! stationary variance about `a sigma_w^2 / 2`, so gamma_minus settles near
 //! `n^2 a sigma_w^2`; the convergence floor allows 5 times that.
@@ -70,6 +72,18 @@ fn realtime_jitter_floor(config: &Config, gain: f64, gain_ratio: f64) -> f64 {
     n * n * e * e / 4.0
 }
 
+/// The smallest distance between two places of the pattern.
+fn closest_places(pattern: &enclose_core::pattern::Pattern) -> f64 {
+    let places = pattern.offsets();
+    let mut closest = f64::INFINITY;
+    for (i, a) in places.iter().enumerate() {
+        for b in &places[i + 1..] {
+            closest = closest.min((a - b).norm());
+        }
+    }
+    closest
+}
+
 /// Defaults for a run, given its initial `s_o` and gain ratio, then the overrides.
 pub fn for_run(config: &Config, s_o: f64, gain_ratio: f64) -> Tolerances {
     // The paper's gain; a law that is not one of the paper's predicts no step, and its
@@ -92,7 +106,15 @@ pub fn for_run(config: &Config, s_o: f64, gain_ratio: f64) -> Tolerances {
         let c_ij = (config.pattern.offset(i) - config.pattern.offset(j)).norm();
         8.0 * std::f64::consts::SQRT_2 * sigma_w / (s_o * c_ij).max(f64::MIN_POSITIVE)
     });
-    let estimate = estimate + pair;
+    // With a partial view an agent may fit as few as two teammates' places: the pair
+    // closest in the pattern makes the noisiest fit, `sqrt(2) sigma_w / (s_o |c_i - c_j|)`.
+    let view = if config.sensing.visibility.is_full() {
+        0.0
+    } else {
+        12.0 * std::f64::consts::SQRT_2 * sigma_w
+            / (s_o * closest_places(&config.pattern)).max(f64::MIN_POSITIVE)
+    };
+    let estimate = estimate.max(view) + pair;
     let walk =
         8.0 * steps.sqrt() * kick * (2.0 * (n + 1.0) / c_s).sqrt() / s_o.max(f64::MIN_POSITIVE);
     let mut t = Tolerances {
@@ -187,5 +209,24 @@ mod tests {
         assert!((2e-5..1e-3).contains(&jitter), "{jitter}");
         assert_eq!(realtime.formation_ratio, lockstep.formation_ratio);
         assert_eq!(realtime.converged_error, lockstep.converged_error);
+    }
+
+    /// A partial view widens the agreement checks to the noise of the smallest fit (two
+    /// places 1 m apart on example 1's square), and only with noise.
+    #[test]
+    fn a_partial_view_allows_the_noise_of_a_two_agent_fit() {
+        let with = |extra: &str| {
+            let text = include_str!("../../configs/fig2-example1.toml")
+                .replace("noise_std = 0.0\n", "")
+                .replace("seed = 1", &format!("seed = 1\n{extra}"));
+            for_run(&Config::from_toml_str(&text).unwrap(), 0.97, 1.0)
+        };
+        assert_eq!(with("range = 2.0").agreement_rel, with("").agreement_rel);
+        assert_eq!(with("").agreement_rel, 1e-9);
+        let full = with("noise_std = 0.01").agreement_rel;
+        let partial = with("noise_std = 0.01\nrange = 2.0").agreement_rel;
+        let two = 1e-9 + 12.0 * std::f64::consts::SQRT_2 * 0.01 / 0.97;
+        assert!(partial > full, "{partial} <= {full}");
+        assert!((partial - two).abs() < 1e-12, "{partial} vs {two}");
     }
 }
