@@ -164,11 +164,12 @@ impl Brain {
                 (answer.command, answer.fit)
             }
             None => {
-                let full = f.insert(match partial {
-                    None => fit(&self.pattern, scratch),
-                    Some(()) => self.view.fit.fit(&self.pattern, &self.view.ids, scratch),
+                let full = f.insert(if partial {
+                    self.view.fit.fit(&self.pattern, &self.view.ids, scratch)
+                } else {
+                    fit(&self.pattern, scratch)
                 });
-                let seen = partial.map(|()| self.view.ids.as_slice());
+                let seen = partial.then_some(self.view.ids.as_slice());
                 let sight = self.at(tick, scratch, seen, target, full);
                 let u = self.law.command(&sight)?;
                 (extra + u, full.as_ref().ok().copied())
@@ -183,7 +184,7 @@ impl Brain {
                     tick,
                     dt_secs: self.dt_secs,
                     agents: scratch,
-                    seen: partial.map(|()| self.view.ids.as_slice()),
+                    seen: partial.then_some(self.view.ids.as_slice()),
                     target,
                     fit: full,
                 };
@@ -215,19 +216,20 @@ impl Brain {
         &mut self,
         obs: &Observation,
         scratch: &mut Vec<Vec2>,
-    ) -> Result<(Vec2, Vec2, Option<()>), RespondError> {
+    ) -> Result<(Vec2, Vec2, bool), RespondError> {
         scratch.clear();
         scratch.extend(obs.agents.iter().map(|p| Vec2::new(p[0], p[1])));
         let own_index = obs
             .index_of(self.agent_id)
             .ok_or(RespondError::NotInView(self.agent_id))?;
         self.view.ids.clear();
-        let partial = obs.seen.as_ref().map(|ids| {
+        if let Some(ids) = &obs.seen {
             self.view.ids.extend(ids.iter().map(|&j| j as usize));
-        });
+        }
         let own = scratch[own_index];
         scratch.iter_mut().for_each(|m| *m -= own);
-        Ok((own, Vec2::new(obs.target[0], obs.target[1]) - own, partial))
+        let target = Vec2::new(obs.target[0], obs.target[1]) - own;
+        Ok((own, target, obs.seen.is_some()))
     }
 
     /// What this tick shows the agent, for its law.
