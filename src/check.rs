@@ -121,6 +121,7 @@ fn faults(c: &Config) {
     for f in &c.faults {
         let who = match f.kind.actor() {
             Actor::World => "the world",
+            Actor::Launcher if f.kind.on_links() => "the launcher, on the agents' hosts' links",
             Actor::Launcher => "the launcher, on the processes",
             Actor::Injector => "the injector, on the wire",
             Actor::Agent => "the agent itself",
@@ -130,6 +131,10 @@ fn faults(c: &Config) {
                 ": it commands by law {name}{} instead of the run's",
                 dalpha.map_or(String::new(), |d| format!(" (dalpha {d} rad)"))
             ),
+            FaultKind::LinkLoss { percent } => {
+                format!(": {percent} % of the packets in and out of their hosts dropped")
+            }
+            FaultKind::Partition => ": their hosts' links down, then up again".to_string(),
             FaultKind::WrongLaw(Wrong::Velocity(v)) => format!(
                 ": it commands the velocity [{}, {}] (its own frame) instead of the run's law",
                 v[0], v[1]

@@ -14,6 +14,7 @@ mod children;
 mod compare;
 mod inject;
 mod launch;
+mod netns;
 mod process_faults;
 mod revive;
 mod router;

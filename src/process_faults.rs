@@ -1,12 +1,13 @@
 //! The processes of a run, and the launcher's part of fault injection: `crash`, `pause`,
 //! `monitor-crash` and `router-restart` act on the real OS processes (SIGKILL,
-//! SIGSTOP/SIGCONT, a fresh process started in place of a killed one) at the ticks the
-//! config names, as the world publishes them. Pure: the supervisor carries the actions out.
+//! SIGSTOP/SIGCONT, a fresh process started in place of a killed one), `link-loss` and
+//! `partition` on the links of the agents' network-namespace hosts, at the ticks the config
+//! names, as the world publishes them. Pure: the supervisor carries the actions out.
 //!
 //! The launcher follows the ticks through a Zenoh subscription to the world's state, so an
 //! action lands a few ticks after its planned tick (the log in `faults.json` says which).
-//! A router's restart is timed on the wall clock instead: while the router is down a
-//! lockstep world waits, and the ticks stop.
+//! A router's restart, and a partition's healing, are timed on the wall clock instead:
+//! while the router or an agent's link is down a lockstep world waits, and the ticks stop.
 
 use std::time::{Duration, Instant};
 
@@ -87,6 +88,25 @@ impl Schedule {
                     let then = (Duration::from_secs_f64(down), Act::Restart);
                     push(f.start_tick, Process::Router, Act::Kill, Some(then));
                 }
+                FaultKind::LinkLoss { percent } => {
+                    for &k in &f.agents {
+                        push(
+                            f.start_tick,
+                            Process::Agent(k),
+                            Act::LossOn { percent },
+                            None,
+                        );
+                        push(f.end_tick, Process::Agent(k), Act::LossOff, None);
+                    }
+                }
+                // Healed on the wall clock, like the router's restart.
+                FaultKind::Partition => {
+                    let down = (f.end_tick - f.start_tick) as f64 * config.clock.dt_secs;
+                    for &k in &f.agents {
+                        let then = (Duration::from_secs_f64(down), Act::LinkUp);
+                        push(f.start_tick, Process::Agent(k), Act::LinkDown, Some(then));
+                    }
+                }
                 _ => {}
             }
         }
@@ -104,8 +124,8 @@ impl Schedule {
         self.actions.is_empty()
     }
 
-    /// Whether any action is on an agent's process (a crash or a pause of an agent), which
-    /// needs one process per agent.
+    /// Whether any action is on an agent's process (a crash or a pause of an agent) or its
+    /// host's link, which needs one process per agent.
     pub fn acts_on_agents(&self) -> bool {
         self.actions
             .iter()
@@ -230,5 +250,56 @@ duration = 0.5
         );
         assert_eq!(s.next_wake(), None);
         assert!(s.due(500, back).is_empty() && s.remaining().next().is_none());
+    }
+
+    /// A loss is on and off at its window's ticks; a partition heals after its duration of
+    /// wall time, for each agent hit.
+    #[test]
+    fn link_faults_act_on_each_agents_host() {
+        let config = with_faults(
+            r#"
+[[faults]]
+kind = "link-loss"
+start = 1.0
+duration = 1.0
+percent = 10
+agents = [0]
+[[faults]]
+kind = "partition"
+start = 3.0
+duration = 0.5
+agents = [1, 2]
+[network]
+hosts = "netns"
+"#,
+        );
+        let mut s = Schedule::new(&config);
+        assert!(s.acts_on_agents());
+        let t0 = Instant::now();
+        let acts = |v: Vec<Action>| -> Vec<(Process, Act)> {
+            v.iter().map(|a| (a.process, a.act)).collect()
+        };
+        assert_eq!(
+            acts(s.due(150, t0)),
+            vec![(Process::Agent(0), Act::LossOn { percent: 10 })]
+        );
+        assert_eq!(
+            acts(s.due(300, t0)),
+            vec![
+                (Process::Agent(0), Act::LossOff),
+                (Process::Agent(1), Act::LinkDown),
+                (Process::Agent(2), Act::LinkDown),
+            ]
+        );
+        let healed = t0 + Duration::from_millis(500);
+        assert_eq!(s.next_wake(), Some(healed));
+        assert!(s.due(300, healed - Duration::from_millis(1)).is_empty());
+        assert_eq!(
+            acts(s.due(301, healed)),
+            vec![
+                (Process::Agent(1), Act::LinkUp),
+                (Process::Agent(2), Act::LinkUp)
+            ]
+        );
     }
 }

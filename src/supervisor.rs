@@ -7,6 +7,7 @@ use std::collections::{BTreeMap, HashMap, HashSet};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::mpsc::Sender;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
@@ -15,6 +16,7 @@ use enclose_core::exit::Exit;
 use nix::sys::signal::Signal;
 
 use crate::children::{self, Children};
+use crate::netns::Hosts;
 use crate::process_faults::{Act, Action, Done, Process};
 
 /// The binaries a run starts.
@@ -64,6 +66,9 @@ pub struct Lineup {
     /// Agents per enclose-agent process (1: one each). A host is `Process::Agent` of its
     /// first id and runs ids `k..k + per_process`.
     pub per_process: usize,
+    /// The network-namespace hosts every process is started in (`[network] hosts =
+    /// "netns"`), deleted when the last holder lets go.
+    pub netns: Option<Arc<Hosts>>,
 }
 
 impl Lineup {
@@ -94,7 +99,32 @@ impl Lineup {
         if self.lowlatency && ours {
             c.arg("--lowlatency");
         }
-        (c, forwarded)
+        match &self.netns {
+            Some(hosts) => {
+                if process == self.listener() {
+                    c.args(["--listen", &hosts.launcher_endpoint()]);
+                }
+                (hosts.wrap(process, &c), forwarded)
+            }
+            None => (c, forwarded),
+        }
+    }
+
+    /// The process everyone else connects to: our router, else the world.
+    fn listener(&self) -> Process {
+        if self.local_router {
+            Process::Router
+        } else {
+            Process::World
+        }
+    }
+
+    /// Where the launcher itself (its tick follower, its terminal view) reaches the run:
+    /// on netns hosts through the listener's Unix socket, else at the run's endpoint.
+    pub fn launcher_endpoint(&self) -> String {
+        self.netns
+            .as_ref()
+            .map_or_else(|| self.endpoint.clone(), |h| h.launcher_endpoint())
     }
 
     fn command_without_transport(&self, process: Process) -> (Command, bool) {
@@ -318,7 +348,20 @@ impl Supervisor {
         // The act's time is taken before it is done: whoever sees its effect (the world,
         // the monitor) sees it at this time or later.
         let unix_secs = unix_now();
+        let mut dropped = None;
         let ok = match action.act {
+            Act::LossOn { .. } | Act::LossOff | Act::LinkDown | Act::LinkUp => {
+                match self.on_link(action) {
+                    Ok(n) => {
+                        dropped = n;
+                        true
+                    }
+                    Err(e) => {
+                        tracing::error!("fault {}: {:?}: {e:#}", action.fault, action.act);
+                        false
+                    }
+                }
+            }
             Act::Kill => {
                 self.killed.insert(child.clone());
                 self.children.signal(&child, Signal::SIGKILL)
@@ -351,7 +394,16 @@ impl Supervisor {
             child: self.name(action.process).to_string(),
             ok,
             unix_secs,
+            dropped,
         });
+    }
+
+    /// A fault's act on an agent's link, on the run's hosts.
+    fn on_link(&self, action: Action) -> Result<Option<u64>> {
+        let (Some(hosts), Process::Agent(k)) = (&self.lineup.netns, action.process) else {
+            anyhow::bail!("a link fault needs `[network] hosts = \"netns\"` and an agent");
+        };
+        hosts.act(k, action.act)
     }
 
     /// The next event, or `None` at `deadline`. The exit of a process the fault plan

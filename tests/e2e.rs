@@ -23,6 +23,7 @@ mod launcher;
 mod lowlatency;
 mod monitor_restart;
 mod netns;
+mod netns_run;
 mod paper_configs;
 mod partial_view;
 mod python_interop;

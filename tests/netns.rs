@@ -22,7 +22,7 @@ struct Hosts {
     subnet: u8,
 }
 
-fn ip(args: &[&str]) -> Result<(), String> {
+pub(crate) fn ip(args: &[&str]) -> Result<(), String> {
     let o = Command::new("ip")
         .args(args)
         .output()
@@ -176,16 +176,43 @@ fn hosts(tag: u8) -> Option<Hosts> {
     match Hosts::new(tag) {
         Ok(h) => Some(h),
         Err(e) => {
-            let msg = format!(
-                "network namespaces cannot be made here ({e}): the multi-host tests did NOT run"
-            );
-            if std::env::var("ENCLOSE_REQUIRE_NETNS").as_deref() == Ok("1") {
-                panic!("{msg} (ENCLOSE_REQUIRE_NETNS=1)");
-            }
-            // Straight to the terminal: the test harness hides what a passing test prints
-            // with `eprintln!`, and a skip must be seen.
-            let _ = writeln!(std::io::stderr(), "SKIPPED: {msg}");
+            skip(&e);
             None
+        }
+    }
+}
+
+/// Say loudly that the multi-host tests did not run because of `why`, or fail under
+/// `ENCLOSE_REQUIRE_NETNS=1`.
+fn skip(why: &str) {
+    let msg =
+        format!("network namespaces cannot be made here ({why}): the multi-host tests did NOT run");
+    if std::env::var("ENCLOSE_REQUIRE_NETNS").as_deref() == Ok("1") {
+        panic!("{msg} (ENCLOSE_REQUIRE_NETNS=1)");
+    }
+    // Straight to the terminal: the test harness hides what a passing test prints
+    // with `eprintln!`, and a skip must be seen.
+    let _ = writeln!(std::io::stderr(), "SKIPPED: {msg}");
+}
+
+/// Whether network namespaces (and nftables, for the loss) can be made here; if not, the
+/// test says so loudly and returns (see [`skip`]).
+pub(crate) fn netns_here() -> bool {
+    static PROBES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = PROBES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let probe = format!("enclose-probe-{}-{n}", std::process::id());
+    let made = ip(&["netns", "add", &probe]);
+    let _ = ip(&["netns", "del", &probe]);
+    let nft = Command::new("nft").arg("--version").output();
+    match (made, nft) {
+        (Ok(()), Ok(o)) if o.status.success() => true,
+        (Err(e), _) => {
+            skip(&e);
+            false
+        }
+        _ => {
+            skip("nft not found: apt-get install nftables");
+            false
         }
     }
 }
@@ -270,7 +297,8 @@ fn start(h: &Hosts, dir: &Path, config: &Path, swarm: &str) -> (Vec<Proc>, Proc)
     (procs, monitor)
 }
 
-const CONFIG: &str = r#"name = "hosts"
+/// Four agents around a static target, `STEPS` steps of 0.01 s, in lockstep.
+pub(crate) const CONFIG: &str = r#"name = "hosts"
 [swarm]
 law = "fixed"
 gain = 1.0

@@ -68,6 +68,7 @@ mod tests {
             child: "x".into(),
             ok: true,
             unix_secs: 0.0,
+            dropped: None,
         };
         files.faults = Some(FaultsLog {
             done: vec![kill(Process::Agent(1))],

@@ -285,8 +285,24 @@ fn carry_out(args: &CampaignArgs, plan: &Plan) -> Result<Exit> {
     ));
     let mut rows: Vec<Row> = Vec::new();
     let mut failed_to_run = 0;
+    let hosts = plan
+        .cells
+        .iter()
+        .any(|c| c.netns)
+        .then(crate::netns::available);
+    let mut not_run = Vec::new();
     for (i, cell) in plan.cells.iter().enumerate() {
         let dir = out.join(format!("{:03}", i + 1));
+        if let (true, Some(Err(why))) = (cell.netns, &hosts) {
+            let what = format!("{}, {}, seed {}", cell.scenario, cell.law, cell.seed);
+            say(&format!(
+                "[{}/{}] {what}: NOT RUN: it needs network-namespace hosts, and {why}",
+                i + 1,
+                plan.cells.len()
+            ));
+            not_run.push(what);
+            continue;
+        }
         let (row, carried_out) = run_cell(&me, &dir, cell, args.run_timeout)?;
         if !carried_out {
             failed_to_run += 1;
@@ -315,10 +331,30 @@ fn carry_out(args: &CampaignArgs, plan: &Plan) -> Result<Exit> {
         rows.push(row);
     }
     std::fs::write(out.join("campaign.csv"), table::csv(&rows))?;
-    let md = table::markdown(&plan.name, &rows);
+    let mut md = table::markdown(&plan.name, &rows);
+    md.push_str(&table::not_run(&not_run));
     std::fs::write(out.join("campaign.md"), &md)?;
     say(&md);
-    Ok(exit_code(&rows, failed_to_run, &out))
+    let exit = exit_code(&rows, failed_to_run, &out);
+    Ok(hosts_missing(&not_run, exit))
+}
+
+/// Say loudly which runs needed network-namespace hosts that could not be made; under
+/// `ENCLOSE_REQUIRE_NETNS=1` (CI, where they can) that is a run not carried out.
+fn hosts_missing(not_run: &[String], exit: Exit) -> Exit {
+    if not_run.is_empty() {
+        return exit;
+    }
+    say(&format!(
+        "!!! enclose campaign: {} runs NOT RUN (no network-namespace hosts here): {}",
+        not_run.len(),
+        not_run.join("; ")
+    ));
+    if std::env::var("ENCLOSE_REQUIRE_NETNS").as_deref() == Ok("1") {
+        say("!!! ENCLOSE_REQUIRE_NETNS=1: a run that could not be carried out");
+        return Exit::RunError;
+    }
+    exit
 }
 
 /// One cell run into `dir` (after its twin, if it has one): its row, and whether it (and

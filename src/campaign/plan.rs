@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use enclose_core::config::{Config, Record};
+use enclose_core::config::{Config, Hosts, Record};
 use enclose_core::faults::FaultKind;
 use serde::Deserialize;
 
@@ -59,6 +59,10 @@ pub(super) struct Scenario {
     /// config turns it on).
     #[serde(default)]
     pub(super) failover: Option<toml::Table>,
+    /// `[network]` of this scenario's runs and their twins (`{ hosts = "netns" }` for the
+    /// faults on links), over the base config's.
+    #[serde(default)]
+    pub(super) network: Option<toml::Table>,
 }
 
 /// The config text of one run: the base with the law, seed, steps, clock keys and faults
@@ -123,6 +127,9 @@ pub(super) fn cell_config(
         }
     }
     t.insert("monitor".into(), toml::Value::Table(monitor));
+    if let Some(n) = &s.network {
+        t.insert("network".into(), toml::Value::Table(n.clone()));
+    }
     t.insert(
         "faults".into(),
         toml::Value::Array(s.faults.iter().cloned().map(toml::Value::Table).collect()),
@@ -142,6 +149,8 @@ pub(crate) struct Cell {
     pub(super) injector: bool,
     /// What its run (and its twin's) will write, estimated.
     pub(super) bytes: u64,
+    /// It runs on network-namespace hosts (`[network] hosts = "netns"`).
+    pub(super) netns: bool,
 }
 
 impl Cell {
@@ -160,6 +169,7 @@ impl Cell {
                 .iter()
                 .any(|f| matches!(f.kind, FaultKind::Garbage { .. })),
             bytes: disk::run_bytes(parsed),
+            netns: parsed.network.hosts == Hosts::Netns,
         }
     }
 }
@@ -263,6 +273,7 @@ pub(super) fn cell(
             min_injected: 0,
             law: s.law.clone(),
             failover: s.failover.clone(),
+            network: s.network.clone(),
         };
         Some(cell_config(base, c, &clean, law, seed)?)
     } else {
@@ -280,6 +291,7 @@ pub(super) fn cell(
             .iter()
             .any(|f| matches!(f.kind, FaultKind::Garbage { .. })),
         bytes: disk::run_bytes(&parsed) * if s.unchanged { 2 } else { 1 },
+        netns: parsed.network.hosts == Hosts::Netns,
     })
 }
 

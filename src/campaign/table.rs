@@ -97,6 +97,22 @@ fn summary(rs: &[&Row]) -> String {
     parts.join("; ")
 }
 
+/// The runs that were not run for want of network-namespace hosts, for campaign.md (empty
+/// when every run ran).
+pub fn not_run(runs: &[String]) -> String {
+    if runs.is_empty() {
+        return String::new();
+    }
+    let mut md = format!(
+        "\n**{} runs NOT RUN**: they need network-namespace hosts (`[network] hosts = \"netns\"`: root, iproute2, nftables), which cannot be made here:\n\n",
+        runs.len()
+    );
+    for r in runs {
+        let _ = writeln!(md, "- {r}");
+    }
+    md
+}
+
 pub fn markdown(name: &str, rows: &[Row]) -> String {
     let mut md = format!("# Campaign `{name}`: {} runs\n\n", rows.len());
     let mut groups: BTreeMap<(String, String), Vec<&Row>> = BTreeMap::new();

@@ -15,7 +15,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
-use enclose_core::config::{default_run_dir, valid_name, Config};
+use enclose_core::config::{default_run_dir, valid_name, Config, Hosts as NetworkHosts};
 use enclose_core::exit::{Exit, Usage};
 use enclose_core::faults::FaultKind;
 use enclose_core::keys::Keys;
@@ -26,6 +26,7 @@ mod running;
 
 use crate::check;
 use crate::children;
+use crate::netns::Hosts;
 use crate::process_faults::Schedule;
 use crate::revive::MonitorRevival;
 use crate::say::say;
@@ -156,15 +157,20 @@ fn plan(args: &RunArgs, config: &Config) -> Result<Lineup> {
     let logs = out.join("logs");
     std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
     let declares = |kind: fn(&FaultKind) -> bool| config.faults.iter().any(|f| kind(&f.kind));
-    let (endpoint, local_router) =
+    let (mut endpoint, local_router) =
         meeting_point(args, declares(|k| matches!(k, FaultKind::RouterRestart)))?;
     let programs = agent_programs(args, n)?;
     let per_process = usize::from(args.agents_per_process);
+    let netns = hosts(args, config, per_process)?;
+    let mut watch_at = endpoint.clone();
+    if let Some(h) = &netns {
+        (endpoint, watch_at) = (h.endpoint(), h.launcher_endpoint());
+    }
     if per_process > 1 && !programs.is_empty() {
         return Err(Usage(format!("--agents-per-process {per_process} hosts enclose-agents only: drop it or --agent K=PROGRAM")).into());
     }
     if per_process > 1 && Schedule::new(config).acts_on_agents() {
-        return Err(Usage(format!("--agents-per-process {per_process}: the config's [[faults]] crash or pause agent processes, which needs one process per agent; drop --agents-per-process")).into());
+        return Err(Usage(format!("--agents-per-process {per_process}: the config's [[faults]] crash, pause or cut the links of agent processes, which needs one process per agent; drop --agents-per-process")).into());
     }
     let binaries = Binaries {
         world: sibling("enclose-world")?,
@@ -173,7 +179,7 @@ fn plan(args: &RunArgs, config: &Config) -> Result<Lineup> {
         enclose: std::env::current_exe().context("locating the enclose executable")?,
     };
     say(&format!(
-        "enclose: run `{}`: {n} agents, law {}, {:?}, {} steps of {} s; swarm {swarm} on {endpoint}{}; writing {}; watch it live with `{}`",
+        "enclose: run `{}`: {n} agents, law {}, {:?}, {} steps of {} s; swarm {swarm} on {endpoint}{}{}; writing {}; watch it live with `{}`",
         config.name,
         config.law.name(),
         config.clock.mode,
@@ -184,8 +190,12 @@ fn plan(args: &RunArgs, config: &Config) -> Result<Lineup> {
             (false, Some(_)) => " (through the router there)",
             _ => "",
         },
+        match &netns {
+            Some(h) => format!(" (network-namespace hosts {}*)", h.stem()),
+            None => String::new(),
+        },
         out.display(),
-        watch_command(&swarm, &endpoint, config.transport.lowlatency)
+        watch_command(&swarm, &watch_at, config.transport.lowlatency)
     ));
     Ok(Lineup {
         binaries,
@@ -202,7 +212,24 @@ fn plan(args: &RunArgs, config: &Config) -> Result<Lineup> {
         programs,
         foxglove: args.foxglove,
         per_process,
+        netns,
     })
+}
+
+/// The run's network-namespace hosts, when the config asks for them (`[network] hosts =
+/// "netns"`): one per agent process and one for the rest.
+fn hosts(args: &RunArgs, config: &Config, per_process: usize) -> Result<Option<Arc<Hosts>>> {
+    if config.network.hosts != NetworkHosts::Netns {
+        return Ok(None);
+    }
+    if args.router.is_some() {
+        return Err(Usage("--router: a run on network-namespace hosts (`[network] hosts = \"netns\"`) has its router, if any, on its own core host: drop --router (--local-router starts one there)".into()).into());
+    }
+    if args.foxglove.is_some() {
+        return Err(Usage("--foxglove: the monitor of a run on network-namespace hosts (`[network] hosts = \"netns\"`) is on a host of its own, out of this machine's reach: drop --foxglove, or `[network]` to run on loopback".into()).into());
+    }
+    let first_ids: Vec<usize> = (0..config.n_agents()).step_by(per_process).collect();
+    Ok(Some(Arc::new(Hosts::new(&first_ids)?)))
 }
 
 /// Where the run's processes meet, and whether the launcher starts a router of its own
@@ -256,7 +283,7 @@ fn watch_command(swarm: &str, endpoint: &str, lowlatency: bool) -> String {
 /// terminal view if asked.
 fn start(args: &RunArgs, config: &Config, lineup: Lineup) -> Result<Running> {
     let sup = Supervisor::start(lineup)?;
-    let (swarm, endpoint) = (&sup.lineup().swarm, &sup.lineup().endpoint);
+    let (swarm, endpoint) = (&sup.lineup().swarm, &sup.lineup().launcher_endpoint());
     let schedule = Schedule::new(config);
     let zenoh = ZenohArgs {
         connect: vec![endpoint.to_string()],

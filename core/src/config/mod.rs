@@ -23,6 +23,7 @@ mod failover;
 pub mod fixture;
 mod model;
 mod monitor;
+mod network;
 mod sensing;
 mod steer;
 mod switch;
@@ -37,6 +38,7 @@ pub use model::Model;
 use model::{validate_model, ModelName, RawUnicycle};
 use monitor::validate_radii_and_tolerances;
 pub use monitor::{MonitorSettings, Record, RestartPolicy};
+pub use network::{Hosts, Network};
 pub use sensing::Sensing;
 use sensing::{refuse_with_a_partial_view, validate_sensing, RawSensing};
 use steer::{validate_steer, RawSteer};
@@ -122,6 +124,8 @@ struct RawConfig {
     monitor: MonitorSettings,
     #[serde(default)]
     transport: Transport,
+    #[serde(default)]
+    network: Network,
     #[serde(default)]
     faults: Vec<RawFault>,
     #[serde(default)]
@@ -211,6 +215,8 @@ pub struct Config {
     pub monitor: MonitorSettings,
     /// What every process's Zenoh session must agree on (`[transport]`).
     pub transport: Transport,
+    /// Where `enclose run` places the processes (`[network]`).
+    pub network: Network,
     /// Declared faults, in config order.
     pub faults: Vec<Fault>,
     /// The agent that steers the team's scale, if any (`[swarm.steer]`, Remark 5).
@@ -337,6 +343,7 @@ impl Config {
             mode: clock.mode,
         };
         let faults = validate_faults(raw.faults, &shape, &law)?;
+        raw.network.check_faults(&faults)?;
         let compare = validate_compare(
             raw.compare,
             &law,
@@ -357,6 +364,7 @@ impl Config {
             safety,
             monitor: m,
             transport: raw.transport,
+            network: raw.network,
             faults,
             steer,
             schedule,

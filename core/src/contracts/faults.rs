@@ -1,5 +1,6 @@
 //! `faults.json`: what the launcher did to the processes of a run (kill, restart, stop,
-//! continue), at which tick and Unix time, what of its plan it did not get to, and the
+//! continue) and to the links of its network-namespace hosts (loss on and off, link down
+//! and up), at which tick and Unix time, what of its plan it did not get to, and the
 //! processes it replaced after they died unplanned (`[monitor] restart`). Written by
 //! `enclose run` when it acted at least once (no file: nothing was done); read by the
 //! campaign and the tests.
@@ -60,6 +61,17 @@ pub enum Act {
     Stop,
     /// SIGCONT.
     Continue,
+    /// `percent` % of the packets in and out of the process's host dropped from now on.
+    LossOn {
+        /// Percent lost.
+        percent: u8,
+    },
+    /// The loss on the process's host removed.
+    LossOff,
+    /// The process's host's link down (a partition).
+    LinkDown,
+    /// The process's host's link up again (the partition heals).
+    LinkUp,
 }
 
 /// One action done, for `faults.json`.
@@ -81,6 +93,9 @@ pub struct Done {
     pub ok: bool,
     /// When, s since the Unix epoch (to compare with the world's liveliness changes).
     pub unix_secs: f64,
+    /// For `loss-off`: the packets the loss dropped on the host while it was on, both ways.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dropped: Option<u64>,
 }
 
 /// A process that died unplanned and was started again.
@@ -142,6 +157,35 @@ mod tests {
       "child": "router.r1",
       "ok": true,
       "unix_secs": 1765602901.25
+    },
+    {
+      "fault": 3,
+      "process": {
+        "agent": 2
+      },
+      "act": {
+        "loss-on": {
+          "percent": 10
+        }
+      },
+      "planned_tick": 400,
+      "at_tick": 401,
+      "child": "agent-2",
+      "ok": true,
+      "unix_secs": 1765602902.0
+    },
+    {
+      "fault": 3,
+      "process": {
+        "agent": 2
+      },
+      "act": "loss-off",
+      "planned_tick": 600,
+      "at_tick": 600,
+      "child": "agent-2",
+      "ok": true,
+      "unix_secs": 1765602904.0,
+      "dropped": 37
     }
   ],
   "not_done": [
@@ -159,6 +203,11 @@ mod tests {
         let log: FaultsLog = serde_json::from_str(WRITTEN).unwrap();
         assert_eq!(log.done[0].process, Process::Agent(1));
         assert_eq!(log.done[1].act, Act::Restart);
+        assert_eq!(log.done[2].act, Act::LossOn { percent: 10 });
+        assert_eq!(
+            (log.done[3].act, log.done[3].dropped),
+            (Act::LossOff, Some(37))
+        );
         assert_eq!(log.not_done[0].process, Process::Monitor);
         assert_eq!(serde_json::to_string_pretty(&log).unwrap(), WRITTEN);
     }

@@ -33,7 +33,7 @@ pub struct KindSpec {
 }
 
 /// Every fault kind a config may name.
-pub const KINDS: [KindSpec; 14] = [
+pub const KINDS: [KindSpec; 16] = [
     KindSpec {
         kind: Kind::Drop,
         name: "drop",
@@ -225,7 +225,65 @@ pub const KINDS: [KindSpec; 14] = [
         no_agents: "",
         build: super::wrong::build,
     },
+    KindSpec {
+        kind: Kind::LinkLoss,
+        name: "link-loss",
+        keys: &["percent"],
+        actor: Actor::Launcher,
+        disturbs_motion: true,
+        hits_agents: true,
+        no_agents: "",
+        build: link_loss,
+    },
+    KindSpec {
+        kind: Kind::Partition,
+        name: "partition",
+        keys: &[],
+        actor: Actor::Launcher,
+        disturbs_motion: true,
+        hits_agents: true,
+        no_agents: "",
+        build: |o| {
+            if o.raw.duration.is_none() && o.raw.end.is_none() {
+                return Err(invalid(
+                    o.i,
+                    "duration",
+                    "is required by kind `partition`: how long the link stays down before it heals",
+                ));
+            }
+            o.with(FaultKind::Partition)
+        },
+    },
 ];
+
+/// What `tc netem` would do on a link, which enclose does not offer: the kernels it is
+/// built and tested on have no `sch_netem` (docs/faults.md, "Links between hosts").
+pub(super) const NETEM: &str = "netem";
+
+/// The message for a `kind = "netem"`.
+pub(super) fn netem_refused() -> String {
+    "`netem` (delay, jitter, duplication, reordering on a link by `tc netem`) is not offered: \
+     the kernels enclose is tested on have no sch_netem, so it could not be checked. On links \
+     use `link-loss` or `partition` (with `[network] hosts = \"netns\"`); for delay, \
+     duplication and reordering use the world's `delay`, `duplicate` and `reorder`"
+        .to_string()
+}
+
+/// `percent` of the packets in and out of the agents' hosts dropped, a whole number 1..=100.
+fn link_loss(o: &Options) -> Result<Built, FaultError> {
+    let p = o
+        .raw
+        .percent
+        .ok_or_else(|| invalid(o.i, "percent", "is required by kind `link-loss` (1 to 100)"))?;
+    if !(p.fract() == 0.0 && (1.0..=100.0).contains(&p)) {
+        return Err(invalid(
+            o.i,
+            "percent",
+            format!("must be a whole number of percent, 1 to 100, got {p}"),
+        ));
+    }
+    o.with(FaultKind::LinkLoss { percent: p as u8 })
+}
 
 fn delay(o: &Options) -> Result<Built, FaultError> {
     let unit = match o.run.mode {

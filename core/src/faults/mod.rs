@@ -16,8 +16,9 @@
 //! seed), the launcher on the real OS processes (`crash`, `pause`, `monitor-crash`), a
 //! separate injector process on the real keys (`garbage`), or the agent itself
 //! (`wrong-law`: it commands by another law, or a constant velocity, a teammate that lies
-//! about nothing but moves wrong). This module only describes and validates the schedule;
-//! it does no I/O.
+//! about nothing but moves wrong); on network-namespace hosts (`[network] hosts = "netns"`)
+//! the launcher also acts on the agents' links (`link-loss`, `partition`). This module
+//! only describes and validates the schedule; it does no I/O.
 
 mod kinds;
 mod options;
@@ -216,6 +217,15 @@ pub enum FaultKind {
     /// The agent commands by another law (`law`, with `dalpha`), or a constant velocity in
     /// its own frame (`velocity`), instead of the run's law.
     WrongLaw(Wrong),
+    /// `percent` % of the packets in and out of each hit agent's host dropped (nftables in
+    /// its network namespace), for the window; needs `[network] hosts = "netns"`.
+    LinkLoss {
+        /// Percent of the packets lost, 1..=100.
+        percent: u8,
+    },
+    /// Each hit agent's host's link down for the window's run time, then up again (the
+    /// partition heals); needs `[network] hosts = "netns"`.
+    Partition,
 }
 
 /// A fault kind without its options: the key into the table of [`KINDS`].
@@ -249,6 +259,10 @@ pub enum Kind {
     Garbage,
     /// `wrong-law`.
     WrongLaw,
+    /// `link-loss`.
+    LinkLoss,
+    /// `partition`.
+    Partition,
 }
 
 impl Kind {
@@ -318,7 +332,15 @@ impl FaultKind {
             FaultKind::RouterRestart => Kind::RouterRestart,
             FaultKind::Garbage { .. } => Kind::Garbage,
             FaultKind::WrongLaw(_) => Kind::WrongLaw,
+            FaultKind::LinkLoss { .. } => Kind::LinkLoss,
+            FaultKind::Partition => Kind::Partition,
         }
+    }
+
+    /// Whether it acts on the links between network-namespace hosts (`link-loss`,
+    /// `partition`), which the run must then have (`[network] hosts = "netns"`).
+    pub fn on_links(&self) -> bool {
+        matches!(self, FaultKind::LinkLoss { .. } | FaultKind::Partition)
     }
 
     /// The config's name of the kind.
@@ -525,6 +547,44 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("sometimes"), "{e}");
+    }
+
+    /// The link kinds' options, and `netem` refused by name with what to use instead.
+    #[test]
+    fn link_faults_name_their_keys_and_netem_is_refused() {
+        let on = |f: &str| format!("{f}\n[network]\nhosts = \"netns\"");
+        assert_eq!(
+            key_of(&on("kind = \"link-loss\"\nstart = 1.0")),
+            "faults[0].percent"
+        );
+        for bad in ["0", "101", "2.5"] {
+            let f = format!("kind = \"link-loss\"\nstart = 1.0\npercent = {bad}");
+            assert_eq!(key_of(&on(&f)), "faults[0].percent", "{bad}");
+        }
+        assert_eq!(
+            key_of(&on("kind = \"partition\"\nstart = 1.0")),
+            "faults[0].duration"
+        );
+        assert_eq!(
+            key_of(&on(
+                "kind = \"partition\"\nstart = 1.0\nduration = 1.0\npercent = 3"
+            )),
+            "faults[0].percent"
+        );
+        let c = with(&on(
+            "kind = \"link-loss\"\nstart = 1.0\nduration = 2.0\npercent = 10\nagents = [2]",
+        ))
+        .unwrap();
+        assert_eq!(c.faults[0].kind, super::FaultKind::LinkLoss { percent: 10 });
+        assert_eq!((c.faults[0].start_tick, c.faults[0].end_tick), (100, 300));
+        assert!(c.faults[0].kind.on_links());
+        let e = with("kind = \"netem\"\nstart = 1.0")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("faults[0].kind") && e.contains("sch_netem") && e.contains("link-loss"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -27,6 +27,7 @@ pub(crate) struct RawFault {
     pub(super) law: Option<String>,
     pub(super) dalpha: Option<f64>,
     pub(super) velocity: Option<[f64; 2]>,
+    pub(super) percent: Option<f64>,
 }
 
 /// The run's shape, as far as fault validation needs it.
@@ -52,7 +53,7 @@ impl RunShape {
 impl RawFault {
     /// The option keys given (besides `kind`, `start`, `duration`, `end`, `agents`).
     pub(super) fn given(&self) -> Vec<&'static str> {
-        let opts: [(&'static str, bool); 13] = [
+        let opts: [(&'static str, bool); 14] = [
             ("on", self.on.is_some()),
             ("probability", self.probability.is_some()),
             ("delay", self.delay.is_some()),
@@ -66,6 +67,7 @@ impl RawFault {
             ("law", self.law.is_some()),
             ("dalpha", self.dalpha.is_some()),
             ("velocity", self.velocity.is_some()),
+            ("percent", self.percent.is_some()),
         ];
         opts.into_iter()
             .filter(|(_, p)| *p)

@@ -9,6 +9,9 @@ use super::{invalid, Fault, FaultError, KINDS};
 impl RawFault {
     /// Validate entry `i` of `[[faults]]` for a run of shape `run`.
     pub(crate) fn validate(self, i: usize, run: &RunShape) -> Result<Fault, FaultError> {
+        if self.kind == super::kinds::NETEM {
+            return Err(invalid(i, "kind", super::kinds::netem_refused()));
+        }
         let Some(spec) = KINDS.iter().find(|s| s.name == self.kind) else {
             let names: Vec<&str> = KINDS.iter().map(|s| s.name).collect();
             return Err(invalid(
