@@ -10,10 +10,12 @@ pub fn init(default: &str) {
         // purpose and no region gateways, that warning says nothing about our setup. A
         // refused session (a secure router that does not accept our credentials) logs an
         // error per attempt, several a second, that never says why: the session's own error
-        // says what to check (`session::ZenohArgs::open`).
+        // says what to check (`session::ZenohArgs::open`). A client of a Unix socket (the
+        // launcher's, on network-namespace hosts) warns on each reconnection attempt once the
+        // run is over and the socket gone; a listener that cannot bind fails its open anyway.
         .unwrap_or_else(|_| {
             EnvFilter::new(format!(
-                "{default},zenoh=warn,zenoh::net::routing::hat::peer=error,zenoh_transport::unicast::establishment=off"
+                "{default},zenoh=warn,zenoh::net::routing::hat::peer=error,zenoh_transport::unicast::establishment=off,zenoh_link_unixsock_stream=error"
             ))
         });
     let _ = tracing_subscriber::fmt()

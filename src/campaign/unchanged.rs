@@ -33,6 +33,9 @@ pub struct Unchanged {
     pub accounted: Result<(), String>,
     /// Ticks per second of the twin and of the faulted run (the world's own count).
     pub ticks_per_sec: (Option<f64>, Option<f64>),
+    /// The times the world asked again for a command, in the twin and in the faulted run
+    /// (a lossy or cut link makes it ask).
+    pub asked_again: (Option<u64>, Option<u64>),
     /// What could not be compared: a file of either run missing or unreadable.
     pub unknown: Vec<String>,
 }
@@ -80,6 +83,12 @@ impl Unchanged {
                 faulted / twin.max(1e-9)
             ),
             _ => "ticks/s unknown".to_string(),
+        };
+        let rates = match self.asked_again {
+            (Some(twin), Some(faulted)) if twin + faulted > 0 => {
+                format!("{rates}; the world asked again {faulted} times ({twin} without)")
+            }
+            _ => rates,
         };
         if what.is_empty() {
             let how = match self.replays {
@@ -142,6 +151,10 @@ pub fn compare_with_twin(
         ticks_per_sec: (
             twin.world.as_ref().map(|w| w.ticks_per_sec),
             faulted.world.as_ref().map(|w| w.ticks_per_sec),
+        ),
+        asked_again: (
+            twin.world.as_ref().map(|w| w.asked_again),
+            faulted.world.as_ref().map(|w| w.asked_again),
         ),
         unknown,
     }
