@@ -157,8 +157,9 @@ fn missed(out: &Path) -> Vec<u64> {
         .collect()
 }
 
-/// Realtime through 10 % loss on agent 1's link for 1.5 s, then a one-second partition of
-/// agent 3's: TCP's retransmits and the cut hold those agents' commands past the agent
+/// Realtime through 10 % loss on agent 1's link for 4 s (Linux recovers many a lost
+/// segment within milliseconds, by its tail-loss probe; a 1.5 s window missed no command
+/// once in 10), then a one-second partition of agent 3's: TCP's retransmits and the cut hold those agents' commands past the agent
 /// timeout, so they miss ticks, and the monitor counts the missed commands against them
 /// alone, inside the declared faults.
 #[test]
@@ -169,9 +170,9 @@ fn realtime_misses_commands_on_the_lossy_and_the_cut_agents_only() {
     let dir = tempfile::tempdir().unwrap();
     // Apart in time, so that the monitor's count of the commands lost inside each (every
     // agent's, at the ticks it follows the fault) is that fault's.
-    let faults = "[[faults]]\nkind = \"link-loss\"\nstart = 0.0\nduration = 1.5\npercent = 10\nagents = [1]\n\
-                  [[faults]]\nkind = \"partition\"\nstart = 2.0\nduration = 1.0\nagents = [3]\n";
-    let (o, out) = run(dir.path(), "rtbad", &on_hosts(400, REALTIME, faults));
+    let faults = "[[faults]]\nkind = \"link-loss\"\nstart = 0.0\nduration = 4.0\npercent = 10\nagents = [1]\n\
+                  [[faults]]\nkind = \"partition\"\nstart = 5.0\nduration = 1.0\nagents = [3]\n";
+    let (o, out) = run(dir.path(), "rtbad", &on_hosts(700, REALTIME, faults));
     let m = missed(&out);
     assert!(
         m[1] > 0 && m[3] >= 50,
@@ -192,9 +193,17 @@ fn realtime_misses_commands_on_the_lossy_and_the_cut_agents_only() {
     );
     let log = faults_log(&out);
     assert!(log.done.iter().all(|d| d.ok), "{:?}", log.done);
+    let violated: Vec<&str> = r["invariants"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|i| i["status"] == "violated")
+        .filter_map(|i| i["name"].as_str())
+        .collect();
     eprintln!(
-        "realtime on netns hosts: 10 % loss on agent 1, 1 s partition of agent 3: missed \
-         per agent {m:?}, lost inside the faults {} and {}; verdict {verdict}",
+        "realtime on netns hosts: 10 % loss on agent 1 for 4 s, 1 s partition of agent 3: \
+         missed per agent {m:?}, lost inside the faults {} and {}; verdict {verdict} \
+         (violated {violated:?})",
         lost(0),
         lost(1)
     );
@@ -229,4 +238,56 @@ fn link_faults_off_the_hosts_and_netem_are_refused_at_check() {
         err.contains("sch_netem") && err.contains("link-loss"),
         "{err}"
     );
+}
+
+/// Where namespaces cannot be made (here: inside a user namespace of our own, where root is
+/// nobody), `enclose run` stops before anything starts, naming `[network]` and the fix, and
+/// the campaign names every run it could not run and fails only when the hosts are required.
+#[test]
+fn without_hosts_a_run_stops_and_the_campaign_says_what_did_not_run() {
+    let unprivileged = |program: &Path| {
+        let mut c = Command::new("unshare");
+        c.arg("--user").arg(program);
+        c
+    };
+    if !Command::new("unshare")
+        .args(["--user", "true"])
+        .status()
+        .is_ok_and(|s| s.success())
+    {
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "SKIPPED: `unshare --user` is not available here: the test of a run without hosts did NOT run"
+        );
+        return;
+    }
+    let bin = PathBuf::from(env!("CARGO_BIN_EXE_enclose"));
+    let dir = tempfile::tempdir().unwrap();
+    let config = write_config(dir.path(), "n.toml", &on_hosts(50, PATIENT, ""));
+    let mut run = unprivileged(&bin);
+    run.arg("run")
+        .arg(&config)
+        .arg("--out")
+        .arg(dir.path().join("n"));
+    let o = run_with_timeout(run, std::time::Duration::from_secs(60));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("[network] hosts = \"netns\"") && err.contains("drop `[network]`"),
+        "{err}"
+    );
+    let campaign = repo().join("configs/campaigns/bad-network.toml");
+    for (required, code) in [("0", 0), ("1", 3)] {
+        let mut c = unprivileged(&bin);
+        c.arg("campaign")
+            .arg(&campaign)
+            .args(["--seeds", "1", "--out"])
+            .arg(dir.path().join(format!("c{required}")))
+            .env("ENCLOSE_REQUIRE_NETNS", required);
+        let o = run_with_timeout(c, std::time::Duration::from_secs(60));
+        let said = String::from_utf8_lossy(&o.stdout);
+        assert_eq!(o.status.code(), Some(code), "{said}");
+        assert!(said.contains("4 runs NOT RUN"), "{said}");
+    }
 }

@@ -336,12 +336,14 @@ fn carry_out(args: &CampaignArgs, plan: &Plan) -> Result<Exit> {
     std::fs::write(out.join("campaign.md"), &md)?;
     say(&md);
     let exit = exit_code(&rows, failed_to_run, &out);
-    Ok(hosts_missing(&not_run, exit))
+    let require = std::env::var("ENCLOSE_REQUIRE_NETNS").as_deref() == Ok("1");
+    Ok(hosts_missing(&not_run, exit, require))
 }
 
-/// Say loudly which runs needed network-namespace hosts that could not be made; under
-/// `ENCLOSE_REQUIRE_NETNS=1` (CI, where they can) that is a run not carried out.
-fn hosts_missing(not_run: &[String], exit: Exit) -> Exit {
+/// Say loudly which runs needed network-namespace hosts that could not be made; when they
+/// are `required` (`ENCLOSE_REQUIRE_NETNS=1`: CI, where they can) that is a run not carried
+/// out.
+fn hosts_missing(not_run: &[String], exit: Exit, required: bool) -> Exit {
     if not_run.is_empty() {
         return exit;
     }
@@ -350,7 +352,7 @@ fn hosts_missing(not_run: &[String], exit: Exit) -> Exit {
         not_run.len(),
         not_run.join("; ")
     ));
-    if std::env::var("ENCLOSE_REQUIRE_NETNS").as_deref() == Ok("1") {
+    if required {
         say("!!! ENCLOSE_REQUIRE_NETNS=1: a run that could not be carried out");
         return Exit::RunError;
     }
@@ -448,5 +450,27 @@ fn exit_code(rows: &[Row], failed_to_run: usize, out: &Path) -> Exit {
         Exit::Failure
     } else {
         Exit::Success
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Runs not run for want of hosts never pass silently: they are named in campaign.md,
+    /// and fail the campaign when the hosts are required.
+    #[test]
+    fn runs_without_their_hosts_are_named_and_fail_when_required() {
+        let none: [String; 0] = [];
+        assert_eq!(hosts_missing(&none, Exit::Success, true), Exit::Success);
+        assert_eq!(table::not_run(&none), "");
+        let missed = ["link-loss, fixed, seed 1".to_string()];
+        assert_eq!(hosts_missing(&missed, Exit::Success, false), Exit::Success);
+        assert_eq!(hosts_missing(&missed, Exit::Success, true), Exit::RunError);
+        let md = table::not_run(&missed);
+        assert!(
+            md.contains("1 runs NOT RUN") && md.contains("- link-loss, fixed, seed 1"),
+            "{md}"
+        );
     }
 }
