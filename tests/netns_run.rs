@@ -174,9 +174,11 @@ fn realtime_misses_commands_on_the_lossy_and_the_cut_agents_only() {
                   [[faults]]\nkind = \"partition\"\nstart = 5.0\nduration = 1.0\nagents = [3]\n";
     let (o, out) = run(dir.path(), "rtbad", &on_hosts(700, REALTIME, faults));
     let m = missed(&out);
+    let log = faults_log(&out);
     assert!(
         m[1] > 0 && m[3] >= 50,
-        "missed per agent {m:?}\n{}",
+        "missed per agent {m:?}\n{:?}\n{}",
+        log.done,
         said(&o)
     );
     assert_eq!((m[0], m[2]), (0, 0), "missed per agent {m:?}");
@@ -191,7 +193,6 @@ fn realtime_misses_commands_on_the_lossy_and_the_cut_agents_only() {
         "{}",
         said(&o)
     );
-    let log = faults_log(&out);
     assert!(log.done.iter().all(|d| d.ok), "{:?}", log.done);
     let violated: Vec<&str> = r["invariants"]
         .as_array()
