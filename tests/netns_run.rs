@@ -157,9 +157,11 @@ fn missed(out: &Path) -> Vec<u64> {
         .collect()
 }
 
-/// Realtime through 10 % loss on agent 1's link for 4 s (Linux recovers many a lost
-/// segment within milliseconds, by its tail-loss probe; a 1.5 s window missed no command
-/// once in 10), then a one-second partition of agent 3's: TCP's retransmits and the cut hold those agents' commands past the agent
+/// Realtime through 20 % loss on agent 1's link for 4 s, then a one-second partition of
+/// agent 3's. Linux recovers most lost segments within a few round trips (its tail-loss
+/// probe), far under the agent timeout: a command is missed only when a retransmission is
+/// lost too and TCP waits its 200 ms minimum timeout. At 10 % that is about one stall a
+/// second, and a 4 s window missed nothing in 1 run of 46; at 20 % about four times as many. TCP's retransmits and the cut hold those agents' commands past the agent
 /// timeout, so they miss ticks, and the monitor counts the missed commands against them
 /// alone, inside the declared faults.
 #[test]
@@ -170,7 +172,7 @@ fn realtime_misses_commands_on_the_lossy_and_the_cut_agents_only() {
     let dir = tempfile::tempdir().unwrap();
     // Apart in time, so that the monitor's count of the commands lost inside each (every
     // agent's, at the ticks it follows the fault) is that fault's.
-    let faults = "[[faults]]\nkind = \"link-loss\"\nstart = 0.0\nduration = 4.0\npercent = 10\nagents = [1]\n\
+    let faults = "[[faults]]\nkind = \"link-loss\"\nstart = 0.0\nduration = 4.0\npercent = 20\nagents = [1]\n\
                   [[faults]]\nkind = \"partition\"\nstart = 5.0\nduration = 1.0\nagents = [3]\n";
     let (o, out) = run(dir.path(), "rtbad", &on_hosts(700, REALTIME, faults));
     let m = missed(&out);
@@ -202,7 +204,7 @@ fn realtime_misses_commands_on_the_lossy_and_the_cut_agents_only() {
         .filter_map(|i| i["name"].as_str())
         .collect();
     eprintln!(
-        "realtime on netns hosts: 10 % loss on agent 1 for 4 s, 1 s partition of agent 3: \
+        "realtime on netns hosts: 20 % loss on agent 1 for 4 s, 1 s partition of agent 3: \
          missed per agent {m:?}, lost inside the faults {} and {}; verdict {verdict} \
          (violated {violated:?})",
         lost(0),
