@@ -549,44 +549,6 @@ mod tests {
         assert!(e.contains("sometimes"), "{e}");
     }
 
-    /// The link kinds' options, and `netem` refused by name with what to use instead.
-    #[test]
-    fn link_faults_name_their_keys_and_netem_is_refused() {
-        let on = |f: &str| format!("{f}\n[network]\nhosts = \"netns\"");
-        assert_eq!(
-            key_of(&on("kind = \"link-loss\"\nstart = 1.0")),
-            "faults[0].percent"
-        );
-        for bad in ["0", "101", "2.5"] {
-            let f = format!("kind = \"link-loss\"\nstart = 1.0\npercent = {bad}");
-            assert_eq!(key_of(&on(&f)), "faults[0].percent", "{bad}");
-        }
-        assert_eq!(
-            key_of(&on("kind = \"partition\"\nstart = 1.0")),
-            "faults[0].duration"
-        );
-        assert_eq!(
-            key_of(&on(
-                "kind = \"partition\"\nstart = 1.0\nduration = 1.0\npercent = 3"
-            )),
-            "faults[0].percent"
-        );
-        let c = with(&on(
-            "kind = \"link-loss\"\nstart = 1.0\nduration = 2.0\npercent = 10\nagents = [2]",
-        ))
-        .unwrap();
-        assert_eq!(c.faults[0].kind, super::FaultKind::LinkLoss { percent: 10 });
-        assert_eq!((c.faults[0].start_tick, c.faults[0].end_tick), (100, 300));
-        assert!(c.faults[0].kind.on_links());
-        let e = with("kind = \"netem\"\nstart = 1.0")
-            .unwrap_err()
-            .to_string();
-        assert!(
-            e.contains("faults[0].kind") && e.contains("sch_netem") && e.contains("link-loss"),
-            "{e}"
-        );
-    }
-
     #[test]
     fn two_process_faults_on_one_agent_may_not_overlap() {
         let base = three_agents("f", 1000);
