@@ -285,8 +285,24 @@ fn carry_out(args: &CampaignArgs, plan: &Plan) -> Result<Exit> {
     ));
     let mut rows: Vec<Row> = Vec::new();
     let mut failed_to_run = 0;
+    let hosts = plan
+        .cells
+        .iter()
+        .any(|c| c.netns)
+        .then(crate::netns::available);
+    let mut not_run = Vec::new();
     for (i, cell) in plan.cells.iter().enumerate() {
         let dir = out.join(format!("{:03}", i + 1));
+        if let (true, Some(Err(why))) = (cell.netns, &hosts) {
+            let what = format!("{}, {}, seed {}", cell.scenario, cell.law, cell.seed);
+            say(&format!(
+                "[{}/{}] {what}: NOT RUN: it needs network-namespace hosts, and {why}",
+                i + 1,
+                plan.cells.len()
+            ));
+            not_run.push(what);
+            continue;
+        }
         let (row, carried_out) = run_cell(&me, &dir, cell, args.run_timeout)?;
         if !carried_out {
             failed_to_run += 1;
@@ -315,10 +331,32 @@ fn carry_out(args: &CampaignArgs, plan: &Plan) -> Result<Exit> {
         rows.push(row);
     }
     std::fs::write(out.join("campaign.csv"), table::csv(&rows))?;
-    let md = table::markdown(&plan.name, &rows);
+    let mut md = table::markdown(&plan.name, &rows);
+    md.push_str(&table::not_run(&not_run));
     std::fs::write(out.join("campaign.md"), &md)?;
     say(&md);
-    Ok(exit_code(&rows, failed_to_run, &out))
+    let exit = exit_code(&rows, failed_to_run, &out);
+    let require = std::env::var("ENCLOSE_REQUIRE_NETNS").as_deref() == Ok("1");
+    Ok(hosts_missing(&not_run, exit, require))
+}
+
+/// Say loudly which runs needed network-namespace hosts that could not be made; when they
+/// are `required` (`ENCLOSE_REQUIRE_NETNS=1`: CI, where they can) that is a run not carried
+/// out.
+fn hosts_missing(not_run: &[String], exit: Exit, required: bool) -> Exit {
+    if not_run.is_empty() {
+        return exit;
+    }
+    say(&format!(
+        "!!! enclose campaign: {} runs NOT RUN (no network-namespace hosts here): {}",
+        not_run.len(),
+        not_run.join("; ")
+    ));
+    if required {
+        say("!!! ENCLOSE_REQUIRE_NETNS=1: a run that could not be carried out");
+        return Exit::RunError;
+    }
+    exit
 }
 
 /// One cell run into `dir` (after its twin, if it has one): its row, and whether it (and
@@ -412,5 +450,27 @@ fn exit_code(rows: &[Row], failed_to_run: usize, out: &Path) -> Exit {
         Exit::Failure
     } else {
         Exit::Success
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Runs not run for want of hosts never pass silently: they are named in campaign.md,
+    /// and fail the campaign when the hosts are required.
+    #[test]
+    fn runs_without_their_hosts_are_named_and_fail_when_required() {
+        let none: [String; 0] = [];
+        assert_eq!(hosts_missing(&none, Exit::Success, true), Exit::Success);
+        assert_eq!(table::not_run(&none), "");
+        let missed = ["link-loss, fixed, seed 1".to_string()];
+        assert_eq!(hosts_missing(&missed, Exit::Success, false), Exit::Success);
+        assert_eq!(hosts_missing(&missed, Exit::Success, true), Exit::RunError);
+        let md = table::not_run(&missed);
+        assert!(
+            md.contains("1 runs NOT RUN") && md.contains("- link-loss, fixed, seed 1"),
+            "{md}"
+        );
     }
 }

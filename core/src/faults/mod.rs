@@ -16,8 +16,9 @@
 //! seed), the launcher on the real OS processes (`crash`, `pause`, `monitor-crash`), a
 //! separate injector process on the real keys (`garbage`), or the agent itself
 //! (`wrong-law`: it commands by another law, or a constant velocity, a teammate that lies
-//! about nothing but moves wrong). This module only describes and validates the schedule;
-//! it does no I/O.
+//! about nothing but moves wrong); on network-namespace hosts (`[network] hosts = "netns"`)
+//! the launcher also acts on the agents' links (`link-loss`, `partition`). This module
+//! only describes and validates the schedule; it does no I/O.
 
 mod kinds;
 mod options;
@@ -216,6 +217,15 @@ pub enum FaultKind {
     /// The agent commands by another law (`law`, with `dalpha`), or a constant velocity in
     /// its own frame (`velocity`), instead of the run's law.
     WrongLaw(Wrong),
+    /// `percent` % of the packets in and out of each hit agent's host dropped (nftables in
+    /// its network namespace), for the window; needs `[network] hosts = "netns"`.
+    LinkLoss {
+        /// Percent of the packets lost, 1..=100.
+        percent: u8,
+    },
+    /// Each hit agent's host's link down for the window's run time, then up again (the
+    /// partition heals); needs `[network] hosts = "netns"`.
+    Partition,
 }
 
 /// A fault kind without its options: the key into the table of [`KINDS`].
@@ -249,6 +259,10 @@ pub enum Kind {
     Garbage,
     /// `wrong-law`.
     WrongLaw,
+    /// `link-loss`.
+    LinkLoss,
+    /// `partition`.
+    Partition,
 }
 
 impl Kind {
@@ -318,7 +332,15 @@ impl FaultKind {
             FaultKind::RouterRestart => Kind::RouterRestart,
             FaultKind::Garbage { .. } => Kind::Garbage,
             FaultKind::WrongLaw(_) => Kind::WrongLaw,
+            FaultKind::LinkLoss { .. } => Kind::LinkLoss,
+            FaultKind::Partition => Kind::Partition,
         }
+    }
+
+    /// Whether it acts on the links between network-namespace hosts (`link-loss`,
+    /// `partition`), which the run must then have (`[network] hosts = "netns"`).
+    pub fn on_links(&self) -> bool {
+        matches!(self, FaultKind::LinkLoss { .. } | FaultKind::Partition)
     }
 
     /// The config's name of the kind.
