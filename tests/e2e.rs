@@ -27,6 +27,7 @@ mod paper_configs;
 mod partial_view;
 mod python_interop;
 mod python_kit;
+mod ros2;
 mod router;
 mod security;
 mod sweep;

@@ -448,7 +448,7 @@ fn unicycle_offset_points_hold_s_o_and_alpha_o_exactly() {
 }
 
 /// A config added to configs/ must get a test here, or in tests/failover.rs for the failover
-/// configs (and so must run and pass).
+/// configs, or in tests/ros2.rs for the ROS 2 one (and so must run and pass).
 #[test]
 fn every_config_in_configs_is_covered() {
     let mut found: Vec<String> = std::fs::read_dir(repo().join("configs"))
@@ -475,7 +475,8 @@ fn every_config_in_configs_is_covered() {
             "remark5-rule",
             "remark5-scale",
             "remark5-switch",
-            "unicycle"
+            "unicycle",
+            "unicycle-ros2"
         ],
         "add a test for each new config"
     );

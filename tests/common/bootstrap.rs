@@ -1,5 +1,6 @@
-//! The clients we did not write, installed on first use: Python's `eclipse-zenoh` and `mcap`
-//! with the agent kit in `target/pyenv`, and the Foxglove Node packages in `target/npm`.
+//! The clients we did not write, installed on first use: Python's `eclipse-zenoh`, `mcap` and
+//! `zenoh-ros2-sdk` (tests/ros2.rs's robots) with the agent kit in `target/pyenv`, and the
+//! Foxglove Node packages in `target/npm`.
 //!
 //! A test that needs one calls [`python`] or [`node_modules`] as its first line, before it
 //! starts any process: the first call of a test binary installs (a minute or two on a fresh
@@ -78,7 +79,7 @@ fn python_wants() -> Result<String, String> {
 }
 
 fn bootstrap_python() -> Result<PathBuf, String> {
-    let imports = ["-c", "import zenoh, mcap, enclose_kit"];
+    let imports = ["-c", "import zenoh, mcap, enclose_kit, zenoh_ros2_sdk"];
     if let Ok(p) = std::env::var("ENCLOSE_PYTHON") {
         let mut check = Command::new(&p);
         check.args(imports);

@@ -81,6 +81,9 @@ pub enum WorldError {
     /// `world.json` could not be serialised.
     #[error("serialising world.json: {0}")]
     Json(#[from] serde_json::Error),
+    /// A ROS 2 world could not reach or talk to its robots.
+    #[error(transparent)]
+    Ros2(#[from] enclose_ros2::Ros2Error),
 }
 
 /// The router did not come back.

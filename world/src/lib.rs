@@ -20,6 +20,7 @@
 
 pub mod error;
 pub mod faults;
+mod fleet;
 pub mod intake;
 pub mod link;
 pub mod mailbox;

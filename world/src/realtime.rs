@@ -21,6 +21,7 @@ impl<L: Link> World<L> {
         // read once for tick 0, here: its observations go out now and its state later, and
         // both must show the target the agents answered.
         self.refresh_target();
+        self.sense_fleet(self.link.now());
         let mut newest = self.exchange(0, steps == 0)?.answers;
         let start = self.link.now();
         // A primed answer is as fresh as the clock: it answers the tick the clock starts
@@ -45,7 +46,11 @@ impl<L: Link> World<L> {
                     &mut self.summary,
                 );
             }
-            let answers = self.usable(tick, &newest, now);
+            let mut answers = self.usable(tick, &newest, now);
+            if tick > 0 {
+                self.sense_fleet(now);
+            }
+            self.hold_stale(&mut answers);
             let applied = self.plan.apply(tick, answers);
             let velocities = self.publish_truth(tick, applied, last)?;
             if tick > 0 {

@@ -16,6 +16,8 @@ pub struct Robots {
     turns: Vec<f64>,
     /// Robots whose inputs over the tick being applied hit a limit.
     saturated: Vec<u32>,
+    /// Each robot's inputs over the tick being applied, after the limits.
+    applied: Vec<Option<Inputs>>,
 }
 
 impl Robots {
@@ -31,6 +33,7 @@ impl Robots {
             headings: headings.clone(),
             turns: vec![0.0; headings.len()],
             saturated: Vec::new(),
+            applied: vec![None; headings.len()],
         };
         Some((robots, points))
     }
@@ -43,6 +46,17 @@ impl Robots {
     /// Robots whose inputs for the tick being applied were clamped.
     pub fn saturated(&self) -> &[u32] {
         &self.saturated
+    }
+
+    /// Each robot's inputs over the tick being applied, after the limits (`None`: it stands
+    /// still).
+    pub fn applied(&self) -> &[Option<Inputs>] {
+        &self.applied
+    }
+
+    /// Robot k's heading is `heading` (a real robot's, as its pose says).
+    pub fn set_heading(&mut self, k: usize, heading: f64) {
+        self.headings[k] = heading;
     }
 
     /// What robot k senses of itself, in the world frame: its offset point from its axle
@@ -60,11 +74,13 @@ impl Robots {
             .iter()
             .enumerate()
             .map(|(k, input)| {
+                self.applied[k] = None;
                 let Some(i) = *input else {
                     self.turns[k] = 0.0;
                     return Vec2::zeros();
                 };
                 let (applied, hit) = self.robot.limit(i);
+                self.applied[k] = Some(applied);
                 if hit {
                     self.saturated.push(k as u32);
                 }

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use clap::Parser;
-use enclose_core::config::Config;
+use enclose_core::config::{Backend, Config};
 use enclose_core::contracts::world::WorldSummary;
 use enclose_core::keys::Keys;
 use enclose_core::target::TargetMotion;
@@ -110,7 +110,12 @@ pub fn run_world(
     tracing::info!(swarm = %args.swarm, agents = n, mode = ?config.clock.mode, "world up, waiting for {n} agents{}", if with_monitor { " and a monitor" } else { "" });
 
     let mut world = World::new(config, &args.swarm, with_monitor, link);
+    if let Backend::Ros2(ros2) = &config.backend {
+        let fleet = enclose_ros2::Fleet::open(ros2)?;
+        world = world.with_fleet(fleet, ros2.pose_timeout);
+    }
     world.await_everyone()?;
+    world.await_fleet()?;
     tracing::info!("everyone is here: starting tick 0");
     world.run()?;
     if let Some(dir) = &args.out {

@@ -81,6 +81,23 @@ impl Simulation {
         &self.agents
     }
 
+    /// The robots of a unicycle run.
+    pub fn robots(&self) -> Option<&Robots> {
+        self.robots.as_ref()
+    }
+
+    /// Agent k is where a real robot's pose puts it: at `position` (a unicycle's axle
+    /// centre, whose offset point the law runs on), heading `heading` (unicycles only).
+    pub fn place(&mut self, k: usize, position: Vec2, heading: f64) {
+        self.agents[k] = match &mut self.robots {
+            Some(robots) => {
+                robots.set_heading(k, heading);
+                position + robots.own_offset(k)
+            }
+            None => position,
+        };
+    }
+
     /// The target's position at `tick` (with any jump applied).
     pub fn target_at(&mut self, tick: u64) -> Vec2 {
         self.target.position(tick) + self.target_offset

@@ -13,6 +13,7 @@ use enclose_core::Vec2;
 use crate::ask_again::AnswerTime;
 use crate::error::{StartupError, WorldError};
 use crate::faults::{Applied, FaultPlan, Outgoing};
+use crate::fleet::Robots;
 use crate::link::{Event, Link, LinkError};
 use crate::presence::Presence;
 use crate::relay::Relay;
@@ -35,6 +36,8 @@ pub struct World<L: Link> {
     pub(crate) with_monitor: bool,
     /// Lockstep: how long a tick's commands take, for when to ask again.
     pub(crate) answer_time: AnswerTime,
+    /// A ROS 2 world: the real robots ([`crate::fleet`]); none in a simulated one.
+    pub(crate) fleet: Option<Robots>,
 }
 
 impl<L: Link> World<L> {
@@ -53,6 +56,7 @@ impl<L: Link> World<L> {
             router: None,
             with_monitor,
             answer_time: AnswerTime::default(),
+            fleet: None,
         }
     }
 
@@ -245,15 +249,21 @@ impl<L: Link> World<L> {
         Ok(velocities)
     }
 
-    /// Step over `[t_k, t_k+1)`: `q += dt u`; tick `tick` is done.
+    /// Step over `[t_k, t_k+1)`: `q += dt u` (real robots move themselves: they are sent
+    /// their commands instead); tick `tick` is done.
     pub(crate) fn step(&mut self, tick: u64, velocities: &[Vec2]) {
-        self.sim.step(velocities);
+        if self.has_fleet() {
+            self.drive_fleet(velocities);
+        } else {
+            self.sim.step(velocities);
+        }
         self.summary.ticks = tick + 1;
     }
 
     /// After the last tick: what the link dropped, the faults' tallies and the timing go
     /// into the account.
     fn finish(&mut self, started: Instant) {
+        self.stop_fleet();
         let s = &mut self.summary;
         let dropped = self.link.dropped();
         s.rejected = dropped.rejected;

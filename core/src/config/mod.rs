@@ -27,6 +27,7 @@ mod sensing;
 mod steer;
 mod switch;
 mod transport;
+mod world;
 
 pub use clock::Clock;
 use clock::{validate_clock, RawClock};
@@ -42,6 +43,8 @@ use sensing::{refuse_with_a_partial_view, validate_sensing, RawSensing};
 use steer::{validate_steer, RawSteer};
 use switch::{validate_rule, validate_switches, RawRule, RawSwitch};
 pub use transport::Transport;
+use world::{validate_world, RawWorld};
+pub use world::{Backend, PoseType, Ros2};
 
 use crate::faults::{Fault, RawFault, RunShape};
 use crate::law::{Conditions, LawSpec, Precondition};
@@ -122,6 +125,8 @@ struct RawConfig {
     monitor: MonitorSettings,
     #[serde(default)]
     transport: Transport,
+    #[serde(default)]
+    world: RawWorld,
     #[serde(default)]
     faults: Vec<RawFault>,
     #[serde(default)]
@@ -211,6 +216,8 @@ pub struct Config {
     pub monitor: MonitorSettings,
     /// What every process's Zenoh session must agree on (`[transport]`).
     pub transport: Transport,
+    /// What the world is: simulated, or real robots over ROS 2 (`[world]`).
+    pub backend: Backend,
     /// Declared faults, in config order.
     pub faults: Vec<Fault>,
     /// The agent that steers the team's scale, if any (`[swarm.steer]`, Remark 5).
@@ -317,6 +324,7 @@ impl Config {
                 .max_speed(clock.steps)
         };
         let model = validate_model(s.model, raw.unicycle, n, target_speed)?;
+        let backend = validate_world(raw.world, n, clock.mode)?;
         let steer = s
             .steer
             .map(|st| validate_steer(st, n, &law, &sensing.scales, clock.dt_secs))
@@ -357,6 +365,7 @@ impl Config {
             safety,
             monitor: m,
             transport: raw.transport,
+            backend,
             faults,
             steer,
             schedule,

@@ -54,6 +54,11 @@ pub struct WorldSummary {
     /// of earlier builds: 0.
     #[serde(default)]
     pub asked_again: u64,
+    /// A ROS 2 world (`[world] backend = "ros2"`): ticks each robot was stopped because its
+    /// newest pose was older than `world.pose_timeout_ms` (each also counted in `missed`).
+    /// Absent from other worlds' files.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub stale_poses: Vec<u64>,
 }
 
 impl WorldSummary {
@@ -76,6 +81,7 @@ impl WorldSummary {
             target_rejected: 0,
             router_outages: Vec::new(),
             asked_again: 0,
+            stale_poses: Vec::new(),
         }
     }
 }
