@@ -6,7 +6,7 @@
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, ChildStdin, Command, Stdio};
+use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
 use std::time::Duration;
 
 use enclose_core::config::{Backend, Config, Model};
@@ -21,6 +21,7 @@ use crate::common::*;
 struct Fleet {
     child: Child,
     stdin: Option<ChildStdin>,
+    lines: std::io::Lines<BufReader<ChildStdout>>,
     out: PathBuf,
 }
 
@@ -60,7 +61,18 @@ impl Fleet {
         let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
         let ready = lines.next().and_then(Result::ok).unwrap_or_default();
         assert_eq!(ready, "fleet ready", "{}", tail(&dir.join("fleet.log")));
-        Self { child, stdin, out }
+        Self {
+            child,
+            stdin,
+            lines,
+            out,
+        }
+    }
+
+    /// Wait for its first Twist.
+    fn await_driving(&mut self) {
+        let line = self.lines.next().and_then(Result::ok).unwrap_or_default();
+        assert_eq!(line, "driving");
     }
 
     /// Close its input: it writes what it saw and leaves.
@@ -86,46 +98,79 @@ struct FleetRun {
     fleet: Value,
 }
 
-/// configs/unicycle-ros2.toml for `steps` ticks through a router on loopback, on the fleet.
-fn run_on_fleet(test: &str, steps: u64, silence: Option<(&str, f64)>) -> FleetRun {
-    let _ = python();
-    let dir = tempfile::tempdir().unwrap();
-    let port = free_port();
-    let endpoint = format!("tcp/127.0.0.1:{port}");
-    let mut router = {
-        let mut c = enclose();
-        c.args(["router", "--listen", &endpoint]);
-        Proc::start("router", c, &dir.path().join("router.log"))
-    };
-    let up = router.lines().next().unwrap().unwrap();
-    assert!(up.contains("listening on"), "{up}");
-    let text = std::fs::read_to_string(repo().join("configs/unicycle-ros2.toml"))
-        .unwrap()
-        .replace("tcp/localhost:7447", &endpoint)
-        .replace("steps = 2000", &format!("steps = {steps}"));
-    let config_path = write_config(dir.path(), "ros2.toml", &text);
-    let config = Config::from_toml_str(&text).unwrap();
-    let fleet = Fleet::start(dir.path(), port, &config, silence);
-    let run = ByHand::new(dir.path(), test);
-    let out = dir.path().join("out");
-    let out_arg = out.to_str().unwrap();
-    let ids: Vec<usize> = (0..config.n_agents()).collect();
-    let _agents = run.agents(&ids);
-    let mut mon = run.monitor(&["--out", out_arg]);
-    let mut wor = run.world(&config_path, &["--out", out_arg]);
-    let _ = mon.wait(Duration::from_secs(120));
-    let world_status = wor.wait(Duration::from_secs(60));
-    assert_eq!(
-        world_status.code(),
-        Some(0),
-        "{}",
-        tail(&dir.path().join("world.log"))
-    );
-    FleetRun {
-        report: report(&out),
-        world: world_summary(&out),
-        fleet: fleet.finish(),
+/// The fleet is eight robots in Python at 100 Hz, most of a core: the tests of this file
+/// take turns, so that one's fleet does not starve another's (its poses would go stale).
+static TURN: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// A run of configs/unicycle-ros2.toml under way on the fleet, through a router on loopback.
+struct OnFleet {
+    _turn: std::sync::MutexGuard<'static, ()>,
+    dir: tempfile::TempDir,
+    fleet: Fleet,
+    world: Proc,
+    monitor: Proc,
+    _agents: Vec<Proc>,
+    _router: Proc,
+}
+
+impl OnFleet {
+    /// Start the router, the fleet, the agents, the monitor and the world, for `steps` ticks.
+    fn start(test: &str, steps: u64, silence: Option<(&str, f64)>) -> Self {
+        let _ = python();
+        let turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
+        let dir = tempfile::tempdir().unwrap();
+        let port = free_port();
+        let endpoint = format!("tcp/127.0.0.1:{port}");
+        let mut router = {
+            let mut c = enclose();
+            c.args(["router", "--listen", &endpoint]);
+            Proc::start("router", c, &dir.path().join("router.log"))
+        };
+        let up = router.lines().next().unwrap().unwrap();
+        assert!(up.contains("listening on"), "{up}");
+        let text = std::fs::read_to_string(repo().join("configs/unicycle-ros2.toml"))
+            .unwrap()
+            .replace("tcp/localhost:7447", &endpoint)
+            .replace("steps = 2000", &format!("steps = {steps}"));
+        let config_path = write_config(dir.path(), "ros2.toml", &text);
+        let config = Config::from_toml_str(&text).unwrap();
+        let fleet = Fleet::start(dir.path(), port, &config, silence);
+        let run = ByHand::new(dir.path(), test);
+        let out = dir.path().join("out");
+        let out_arg = out.to_str().unwrap();
+        let ids: Vec<usize> = (0..config.n_agents()).collect();
+        let agents = run.agents(&ids);
+        let monitor = run.monitor(&["--out", out_arg]);
+        let world = run.world(&config_path, &["--out", out_arg]);
+        Self {
+            _turn: turn,
+            dir,
+            fleet,
+            world,
+            monitor,
+            _agents: agents,
+            _router: router,
+        }
     }
+
+    /// Wait for the monitor and the world to finish; what they and the fleet left.
+    fn finish(mut self) -> FleetRun {
+        let _ = self.monitor.wait(Duration::from_secs(120));
+        let status = self.world.wait(Duration::from_secs(60));
+        let log = self.dir.path().join("world.log");
+        assert_eq!(status.code(), Some(0), "{}", tail(&log));
+        let out = self.dir.path().join("out");
+        FleetRun {
+            report: report(&out),
+            world: world_summary(&out),
+            fleet: self.fleet.finish(),
+        }
+    }
+}
+
+/// configs/unicycle-ros2.toml for `steps` ticks on the fleet, to the end.
+fn run_on_fleet(test: &str, steps: u64, silence: Option<(&str, f64)>) -> FleetRun {
+    OnFleet::start(test, steps, silence).finish()
 }
 
 /// The robots as the fleet recorded them, by name.
@@ -136,7 +181,23 @@ fn robots(fleet: &Value) -> &serde_json::Map<String, Value> {
 #[test]
 fn the_unicycle_config_on_a_ros2_fleet_passes_the_monitors_checks() {
     let r = run_on_fleet("ros2-fleet", 600, None);
-    assert_eq!(r.report["verdict"], "pass", "{:#}", r.report["invariants"]);
+    let failing: Vec<String> = r.report["invariants"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|i| i["status"] != "holds")
+        .map(|i| {
+            format!(
+                "{} {} {} (tolerance {})",
+                i["name"], i["status"], i["measured"], i["tolerance"]
+            )
+        })
+        .collect();
+    let (stale, missed) = (&r.world.stale_poses, &r.world.missed);
+    assert_eq!(
+        r.report["verdict"], "pass",
+        "{failing:?}; stale poses {stale:?}, missed {missed:?}"
+    );
     for name in ["scale", "angle", "centroid"] {
         let i = invariant(&r.report, name);
         eprintln!(
@@ -208,4 +269,22 @@ fn a_robot_whose_pose_goes_quiet_is_stopped_and_counted() {
     // Every Twist after its pose went stale is zero, but those sent in the pose timeout.
     let zero = quiet["zero_after_silence"].as_u64().unwrap();
     assert!(after - zero <= 30, "{quiet}");
+}
+
+#[test]
+fn a_world_stopped_by_a_signal_stops_every_robot_first() {
+    let mut run = OnFleet::start("ros2-signal", 2000, None);
+    run.fleet.await_driving();
+    let pid = nix::unistd::Pid::from_raw(run.world.pid() as i32);
+    nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGTERM).unwrap();
+    let status = run.world.wait(Duration::from_secs(30));
+    let log = tail(&run.dir.path().join("world.log"));
+    assert_eq!(status.code(), Some(1), "{log}");
+    assert!(log.contains("every robot sent a zero Twist"), "{log}");
+    let OnFleet { fleet, .. } = run;
+    let record = fleet.finish();
+    for (name, robot) in robots(&record) {
+        assert!(robot["twists"].as_u64().unwrap() > 0, "{name}: {robot}");
+        assert_eq!(robot["last"], json!([0.0, 0.0, 0.0]), "{name} was stopped");
+    }
 }

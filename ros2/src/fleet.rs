@@ -2,7 +2,8 @@
 //! subscription and a `cmd_vel` publisher per robot, each with its liveliness token, so
 //! that `ros2 node list` and `ros2 topic list -t` show the world like any other node.
 //! Poses are kept, newest first, by Zenoh's callbacks; Twists go out on the caller's
-//! thread. Dropping the fleet stops every robot (a zero Twist each) before it leaves.
+//! thread. Dropping the fleet stops every robot (a zero Twist each) before it leaves, and
+//! a [`Stopper`] does it from a signal handler.
 
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::time::{Instant, SystemTime};
@@ -55,7 +56,7 @@ struct Poses {
 
 impl Poses {
     fn lock(&self) -> MutexGuard<'_, Vec<Option<PlanarPose>>> {
-        self.newest.lock().unwrap_or_else(|e| e.into_inner())
+        lock(&self.newest)
     }
 }
 
@@ -72,7 +73,8 @@ pub struct Fleet {
     session: Session,
     poses: Arc<Poses>,
     robots: Vec<String>,
-    cmd_vel: Vec<CmdVel>,
+    /// Shared with the [`Stopper`]s.
+    cmd_vel: Arc<Mutex<Vec<CmdVel>>>,
     _subscribers: Vec<Subscriber<()>>,
     _tokens: Vec<LivelinessToken>,
 }
@@ -128,7 +130,7 @@ impl Fleet {
             session,
             poses,
             robots: settings.robots.clone(),
-            cmd_vel,
+            cmd_vel: Arc::new(Mutex::new(cmd_vel)),
             _subscribers: subscribers,
             _tokens: tokens,
         })
@@ -173,32 +175,73 @@ impl Fleet {
 
     /// Send robot `k` its command.
     pub fn send(&mut self, k: usize, twist: &Twist) -> Result<(), Ros2Error> {
-        let bytes = cdr::encode(twist)?;
-        let c = &mut self.cmd_vel[k];
-        c.sequence += 1;
-        let attachment = Attachment {
-            sequence_number: c.sequence,
-            source_timestamp: unix_nanos(),
-            source_gid: c.gid,
-        };
-        c.publisher
-            .put(bytes)
-            .attachment(attachment.to_zbytes())
-            .wait()
-            .map_err(|e| Ros2Error::Publish {
-                topic: c.topic.clone(),
-                message: e.to_string(),
-            })
+        send(&mut lock(&self.cmd_vel)[k], twist)
     }
 
     /// Stop every robot: a zero Twist each.
     pub fn stop_all(&mut self) {
-        for k in 0..self.cmd_vel.len() {
-            if let Err(e) = self.send(k, &Twist::default()) {
-                tracing::warn!("stopping {}: {e}", self.robots[k]);
+        self.stopper().stop_all();
+    }
+
+    /// What stops every robot from elsewhere (a signal handler), while the fleet lives.
+    pub fn stopper(&self) -> Stopper {
+        Stopper {
+            cmd_vel: Arc::clone(&self.cmd_vel),
+            robots: self.robots.clone(),
+            session: self.session.clone(),
+        }
+    }
+}
+
+/// Stops every robot of a [`Fleet`]: a zero Twist each.
+#[derive(Clone)]
+pub struct Stopper {
+    cmd_vel: Arc<Mutex<Vec<CmdVel>>>,
+    robots: Vec<String>,
+    session: Session,
+}
+
+impl Stopper {
+    /// A zero Twist to every robot.
+    pub fn stop_all(&self) {
+        for (c, robot) in lock(&self.cmd_vel).iter_mut().zip(&self.robots) {
+            if let Err(e) = send(c, &Twist::default()) {
+                tracing::warn!("stopping {robot}: {e}");
             }
         }
     }
+
+    /// A zero Twist to every robot, then the session closed, so that they go out before
+    /// the process does.
+    pub fn stop_and_close(&self) {
+        self.stop_all();
+        if let Err(e) = self.session.close().wait() {
+            tracing::debug!("closing the ROS 2 session: {e}");
+        }
+    }
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Put `twist` on `c`'s topic with its attachment.
+fn send(c: &mut CmdVel, twist: &Twist) -> Result<(), Ros2Error> {
+    let bytes = cdr::encode(twist)?;
+    c.sequence += 1;
+    let attachment = Attachment {
+        sequence_number: c.sequence,
+        source_timestamp: unix_nanos(),
+        source_gid: c.gid,
+    };
+    c.publisher
+        .put(bytes)
+        .attachment(attachment.to_zbytes())
+        .wait()
+        .map_err(|e| Ros2Error::Publish {
+            topic: c.topic.clone(),
+            message: e.to_string(),
+        })
 }
 
 impl Drop for Fleet {
@@ -255,7 +298,7 @@ fn subscribe(
                     poses.arrived.notify_all();
                 }
                 None => {
-                    let mut r = poses.rejected.lock().unwrap_or_else(|e| e.into_inner());
+                    let mut r = lock(&poses.rejected);
                     *r += 1;
                     if r.is_power_of_two() {
                         tracing::warn!(robot, "{} undecodable pose(s) so far", *r);

@@ -11,4 +11,4 @@ pub mod fleet;
 pub mod graph;
 pub mod msg;
 
-pub use fleet::{Fleet, PlanarPose, Ros2Error};
+pub use fleet::{Fleet, PlanarPose, Ros2Error, Stopper};

@@ -12,6 +12,7 @@ robot's topics.
 `--silence NAME --silence-after S`: robot NAME stops publishing its pose S seconds after
 its first Twist (it keeps listening), to be stopped by the world.
 
+Prints `fleet ready` once its endpoints are declared and `driving` at the first Twist.
 Runs until its standard input closes, then writes `--out` (JSON): per robot the Twists it
 got (count, last, how many were zero after its silence began) and the discovery results.
 """
@@ -77,6 +78,7 @@ def main():
             # Asked aside: the robots keep driving and publishing meanwhile.
             t_first = now
             asking.start()
+            print("driving", flush=True)
         with lock:
             for r in robots:
                 r.drive(period)

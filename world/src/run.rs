@@ -112,6 +112,7 @@ pub fn run_world(
     let mut world = World::new(config, &args.swarm, with_monitor, link);
     if let Backend::Ros2(ros2) = &config.backend {
         let fleet = enclose_ros2::Fleet::open(ros2)?;
+        stop_on_signal(fleet.stopper());
         world = world.with_fleet(fleet, ros2.pose_timeout);
     }
     world.await_everyone()?;
@@ -131,6 +132,19 @@ pub fn run_world(
     drop(link);
     enclose_node::shutdown::close(&session);
     Ok(summary)
+}
+
+/// Ctrl-C or SIGTERM (`enclose run` stopping its children) stops every robot before the
+/// world leaves: real robots must not go on with their last command.
+fn stop_on_signal(stopper: enclose_ros2::Stopper) {
+    let handler = move || {
+        stopper.stop_and_close();
+        tracing::warn!("signalled: every robot sent a zero Twist; leaving");
+        std::process::exit(1);
+    };
+    if let Err(e) = ctrlc::set_handler(handler) {
+        tracing::warn!("no signal handler, a signal will not stop the robots: {e}");
+    }
 }
 
 /// Write `world.json` into `dir`.
