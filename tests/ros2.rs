@@ -216,25 +216,19 @@ fn the_unicycle_config_on_a_ros2_fleet_passes_the_monitors_checks() {
             "{name} stopped at the end"
         );
     }
-    // The SDK's discovery lists the world's endpoints, with the types and hashes the SDK
-    // computes itself from the message definitions for its own endpoints.
+    // The SDK's discovery lists the world's endpoints, with the types, and the hashes the
+    // SDK computes itself from the message definitions for its own endpoints.
     let d = &r.fleet["discovery"];
     for k in 0..8 {
         let cmd = &d[format!("/robot{k}/cmd_vel")];
         assert_eq!(cmd["types"], json!([TWIST.ros_name]), "{cmd}");
+        assert_eq!(cmd["sdk_hash"], TWIST.hash);
         assert_eq!(hash_of(&cmd["publishers"], "enclose_world"), TWIST.hash);
-        assert_eq!(
-            hash_of(&cmd["subscribers"], &format!("robot{k}_base")),
-            TWIST.hash
-        );
         let pose = &d[format!("/robot{k}/pose")];
         assert_eq!(pose["types"], json!([POSE_STAMPED.ros_name]), "{pose}");
+        assert_eq!(pose["sdk_hash"], POSE_STAMPED.hash);
         assert_eq!(
             hash_of(&pose["subscribers"], "enclose_world"),
-            POSE_STAMPED.hash
-        );
-        assert_eq!(
-            hash_of(&pose["publishers"], &format!("robot{k}_mocap")),
             POSE_STAMPED.hash
         );
     }

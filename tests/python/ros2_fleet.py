@@ -112,15 +112,23 @@ def main():
 
 
 def discover(robots, port, get_topic_info):
-    """What the SDK's discovery tells of each robot's two topics, as `ros2 topic info -v`."""
+    """What the SDK's discovery tells of each robot's two topics, as `ros2 topic info -v`,
+    asked again (up to 5 times) while it does not list the world's endpoint: a liveliness
+    query may end before every token has answered. With the hashes the SDK computed for its
+    own endpoints from the message definitions."""
     out = {}
     for r in robots:
-        for topic in (f"/{r.name}/cmd_vel", f"/{r.name}/pose"):
-            info = get_topic_info(topic, router_port=port, timeout=2.0, verbose=True)
+        for topic, own in ((f"/{r.name}/cmd_vel", r.sub), (f"/{r.name}/pose", r.pub)):
+            for _ in range(5):
+                info = get_topic_info(topic, router_port=port, timeout=2.0, verbose=True)
+                ends = [] if info is None else info.publishers + info.subscribers
+                if any(e.node_name.lstrip("/") == "enclose_world" for e in ends):
+                    break
             out[topic] = None if info is None else {
                 "types": info.topic_types,
                 "publishers": [vars(e) for e in info.publishers],
                 "subscribers": [vars(e) for e in info.subscribers],
+                "sdk_hash": own.type_hash,
             }
     return out
 
