@@ -496,7 +496,7 @@ fn partial_view_is_checked_step_by_step_and_measured_outside_the_theory() {
 }
 
 /// A config added to configs/ must get a test here, or in tests/failover.rs for the failover
-/// configs (and so must run and pass).
+/// configs, or in tests/ros2.rs for the ROS 2 one (and so must run and pass).
 #[test]
 fn every_config_in_configs_is_covered() {
     let mut found: Vec<String> = std::fs::read_dir(repo().join("configs"))
@@ -524,7 +524,8 @@ fn every_config_in_configs_is_covered() {
             "remark5-rule",
             "remark5-scale",
             "remark5-switch",
-            "unicycle"
+            "unicycle",
+            "unicycle-ros2"
         ],
         "add a test for each new config"
     );
