@@ -64,10 +64,12 @@ fn a_mutation_fuzzer_we_did_not_write_changes_nothing() {
     let _agents = run.agents(&(0..7).collect::<Vec<_>>());
     let mut mon = run.monitor(&["--out", out.to_str().unwrap()]);
     // It captures one genuine payload of every key (so it starts once the run does), then
-    // mutates for 3 s, at most 200 000 messages.
+    // mutates for 3 s, at most 200 000 messages, and stops early once it has heard 2000 of
+    // the 2501 ticks: every message it sent reaches the world before the world ends (on an
+    // idle machine the fuzzed run took 2.5 s and the world missed 14 000 sent after it).
     let fuzzer = Command::new(&py)
         .arg(repo().join("tests/python/mutation_fuzzer.py"))
-        .args([&run.listen, &run.swarm, "7", "3", "200000"])
+        .args([&run.listen, &run.swarm, "7", "3", "200000", "2000"])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()

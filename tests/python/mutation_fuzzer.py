@@ -3,7 +3,10 @@ payloads off the wire (observations, commands, state) with the Python
 eclipse-zenoh package and publishes mutated copies as fast as it can on the same keys, or
 moved to another agent's key.
 
-usage: mutation_fuzzer.py ENDPOINT SWARM N_AGENTS SECONDS MAX_MESSAGES
+usage: mutation_fuzzer.py ENDPOINT SWARM N_AGENTS SECONDS MAX_MESSAGES [STOP_AT_TICK]
+
+With STOP_AT_TICK it also stops once it has heard that many genuine states (one per tick in
+lockstep), so that a run faster than SECONDS still hears every message it sent before it ends.
 
 Mutations: bits flipped, bytes set, cut short, extended, a huge varint spliced in, and a
 genuine payload moved to another agent's key of the same kind. A mutation that gives back
@@ -53,6 +56,7 @@ def mutate(rng, payload):
 def main():
     endpoint, swarm = sys.argv[1], sys.argv[2]
     n, seconds, max_messages = int(sys.argv[3]), float(sys.argv[4]), int(sys.argv[5])
+    stop_at_tick = int(sys.argv[6]) if len(sys.argv) > 6 else None
     prefix = f"enclose/{swarm}"
     keys = {("obs", k): f"{prefix}/obs/{k}" for k in range(n)}
     keys.update({("cmd", k): f"{prefix}/cmd/{k}" for k in range(n)})
@@ -61,6 +65,7 @@ def main():
     captured = {}
     lock = threading.Lock()
     mine = set()
+    genuine_states = [0]
 
     def on_sample(sample):
         key = str(sample.key_expr)
@@ -71,6 +76,8 @@ def main():
                 return
             if key in by_key:
                 captured[by_key[key]] = payload
+                if by_key[key][0] == "state":
+                    genuine_states[0] += 1
 
     rng = random.Random(7)
     with zenoh.open(config(endpoint)) as session:
@@ -97,6 +104,8 @@ def main():
         started = time.monotonic()
         while sent < max_messages and time.monotonic() - started < seconds:
             with lock:
+                if stop_at_tick is not None and genuine_states[0] >= stop_at_tick:
+                    break
                 (kind, k), payload = rng.choice(list(captured.items()))
             if rng.random() < 0.1 and kind != "state" and n > 1:
                 target = (kind, (k + rng.randint(1, n - 1)) % n)
