@@ -14,11 +14,10 @@ use enclose_ros2::Fleet;
 
 use crate::error::StartupError;
 use crate::faults::Answer;
-use crate::link::Link;
-use crate::world::World;
+use crate::sim::Simulation;
 
 /// The fleet of a ROS 2 world and what the world keeps of it between ticks.
-pub(crate) struct Robots {
+pub(crate) struct RealRobots {
     fleet: Fleet,
     pose_timeout: Duration,
     /// Each robot's heading from its newest pose, rad (a single integrator's body frame).
@@ -27,27 +26,21 @@ pub(crate) struct Robots {
     stale: Vec<bool>,
 }
 
-impl<L: Link> World<L> {
-    /// This world's agents are `fleet`'s robots; a pose older than `pose_timeout` stops one.
-    pub fn with_fleet(mut self, fleet: Fleet, pose_timeout: Duration) -> Self {
-        let n = self.sim.n_agents();
-        self.summary.stale_poses = vec![0; n];
-        self.fleet = Some(Robots {
+impl RealRobots {
+    /// The `n` robots of `fleet`; a pose older than `pose_timeout` stops one.
+    pub(crate) fn new(fleet: Fleet, pose_timeout: Duration, n: usize) -> Self {
+        Self {
             fleet,
             pose_timeout,
             yaws: vec![0.0; n],
             stale: vec![false; n],
-        });
-        self
+        }
     }
 
-    /// Before tick 0: wait (within `clock.startup_timeout`) for every robot's first pose.
-    pub fn await_fleet(&mut self) -> Result<(), StartupError> {
-        let Some(robots) = &self.fleet else {
-            return Ok(());
-        };
-        let waited = self.config.clock.startup_timeout;
-        let missing = robots.fleet.await_poses(Instant::now() + waited);
+    /// Before tick 0: wait (within `waited`, `clock.startup_timeout`) for every robot's
+    /// first pose.
+    pub(crate) fn await_poses(&self, waited: Duration) -> Result<(), StartupError> {
+        let missing = self.fleet.await_poses(Instant::now() + waited);
         if missing.is_empty() {
             return Ok(());
         }
@@ -57,33 +50,32 @@ impl<L: Link> World<L> {
         })
     }
 
-    /// Place every robot with a fresh pose where it is; mark the others stale (they stay
-    /// where they were last seen).
-    pub(crate) fn sense_fleet(&mut self, now: Instant) {
-        let Some(robots) = &mut self.fleet else {
-            return;
-        };
-        for (k, pose) in robots.fleet.poses().into_iter().enumerate() {
-            let fresh = pose.filter(|p| now.saturating_duration_since(p.at) <= robots.pose_timeout);
-            robots.stale[k] = fresh.is_none();
+    /// Place every robot with a fresh pose where it is in `sim`; mark the others stale
+    /// (they stay where they were last seen).
+    pub(crate) fn sense(&mut self, now: Instant, sim: &mut Simulation) {
+        for (k, pose) in self.fleet.poses().into_iter().enumerate() {
+            let fresh = pose.filter(|p| now.saturating_duration_since(p.at) <= self.pose_timeout);
+            self.stale[k] = fresh.is_none();
             if let Some(p) = fresh {
-                robots.yaws[k] = p.yaw;
-                self.sim.place(k, Vec2::new(p.x, p.y), p.yaw);
+                self.yaws[k] = p.yaw;
+                sim.place(k, Vec2::new(p.x, p.y), p.yaw);
             }
         }
     }
 
     /// A robot whose pose is stale gets no command this tick: counted as missed (if it had
-    /// one) and as a stale pose.
-    pub(crate) fn hold_stale(&mut self, answers: &mut [Option<Answer>]) {
-        let Some(robots) = &self.fleet else {
-            return;
-        };
+    /// one) and as a stale pose, into `world.json`'s `missed` and `stale_poses`.
+    pub(crate) fn hold_stale(
+        &self,
+        answers: &mut [Option<Answer>],
+        missed: &mut [u64],
+        stale_poses: &mut [u64],
+    ) {
         for (k, answer) in answers.iter_mut().enumerate() {
-            if robots.stale[k] {
-                self.summary.stale_poses[k] += 1;
+            if self.stale[k] {
+                stale_poses[k] += 1;
                 if answer.take().is_some() {
-                    self.summary.missed[k] += 1;
+                    missed[k] += 1;
                 }
             }
         }
@@ -92,12 +84,9 @@ impl<L: Link> World<L> {
     /// Send each robot the command applied this tick (`velocities`, world frame, as
     /// `Simulation::world_velocities` made them): a unicycle its limited `v` and `omega`, a
     /// single integrator its velocity in its own body frame; no command, a zero Twist.
-    pub(crate) fn drive_fleet(&mut self, velocities: &[Vec2]) {
-        let Some(robots) = &mut self.fleet else {
-            return;
-        };
+    pub(crate) fn drive(&mut self, velocities: &[Vec2], sim: &Simulation) {
         for (k, u) in velocities.iter().enumerate() {
-            let twist = match self.sim.robots() {
+            let twist = match sim.robots() {
                 Some(r) => r.applied()[k].map_or_else(Twist::default, |i| Twist {
                     linear: Vector3 {
                         x: i.v,
@@ -109,7 +98,7 @@ impl<L: Link> World<L> {
                     },
                 }),
                 None => {
-                    let body = rotate(*u, -robots.yaws[k]);
+                    let body = rotate(*u, -self.yaws[k]);
                     Twist {
                         linear: Vector3 {
                             x: body.x,
@@ -120,22 +109,15 @@ impl<L: Link> World<L> {
                     }
                 }
             };
-            if let Err(e) = robots.fleet.send(k, &twist) {
+            if let Err(e) = self.fleet.send(k, &twist) {
                 tracing::warn!("robot {k}: {e}");
             }
         }
     }
 
-    /// Whether the agents are real robots (then the world does not integrate).
-    pub(crate) fn has_fleet(&self) -> bool {
-        self.fleet.is_some()
-    }
-
     /// Stop every robot (the run is over).
-    pub(crate) fn stop_fleet(&mut self) {
-        if let Some(robots) = &mut self.fleet {
-            robots.fleet.stop_all();
-            tracing::info!("every robot sent a zero Twist");
-        }
+    pub(crate) fn stop(&mut self) {
+        self.fleet.stop_all();
+        tracing::info!("every robot sent a zero Twist");
     }
 }

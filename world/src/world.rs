@@ -12,8 +12,8 @@ use enclose_core::Vec2;
 
 use crate::ask_again::AnswerTime;
 use crate::error::{StartupError, WorldError};
-use crate::faults::{Applied, FaultPlan, Outgoing};
-use crate::fleet::Robots;
+use crate::faults::{Answer, Applied, FaultPlan, Outgoing};
+use crate::fleet::RealRobots;
 use crate::link::{Event, Link, LinkError};
 use crate::presence::Presence;
 use crate::relay::Relay;
@@ -37,7 +37,7 @@ pub struct World<L: Link> {
     /// Lockstep: how long a tick's commands take, for when to ask again.
     pub(crate) answer_time: AnswerTime,
     /// A ROS 2 world: the real robots ([`crate::fleet`]); none in a simulated one.
-    pub(crate) fleet: Option<Robots>,
+    pub(crate) fleet: Option<RealRobots>,
 }
 
 impl<L: Link> World<L> {
@@ -249,13 +249,46 @@ impl<L: Link> World<L> {
         Ok(velocities)
     }
 
+    /// This world's agents are `fleet`'s robots (`[world] backend = "ros2"`,
+    /// [`crate::fleet`]); a pose older than `pose_timeout` stops one.
+    pub fn with_fleet(mut self, fleet: enclose_ros2::Fleet, pose_timeout: Duration) -> Self {
+        let n = self.sim.n_agents();
+        self.summary.stale_poses = vec![0; n];
+        self.fleet = Some(RealRobots::new(fleet, pose_timeout, n));
+        self
+    }
+
+    /// Before tick 0 of a ROS 2 world: wait (within `clock.startup_timeout`) for every
+    /// robot's first pose.
+    pub fn await_fleet(&mut self) -> Result<(), StartupError> {
+        match &self.fleet {
+            Some(robots) => robots.await_poses(self.config.clock.startup_timeout),
+            None => Ok(()),
+        }
+    }
+
+    /// A ROS 2 world: every robot placed where its newest pose says, those with a stale
+    /// one marked.
+    pub(crate) fn sense_fleet(&mut self, now: Instant) {
+        if let Some(robots) = &mut self.fleet {
+            robots.sense(now, &mut self.sim);
+        }
+    }
+
+    /// A ROS 2 world: no command for a robot whose pose is stale, counted.
+    pub(crate) fn hold_stale(&mut self, answers: &mut [Option<Answer>]) {
+        if let Some(robots) = &self.fleet {
+            let s = &mut self.summary;
+            robots.hold_stale(answers, &mut s.missed, &mut s.stale_poses);
+        }
+    }
+
     /// Step over `[t_k, t_k+1)`: `q += dt u` (real robots move themselves: they are sent
     /// their commands instead); tick `tick` is done.
     pub(crate) fn step(&mut self, tick: u64, velocities: &[Vec2]) {
-        if self.has_fleet() {
-            self.drive_fleet(velocities);
-        } else {
-            self.sim.step(velocities);
+        match &mut self.fleet {
+            Some(robots) => robots.drive(velocities, &self.sim),
+            None => self.sim.step(velocities),
         }
         self.summary.ticks = tick + 1;
     }
@@ -263,7 +296,9 @@ impl<L: Link> World<L> {
     /// After the last tick: what the link dropped, the faults' tallies and the timing go
     /// into the account.
     fn finish(&mut self, started: Instant) {
-        self.stop_fleet();
+        if let Some(robots) = &mut self.fleet {
+            robots.stop();
+        }
         let s = &mut self.summary;
         let dropped = self.link.dropped();
         s.rejected = dropped.rejected;

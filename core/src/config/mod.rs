@@ -306,13 +306,8 @@ impl Config {
 
     fn validate(raw: RawConfig) -> Result<Self, ConfigError> {
         if !valid_name(&raw.name) {
-            return Err(invalid(
-                "name",
-                format!(
-                    "`{}` must be 1-64 ASCII letters, digits, `-` or `_`",
-                    raw.name
-                ),
-            ));
+            let why = "must be 1-64 ASCII letters, digits, `-` or `_`";
+            return Err(invalid("name", format!("`{}` {why}", raw.name)));
         }
         let s = raw.swarm;
         let (pattern_points, pattern, law) = validate_law(&s, raw.clock.dt, raw.law)?;
@@ -331,16 +326,13 @@ impl Config {
         };
         let model = validate_model(s.model, raw.unicycle, n, target_speed)?;
         let backend = validate_world(raw.world, n, clock.mode)?;
-        let steer = s
-            .steer
-            .map(|st| validate_steer(st, n, &law, &sensing.scales, clock.dt_secs))
-            .transpose()?;
-        let schedule =
-            validate_switches(s.switch, &law, steer.is_some(), clock.dt_secs, clock.steps)?;
-        let rule = s
-            .rule
-            .map(|r| validate_rule(r, &law, steer.is_some(), schedule.is_some(), clock.dt_secs))
-            .transpose()?;
+        let (steer, schedule, rule) = validate_remark5(
+            (s.steer, s.switch, s.rule),
+            &law,
+            &sensing.scales,
+            &clock,
+            n,
+        )?;
         let safety = raw.safety;
         let m = raw.monitor;
         validate_radii_and_tolerances(&safety, &m)?;
@@ -388,6 +380,32 @@ impl Config {
         refuse_with_a_partial_view(&config)?;
         Ok(config)
     }
+}
+
+/// What Remark 5's keys give: the steering agent, the schedule, the rule.
+type Remark5 = (
+    Option<crate::steer::Steer>,
+    Option<crate::schedule::Schedule>,
+    Option<crate::schedule::Rule>,
+);
+
+/// Remark 5's three ways to move the team, `[swarm.steer]`, `[[swarm.switch]]` and
+/// `[swarm.rule]`, each against the law and the ones before it.
+fn validate_remark5(
+    (steer, switch, rule): (Option<RawSteer>, Vec<RawSwitch>, Option<RawRule>),
+    law: &LawSpec,
+    scales: &crate::sensing::ScaleSpec,
+    clock: &Clock,
+    n: usize,
+) -> Result<Remark5, ConfigError> {
+    let steer = steer
+        .map(|st| validate_steer(st, n, law, scales, clock.dt_secs))
+        .transpose()?;
+    let schedule = validate_switches(switch, law, steer.is_some(), clock.dt_secs, clock.steps)?;
+    let rule = rule
+        .map(|r| validate_rule(r, law, steer.is_some(), schedule.is_some(), clock.dt_secs))
+        .transpose()?;
+    Ok((steer, schedule, rule))
 }
 
 /// `[[faults]]`, each on its own, then together, then the laws of `wrong-law` faults.
