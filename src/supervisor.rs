@@ -258,8 +258,9 @@ pub struct Supervisor {
 }
 
 impl Supervisor {
-    /// Start every process of `lineup`; Ctrl-C now arrives as [`Event::Interrupt`].
-    pub fn start(lineup: Lineup) -> Result<Self> {
+    /// Start every process of `lineup`, the monitor only if not `hold_monitor` (then
+    /// [`Supervisor::start_monitor`] starts it); Ctrl-C now arrives as [`Event::Interrupt`].
+    pub fn start(lineup: Lineup, hold_monitor: bool) -> Result<Self> {
         let mut s = Self {
             children: Children::new()?,
             names: BTreeMap::new(),
@@ -271,9 +272,16 @@ impl Supervisor {
             lineup,
         };
         for process in s.lineup.processes() {
-            s.spawn(process, process.base_name())?;
+            if !(hold_monitor && process == Process::Monitor) {
+                s.spawn(process, process.base_name())?;
+            }
         }
         Ok(s)
+    }
+
+    /// Start the monitor held back by [`Supervisor::start`].
+    pub fn start_monitor(&mut self) -> Result<()> {
+        self.spawn(Process::Monitor, Process::Monitor.base_name())
     }
 
     /// Who takes part and how.

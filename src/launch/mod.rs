@@ -282,16 +282,32 @@ fn watch_command(swarm: &str, endpoint: &str, lowlatency: bool) -> String {
 /// Start every process, follow the ticks if the fault plan acts on them, and show the
 /// terminal view if asked.
 fn start(args: &RunArgs, config: &Config, lineup: Lineup) -> Result<Running> {
-    let sup = Supervisor::start(lineup)?;
-    let (swarm, endpoint) = (&sup.lineup().swarm, &sup.lineup().launcher_endpoint());
     let schedule = Schedule::new(config);
+    // With process faults the monitor starts only once the launcher follows the ticks: the
+    // world starts tick 0 only once a monitor listens, so no tick a fault acts on can pass
+    // before the launcher hears it (a 400-tick run at 3000 ticks/s ended before the
+    // follower had joined, and its pause never happened).
+    let follow = !schedule.is_empty();
+    let mut sup = Supervisor::start(lineup, follow)?;
+    let (swarm, endpoint) = (sup.lineup().swarm.clone(), sup.lineup().launcher_endpoint());
+    let swarm = swarm.as_str();
     let zenoh = ZenohArgs {
         connect: vec![endpoint.to_string()],
         lowlatency: config.transport.lowlatency,
         ..Default::default()
     };
-    if !schedule.is_empty() {
-        follow_ticks(sup.sender(), swarm, &zenoh, config.clock.startup_timeout);
+    if follow {
+        let wait = config.clock.startup_timeout;
+        let following = follow_ticks(sup.sender(), swarm, &zenoh, wait);
+        match following.recv_timeout(wait) {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => bail!("the fault plan cannot follow the run: {e}"),
+            Err(_) => bail!(
+                "the fault plan could not follow the run within clock.startup_timeout_s ({} s)",
+                wait.as_secs_f64()
+            ),
+        }
+        sup.start_monitor()?;
     }
     let note = Arc::new(Mutex::new(None));
     let tui = if args.tui {
@@ -318,45 +334,51 @@ fn start(args: &RunArgs, config: &Config, lineup: Lineup) -> Result<Running> {
 }
 
 /// Follow the world's ticks from a thread of our own, as [`crate::supervisor::Event::Tick`]s: the process
-/// faults act on them. The session lives as long as the launcher.
+/// faults act on them. The session lives as long as the launcher. The receiver says once
+/// when the subscription is declared, or why it could not be.
 fn follow_ticks(
     tx: Sender<children::Event>,
     swarm: &str,
     zenoh: &ZenohArgs,
     connect_wait: Duration,
-) {
+) -> std::sync::mpsc::Receiver<Result<(), String>> {
     let (zenoh, lowlatency) = (zenoh.clone(), zenoh.lowlatency);
     let swarm = swarm.to_string();
+    let (ready, following) = std::sync::mpsc::channel();
     std::thread::spawn(move || {
-        let keys = match Keys::new(&swarm) {
-            Ok(k) => k,
-            Err(e) => return tracing::error!("the fault plan cannot follow the run: {e}"),
-        };
-        let session = match zenoh.open(DefaultRole::Connector, connect_wait) {
-            Ok(s) => s,
-            Err(e) => return tracing::error!("the fault plan cannot follow the run: {e}"),
-        };
-        // The world's key is in its manifest: join the run like any process.
-        let joined = match enclose_node::join::join_run(
-            &session,
-            &keys,
-            Instant::now() + connect_wait,
-            lowlatency,
-        ) {
-            Ok(j) => j,
-            Err(e) => return tracing::error!("the fault plan cannot follow the run: {e}"),
-        };
-        let _sub =
-            match enclose_node::liveliness::follow_ticks(&session, &keys, &joined, move |t, _| {
-                let _ = tx.send(children::Event::Tick(t));
-            }) {
-                Ok(s) => s,
-                Err(e) => return tracing::error!("the fault plan cannot follow the run: {e}"),
-            };
-        loop {
-            std::thread::park();
+        let subscribed = (|| {
+            let keys = Keys::new(&swarm).map_err(|e| e.to_string())?;
+            let session = zenoh
+                .open(DefaultRole::Connector, connect_wait)
+                .map_err(|e| e.to_string())?;
+            // The world's key is in its manifest: join the run like any process.
+            let joined = enclose_node::join::join_run(
+                &session,
+                &keys,
+                Instant::now() + connect_wait,
+                lowlatency,
+            )
+            .map_err(|e| e.to_string())?;
+            let sub =
+                enclose_node::liveliness::follow_ticks(&session, &keys, &joined, move |t, _| {
+                    let _ = tx.send(children::Event::Tick(t));
+                })
+                .map_err(|e| e.to_string())?;
+            Ok((session, sub))
+        })();
+        match subscribed {
+            Ok(_kept) => {
+                let _ = ready.send(Ok(()));
+                loop {
+                    std::thread::park();
+                }
+            }
+            Err(e) => {
+                let _ = ready.send(Err(e));
+            }
         }
     });
+    following
 }
 
 /// The terminal view in a thread of its own, following the monitor's status, with `note`'s
